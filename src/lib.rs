@@ -1,1 +1,7 @@
-pub fn placeholder() {}
+//! `bic`: the ball-impact coating toolkit. DEM of balls in a vibrated closed cylinder
+//! (`dem`), the coating process built on it (`process`), the adhesion regression
+//! (`adhesion`) and charts (`report`).
+
+pub mod consts;
+pub mod dem;
+pub mod process;

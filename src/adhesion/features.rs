@@ -1,0 +1,294 @@
+//! Regression features computed from DEM summaries, and DEM "points" (one per simulated
+//! condition; several seeds of one condition are averaged).
+//!
+//! A feature's name is its JSON key and carries the unit of the summary key it comes
+//! from (`stress_peak_mean_mpa` is `top.stress_peak_mpa.mean`); inside, values are SI
+//! ([`Feature::si_unit`]): stresses in Pa.
+
+use super::summary::{LoadedSummary, SummaryRef};
+use anyhow::{bail, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// A statistic of the top-surface impacts of one DEM run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum Feature {
+    StressPeakMeanMpa,
+    StressPeakP50Mpa,
+    StressPeakP90Mpa,
+    StressPeakP99Mpa,
+    StressPeakMaxMpa,
+    TopImpactsPerS,
+    KeRelJPerS,
+    KeLabJPerS,
+    /// Fraction of top impacts whose peak stress exceeds the threshold (MPa).
+    FractionAbove(u32),
+}
+
+/// Values of features, SI.
+pub type FeatureValues = BTreeMap<Feature, f64>;
+
+impl Feature {
+    /// The features that do not depend on which thresholds a summary lists.
+    pub const BASE: [Feature; 8] = [
+        Feature::StressPeakMeanMpa,
+        Feature::StressPeakP50Mpa,
+        Feature::StressPeakP90Mpa,
+        Feature::StressPeakP99Mpa,
+        Feature::StressPeakMaxMpa,
+        Feature::TopImpactsPerS,
+        Feature::KeRelJPerS,
+        Feature::KeLabJPerS,
+    ];
+    /// Default regression candidates (plus `fraction_above_X` for every threshold that
+    /// all matched summaries list).
+    pub const DEFAULT_CANDIDATES: [Feature; 6] = [
+        Feature::StressPeakMeanMpa,
+        Feature::StressPeakP90Mpa,
+        Feature::StressPeakMaxMpa,
+        Feature::TopImpactsPerS,
+        Feature::KeRelJPerS,
+        Feature::KeLabJPerS,
+    ];
+
+    pub fn name(self) -> String {
+        match self {
+            Feature::StressPeakMeanMpa => "stress_peak_mean_mpa".into(),
+            Feature::StressPeakP50Mpa => "stress_peak_p50_mpa".into(),
+            Feature::StressPeakP90Mpa => "stress_peak_p90_mpa".into(),
+            Feature::StressPeakP99Mpa => "stress_peak_p99_mpa".into(),
+            Feature::StressPeakMaxMpa => "stress_peak_max_mpa".into(),
+            Feature::TopImpactsPerS => "top_impacts_per_s".into(),
+            Feature::KeRelJPerS => "ke_rel_j_per_s".into(),
+            Feature::KeLabJPerS => "ke_lab_j_per_s".into(),
+            Feature::FractionAbove(t) => format!("fraction_above_{t}"),
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<Feature> {
+        if let Some(t) = name.strip_prefix("fraction_above_") {
+            return t.parse().ok().map(Feature::FractionAbove);
+        }
+        Feature::BASE.into_iter().find(|f| f.name() == name)
+    }
+
+    /// SI unit of the value used inside.
+    pub fn si_unit(self) -> &'static str {
+        match self {
+            Feature::TopImpactsPerS => "1/s",
+            Feature::KeRelJPerS | Feature::KeLabJPerS => "J/s",
+            Feature::FractionAbove(_) => "1",
+            _ => "Pa",
+        }
+    }
+
+    /// Unit the name refers to (the summary key's unit), and the factor to SI.
+    pub fn key_unit(self) -> (&'static str, f64) {
+        match self {
+            Feature::TopImpactsPerS => ("1/s", 1.0),
+            Feature::KeRelJPerS | Feature::KeLabJPerS => ("J/s", 1.0),
+            Feature::FractionAbove(_) => ("1", 1.0),
+            _ => ("MPa", 1e6),
+        }
+    }
+
+    pub fn description(self) -> String {
+        match self {
+            Feature::StressPeakMeanMpa => "mean per-impact peak contact stress on the top surface (top.stress_peak_mpa.mean)".into(),
+            Feature::StressPeakP50Mpa => "median per-impact peak contact stress on the top surface (top.stress_peak_mpa.p50)".into(),
+            Feature::StressPeakP90Mpa => "90th percentile of per-impact peak stress, top surface (top.stress_peak_mpa.p90)".into(),
+            Feature::StressPeakP99Mpa => "99th percentile of per-impact peak stress, top surface (top.stress_peak_mpa.p99)".into(),
+            Feature::StressPeakMaxMpa => "maximum per-impact peak stress, top surface (top.stress_peak_mpa.max)".into(),
+            Feature::TopImpactsPerS => "ball impacts on the top surface per second (top.top_impacts_per_s)".into(),
+            Feature::KeRelJPerS => "kinetic energy at collision with the top surface, relative velocity, per second (top.ke_at_collision_rel_j_per_s)".into(),
+            Feature::KeLabJPerS => "kinetic energy at collision with the top surface, lab frame, per second (top.ke_at_collision_lab_j_per_s)".into(),
+            Feature::FractionAbove(t) => format!("fraction of top impacts with peak stress above {t} MPa (top.fraction_peak_above_mpa[\"{t}\"])"),
+        }
+    }
+
+    /// The value in SI from one summary.
+    pub fn value_si(self, s: &LoadedSummary) -> Result<f64> {
+        let top = &s.summary.top;
+        let key = match self {
+            Feature::StressPeakMeanMpa => top.stress_peak_mpa.mean,
+            Feature::StressPeakP50Mpa => top.stress_peak_mpa.p50,
+            Feature::StressPeakP90Mpa => top.stress_peak_mpa.p90,
+            Feature::StressPeakP99Mpa => top.stress_peak_mpa.p99,
+            Feature::StressPeakMaxMpa => top.stress_peak_mpa.max,
+            Feature::TopImpactsPerS => top.impacts_per_s,
+            Feature::KeRelJPerS => top.ke_at_collision_rel_j_per_s,
+            Feature::KeLabJPerS => top.ke_at_collision_lab_j_per_s,
+            Feature::FractionAbove(t) => match top.fraction_peak_above_mpa.get(&t.to_string()) {
+                Some(v) => *v,
+                None => bail!(
+                    "{}: top.fraction_peak_above_mpa has no \"{t}\" entry (has: {}); feature {} needs it",
+                    s.path.display(),
+                    top.fraction_peak_above_mpa.keys().cloned().collect::<Vec<_>>().join(", "),
+                    self.name()
+                ),
+            },
+        };
+        if !key.is_finite() {
+            bail!("{}: {} is not finite ({key})", s.path.display(), self.name());
+        }
+        Ok(key * self.key_unit().1)
+    }
+
+    /// Express an SI value in the key unit (for JSON and human output).
+    pub fn si_to_key(self, v: f64) -> f64 {
+        v / self.key_unit().1
+    }
+}
+
+impl fmt::Display for Feature {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.name())
+    }
+}
+
+impl From<Feature> for String {
+    fn from(f: Feature) -> String {
+        f.name()
+    }
+}
+
+impl TryFrom<String> for Feature {
+    type Error = String;
+    fn try_from(s: String) -> Result<Feature, String> {
+        Feature::parse(&s).ok_or_else(|| {
+            let names: Vec<String> = Feature::BASE.iter().map(|f| f.name()).collect();
+            format!("unknown feature `{s}`; known: {}, fraction_above_<MPa>", names.join(", "))
+        })
+    }
+}
+
+/// Features every summary in `summaries` can give: [`Feature::BASE`] plus
+/// `fraction_above_X` for the thresholds all of them list.
+pub fn available_features(summaries: &[LoadedSummary]) -> Vec<Feature> {
+    let mut out = Feature::BASE.to_vec();
+    if let Some(first) = summaries.first() {
+        for k in first.summary.top.fraction_peak_above_mpa.keys() {
+            if let Ok(t) = k.parse::<u32>() {
+                if summaries
+                    .iter()
+                    .all(|s| s.summary.top.fraction_peak_above_mpa.contains_key(k))
+                {
+                    out.push(Feature::FractionAbove(t));
+                }
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// One simulated operating condition: the summaries (seeds) behind it and the mean of
+/// each feature over them (SI).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemPoint {
+    pub d_m: f64,
+    pub balls: usize,
+    /// ff of the first summary (all share d and balls, so ff too).
+    pub ff: f64,
+    pub amplitude_m: f64,
+    pub frequency_hz: f64,
+    pub summaries: Vec<SummaryRef>,
+    pub values_si: FeatureValues,
+    /// Sample standard deviation over seeds (0 for one seed).
+    pub seed_sd_si: FeatureValues,
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs())
+}
+
+/// Group summaries by condition (d, balls, amplitude, frequency; equal to 1e-6) in path
+/// order and average `features` over each group.
+pub fn dem_points(summaries: &[LoadedSummary], features: &[Feature]) -> Result<Vec<DemPoint>> {
+    let mut groups: Vec<Vec<&LoadedSummary>> = Vec::new();
+    for s in summaries {
+        let c = &s.summary.condition;
+        let g = groups.iter_mut().find(|g| {
+            let c0 = &g[0].summary.condition;
+            close(c0.d_mm, c.d_mm, 1e-6)
+                && c0.balls == c.balls
+                && close(c0.amplitude_m, c.amplitude_m, 1e-6)
+                && close(c0.frequency_hz, c.frequency_hz, 1e-6)
+        });
+        match g {
+            Some(g) => g.push(s),
+            None => groups.push(vec![s]),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|g| {
+            let c = &g[0].summary.condition;
+            let mut values_si = FeatureValues::new();
+            let mut seed_sd_si = FeatureValues::new();
+            for &f in features {
+                let v: Vec<f64> = g.iter().map(|s| f.value_si(s)).collect::<Result<_>>()?;
+                values_si.insert(f, super::stats::mean(&v));
+                seed_sd_si.insert(f, super::stats::sample_sd(&v));
+            }
+            Ok(DemPoint {
+                d_m: c.d_mm * 1e-3,
+                balls: c.balls,
+                ff: c.ff,
+                amplitude_m: c.amplitude_m,
+                frequency_hz: c.frequency_hz,
+                summaries: g.iter().map(|s| s.reference()).collect(),
+                values_si,
+                seed_sd_si,
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::super::summary::{parse_summary, tests::fixture_json};
+    use super::*;
+
+    pub fn loaded(d: f64, n: usize, ff: f64, s: f64, name: &str) -> LoadedSummary {
+        LoadedSummary {
+            path: name.into(),
+            sha256: "0".repeat(64),
+            summary: parse_summary(fixture_json(d, n, ff, s).as_bytes(), name).unwrap(),
+        }
+    }
+
+    #[test]
+    fn names_round_trip_and_values_are_si() {
+        for f in Feature::BASE.into_iter().chain([Feature::FractionAbove(3000)]) {
+            assert_eq!(Feature::parse(&f.name()), Some(f));
+            let j = serde_json::to_string(&f).unwrap();
+            assert_eq!(serde_json::from_str::<Feature>(&j).unwrap(), f);
+        }
+        assert!(serde_json::from_str::<Feature>("\"colour\"").is_err());
+        let s = loaded(5.0, 127, 0.19, 4300.0, "a");
+        assert_eq!(Feature::StressPeakMeanMpa.value_si(&s).unwrap(), 4.3e9);
+        assert_eq!(Feature::FractionAbove(3000).value_si(&s).unwrap(), 0.43);
+        let e = Feature::FractionAbove(5000).value_si(&s).unwrap_err().to_string();
+        assert!(e.contains("\"5000\"") && e.contains("1000, 3000, 6000"), "{e}");
+        let av = available_features(&[s]);
+        assert!(av.contains(&Feature::FractionAbove(6000)) && av.len() == 11);
+    }
+
+    #[test]
+    fn seeds_of_one_condition_are_averaged() {
+        let all = [
+            loaded(5.0, 127, 0.19, 4000.0, "a"),
+            loaded(5.0, 127, 0.19, 5000.0, "b"),
+            loaded(1.0, 15921, 0.19, 3000.0, "c"),
+        ];
+        let p = dem_points(&all, &[Feature::StressPeakMeanMpa]).unwrap();
+        assert_eq!(p.len(), 2);
+        assert_eq!(p[0].summaries.len(), 2);
+        assert_eq!(p[0].values_si[&Feature::StressPeakMeanMpa], 4.5e9);
+        assert!((p[0].seed_sd_si[&Feature::StressPeakMeanMpa] - 0.5f64.sqrt() * 1e9).abs() < 1.0);
+        assert_eq!(p[1].values_si[&Feature::StressPeakMeanMpa], 3.0e9);
+    }
+}

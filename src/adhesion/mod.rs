@@ -1,0 +1,40 @@
+//! Coating adhesion: measured-data schema, DEM summaries, regression of adhesion on DEM
+//! contact-stress statistics, the DEM response surface over (d, ff), and predictions.
+//!
+//! Data flow (one way): `data` (CSV of measured adhesion) + `summary` (DEM `summary.json`
+//! files) -> `model` (features, linfa fit, LOO CV, intervals, `models/adhesion.json`) and
+//! `surface` (`models/dem_surface.json`) -> `predict` (predict / recommend).
+//! `illustrative` makes a clearly labelled, NOT measured dataset from DEM summaries.
+//! See `docs/adhesion.md`.
+//!
+//! Units: SI inside (m, Pa, N, s, J); `_mm` / `_mpa` only in CSV columns, JSON keys and
+//! human output.
+
+pub mod data;
+pub mod features;
+pub mod illustrative;
+pub mod io;
+pub mod model;
+pub mod predict;
+pub mod stats;
+pub mod summary;
+pub mod surface;
+
+pub use data::{load_adhesion_csv, AdhesionData, AdhesionRecord, AdhesionUnit, TestMethod};
+pub use illustrative::{illustrative_dataset, write_adhesion_csv, IllustrativeLaw};
+pub use features::Feature;
+pub use model::{fit, fit_to_file, AdhesionModel, FitOptions};
+pub use predict::{
+    load_model, load_surface, predict, predict_from_summary, recommend, Prediction,
+    Recommendation,
+};
+pub use summary::{load_summaries, DemSummary, LoadedSummary};
+pub use surface::{build_surface, surface_to_file, DemSurface, SurfaceOptions};
+
+/// Default location of the fitted adhesion model artifact.
+pub const DEFAULT_MODEL_PATH: &str = "models/adhesion.json";
+/// Default location of the DEM response-surface artifact.
+pub const DEFAULT_SURFACE_PATH: &str = "models/dem_surface.json";
+
+/// Banner every human output that uses non-measured data must carry.
+pub const ILLUSTRATIVE_BANNER: &str = "ILLUSTRATIVE DATA — not measured";

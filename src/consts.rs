@@ -1,0 +1,45 @@
+//! Physical constants and shipped defaults, each with its source.
+//!
+//! Everything inside `bic` is SI (m, kg, s, N, Pa). Paper = Numerical simulation of the
+//! ball impact process (`shared/seed-ball-impact-paper.txt`), section 2.1 and Table 2.
+
+/// Standard gravity, m/s^2 (CGPM 1901).
+pub const GRAVITY_M_PER_S2: f64 = 9.80665;
+
+/// ZrO2 Young's modulus, Pa (paper, section 2.1).
+pub const ZRO2_YOUNG_PA: f64 = 2.1e11;
+/// ZrO2 Poisson's ratio (paper, section 2.1).
+pub const ZRO2_POISSON: f64 = 0.31;
+/// ZrO2 ball density, kg/m^3. Not stated in the paper; derived from its mass/count pairs
+/// (50 g <-> 15,921 balls of 1 mm gives 5,998 kg/m^3; 25 g <-> 64 balls of 5 mm gives
+/// 5,968 kg/m^3), and the usual value for yttria-stabilised zirconia (6.0 g/cm^3).
+pub const ZRO2_DENSITY_KG_PER_M3: f64 = 6000.0;
+/// Restitution coefficient ball–ball and ball–wall (paper, section 2.1).
+pub const ZRO2_RESTITUTION: f64 = 0.5;
+/// Coulomb friction coefficient ball–ball and ball–wall (paper, section 2.1).
+pub const ZRO2_FRICTION: f64 = 0.6;
+
+/// Chamber inner radius, m (paper, section 2.2: 40 mm diameter).
+pub const CHAMBER_RADIUS_M: f64 = 0.020;
+/// Chamber inner height, m (paper, section 2.2: 40 mm).
+pub const CHAMBER_HEIGHT_M: f64 = 0.040;
+/// Vibration amplitude, m (paper, section 2.3: 40 mm, fixed).
+pub const VIBRATION_AMPLITUDE_M: f64 = 0.040;
+/// Vibration frequency, Hz (paper, section 2.3: 20 Hz, fixed).
+pub const VIBRATION_FREQUENCY_HZ: f64 = 20.0;
+
+/// Reference volume of the filling-fraction convention, m^3.
+///
+/// The paper pairs ff = 19 % with 50 g of balls for every diameter (section 2.3), so
+/// ff = mass / (rho * V_ref) with V_ref = 50 g / (0.19 * 6000 kg/m^3) = 43.86 cm^3. This
+/// reproduces the paper's 15,921 balls of 1 mm within 0.04 % and its 125 balls of 5 mm
+/// within 2 % (127); the cylinder itself is 50.27 cm^3 (reference.md, "Filling fraction").
+pub const FF_REFERENCE_VOLUME_M3: f64 = 0.050 / (0.19 * ZRO2_DENSITY_KG_PER_M3);
+
+/// Largest bulk solid fraction of the chamber volume that balls can occupy. Random close
+/// packing of equal spheres is ~0.64 (Scott & Kilgour 1969); wall effects lower it in a
+/// small container, so we accept up to 0.60 of the cylinder volume.
+pub const MAX_SOLID_FRACTION: f64 = 0.60;
+
+/// ISO 13779-2 minimum tensile adhesion of HAp coatings on implants, Pa.
+pub const ISO_13779_ADHESION_PA: f64 = 15.0e6;

@@ -1,0 +1,115 @@
+//! Material parameters and the effective (pair) quantities that contact laws use.
+
+use crate::consts;
+use serde::{Deserialize, Serialize};
+
+/// Elastic and collision parameters of one material.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Material {
+    pub young_pa: f64,
+    pub poisson: f64,
+    pub density_kg_per_m3: f64,
+    /// Normal coefficient of restitution (same for every pairing of this material).
+    pub restitution: f64,
+    /// Coulomb friction coefficient.
+    pub friction: f64,
+}
+
+impl Material {
+    /// ZrO2 as the paper sets it (section 2.1); density derived in `consts`.
+    pub fn zro2() -> Self {
+        Material {
+            young_pa: consts::ZRO2_YOUNG_PA,
+            poisson: consts::ZRO2_POISSON,
+            density_kg_per_m3: consts::ZRO2_DENSITY_KG_PER_M3,
+            restitution: consts::ZRO2_RESTITUTION,
+            friction: consts::ZRO2_FRICTION,
+        }
+    }
+
+    /// Shear modulus G = E / (2 (1 + nu)).
+    pub fn shear_pa(&self) -> f64 {
+        self.young_pa / (2.0 * (1.0 + self.poisson))
+    }
+
+    /// Check every field; the message names the field and its allowed range.
+    pub fn validate(&self) -> Result<(), String> {
+        let ok = |v: f64| v.is_finite();
+        if !ok(self.young_pa) || self.young_pa <= 0.0 {
+            return Err(format!("young_pa = {} must be > 0", self.young_pa));
+        }
+        if !ok(self.poisson) || self.poisson <= -1.0 || self.poisson >= 0.5 {
+            return Err(format!("poisson = {} must be in (-1, 0.5)", self.poisson));
+        }
+        if !ok(self.density_kg_per_m3) || self.density_kg_per_m3 <= 0.0 {
+            return Err(format!(
+                "density_kg_per_m3 = {} must be > 0",
+                self.density_kg_per_m3
+            ));
+        }
+        if !ok(self.restitution) || self.restitution <= 0.0 || self.restitution > 1.0 {
+            return Err(format!(
+                "restitution = {} must be in (0, 1]",
+                self.restitution
+            ));
+        }
+        if !ok(self.friction) || self.friction < 0.0 {
+            return Err(format!("friction = {} must be >= 0", self.friction));
+        }
+        Ok(())
+    }
+}
+
+/// Effective Young's modulus of a pairing, 1/E* = (1-nu1^2)/E1 + (1-nu2^2)/E2 (Johnson 1985, eq. 4.22).
+pub fn effective_young(a: &Material, b: &Material) -> f64 {
+    1.0 / ((1.0 - a.poisson * a.poisson) / a.young_pa + (1.0 - b.poisson * b.poisson) / b.young_pa)
+}
+
+/// Effective shear modulus, 1/G* = (2-nu1)/G1 + (2-nu2)/G2 (Mindlin 1949; LIGGGHTS hertz).
+pub fn effective_shear(a: &Material, b: &Material) -> f64 {
+    1.0 / ((2.0 - a.poisson) / a.shear_pa() + (2.0 - b.poisson) / b.shear_pa())
+}
+
+/// Harmonic combination used for effective radius and mass: x1 x2 / (x1 + x2);
+/// `f64::INFINITY` for a wall gives the other value.
+pub fn harmonic(a: f64, b: f64) -> f64 {
+    if a.is_infinite() {
+        b
+    } else if b.is_infinite() {
+        a
+    } else {
+        a * b / (a + b)
+    }
+}
+
+/// Sphere mass from diameter and density.
+pub fn sphere_mass(diameter_m: f64, density: f64) -> f64 {
+    density * std::f64::consts::PI / 6.0 * diameter_m.powi(3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_stiffness_is_hertz_coefficient_as_linear_constant() {
+        // reference.md: Kn = (4/3) E* sqrt(R*) with R* = d/4 gives 5.48e9 N/m at d = 5 mm.
+        let m = Material::zro2();
+        let e_star = effective_young(&m, &m);
+        assert!((e_star - 1.16e11).abs() / 1.16e11 < 0.01, "E* = {e_star}");
+        let kn = 4.0 / 3.0 * e_star * (0.005f64 / 4.0).sqrt();
+        assert!((kn - 5.48e9).abs() / 5.48e9 < 0.005, "Kn = {kn}");
+        let ks = kn / (2.0 * (1.0 + m.poisson));
+        assert!((ks - 2.09e9).abs() / 2.09e9 < 0.005, "Ks = {ks}");
+    }
+
+    #[test]
+    fn validate_names_field() {
+        let mut m = Material::zro2();
+        m.restitution = 1.5;
+        assert!(m.validate().unwrap_err().contains("restitution"));
+        m = Material::zro2();
+        m.poisson = f64::NAN;
+        assert!(m.validate().unwrap_err().contains("poisson"));
+    }
+}

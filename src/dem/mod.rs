@@ -1,0 +1,18 @@
+//! Discrete element method engine: spheres, contact laws, walls, neighbour search,
+//! integration. Knows nothing about coating, recording or adhesion.
+
+pub mod contact;
+pub mod impact;
+pub mod material;
+pub mod neighbors;
+pub mod state;
+pub mod stress;
+pub mod timestep;
+pub mod walls;
+pub mod world;
+
+pub use contact::{DampingRule, LawConfig, LawKind, TensilePolicy};
+pub use material::Material;
+pub use state::{Particles, Vec3};
+pub use walls::{Wall, WallRole, WallShape};
+pub use world::{FrameMotion, SimConfig, StepError, World};

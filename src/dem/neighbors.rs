@@ -1,0 +1,205 @@
+//! Broad phase: a uniform cell grid builds a Verlet list of candidate pairs within
+//! r_i + r_j + skin; the list is reused until some ball has moved more than skin / 2
+//! (Verlet 1967; Allen & Tildesley ch. 5). O(N) per build, safe for any size mix
+//! (cell edge = largest diameter + skin).
+
+use super::state::Vec3;
+
+/// Candidate pairs (i < j, sorted by (i, j)) and the per-ball adjacency used to sum pair
+/// forces in a fixed order (deterministic whatever the thread count).
+#[derive(Clone, Debug, Default)]
+pub struct VerletList {
+    pub skin_m: f64,
+    pub pair_i: Vec<u32>,
+    pub pair_j: Vec<u32>,
+    /// CSR: pairs of ball b are `adj[adj_start[b]..adj_start[b+1]]`, each entry
+    /// `pair_index << 1 | side` (side 0: b is i, 1: b is j), in increasing pair index.
+    pub adj_start: Vec<u32>,
+    pub adj: Vec<u32>,
+    /// Positions at the last build, for the displacement criterion.
+    ref_pos: Vec<Vec3>,
+    // Reused scratch buffers (no allocation after warm-up).
+    cell_of: Vec<u32>,
+    cell_start: Vec<u32>,
+    cell_items: Vec<u32>,
+    scratch_j: Vec<u32>,
+    pub builds: u64,
+}
+
+impl VerletList {
+    pub fn new(skin_m: f64) -> Self {
+        VerletList {
+            skin_m,
+            ..Default::default()
+        }
+    }
+
+    /// True when a rebuild is due (never built, ball count changed, or a ball moved > skin/2).
+    pub fn needs_rebuild(&self, pos: &[Vec3]) -> bool {
+        if self.ref_pos.len() != pos.len() {
+            return true;
+        }
+        let lim2 = 0.25 * self.skin_m * self.skin_m;
+        pos.iter()
+            .zip(&self.ref_pos)
+            .any(|(p, q)| (p - q).norm_squared() > lim2)
+    }
+
+    /// Rebuild the pair list with a cell grid over the particles' bounding box.
+    pub fn build(&mut self, pos: &[Vec3], radius: &[f64]) {
+        let n = pos.len();
+        self.builds += 1;
+        self.pair_i.clear();
+        self.pair_j.clear();
+        self.ref_pos.clear();
+        self.ref_pos.extend_from_slice(pos);
+        if n == 0 {
+            self.adj_start.clear();
+            self.adj_start.push(0);
+            self.adj.clear();
+            return;
+        }
+        let rmax = radius.iter().cloned().fold(0.0, f64::max);
+        let mut lo = pos[0];
+        let mut hi = pos[0];
+        for p in pos {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let mut cell = 2.0 * rmax + self.skin_m;
+        // Cap the grid at 128 cells a side (only matters for very sparse systems).
+        let ext = hi - lo;
+        cell = cell.max(ext.max() / 128.0).max(1e-12);
+        let dims = [
+            (ext.x / cell).floor() as usize + 1,
+            (ext.y / cell).floor() as usize + 1,
+            (ext.z / cell).floor() as usize + 1,
+        ];
+        let ncell = dims[0] * dims[1] * dims[2];
+        let cidx = |p: &Vec3| -> [usize; 3] {
+            [
+                (((p.x - lo.x) / cell) as usize).min(dims[0] - 1),
+                (((p.y - lo.y) / cell) as usize).min(dims[1] - 1),
+                (((p.z - lo.z) / cell) as usize).min(dims[2] - 1),
+            ]
+        };
+        let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+        // Counting sort of balls into cells.
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        self.cell_of.clear();
+        for p in pos {
+            let c = flat(cidx(p)) as u32;
+            self.cell_of.push(c);
+            self.cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.cell_items.clear();
+        self.cell_items.resize(n, 0);
+        {
+            // Fill using a running cursor stored temporarily in scratch_j.
+            self.scratch_j.clear();
+            self.scratch_j.extend_from_slice(&self.cell_start[..ncell]);
+            for (i, &c) in self.cell_of.iter().enumerate() {
+                let slot = &mut self.scratch_j[c as usize];
+                self.cell_items[*slot as usize] = i as u32;
+                *slot += 1;
+            }
+        }
+        let skin = self.skin_m;
+        for i in 0..n {
+            let ci = cidx(&pos[i]);
+            self.scratch_j.clear();
+            for dz in -1i64..=1 {
+                let z = ci[2] as i64 + dz;
+                if z < 0 || z >= dims[2] as i64 {
+                    continue;
+                }
+                for dy in -1i64..=1 {
+                    let y = ci[1] as i64 + dy;
+                    if y < 0 || y >= dims[1] as i64 {
+                        continue;
+                    }
+                    for dx in -1i64..=1 {
+                        let x = ci[0] as i64 + dx;
+                        if x < 0 || x >= dims[0] as i64 {
+                            continue;
+                        }
+                        let c = flat([x as usize, y as usize, z as usize]);
+                        let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+                        for &j in &self.cell_items[s..e] {
+                            let ju = j as usize;
+                            if ju <= i {
+                                continue;
+                            }
+                            let cut = radius[i] + radius[ju] + skin;
+                            if (pos[i] - pos[ju]).norm_squared() < cut * cut {
+                                self.scratch_j.push(j);
+                            }
+                        }
+                    }
+                }
+            }
+            self.scratch_j.sort_unstable();
+            for &j in &self.scratch_j {
+                self.pair_i.push(i as u32);
+                self.pair_j.push(j);
+            }
+        }
+        self.build_adjacency(n);
+    }
+
+    fn build_adjacency(&mut self, n: usize) {
+        self.adj_start.clear();
+        self.adj_start.resize(n + 1, 0);
+        for (&i, &j) in self.pair_i.iter().zip(&self.pair_j) {
+            self.adj_start[i as usize + 1] += 1;
+            self.adj_start[j as usize + 1] += 1;
+        }
+        for b in 0..n {
+            self.adj_start[b + 1] += self.adj_start[b];
+        }
+        self.adj.clear();
+        self.adj.resize(2 * self.pair_i.len(), 0);
+        self.scratch_j.clear();
+        self.scratch_j.extend_from_slice(&self.adj_start[..n]);
+        for (p, (&i, &j)) in self.pair_i.iter().zip(&self.pair_j).enumerate() {
+            let p = p as u32;
+            let si = &mut self.scratch_j[i as usize];
+            self.adj[*si as usize] = p << 1;
+            *si += 1;
+            let sj = &mut self.scratch_j[j as usize];
+            self.adj[*sj as usize] = (p << 1) | 1;
+            *sj += 1;
+        }
+    }
+
+    /// Positions at the last build.
+    pub fn ref_positions(&self) -> &[Vec3] {
+        &self.ref_pos
+    }
+
+    pub fn len(&self) -> usize {
+        self.pair_i.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pair_i.is_empty()
+    }
+}
+
+/// All overlapping pairs by brute force, O(N^2): the reference the tests compare against.
+pub fn brute_force_contacts(pos: &[Vec3], radius: &[f64]) -> Vec<(u32, u32)> {
+    let mut out = Vec::new();
+    for i in 0..pos.len() {
+        for j in i + 1..pos.len() {
+            let r = radius[i] + radius[j];
+            if (pos[i] - pos[j]).norm_squared() < r * r {
+                out.push((i as u32, j as u32));
+            }
+        }
+    }
+    out
+}

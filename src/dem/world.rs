@@ -1,0 +1,680 @@
+//! The simulation pipeline, one step at a time (cf. rapier's stages):
+//! kick -> drift -> broad phase (Verlet list, rebuilt on demand) -> narrow phase + contact
+//! laws (pairs, then walls) -> deterministic force assembly -> kick -> checks.
+//!
+//! Integration is velocity Verlet (kick-drift-kick) for translation and rotation; velocity
+//! dependent forces use the half-step velocity, as LIGGGHTS does.
+
+use super::contact::{ContactInput, ContactLaw, LawConfig};
+use super::material::{harmonic, Material};
+use super::neighbors::VerletList;
+use super::state::{Particles, Vec3};
+use super::timestep;
+use super::walls::Wall;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Motion of the simulation frame relative to the lab. The walls are at rest in the
+/// simulation frame; a moving frame adds the pseudo-force -m a_frame(t) (exact for a
+/// translating frame).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum FrameMotion {
+    Static,
+    /// z_frame(t) = A sin(2 pi f (t - t0)) for t >= t0, at rest before.
+    VerticalSine {
+        amplitude_m: f64,
+        frequency_hz: f64,
+        start_s: f64,
+    },
+}
+
+impl FrameMotion {
+    fn phase(&self, t: f64) -> Option<(f64, f64, f64)> {
+        match *self {
+            FrameMotion::Static => None,
+            FrameMotion::VerticalSine {
+                amplitude_m,
+                frequency_hz,
+                start_s,
+            } => {
+                if t < start_s {
+                    return None;
+                }
+                let w = 2.0 * std::f64::consts::PI * frequency_hz;
+                Some((amplitude_m, w, w * (t - start_s)))
+            }
+        }
+    }
+    /// Frame position z (m) in the lab.
+    pub fn displacement(&self, t: f64) -> f64 {
+        self.phase(t).map_or(0.0, |(a, _, p)| a * p.sin())
+    }
+    /// Frame velocity dz/dt (m/s) in the lab.
+    pub fn velocity(&self, t: f64) -> f64 {
+        self.phase(t).map_or(0.0, |(a, w, p)| a * w * p.cos())
+    }
+    /// Frame acceleration (m/s^2) in the lab.
+    pub fn acceleration(&self, t: f64) -> f64 {
+        self.phase(t).map_or(0.0, |(a, w, p)| -a * w * w * p.sin())
+    }
+}
+
+/// Everything that defines the dynamics, apart from the particles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SimConfig {
+    pub law: LawConfig,
+    pub ball_material: Material,
+    pub wall_material: Material,
+    pub gravity: Vec3,
+    pub frame: FrameMotion,
+    pub dt_s: f64,
+    /// Verlet skin (m).
+    pub skin_m: f64,
+    /// Use rayon inside the step from this many balls on (results are identical either way).
+    pub parallel_min_balls: usize,
+    /// A ball faster than this (m/s, simulation frame) stops the run with an error.
+    pub v_limit_m_per_s: f64,
+}
+
+/// A run-stopping failure, naming the step and the ball.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepError {
+    pub step: u64,
+    pub time_s: f64,
+    pub ball: usize,
+    pub what: String,
+}
+
+impl fmt::Display for StepError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "simulation blew up at step {} (t = {:.6e} s), ball {}: {}; the time step is probably too large",
+            self.step, self.time_s, self.ball, self.what
+        )
+    }
+}
+
+impl std::error::Error for StepError {}
+
+/// Per-pair state, parallel to the Verlet list.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct PairState {
+    pub hist: Vec<Vec3>,
+    pub touching: Vec<bool>,
+    #[serde(skip)]
+    pub force: Vec<Vec3>,
+    #[serde(skip)]
+    pub torque_i: Vec<Vec3>,
+    #[serde(skip)]
+    pub torque_j: Vec<Vec3>,
+    /// Normal relative speed at onset (m/s) for a pair that began touching this step, else 0.
+    #[serde(skip)]
+    pub onset_vn: Vec<f64>,
+    #[serde(skip)]
+    pub overlap: Vec<f64>,
+    #[serde(skip)]
+    pub fn_n: Vec<f64>,
+}
+
+/// Per ball–wall state, index `ball * n_walls + wall`.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct WallState {
+    pub hist: Vec<Vec3>,
+    pub overlap: Vec<f64>,
+    pub fn_n: Vec<f64>,
+    /// Normal velocity of the ball's contact point relative to the wall (m/s, negative = approaching).
+    pub vn: Vec<f64>,
+}
+
+/// Counters of this step's events.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepEvents {
+    pub ball_ball_onsets: u32,
+    /// Sum over new ball–ball contacts of 0.5 m* vn^2 (J).
+    pub ball_ball_onset_ke_j: f64,
+}
+
+/// Serializable snapshot of the full dynamic state, for checkpoints.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct WorldSnapshot {
+    pub config: SimConfig,
+    pub walls: Vec<Wall>,
+    pub particles: Particles,
+    pub time_s: f64,
+    pub step: u64,
+    pub pair_i: Vec<u32>,
+    pub pair_j: Vec<u32>,
+    pub pair_hist: Vec<Vec3>,
+    pub pair_touching: Vec<bool>,
+    pub wall_state: WallState,
+    pub list_ref_pos: Vec<Vec3>,
+}
+
+pub struct World {
+    pub config: SimConfig,
+    pub walls: Vec<Wall>,
+    pub particles: Particles,
+    pub time_s: f64,
+    pub step: u64,
+    pub ball_law: ContactLaw,
+    pub wall_law: ContactLaw,
+    pub neighbors: VerletList,
+    pub pairs: PairState,
+    pub walls_state: WallState,
+    pub events: StepEvents,
+    old_i: Vec<u32>,
+    old_j: Vec<u32>,
+    old_hist: Vec<Vec3>,
+    old_touching: Vec<bool>,
+    initialised: bool,
+}
+
+#[derive(Clone, Copy)]
+struct PairOut {
+    f: Vec3,
+    ti: Vec3,
+    tj: Vec3,
+    onset_vn: f64,
+    overlap: f64,
+    fn_n: f64,
+    touching: bool,
+}
+
+impl World {
+    /// Build a world; returns warnings (e.g. a time step above the stability bound).
+    pub fn new(config: SimConfig, walls: Vec<Wall>, particles: Particles) -> Result<(World, Vec<String>), String> {
+        if !config.dt_s.is_finite() || config.dt_s <= 0.0 {
+            return Err(format!("dt = {} s must be > 0", config.dt_s));
+        }
+        if !config.skin_m.is_finite() || config.skin_m <= 0.0 {
+            return Err(format!("skin = {} m must be > 0", config.skin_m));
+        }
+        let ball_law = ContactLaw::new(&config.law, &config.ball_material, &config.ball_material, false)?;
+        let wall_law = ContactLaw::new(&config.law, &config.ball_material, &config.wall_material, true)?;
+        let n = particles.len();
+        let nw = walls.len();
+        let w = World {
+            neighbors: VerletList::new(config.skin_m),
+            config,
+            walls,
+            particles,
+            time_s: 0.0,
+            step: 0,
+            ball_law,
+            wall_law,
+            pairs: PairState::default(),
+            walls_state: WallState {
+                hist: vec![Vec3::zeros(); n * nw],
+                overlap: vec![0.0; n * nw],
+                fn_n: vec![0.0; n * nw],
+                vn: vec![0.0; n * nw],
+            },
+            events: StepEvents::default(),
+            old_i: Vec::new(),
+            old_j: Vec::new(),
+            old_hist: Vec::new(),
+            old_touching: Vec::new(),
+            initialised: false,
+        };
+        let warnings = w.dt_warnings(10.0);
+        Ok((w, warnings))
+    }
+
+    /// Restore from a checkpoint snapshot; continuing gives the same bits as never stopping.
+    pub fn from_snapshot(s: WorldSnapshot) -> Result<World, String> {
+        let (mut w, _) = World::new(s.config, s.walls, s.particles)?;
+        w.time_s = s.time_s;
+        w.step = s.step;
+        w.walls_state = s.wall_state;
+        // Rebuild the same Verlet list (same reference positions), then take the saved
+        // per-pair state. Forces and torques come from the snapshot: no recomputation.
+        w.neighbors.build(&s.list_ref_pos, &w.particles.radius);
+        if w.neighbors.pair_i != s.pair_i || w.neighbors.pair_j != s.pair_j {
+            return Err("checkpoint is inconsistent: the neighbour list does not rebuild identically".into());
+        }
+        w.old_i = s.pair_i;
+        w.old_j = s.pair_j;
+        w.old_hist = s.pair_hist;
+        w.old_touching = s.pair_touching;
+        w.restore_pairs();
+        w.initialised = true;
+        Ok(w)
+    }
+
+    pub fn snapshot(&self) -> WorldSnapshot {
+        WorldSnapshot {
+            config: self.config.clone(),
+            walls: self.walls.clone(),
+            particles: self.particles.clone(),
+            time_s: self.time_s,
+            step: self.step,
+            pair_i: self.neighbors.pair_i.clone(),
+            pair_j: self.neighbors.pair_j.clone(),
+            pair_hist: self.pairs.hist.clone(),
+            pair_touching: self.pairs.touching.clone(),
+            wall_state: self.walls_state.clone(),
+            list_ref_pos: self.neighbors.ref_positions().to_vec(),
+        }
+    }
+
+    /// Warnings about the time step: above the stability bound of the stiffest pairing,
+    /// or fewer than 10 steps across the shortest contact at `v_ref`.
+    pub fn dt_warnings(&self, v_ref: f64) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.particles.is_empty() {
+            return out;
+        }
+        let (stable, dur) = self.contact_limits(v_ref);
+        let dt = self.config.dt_s;
+        if dt > stable {
+            out.push(format!(
+                "dt = {dt:.3e} s exceeds the stability bound {stable:.3e} s of the stiffest contact: expect a blow-up"
+            ));
+        }
+        if dt > dur / 10.0 {
+            out.push(format!(
+                "dt = {dt:.3e} s resolves the shortest contact ({dur:.3e} s at {v_ref} m/s) with only {:.1} steps; \
+                 forces and restitution will be inaccurate (default: {} steps)",
+                dur / dt,
+                timestep::DEFAULT_STEPS_PER_CONTACT
+            ));
+        }
+        out
+    }
+
+    /// (stable dt bound, shortest contact duration) over ball–ball and ball–wall pairings
+    /// of the smallest and largest balls, at approach speed v_ref.
+    pub fn contact_limits(&self, v_ref: f64) -> (f64, f64) {
+        let p = &self.particles;
+        let (imin, imax) = {
+            let mut a = 0;
+            let mut b = 0;
+            for i in 0..p.len() {
+                if p.radius[i] < p.radius[a] {
+                    a = i;
+                }
+                if p.radius[i] > p.radius[b] {
+                    b = i;
+                }
+            }
+            (a, b)
+        };
+        let mut stable = f64::INFINITY;
+        let mut dur = f64::INFINITY;
+        for &i in &[imin, imax] {
+            for &(law, rj, mj) in &[
+                (&self.ball_law, p.radius[i], p.mass[i]),
+                (&self.wall_law, f64::INFINITY, f64::INFINITY),
+            ] {
+                let s = timestep::scales(law, p.radius[i], rj, p.mass[i], mj, v_ref);
+                stable = stable.min(s.stable_dt_s);
+                dur = dur.min(s.duration_s);
+            }
+        }
+        (stable, dur)
+    }
+
+    fn rebuild_keep_old(&mut self) {
+        let p = &self.particles;
+        self.neighbors.build(&p.pos, &p.radius);
+        self.restore_pairs();
+    }
+
+    /// Size the per-pair arrays for the current list and carry the old history over.
+    fn restore_pairs(&mut self) {
+        let np = self.neighbors.len();
+        let ps = &mut self.pairs;
+        ps.hist.clear();
+        ps.hist.resize(np, Vec3::zeros());
+        ps.touching.clear();
+        ps.touching.resize(np, false);
+        // Merge old history into the new (both sorted by (i, j)).
+        let (mut a, mut b) = (0usize, 0usize);
+        while a < self.old_i.len() && b < np {
+            let ka = (self.old_i[a], self.old_j[a]);
+            let kb = (self.neighbors.pair_i[b], self.neighbors.pair_j[b]);
+            match ka.cmp(&kb) {
+                std::cmp::Ordering::Less => a += 1,
+                std::cmp::Ordering::Greater => b += 1,
+                std::cmp::Ordering::Equal => {
+                    ps.hist[b] = self.old_hist[a];
+                    ps.touching[b] = self.old_touching[a];
+                    a += 1;
+                    b += 1;
+                }
+            }
+        }
+        for v in [&mut ps.force, &mut ps.torque_i, &mut ps.torque_j] {
+            v.clear();
+            v.resize(np, Vec3::zeros());
+        }
+        for v in [&mut ps.onset_vn, &mut ps.overlap, &mut ps.fn_n] {
+            v.clear();
+            v.resize(np, 0.0);
+        }
+    }
+
+    fn rebuild(&mut self) {
+        std::mem::swap(&mut self.old_i, &mut self.neighbors.pair_i);
+        std::mem::swap(&mut self.old_j, &mut self.neighbors.pair_j);
+        std::mem::swap(&mut self.old_hist, &mut self.pairs.hist);
+        std::mem::swap(&mut self.old_touching, &mut self.pairs.touching);
+        // neighbors.build clears pair_i/pair_j (now holding the older buffers).
+        self.rebuild_keep_old();
+    }
+
+    fn parallel(&self) -> bool {
+        self.particles.len() >= self.config.parallel_min_balls
+    }
+
+    /// Body acceleration in the simulation frame at time t: gravity minus frame acceleration.
+    pub fn body_acceleration(&self, t: f64) -> Vec3 {
+        self.config.gravity - Vec3::new(0.0, 0.0, self.config.frame.acceleration(t))
+    }
+
+    fn compute_forces(&mut self) {
+        if self.neighbors.needs_rebuild(&self.particles.pos) {
+            self.rebuild();
+        }
+        let dt = self.config.dt_s;
+        let par = self.parallel();
+        let mut force = std::mem::take(&mut self.particles.force);
+        let mut torque = std::mem::take(&mut self.particles.torque);
+        let p = &self.particles;
+        let (vp, wp) = (&p.vel, &p.omega);
+        let law = &self.ball_law;
+        let nl = &self.neighbors;
+        let pair_kernel = |i: usize, j: usize, hist: &mut Vec3, was: bool| -> PairOut {
+            let d = p.pos[i] - p.pos[j];
+            let rsum = p.radius[i] + p.radius[j];
+            let dist2 = d.norm_squared();
+            if dist2 >= rsum * rsum {
+                *hist = Vec3::zeros();
+                return PairOut {
+                    f: Vec3::zeros(),
+                    ti: Vec3::zeros(),
+                    tj: Vec3::zeros(),
+                    onset_vn: 0.0,
+                    overlap: 0.0,
+                    fn_n: 0.0,
+                    touching: false,
+                };
+            }
+            let dist = dist2.sqrt();
+            let n = d / dist;
+            let delta = rsum - dist;
+            let li = p.radius[i] - 0.5 * delta;
+            let lj = p.radius[j] - 0.5 * delta;
+            let vci = vp[i] + wp[i].cross(&(n * -li));
+            let vcj = vp[j] + wp[j].cross(&(n * lj));
+            let vr = vci - vcj;
+            let vn = vr.dot(&n);
+            let vt = vr - n * vn;
+            let (r_eff, r_lin) = law.radii(p.radius[i], p.radius[j]);
+            let c = ContactInput {
+                delta,
+                r_eff,
+                r_linear: r_lin,
+                m_eff: harmonic(p.mass[i], p.mass[j]),
+                n,
+                vn,
+                vt,
+                dt,
+            };
+            let o = law.force(&c, hist);
+            let f = n * o.fn_n + o.ft;
+            PairOut {
+                f,
+                ti: (n * -li).cross(&f),
+                tj: (n * lj).cross(&(-f)),
+                onset_vn: if was { 0.0 } else { vn.abs() },
+                overlap: delta,
+                fn_n: o.fn_n,
+                touching: true,
+            }
+        };
+        let ps = &mut self.pairs;
+        type Slots<'a> = (
+            (
+                (((((&'a mut Vec3, &'a mut bool), &'a mut Vec3), &'a mut Vec3), &'a mut Vec3), &'a mut f64),
+                &'a mut f64,
+            ),
+            &'a mut f64,
+        );
+        let store = |(((((((h, t), f), ti), tj), on), ov), fnn): Slots,
+                     i: u32,
+                     j: u32| {
+            let o = pair_kernel(i as usize, j as usize, h, *t);
+            *t = o.touching;
+            *f = o.f;
+            *ti = o.ti;
+            *tj = o.tj;
+            *on = o.onset_vn;
+            *ov = o.overlap;
+            *fnn = o.fn_n;
+        };
+        if par {
+            ps.hist
+                .par_iter_mut()
+                .zip(ps.touching.par_iter_mut())
+                .zip(ps.force.par_iter_mut())
+                .zip(ps.torque_i.par_iter_mut())
+                .zip(ps.torque_j.par_iter_mut())
+                .zip(ps.onset_vn.par_iter_mut())
+                .zip(ps.overlap.par_iter_mut())
+                .zip(ps.fn_n.par_iter_mut())
+                .zip(nl.pair_i.par_iter().zip(nl.pair_j.par_iter()))
+                .with_min_len(512)
+                .for_each(|(s, (&i, &j))| store(s, i, j));
+        } else {
+            ps.hist
+                .iter_mut()
+                .zip(ps.touching.iter_mut())
+                .zip(ps.force.iter_mut())
+                .zip(ps.torque_i.iter_mut())
+                .zip(ps.torque_j.iter_mut())
+                .zip(ps.onset_vn.iter_mut())
+                .zip(ps.overlap.iter_mut())
+                .zip(ps.fn_n.iter_mut())
+                .zip(nl.pair_i.iter().zip(nl.pair_j.iter()))
+                .for_each(|(s, (&i, &j))| store(s, i, j));
+        }
+        // Events, summed in pair order (deterministic).
+        let mut ev = StepEvents::default();
+        for (k, &v) in ps.onset_vn.iter().enumerate() {
+            if v > 0.0 {
+                let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+                ev.ball_ball_onsets += 1;
+                ev.ball_ball_onset_ke_j += 0.5 * harmonic(p.mass[i], p.mass[j]) * v * v;
+            }
+        }
+        self.events = ev;
+
+        // Per-ball assembly: pair forces in adjacency order, then walls, then body force.
+        let nw = self.walls.len();
+        let walls = &self.walls;
+        let wlaw = &self.wall_law;
+        let acc = self.body_acceleration(self.time_s);
+        let ps = &self.pairs;
+        let ball_kernel = |i: usize,
+                           f_out: &mut Vec3,
+                           t_out: &mut Vec3,
+                           wh: &mut [Vec3],
+                           wo: &mut [f64],
+                           wf: &mut [f64],
+                           wv: &mut [f64]| {
+            let mut f = Vec3::zeros();
+            let mut t = Vec3::zeros();
+            let (s, e) = (nl.adj_start[i] as usize, nl.adj_start[i + 1] as usize);
+            for &a in &nl.adj[s..e] {
+                let k = (a >> 1) as usize;
+                if a & 1 == 0 {
+                    f += ps.force[k];
+                    t += ps.torque_i[k];
+                } else {
+                    f -= ps.force[k];
+                    t += ps.torque_j[k];
+                }
+            }
+            let r = p.radius[i];
+            for w in 0..nw {
+                match walls[w].probe(&p.pos[i], r) {
+                    None => {
+                        wh[w] = Vec3::zeros();
+                        wo[w] = 0.0;
+                        wf[w] = 0.0;
+                        wv[w] = 0.0;
+                    }
+                    Some(pr) => {
+                        let lever = r - pr.delta;
+                        let vc = vp[i] + wp[i].cross(&(pr.n * -lever));
+                        let vn = vc.dot(&pr.n);
+                        let vt = vc - pr.n * vn;
+                        let (r_eff, r_lin) = wlaw.radii(r, f64::INFINITY);
+                        let c = ContactInput {
+                            delta: pr.delta,
+                            r_eff,
+                            r_linear: r_lin,
+                            m_eff: p.mass[i],
+                            n: pr.n,
+                            vn,
+                            vt,
+                            dt,
+                        };
+                        let o = wlaw.force(&c, &mut wh[w]);
+                        let fw = pr.n * o.fn_n + o.ft;
+                        f += fw;
+                        t += (pr.n * -lever).cross(&fw);
+                        wo[w] = pr.delta;
+                        wf[w] = o.fn_n;
+                        wv[w] = vn;
+                    }
+                }
+            }
+            f += acc * p.mass[i];
+            *f_out = f;
+            *t_out = t;
+        };
+        let ws = &mut self.walls_state;
+        let n = p.len();
+        if nw == 0 {
+            // chunks_mut(0) is not allowed; walls arrays are empty.
+            let run = |(i, (fo, to)): (usize, (&mut Vec3, &mut Vec3))| ball_kernel(i, fo, to, &mut [], &mut [], &mut [], &mut []);
+            if par {
+                force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(256).for_each(run);
+            } else {
+                force.iter_mut().zip(torque.iter_mut()).enumerate().for_each(run);
+            }
+        } else {
+            let run = |(i, ((((fo, to), wh), wo), (wf, wv))): (
+                usize,
+                ((((&mut Vec3, &mut Vec3), &mut [Vec3]), &mut [f64]), (&mut [f64], &mut [f64])),
+            )| ball_kernel(i, fo, to, wh, wo, wf, wv);
+            if par {
+                force
+                    .par_iter_mut()
+                    .zip(torque.par_iter_mut())
+                    .zip(ws.hist.par_chunks_mut(nw))
+                    .zip(ws.overlap.par_chunks_mut(nw))
+                    .zip(ws.fn_n.par_chunks_mut(nw).zip(ws.vn.par_chunks_mut(nw)))
+                    .enumerate()
+                    .with_min_len(256)
+                    .for_each(run);
+            } else {
+                force
+                    .iter_mut()
+                    .zip(torque.iter_mut())
+                    .zip(ws.hist.chunks_mut(nw))
+                    .zip(ws.overlap.chunks_mut(nw))
+                    .zip(ws.fn_n.chunks_mut(nw).zip(ws.vn.chunks_mut(nw)))
+                    .enumerate()
+                    .for_each(run);
+            }
+        }
+        debug_assert_eq!(force.len(), n);
+        self.particles.force = force;
+        self.particles.torque = torque;
+    }
+
+    /// Advance one time step.
+    pub fn step(&mut self) -> Result<(), StepError> {
+        if !self.initialised {
+            self.compute_forces();
+            self.initialised = true;
+        }
+        let dt = self.config.dt_s;
+        let h = 0.5 * dt;
+        {
+            let p = &mut self.particles;
+            for i in 0..p.len() {
+                p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
+                p.omega[i] += p.torque[i] * (h * p.inv_inertia[i]);
+                let v = p.vel[i];
+                p.pos[i] += v * dt;
+            }
+        }
+        self.time_s += dt;
+        self.step += 1;
+        self.compute_forces();
+        let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
+        let p = &mut self.particles;
+        let mut bad: Option<(usize, String)> = None;
+        for i in 0..p.len() {
+            p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
+            p.omega[i] += p.torque[i] * (h * p.inv_inertia[i]);
+            let v2 = p.vel[i].norm_squared();
+            if bad.is_none() && (!v2.is_finite() || !p.pos[i].norm_squared().is_finite() || v2 > vlim2) {
+                bad = Some((
+                    i,
+                    if v2.is_finite() {
+                        format!(
+                            "speed {:.3e} m/s exceeds the limit {} m/s (kinetic energy blow-up)",
+                            v2.sqrt(),
+                            self.config.v_limit_m_per_s
+                        )
+                    } else {
+                        "position or velocity is NaN/infinite".to_string()
+                    },
+                ));
+            }
+        }
+        if let Some((ball, what)) = bad {
+            return Err(StepError {
+                step: self.step,
+                time_s: self.time_s,
+                ball,
+                what,
+            });
+        }
+        Ok(())
+    }
+
+    /// Number of walls (for indexing `walls_state`).
+    pub fn n_walls(&self) -> usize {
+        self.walls.len()
+    }
+
+    /// Total mechanical energy in the simulation frame (kinetic + gravitational potential
+    /// along -gravity + elastic energy of the normal springs), J. Used by the energy test
+    /// (valid for a static frame).
+    pub fn mechanical_energy(&self) -> f64 {
+        let p = &self.particles;
+        let mut e = p.kinetic_energy();
+        for i in 0..p.len() {
+            e -= p.mass[i] * self.config.gravity.dot(&p.pos[i]);
+            for w in 0..self.walls.len() {
+                let d = self.walls_state.overlap[i * self.walls.len() + w];
+                let (re, rl) = self.wall_law.radii(p.radius[i], f64::INFINITY);
+                e += self.wall_law.normal_potential(d, re, rl);
+            }
+        }
+        for k in 0..self.neighbors.len() {
+            let (i, j) = (self.neighbors.pair_i[k] as usize, self.neighbors.pair_j[k] as usize);
+            let (re, rl) = self.ball_law.radii(p.radius[i], p.radius[j]);
+            e += self.ball_law.normal_potential(self.pairs.overlap[k], re, rl);
+        }
+        e
+    }
+}
