@@ -6,7 +6,11 @@ use bic::dem::impact::{run_impact, ImpactSpec, Target};
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "bic", version, about = "Ball-impact coating toolkit: DEM of the ball impact process, adhesion prediction, reports")]
+#[command(
+    name = "bic",
+    version,
+    about = "Ball-impact coating toolkit: DEM of the ball impact process, adhesion prediction, reports"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -74,7 +78,9 @@ fn parse_damping(s: &str) -> Result<DampingRule, String> {
     match s {
         "calibrated" => Ok(DampingRule::Calibrated),
         "formula" => Ok(DampingRule::Formula),
-        _ => Err(format!("damping = {s:?}: allowed values are calibrated, formula")),
+        _ => Err(format!(
+            "damping = {s:?}: allowed values are calibrated, formula"
+        )),
     }
 }
 
@@ -127,12 +133,19 @@ fn impact(a: ImpactArgs) -> Result<()> {
     if let Some(t) = r.restitution_tangential {
         println!("  tangential rest.   {t:.5}");
     }
-    println!("  rebound spin       {:.4e} rad/s", r.rebound_spin_rad_per_s);
+    println!(
+        "  rebound spin       {:.4e} rad/s",
+        r.rebound_spin_rad_per_s
+    );
     for (k, v) in &r.peak_stress_pa {
         println!("  peak stress ({k:<13}) {:.1} MPa", v / 1e6);
     }
     let t = &r.theory;
-    if let (Some(a), Some(b), Some(c)) = (t.hertz_max_overlap_m, t.hertz_max_force_n, t.hertz_contact_time_s) {
+    if let (Some(a), Some(b), Some(c)) = (
+        t.hertz_max_overlap_m,
+        t.hertz_max_force_n,
+        t.hertz_contact_time_s,
+    ) {
         println!("  elastic Hertz theory: overlap {a:.4e} m, force {b:.4e} N, time {c:.4e} s");
     }
     if let (Some(a), Some(b)) = (t.linear_contact_time_s, t.linear_restitution) {

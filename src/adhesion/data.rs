@@ -218,7 +218,10 @@ impl RowCtx<'_> {
     }
     fn integer(&self, field: &str, s: &str) -> Result<u64, DataError> {
         let v: u64 = s.parse().map_err(|_| {
-            self.err(field, format!("`{s}` is not an integer; allowed: an integer >= 1"))
+            self.err(
+                field,
+                format!("`{s}` is not an integer; allowed: an integer >= 1"),
+            )
         })?;
         if v == 0 {
             return Err(self.err(field, "0; allowed: an integer >= 1"));
@@ -247,18 +250,33 @@ pub fn load_adhesion_csv(path: &Path) -> Result<AdhesionData> {
 
 /// Parse CSV bytes; `file` names the source in error messages.
 pub fn parse_adhesion_csv(bytes: &[u8], file: &str) -> Result<Vec<AdhesionRecord>> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .comment(Some(b'#'))
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .from_reader(bytes);
+    // Line by line, so that line numbers are exact; a record must fit on one line.
+    let text = std::str::from_utf8(bytes).with_context(|| format!("{file}: not UTF-8 text"))?;
     let mut header: Option<(Vec<usize>, usize)> = None;
     let mut out = Vec::new();
-    for rec in rdr.records() {
-        let rec = rec.with_context(|| format!("{file}: malformed CSV"))?;
-        let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
+    for (i, raw) in text.lines().enumerate() {
+        let line = i + 1;
         let ctx = RowCtx { file, line };
+        if raw.trim().is_empty() || raw.starts_with('#') {
+            continue;
+        }
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(raw.as_bytes());
+        let mut recs = rdr.records();
+        let rec = match (recs.next(), recs.next()) {
+            (Some(Ok(r)), None) => r,
+            _ => {
+                return Err(ctx
+                    .err(
+                        "*",
+                        "malformed CSV line (unbalanced quotes? a record must fit on one line)",
+                    )
+                    .into())
+            }
+        };
         match &header {
             None => header = Some((parse_header(&rec, &ctx)?, rec.len())),
             Some((idx, width)) => {
@@ -315,13 +333,22 @@ fn parse_header(rec: &csv::StringRecord, ctx: &RowCtx) -> Result<Vec<usize>, Dat
         .collect()
 }
 
-fn parse_row<'a>(get: &dyn Fn(usize) -> &'a str, ctx: &RowCtx) -> Result<AdhesionRecord, DataError> {
+fn parse_row<'a>(
+    get: &dyn Fn(usize) -> &'a str,
+    ctx: &RowCtx,
+) -> Result<AdhesionRecord, DataError> {
     let d_mm = ctx.positive("d_mm", get(0), "mm")?;
     let ff = ctx.opt(get(1), |s| {
         let allowed = "a fraction in (0, 1), e.g. 0.19 for 19 %";
         let v = ctx.number("ff", s, allowed)?;
-        if v >= 1.0 && v < 100.0 {
-            return Err(ctx.err("ff", format!("{v} looks like a percentage; ff is a fraction: {}", v / 100.0)));
+        if (1.0..100.0).contains(&v) {
+            return Err(ctx.err(
+                "ff",
+                format!(
+                    "{v} looks like a percentage; ff is a fraction: {}",
+                    v / 100.0
+                ),
+            ));
         }
         if v <= 0.0 || v >= 1.0 {
             return Err(ctx.err("ff", format!("{v}; allowed: {allowed}")));
@@ -336,7 +363,8 @@ fn parse_row<'a>(get: &dyn Fn(usize) -> &'a str, ctx: &RowCtx) -> Result<Adhesio
             Condition::paper(d_m, Amount::FillFraction(f)).map_err(|e| ctx.err("ff", e.message))?;
         }
         (_, Some(n)) => {
-            let c = Condition::paper(d_m, Amount::Balls(n)).map_err(|e| ctx.err("balls", e.message))?;
+            let c =
+                Condition::paper(d_m, Amount::Balls(n)).map_err(|e| ctx.err("balls", e.message))?;
             if let Some(f) = ff {
                 if (c.ff - f).abs() > 0.10 * f {
                     return Err(ctx.err(
@@ -353,30 +381,46 @@ fn parse_row<'a>(get: &dyn Fn(usize) -> &'a str, ctx: &RowCtx) -> Result<Adhesio
     }
     let amplitude_m = ctx.positive("amplitude_mm", get(3), "mm")? * 1e-3;
     let frequency_hz = ctx.positive("frequency_hz", get(4), "Hz")?;
-    let treatment_time_s = ctx.opt(get(5), |s| ctx.positive("treatment_time_min", s, "min"))?.map(|m| m * 60.0);
+    let treatment_time_s = ctx
+        .opt(get(5), |s| ctx.positive("treatment_time_min", s, "min"))?
+        .map(|m| m * 60.0);
     let powder = ctx.text("powder", get(6))?;
     let substrate = ctx.text("substrate", get(7))?;
     let value = ctx.positive("adhesion_value", get(8), "in adhesion_unit")?;
     let unit = match get(9) {
         "MPa" => AdhesionUnit::MPa,
         "N" => AdhesionUnit::N,
-        s => return Err(ctx.err("adhesion_unit", format!("`{s}`; allowed: MPa, N (case as shown)"))),
+        s => {
+            return Err(ctx.err(
+                "adhesion_unit",
+                format!("`{s}`; allowed: MPa, N (case as shown)"),
+            ))
+        }
     };
     let test_method = TestMethod::parse(get(10)).ok_or_else(|| {
         let all: Vec<&str> = TestMethod::ALL.iter().map(|m| m.as_str()).collect();
-        ctx.err("test_method", format!("`{}`; allowed: {}", get(10), all.join(", ")))
+        ctx.err(
+            "test_method",
+            format!("`{}`; allowed: {}", get(10), all.join(", ")),
+        )
     })?;
     if test_method.unit() != unit {
         return Err(ctx.err(
             "adhesion_unit",
-            format!("{unit} does not fit test_method {test_method}, which reports in {}", test_method.unit()),
+            format!(
+                "{unit} does not fit test_method {test_method}, which reports in {}",
+                test_method.unit()
+            ),
         ));
     }
     let replicates = ctx.opt(get(11), |s| ctx.integer("replicates", s).map(|v| v as u32))?;
     let spread_sd_si = ctx.opt(get(12), |s| {
         let v = ctx.number("spread_sd", s, "a number >= 0 in adhesion_unit")?;
         if v < 0.0 {
-            return Err(ctx.err("spread_sd", format!("{v}; allowed: a number >= 0 in adhesion_unit")));
+            return Err(ctx.err(
+                "spread_sd",
+                format!("{v}; allowed: a number >= 0 in adhesion_unit"),
+            ));
         }
         Ok(v * unit.to_si())
     })?;
@@ -425,7 +469,11 @@ pub fn single_method(data: &[AdhesionData]) -> Result<TestMethod> {
                 .iter()
                 .map(|(m, lines)| {
                     let shown: Vec<&str> = lines.iter().take(5).map(|s| s.as_str()).collect();
-                    let more = if lines.len() > 5 { format!(" and {} more", lines.len() - 5) } else { String::new() };
+                    let more = if lines.len() > 5 {
+                        format!(" and {} more", lines.len() - 5)
+                    } else {
+                        String::new()
+                    };
                     format!("{m} ({}) at {}{more}", m.unit(), shown.join(", "))
                 })
                 .collect();
@@ -446,7 +494,11 @@ fn fmt_num(v: f64) -> String {
 /// Render records as CSV with `comment` (may be multi-line) and the schema as `#` lines.
 pub fn to_csv_string(records: &[AdhesionRecord], comment: &str) -> Result<String> {
     let mut s = String::new();
-    for l in comment.lines().chain(std::iter::once("")).chain(SCHEMA_COMMENT.lines()) {
+    for l in comment
+        .lines()
+        .chain(std::iter::once(""))
+        .chain(SCHEMA_COMMENT.lines())
+    {
         s.push('#');
         if !l.is_empty() {
             s.push(' ');
@@ -502,11 +554,17 @@ mod tests {
         s
     }
 
-    const GOOD: &str = "5,0.19,,40,20,10,HAp,Ti,18.5,MPa,tensile_pull_off_iso13779_4,5,1.2,\"lab A, 2024\",false";
+    const GOOD: &str =
+        "5,0.19,,40,20,10,HAp,Ti,18.5,MPa,tensile_pull_off_iso13779_4,5,1.2,\"lab A, 2024\",false";
 
     #[test]
     fn loads_and_converts_to_si() {
-        let s = csv_with(&[GOOD, "", "# a comment between rows", "1,,15921,40,20,,HAp,Ti,22,MPa,tensile_pull_off_iso13779_4,,,lab A,false"]);
+        let s = csv_with(&[
+            GOOD,
+            "",
+            "# a comment between rows",
+            "1,,15921,40,20,,HAp,Ti,22,MPa,tensile_pull_off_iso13779_4,,,lab A,false",
+        ]);
         let r = parse_adhesion_csv(s.as_bytes(), "t.csv").unwrap();
         assert_eq!(r.len(), 2);
         assert_eq!(r[0].line, 4);
@@ -531,9 +589,13 @@ mod tests {
     #[test]
     fn errors_name_file_line_field_and_allowed() {
         let e = err_of("5,19,,40,20,10,HAp,Ti,18.5,MPa,tensile_pull_off_iso13779_4,5,1.2,x,false");
-        assert_eq!((e.file.as_str(), e.line, e.field.as_str()), ("data/x.csv", 5, "ff"));
+        assert_eq!(
+            (e.file.as_str(), e.line, e.field.as_str()),
+            ("data/x.csv", 5, "ff")
+        );
         assert!(e.message.contains("0.19"), "{e}");
-        let e = err_of("5,0.19,,40,20,10,HAp,Ti,18.5,GPa,tensile_pull_off_iso13779_4,5,1.2,x,false");
+        let e =
+            err_of("5,0.19,,40,20,10,HAp,Ti,18.5,GPa,tensile_pull_off_iso13779_4,5,1.2,x,false");
         assert_eq!(e.field, "adhesion_unit");
         assert!(e.message.contains("MPa, N"), "{e}");
         let e = err_of("5,0.19,,40,20,10,HAp,Ti,18.5,MPa,pull,5,1.2,x,false");
@@ -562,23 +624,47 @@ mod tests {
     #[test]
     fn header_errors() {
         let s = "d_mm,ff\n5,0.19\n";
-        let e = parse_adhesion_csv(s.as_bytes(), "h.csv").unwrap_err().downcast::<DataError>().unwrap();
+        let e = parse_adhesion_csv(s.as_bytes(), "h.csv")
+            .unwrap_err()
+            .downcast::<DataError>()
+            .unwrap();
         assert_eq!((e.line, e.field.as_str()), (1, "balls"));
         let s = format!("{HEADER},colour\n");
-        let e = parse_adhesion_csv(s.as_bytes(), "h.csv").unwrap_err().downcast::<DataError>().unwrap();
+        let e = parse_adhesion_csv(s.as_bytes(), "h.csv")
+            .unwrap_err()
+            .downcast::<DataError>()
+            .unwrap();
         assert_eq!(e.field, "colour");
         assert!(parse_adhesion_csv(b"# only comments\n", "h.csv").is_err());
     }
 
     #[test]
     fn refuses_mixed_methods() {
-        let s = csv_with(&[GOOD, "5,0.19,,40,20,10,HAp,Ti,12,N,scratch_critical_load,5,1.2,x,false"]);
+        let s = csv_with(&[
+            GOOD,
+            "5,0.19,,40,20,10,HAp,Ti,12,N,scratch_critical_load,5,1.2,x,false",
+        ]);
         let records = parse_adhesion_csv(s.as_bytes(), "m.csv").unwrap();
-        let d = AdhesionData { path: "m.csv".into(), sha256: String::new(), records };
-        let e = single_method(&[d.clone()]).unwrap_err().to_string();
-        assert!(e.contains("cannot mix") && e.contains("m.csv:4") && e.contains("m.csv:5"), "{e}");
-        let one = AdhesionData { records: d.records[..1].to_vec(), ..d };
-        assert_eq!(single_method(&[one]).unwrap(), TestMethod::TensilePullOffIso13779_4);
+        let d = AdhesionData {
+            path: "m.csv".into(),
+            sha256: String::new(),
+            records,
+        };
+        let e = single_method(std::slice::from_ref(&d))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("cannot mix") && e.contains("m.csv:4") && e.contains("m.csv:5"),
+            "{e}"
+        );
+        let one = AdhesionData {
+            records: d.records[..1].to_vec(),
+            ..d
+        };
+        assert_eq!(
+            single_method(&[one]).unwrap(),
+            TestMethod::TensilePullOffIso13779_4
+        );
     }
 
     #[test]

@@ -131,7 +131,11 @@ impl Feature {
             },
         };
         if !key.is_finite() {
-            bail!("{}: {} is not finite ({key})", s.path.display(), self.name());
+            bail!(
+                "{}: {} is not finite ({key})",
+                s.path.display(),
+                self.name()
+            );
         }
         Ok(key * self.key_unit().1)
     }
@@ -159,7 +163,10 @@ impl TryFrom<String> for Feature {
     fn try_from(s: String) -> Result<Feature, String> {
         Feature::parse(&s).ok_or_else(|| {
             let names: Vec<String> = Feature::BASE.iter().map(|f| f.name()).collect();
-            format!("unknown feature `{s}`; known: {}, fraction_above_<MPa>", names.join(", "))
+            format!(
+                "unknown feature `{s}`; known: {}, fraction_above_<MPa>",
+                names.join(", ")
+            )
         })
     }
 }
@@ -262,7 +269,10 @@ pub(crate) mod tests {
 
     #[test]
     fn names_round_trip_and_values_are_si() {
-        for f in Feature::BASE.into_iter().chain([Feature::FractionAbove(3000)]) {
+        for f in Feature::BASE
+            .into_iter()
+            .chain([Feature::FractionAbove(3000)])
+        {
             assert_eq!(Feature::parse(&f.name()), Some(f));
             let j = serde_json::to_string(&f).unwrap();
             assert_eq!(serde_json::from_str::<Feature>(&j).unwrap(), f);
@@ -271,8 +281,14 @@ pub(crate) mod tests {
         let s = loaded(5.0, 127, 0.19, 4300.0, "a");
         assert_eq!(Feature::StressPeakMeanMpa.value_si(&s).unwrap(), 4.3e9);
         assert_eq!(Feature::FractionAbove(3000).value_si(&s).unwrap(), 0.43);
-        let e = Feature::FractionAbove(5000).value_si(&s).unwrap_err().to_string();
-        assert!(e.contains("\"5000\"") && e.contains("1000, 3000, 6000"), "{e}");
+        let e = Feature::FractionAbove(5000)
+            .value_si(&s)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("\"5000\"") && e.contains("1000, 3000, 6000"),
+            "{e}"
+        );
         let av = available_features(&[s]);
         assert!(av.contains(&Feature::FractionAbove(6000)) && av.len() == 11);
     }

@@ -20,15 +20,16 @@ pub mod stats;
 pub mod summary;
 pub mod surface;
 
-pub use data::{load_adhesion_csv, AdhesionData, AdhesionRecord, AdhesionUnit, TestMethod};
-pub use illustrative::{illustrative_dataset, write_adhesion_csv, IllustrativeLaw};
+pub use data::{
+    load_adhesion_csv, write_adhesion_csv, AdhesionData, AdhesionRecord, AdhesionUnit, TestMethod,
+};
 pub use features::Feature;
+pub use illustrative::{illustrative_dataset, write_illustrative_csv, IllustrativeLaw};
 pub use model::{fit, fit_to_file, AdhesionModel, FitOptions};
 pub use predict::{
-    load_model, load_surface, predict, predict_from_summary, recommend, Prediction,
-    Recommendation,
+    load_model, load_surface, predict, predict_from_summary, recommend, Prediction, Recommendation,
 };
-pub use summary::{load_summaries, DemSummary, LoadedSummary};
+pub use summary::{load_summaries, parse_summary, DemSummary, LoadedSummary};
 pub use surface::{build_surface, surface_to_file, DemSurface, SurfaceOptions};
 
 /// Default location of the fitted adhesion model artifact.

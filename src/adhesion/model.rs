@@ -14,6 +14,13 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+/// Pairs of features more correlated than this (over the training rows) are not fitted
+/// together: the pair carries no more information than one of them.
+pub const MAX_ABS_CORRELATION: f64 = 0.999;
+
+/// Coordinate-descent iteration cap for elastic net.
+const EN_MAX_ITERATIONS: u32 = 20_000;
+
 /// Artifact schema identifier.
 pub const MODEL_SCHEMA: &str = "bic.adhesion_model/1";
 
@@ -27,7 +34,7 @@ pub struct FitOptions {
     pub max_features: usize,
     /// Penalty grid for ridge and elastic net (linfa `penalty`, on standardised features).
     pub alphas: Vec<f64>,
-    /// l1 ratios for the penalised fits: 0 = ridge, 0.5 = elastic net.
+    /// l1 ratios for the penalised fits: 0 = ridge (closed form), > 0 = elastic net (linfa).
     pub l1_ratios: Vec<f64>,
     /// Relative tolerance on d when matching a row to a DEM point.
     pub d_rel_tol: f64,
@@ -51,14 +58,18 @@ impl Default for FitOptions {
     }
 }
 
-/// How coefficients were estimated.
+/// How coefficients were estimated (always on standardised features).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Method {
     /// Ordinary least squares (linfa-linear).
     Ols,
-    /// linfa-elasticnet, objective 1/(2n)|y - Zw|^2 + alpha (l1_ratio |w|_1 + (1 - l1_ratio)/2 |w|^2);
-    /// l1_ratio = 0 is ridge.
+    /// Ridge: the linfa-elasticnet objective with l1_ratio = 0,
+    /// 1/(2n)|y - Zw|^2 + alpha/2 |w|^2, solved in closed form
+    /// w = (Z'Z + n alpha I)^-1 Z'(y - mean y). (linfa-elasticnet's coordinate descent
+    /// cannot detect convergence at l1_ratio = 0 and always runs to max_iterations.)
+    Ridge { alpha: f64 },
+    /// linfa-elasticnet, 1/(2n)|y - Zw|^2 + alpha (l1_ratio |w|_1 + (1 - l1_ratio)/2 |w|^2).
     ElasticNet { alpha: f64, l1_ratio: f64 },
 }
 
@@ -66,8 +77,10 @@ impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Method::Ols => write!(f, "OLS"),
-            Method::ElasticNet { alpha, l1_ratio } if *l1_ratio == 0.0 => write!(f, "ridge (alpha {alpha})"),
-            Method::ElasticNet { alpha, l1_ratio } => write!(f, "elastic net (alpha {alpha}, l1 ratio {l1_ratio})"),
+            Method::Ridge { alpha } => write!(f, "ridge (alpha {alpha})"),
+            Method::ElasticNet { alpha, l1_ratio } => {
+                write!(f, "elastic net (alpha {alpha}, l1 ratio {l1_ratio})")
+            }
         }
     }
 }
@@ -217,7 +230,7 @@ fn standardise(x: &[Vec<f64>]) -> Result<(Vec<f64>, Vec<f64>, Array2<f64>)> {
         let col: Vec<f64> = x.iter().map(|r| r[j]).collect();
         mu[j] = mean(&col);
         sd[j] = sample_sd(&col);
-        if !(sd[j] > 1e-12 * mu[j].abs()) {
+        if sd[j].is_nan() || sd[j] <= 1e-12 * mu[j].abs() {
             bail!("feature {} is constant over the (training) rows", j + 1);
         }
     }
@@ -230,17 +243,35 @@ fn xtx_inverse(z: &Array2<f64>) -> Option<Vec<Vec<f64>>> {
     let (n, p) = z.dim();
     let col = |i: usize, j: usize| if j == 0 { 1.0 } else { z[(i, j - 1)] };
     let a: Vec<Vec<f64>> = (0..=p)
-        .map(|r| (0..=p).map(|c| (0..n).map(|i| col(i, r) * col(i, c)).sum()).collect())
+        .map(|r| {
+            (0..=p)
+                .map(|c| (0..n).map(|i| col(i, r) * col(i, c)).sum())
+                .collect()
+        })
         .collect();
     invert(&a)
 }
 
 fn fit_once(x: &[Vec<f64>], y: &[f64], method: Method) -> Result<Fitted> {
     let (mu, sd, z) = standardise(x)?;
+    let n = z.nrows() as f64;
+    for a in 0..z.ncols() {
+        for b in a + 1..z.ncols() {
+            let r = z.column(a).dot(&z.column(b)) / (n - 1.0);
+            if r.abs() > MAX_ABS_CORRELATION {
+                bail!(
+                    "features {} and {} are collinear (|r| = {:.6} > {MAX_ABS_CORRELATION})",
+                    a + 1,
+                    b + 1,
+                    r.abs()
+                );
+            }
+        }
+    }
     if xtx_inverse(&z).is_none() {
         bail!("design matrix is singular (collinear features or too few distinct conditions)");
     }
-    let ds = Dataset::new(z, Array1::from(y.to_vec()));
+    let ds = Dataset::new(z.clone(), Array1::from(y.to_vec()));
     let (coef, intercept) = match method {
         Method::Ols => {
             let m = linfa_linear::LinearRegression::new()
@@ -248,29 +279,65 @@ fn fit_once(x: &[Vec<f64>], y: &[f64], method: Method) -> Result<Fitted> {
                 .map_err(|e| anyhow::anyhow!("OLS fit failed: {e}"))?;
             (m.params().to_vec(), m.intercept())
         }
+        Method::Ridge { alpha } => {
+            let (n, p) = z.dim();
+            let y_mean = mean(y);
+            let mut a: Vec<Vec<f64>> = (0..p)
+                .map(|r| (0..p).map(|c| z.column(r).dot(&z.column(c))).collect())
+                .collect();
+            for (j, row) in a.iter_mut().enumerate() {
+                row[j] += n as f64 * alpha;
+            }
+            let inv = invert(&a).context("ridge system is singular")?;
+            let zty: Vec<f64> = (0..p)
+                .map(|j| (0..n).map(|i| z[(i, j)] * (y[i] - y_mean)).sum())
+                .collect();
+            let w = (0..p)
+                .map(|r| (0..p).map(|c| inv[r][c] * zty[c]).sum())
+                .collect();
+            (w, y_mean)
+        }
         Method::ElasticNet { alpha, l1_ratio } => {
             let m = linfa_elasticnet::ElasticNet::params()
                 .penalty(alpha)
                 .l1_ratio(l1_ratio)
-                .tolerance(1e-12)
-                .max_iterations(100_000)
+                .tolerance(1e-9)
+                .max_iterations(EN_MAX_ITERATIONS)
                 .fit(&ds)
                 .map_err(|e| anyhow::anyhow!("elastic net fit failed: {e}"))?;
+            if m.n_steps() >= EN_MAX_ITERATIONS {
+                bail!("elastic net did not converge in {EN_MAX_ITERATIONS} iterations");
+            }
             (m.hyperplane().to_vec(), m.intercept())
         }
     };
     if coef.iter().chain([&intercept]).any(|v| !v.is_finite()) {
         bail!("fit gave non-finite coefficients");
     }
-    Ok(Fitted { mean: mu, sd, coef, intercept })
+    Ok(Fitted {
+        mean: mu,
+        sd,
+        coef,
+        intercept,
+    })
 }
 
 /// Leave-one-out predictions (standardisation redone inside each fold).
 fn loo_predictions(x: &[Vec<f64>], y: &[f64], method: Method) -> Result<Vec<f64>> {
     (0..y.len())
         .map(|i| {
-            let xs: Vec<Vec<f64>> = x.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, r)| r.clone()).collect();
-            let ys: Vec<f64> = y.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, v)| *v).collect();
+            let xs: Vec<Vec<f64>> = x
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| *k != i)
+                .map(|(_, r)| r.clone())
+                .collect();
+            let ys: Vec<f64> = y
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| *k != i)
+                .map(|(_, v)| *v)
+                .collect();
             Ok(fit_once(&xs, &ys, method)?.predict(&x[i]))
         })
         .collect()
@@ -319,15 +386,32 @@ pub fn match_rows<'a>(
                 .filter_map(|p| dist(p).map(|e| (e, p)))
                 .min_by(|a, b| a.0.total_cmp(&b.0));
             match best {
-                Some((_, p)) => out.push(Matched { file: d.path.display().to_string(), record: r, point: p }),
+                Some((_, p)) => out.push(Matched {
+                    file: d.path.display().to_string(),
+                    record: r,
+                    point: p,
+                }),
                 None => {
                     let nearest = points
                         .iter()
                         .min_by(|a, b| {
-                            let k = |p: &DemPoint| ((p.d_m / r.d_m).ln().abs(), (p.ff / r.ff.unwrap_or(p.ff)).ln().abs());
+                            let k = |p: &DemPoint| {
+                                (
+                                    (p.d_m / r.d_m).ln().abs(),
+                                    (p.ff / r.ff.unwrap_or(p.ff)).ln().abs(),
+                                )
+                            };
                             k(a).partial_cmp(&k(b)).unwrap_or(std::cmp::Ordering::Equal)
                         })
-                        .map(|p| format!("nearest DEM point d = {} mm, ff = {:.4}, {} balls ({})", p.d_m * 1e3, p.ff, p.balls, p.summaries[0].path))
+                        .map(|p| {
+                            format!(
+                                "nearest DEM point d = {} mm, ff = {:.4}, {} balls ({})",
+                                p.d_m * 1e3,
+                                p.ff,
+                                p.balls,
+                                p.summaries[0].path
+                            )
+                        })
                         .unwrap_or_default();
                     missing.push(format!(
                         "{}:{}: d = {} mm, ff = {}, balls = {}: {nearest}",
@@ -369,13 +453,17 @@ fn subsets(features: &[Feature], max: usize) -> Vec<Vec<Feature>> {
 fn complexity(m: &Method) -> u8 {
     match m {
         Method::Ols => 0,
-        Method::ElasticNet { l1_ratio, .. } if *l1_ratio == 0.0 => 1,
-        _ => 2,
+        Method::Ridge { .. } => 1,
+        Method::ElasticNet { .. } => 2,
     }
 }
 
 /// Fit the adhesion model from loaded data and DEM summaries.
-pub fn fit(data: &[AdhesionData], summaries: &[LoadedSummary], opts: &FitOptions) -> Result<AdhesionModel> {
+pub fn fit(
+    data: &[AdhesionData],
+    summaries: &[LoadedSummary],
+    opts: &FitOptions,
+) -> Result<AdhesionModel> {
     let method = single_method(data)?;
     let (law, area_definition) = common_law(summaries)?;
     let features_all = available_features(summaries);
@@ -383,7 +471,11 @@ pub fn fit(data: &[AdhesionData], summaries: &[LoadedSummary], opts: &FitOptions
     let matched = match_rows(data, &points, opts)?;
     let candidates_f: Vec<Feature> = if opts.features.is_empty() {
         let mut v = Feature::DEFAULT_CANDIDATES.to_vec();
-        v.extend(features_all.iter().filter(|f| matches!(f, Feature::FractionAbove(_))));
+        v.extend(
+            features_all
+                .iter()
+                .filter(|f| matches!(f, Feature::FractionAbove(_))),
+        );
         v
     } else {
         for f in &opts.features {
@@ -397,29 +489,43 @@ pub fn fit(data: &[AdhesionData], summaries: &[LoadedSummary], opts: &FitOptions
     let n = y.len();
     let y_mean = mean(&y);
     let ss_tot: f64 = y.iter().map(|v| (v - y_mean) * (v - y_mean)).sum();
-    if !(ss_tot > 0.0) {
+    if ss_tot.is_nan() || ss_tot <= 0.0 {
         bail!("all {n} adhesion values are equal: nothing to regress");
     }
     let mut methods = vec![Method::Ols];
     for &l1_ratio in &opts.l1_ratios {
         for &alpha in &opts.alphas {
-            methods.push(Method::ElasticNet { alpha, l1_ratio });
+            methods.push(if l1_ratio == 0.0 {
+                Method::Ridge { alpha }
+            } else {
+                Method::ElasticNet { alpha, l1_ratio }
+            });
         }
     }
-    let xrow = |m: &Matched, fs: &[Feature]| -> Vec<f64> { fs.iter().map(|f| m.point.values_si[f]).collect() };
+    let xrow = |m: &Matched, fs: &[Feature]| -> Vec<f64> {
+        fs.iter().map(|f| m.point.values_si[f]).collect()
+    };
     let mut candidates = Vec::new();
     for fs in subsets(&candidates_f, opts.max_features) {
         let x: Vec<Vec<f64>> = matched.iter().map(|m| xrow(m, &fs)).collect();
         for &meth in &methods {
             let (loo, note) = if n < fs.len() + 3 {
-                (None, Some(format!("needs at least {} rows, has {n}", fs.len() + 3)))
+                (
+                    None,
+                    Some(format!("needs at least {} rows, has {n}", fs.len() + 3)),
+                )
             } else {
                 match loo_predictions(&x, &y, meth) {
                     Ok(p) => (Some(rmse(&p, &y)), None),
                     Err(e) => (None, Some(e.to_string())),
                 }
             };
-            candidates.push(Candidate { features: fs.clone(), method: meth, loo_rmse_si: loo, note });
+            candidates.push(Candidate {
+                features: fs.clone(),
+                method: meth,
+                loo_rmse_si: loo,
+                note,
+            });
         }
     }
     let best = candidates
@@ -445,7 +551,11 @@ pub fn fit(data: &[AdhesionData], summaries: &[LoadedSummary], opts: &FitOptions
     let fitted = fit_once(&x, &y, best.method)?;
     let loo = loo_predictions(&x, &y, best.method)?;
     let fit_vals: Vec<f64> = x.iter().map(|r| fitted.predict(r)).collect();
-    let rss: f64 = fit_vals.iter().zip(&y).map(|(a, b)| (a - b) * (a - b)).sum();
+    let rss: f64 = fit_vals
+        .iter()
+        .zip(&y)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum();
     let press: f64 = loo.iter().zip(&y).map(|(a, b)| (a - b) * (a - b)).sum();
     let metrics = Metrics {
         n,
@@ -468,7 +578,7 @@ pub fn fit(data: &[AdhesionData], summaries: &[LoadedSummary], opts: &FitOptions
                 xtx_inv: xtx_inverse(&z),
             }
         }
-        Method::ElasticNet { .. } => IntervalSpec {
+        Method::Ridge { .. } | Method::ElasticNet { .. } => IntervalSpec {
             method: "loo_residual_t".into(),
             level: opts.level,
             dof: n - 1,
@@ -505,7 +615,10 @@ pub fn fit(data: &[AdhesionData], summaries: &[LoadedSummary], opts: &FitOptions
             }
         })
         .collect();
-    let intercept_raw_si = fitted.intercept - (0..p).map(|j| fitted.coef[j] * fitted.mean[j] / fitted.sd[j]).sum::<f64>();
+    let intercept_raw_si = fitted.intercept
+        - (0..p)
+            .map(|j| fitted.coef[j] * fitted.mean[j] / fitted.sd[j])
+            .sum::<f64>();
     let training = matched
         .iter()
         .enumerate()
@@ -521,7 +634,10 @@ pub fn fit(data: &[AdhesionData], summaries: &[LoadedSummary], opts: &FitOptions
             dem_summaries: m.point.summaries.iter().map(|s| s.path.clone()).collect(),
         })
         .collect();
-    let n_eval = candidates.iter().filter(|c| c.loo_rmse_si.is_some()).count();
+    let n_eval = candidates
+        .iter()
+        .filter(|c| c.loo_rmse_si.is_some())
+        .count();
     Ok(AdhesionModel {
         schema: MODEL_SCHEMA.into(),
         crate_version: env!("CARGO_PKG_VERSION").into(),
@@ -553,11 +669,19 @@ pub fn fit(data: &[AdhesionData], summaries: &[LoadedSummary], opts: &FitOptions
 
 /// Load data files and the DEM summaries under `dem_dir`, fit, and write the model to
 /// `out` atomically (`bic fit`).
-pub fn fit_to_file(data_paths: &[PathBuf], dem_dir: &Path, out: &Path, opts: &FitOptions) -> Result<AdhesionModel> {
+pub fn fit_to_file(
+    data_paths: &[PathBuf],
+    dem_dir: &Path,
+    out: &Path,
+    opts: &FitOptions,
+) -> Result<AdhesionModel> {
     if data_paths.is_empty() {
         bail!("no adhesion data file given");
     }
-    let data: Vec<AdhesionData> = data_paths.iter().map(|p| super::data::load_adhesion_csv(p)).collect::<Result<_>>()?;
+    let data: Vec<AdhesionData> = data_paths
+        .iter()
+        .map(|p| super::data::load_adhesion_csv(p))
+        .collect::<Result<_>>()?;
     let summaries = load_summaries(dem_dir)?;
     let model = fit(&data, &summaries, opts)?;
     super::io::write_json_atomic(out, &model)?;
@@ -589,7 +713,9 @@ impl AdhesionModel {
         let mut z = Vec::with_capacity(self.features.len());
         let mut warnings = Vec::new();
         for f in &self.features {
-            let v = *values.get(&f.name).with_context(|| format!("DEM statistics lack feature {} that the model uses", f.name))?;
+            let v = *values.get(&f.name).with_context(|| {
+                format!("DEM statistics lack feature {} that the model uses", f.name)
+            })?;
             if v < f.min_si || v > f.max_si {
                 warnings.push(format!(
                     "{} = {:.4} is outside the training range [{:.4}, {:.4}]: extrapolation",
@@ -601,16 +727,35 @@ impl AdhesionModel {
             }
             z.push((v - f.mean_si) / f.sd_si);
         }
-        let mean_si = self.intercept_si + self.coefficients.iter().zip(&z).map(|(c, zj)| c.per_sd_si * zj).sum::<f64>();
+        let mean_si = self.intercept_si
+            + self
+                .coefficients
+                .iter()
+                .zip(&z)
+                .map(|(c, zj)| c.per_sd_si * zj)
+                .sum::<f64>();
         let half = match &self.interval.xtx_inv {
             Some(inv) => {
                 let z1: Vec<f64> = std::iter::once(1.0).chain(z.iter().copied()).collect();
-                let lev: f64 = (0..z1.len()).map(|r| (0..z1.len()).map(|c| z1[r] * inv[r][c] * z1[c]).sum::<f64>()).sum();
+                let lev: f64 = (0..z1.len())
+                    .map(|r| {
+                        (0..z1.len())
+                            .map(|c| z1[r] * inv[r][c] * z1[c])
+                            .sum::<f64>()
+                    })
+                    .sum();
                 self.interval.t_quantile * self.interval.scale_si * (1.0 + lev).sqrt()
             }
             None => self.interval.t_quantile * self.interval.scale_si,
         };
-        Ok((PointPrediction { mean_si, lower_si: mean_si - half, upper_si: mean_si + half }, warnings))
+        Ok((
+            PointPrediction {
+                mean_si,
+                lower_si: mean_si - half,
+                upper_si: mean_si + half,
+            },
+            warnings,
+        ))
     }
 }
 
@@ -621,11 +766,29 @@ impl fmt::Display for AdhesionModel {
         if self.data_is_illustrative {
             writeln!(f, "*** {} ***", super::ILLUSTRATIVE_BANNER)?;
         }
-        writeln!(f, "adhesion model ({}, {} rows, DEM law {} / area {})", self.test_method, self.metrics.n, self.dem.law, self.dem.area_definition)?;
-        writeln!(f, "  method: {}; selection: {}", self.method, self.selection)?;
-        writeln!(f, "  intercept (features at training mean): {:.3} {u}", self.intercept_si / s)?;
+        writeln!(
+            f,
+            "adhesion model ({}, {} rows, DEM law {} / area {})",
+            self.test_method, self.metrics.n, self.dem.law, self.dem.area_definition
+        )?;
+        writeln!(
+            f,
+            "  method: {}; selection: {}",
+            self.method, self.selection
+        )?;
+        writeln!(
+            f,
+            "  intercept (features at training mean): {:.3} {u}",
+            self.intercept_si / s
+        )?;
         for c in &self.coefficients {
-            writeln!(f, "  {}: {} ({:.3} {u} per sd)", c.feature, c.display, c.per_sd_si / s)?;
+            writeln!(
+                f,
+                "  {}: {} ({:.3} {u} per sd)",
+                c.feature,
+                c.display,
+                c.per_sd_si / s
+            )?;
         }
         writeln!(
             f,
@@ -635,10 +798,16 @@ impl fmt::Display for AdhesionModel {
             self.metrics.loo_rmse_si / s,
             self.metrics.loo_r2
         )?;
-        write!(f, "  interval: {:.0} % {} (dof {})", self.interval.level * 100.0, self.interval.method, self.interval.dof)
+        write!(
+            f,
+            "  interval: {:.0} % {} (dof {})",
+            self.interval.level * 100.0,
+            self.interval.method,
+            self.interval.dof
+        )
     }
 }
 
 #[cfg(test)]
 #[path = "model_tests.rs"]
-mod tests;
+pub(crate) mod tests;

@@ -165,13 +165,12 @@ pub fn invert(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
         for x in m[col].iter_mut() {
             *x /= p;
         }
-        for r in 0..n {
-            if r != col {
-                let f = m[r][col];
-                if f != 0.0 {
-                    for c in 0..2 * n {
-                        m[r][c] -= f * m[col][c];
-                    }
+        let pivot_row = m[col].clone();
+        for (r, row) in m.iter_mut().enumerate() {
+            let f = row[col];
+            if r != col && f != 0.0 {
+                for (x, p) in row.iter_mut().zip(&pivot_row) {
+                    *x -= f * p;
                 }
             }
         }
@@ -272,10 +271,17 @@ mod tests {
             vec![0.5, 0.2, 2.0],
         ];
         let inv = invert(&a).unwrap();
-        for i in 0..3 {
-            for j in 0..3 {
-                let s: f64 = (0..3).map(|k| a[i][k] * inv[k][j]).sum();
-                assert!((s - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
+        let eye: Vec<Vec<f64>> = a
+            .iter()
+            .map(|ai| {
+                (0..3)
+                    .map(|j| (0..3).map(|k| ai[k] * inv[k][j]).sum())
+                    .collect()
+            })
+            .collect();
+        for (i, row) in eye.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                assert!((v - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
             }
         }
         assert!(invert(&[vec![1.0, 2.0], vec![2.0, 4.0]]).is_none());

@@ -139,7 +139,8 @@ pub fn load_summary(path: &Path) -> Result<LoadedSummary> {
 }
 
 fn collect(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
-    let rd = fs::read_dir(dir).with_context(|| format!("cannot read directory {}", dir.display()))?;
+    let rd =
+        fs::read_dir(dir).with_context(|| format!("cannot read directory {}", dir.display()))?;
     for entry in rd {
         let entry = entry.with_context(|| format!("cannot read directory {}", dir.display()))?;
         let p = entry.path();
@@ -174,9 +175,7 @@ pub fn load_summaries(dir: &Path) -> Result<Vec<LoadedSummary>> {
 /// Check that all summaries share one contact law and one area definition (mixing them
 /// in one regression or surface would mix stress scales). Returns (law, area_definition).
 pub fn common_law(summaries: &[LoadedSummary]) -> Result<(String, String)> {
-    let first = summaries
-        .first()
-        .context("no DEM summaries given")?;
+    let first = summaries.first().context("no DEM summaries given")?;
     let key = |s: &LoadedSummary| {
         (
             s.summary.condition.law.clone(),
@@ -254,7 +253,11 @@ pub(crate) mod tests {
     #[test]
     fn loads_recursively_sorted_with_hashes() {
         let dir = tempfile::tempdir().unwrap();
-        for (sub, d, n) in [("d5_ff0.19", 5.0, 127), ("d1_ff0.19", 1.0, 15921), ("x/d2", 2.0, 1990)] {
+        for (sub, d, n) in [
+            ("d5_ff0.19", 5.0, 127),
+            ("d1_ff0.19", 1.0, 15921),
+            ("x/d2", 2.0, 1990),
+        ] {
             let p = dir.path().join(sub);
             fs::create_dir_all(&p).unwrap();
             fs::write(p.join("summary.json"), fixture_json(d, n, 0.19, 4000.0)).unwrap();
@@ -263,17 +266,36 @@ pub(crate) mod tests {
         let all = load_summaries(dir.path()).unwrap();
         let names: Vec<String> = all
             .iter()
-            .map(|s| s.path.strip_prefix(dir.path()).unwrap().display().to_string())
+            .map(|s| {
+                s.path
+                    .strip_prefix(dir.path())
+                    .unwrap()
+                    .display()
+                    .to_string()
+            })
             .collect();
-        assert_eq!(names, ["d1_ff0.19/summary.json", "d5_ff0.19/summary.json", "x/d2/summary.json"]);
+        assert_eq!(
+            names,
+            [
+                "d1_ff0.19/summary.json",
+                "d5_ff0.19/summary.json",
+                "x/d2/summary.json"
+            ]
+        );
         let bytes = fs::read(&all[0].path).unwrap();
         assert_eq!(all[0].sha256, super::super::io::sha256_hex(&bytes));
-        assert_eq!(common_law(&all).unwrap(), ("hertz".to_string(), "hertz_force".to_string()));
+        assert_eq!(
+            common_law(&all).unwrap(),
+            ("hertz".to_string(), "hertz_force".to_string())
+        );
 
         fs::write(dir.path().join("x/summary.json"), "{\"condition\": 3}").unwrap();
         let e = format!("{:#}", load_summaries(dir.path()).unwrap_err());
         assert!(e.contains("x/summary.json"), "{e}");
         let empty = tempfile::tempdir().unwrap();
-        assert!(load_summaries(empty.path()).unwrap_err().to_string().contains("no summary.json"));
+        assert!(load_summaries(empty.path())
+            .unwrap_err()
+            .to_string()
+            .contains("no summary.json"));
     }
 }

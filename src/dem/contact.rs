@@ -192,7 +192,11 @@ impl ContactLaw {
         if h2 > 0.0 {
             let proj = *hist - c.n * hist.dot(&c.n);
             let p2 = proj.norm_squared();
-            *hist = if p2 > 0.0 { proj * (h2 / p2).sqrt() } else { proj };
+            *hist = if p2 > 0.0 {
+                proj * (h2 / p2).sqrt()
+            } else {
+                proj
+            };
         }
         *hist += c.vt * c.dt;
         let (kn_el, cn, kt, ct) = match self.kind {
@@ -215,21 +219,38 @@ impl ContactLaw {
         if self.tensile == TensilePolicy::Clip && fn_n < 0.0 {
             fn_n = 0.0;
         }
-        let mut ft = -(*hist * kt) - c.vt * ct;
+        // Coulomb slider (Cundall & Strack 1979; Luding 2008): the slip test is on the
+        // spring. In slip the spring is cut back to the Coulomb force and the dashpot is off;
+        // while sticking the dashpot acts, capped so that |Ft| never exceeds mu Fn. Testing
+        // spring + dashpot instead (and storing -(Ft + ct vt)/kt) lets a large dashpot force
+        // wind the spring backwards early in a damped Hertz contact, which then pushes the
+        // ball forward and loses ~7 % of the friction impulse (seen in the oblique tests).
         let limit = self.friction * fn_n.max(0.0);
-        let ft2 = ft.norm_squared();
-        if ft2 > limit * limit {
-            // Gross slip: cap at the Coulomb limit and set the spring so that
-            // -kt * hist - ct * vt equals the capped force (LIGGGHTS convention).
-            let s = if ft2 > 0.0 { limit / ft2.sqrt() } else { 0.0 };
+        let mut ft = -(*hist * kt);
+        let fs2 = ft.norm_squared();
+        if fs2 > limit * limit {
+            let s = if fs2 > 0.0 { limit / fs2.sqrt() } else { 0.0 };
+            *hist *= s;
             ft *= s;
-            *hist = if kt > 0.0 { -(ft + c.vt * ct) / kt } else { Vector3::zeros() };
+        } else {
+            ft -= c.vt * ct;
+            let f2 = ft.norm_squared();
+            if f2 > limit * limit {
+                ft *= limit / f2.sqrt();
+            }
         }
         ContactOutput { fn_n, ft }
     }
 
     /// Normal force before any tensile clipping (N): elastic part minus dashpot.
-    pub fn normal_force_raw(&self, delta: f64, vn: f64, r_eff: f64, r_linear: f64, m_eff: f64) -> f64 {
+    pub fn normal_force_raw(
+        &self,
+        delta: f64,
+        vn: f64,
+        r_eff: f64,
+        r_linear: f64,
+        m_eff: f64,
+    ) -> f64 {
         if delta <= 0.0 {
             return 0.0;
         }
@@ -240,7 +261,8 @@ impl ContactLaw {
             }
             LawKind::Hertz => {
                 let sn = 2.0 * self.e_star_pa * (r_eff * delta).sqrt();
-                2.0 / 3.0 * sn * delta - 2.0 * (5.0f64 / 6.0).sqrt() * self.beta * (sn * m_eff).sqrt() * vn
+                2.0 / 3.0 * sn * delta
+                    - 2.0 * (5.0f64 / 6.0).sqrt() * self.beta * (sn * m_eff).sqrt() * vn
             }
         }
     }
@@ -339,7 +361,13 @@ pub fn hertz_dimensionless(beta: f64, tensile: TensilePolicy) -> (f64, f64, f64)
     (0.0, t, xmax)
 }
 
-fn bisect(target: f64, lo: f64, hi: f64, f: impl Fn(f64) -> f64, what: &str) -> Result<f64, String> {
+fn bisect(
+    target: f64,
+    lo: f64,
+    hi: f64,
+    f: impl Fn(f64) -> f64,
+    what: &str,
+) -> Result<f64, String> {
     // f is decreasing in its argument (more damping, less restitution).
     let (mut a, mut b) = (lo, hi);
     if f(b) > target {
@@ -366,7 +394,13 @@ pub fn calibrate_linear(e: f64, tensile: TensilePolicy) -> Result<f64, String> {
     }
     match tensile {
         TensilePolicy::Allow => Ok(formula_beta(e)),
-        TensilePolicy::Clip => bisect(e, 0.0, 0.999, |z| linear_restitution(z, tensile), "linear (clip)"),
+        TensilePolicy::Clip => bisect(
+            e,
+            0.0,
+            0.999,
+            |z| linear_restitution(z, tensile),
+            "linear (clip)",
+        ),
     }
 }
 

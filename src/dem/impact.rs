@@ -123,10 +123,15 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
         return Err(format!("angle-deg = {ang} must be in [0, 90)"));
     }
     if spec.target == Target::Ball && ang != 0.0 {
-        return Err("angle-deg applies to --target wall only (ball–ball impacts are head-on)".into());
+        return Err(
+            "angle-deg applies to --target wall only (ball–ball impacts are head-on)".into(),
+        );
     }
     if !spec.steps_per_contact.is_finite() || spec.steps_per_contact < 1.0 {
-        return Err(format!("steps-per-contact = {} must be >= 1", spec.steps_per_contact));
+        return Err(format!(
+            "steps-per-contact = {} must be >= 1",
+            spec.steps_per_contact
+        ));
     }
     spec.material.validate()?;
     let r = 0.5 * d;
@@ -144,11 +149,26 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
                 },
                 role: WallRole::Top,
             });
-            particles.push(Vec3::new(0.0, 0.0, -r), Vec3::new(vt_in, 0.0, vn_in), r, spec.material.density_kg_per_m3);
+            particles.push(
+                Vec3::new(0.0, 0.0, -r),
+                Vec3::new(vt_in, 0.0, vn_in),
+                r,
+                spec.material.density_kg_per_m3,
+            );
         }
         Target::Ball => {
-            particles.push(Vec3::zeros(), Vec3::new(0.0, 0.0, v), r, spec.material.density_kg_per_m3);
-            particles.push(Vec3::new(0.0, 0.0, d), Vec3::zeros(), r, spec.material.density_kg_per_m3);
+            particles.push(
+                Vec3::zeros(),
+                Vec3::new(0.0, 0.0, v),
+                r,
+                spec.material.density_kg_per_m3,
+            );
+            particles.push(
+                Vec3::new(0.0, 0.0, d),
+                Vec3::zeros(),
+                r,
+                spec.material.density_kg_per_m3,
+            );
         }
     }
     let mut config = SimConfig {
@@ -177,7 +197,12 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
         }
         Target::Ball => {
             let (a, b) = law.radii(r, r);
-            (a, b, harmonic(world.particles.mass[0], world.particles.mass[1]), 0.5)
+            (
+                a,
+                b,
+                harmonic(world.particles.mass[0], world.particles.mass[1]),
+                0.5,
+            )
         }
     };
     let dt = world.config.dt_s;
@@ -185,7 +210,10 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
     let mut ov_hist = [0.0f64; 3];
     let mut f_hist = [0.0f64; 3];
     let (mut max_ov, mut max_f) = (0.0f64, 0.0f64);
-    let mut peak: BTreeMap<String, f64> = AreaDefinition::ALL.iter().map(|a| (a.name().to_string(), 0.0)).collect();
+    let mut peak: BTreeMap<String, f64> = AreaDefinition::ALL
+        .iter()
+        .map(|a| (a.name().to_string(), 0.0))
+        .collect();
     let mut prev = (0.0f64, 0.0f64); // (overlap, raw force) at the previous step
     let mut t_end = None;
     let mut steps_after = 0;
@@ -231,7 +259,8 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
             }
             let ended_geom = delta <= 0.0;
             let delta = signed;
-            let ended_force = spec.law.tensile == TensilePolicy::Clip && raw <= 0.0 && world.step > 1;
+            let ended_force =
+                spec.law.tensile == TensilePolicy::Clip && raw <= 0.0 && world.step > 1;
             if ended_geom || ended_force {
                 let t0 = world.time_s - dt;
                 let frac = if ended_geom {
@@ -249,7 +278,8 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
         }
         prev = (delta, raw);
     }
-    let contact_time_s = t_end.ok_or_else(|| format!("contact did not end within {max_steps} steps"))?;
+    let contact_time_s =
+        t_end.ok_or_else(|| format!("contact did not end within {max_steps} steps"))?;
     let p = &world.particles;
     let (restitution, e_t, spin) = match spec.target {
         Target::Wall => (
@@ -271,8 +301,10 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
         LawKind::Linear => {
             let kn = law.linear_kn(r_lin);
             let w0 = (kn / m_eff).sqrt();
-            theory.linear_contact_time_s = Some(super::contact::linear_duration(law.zeta, law.tensile) / w0);
-            theory.linear_restitution = Some(super::contact::linear_restitution(law.zeta, law.tensile));
+            theory.linear_contact_time_s =
+                Some(super::contact::linear_duration(law.zeta, law.tensile) / w0);
+            theory.linear_restitution =
+                Some(super::contact::linear_restitution(law.zeta, law.tensile));
         }
     }
     if spec.target == Target::Wall && th > 0.0 {

@@ -35,7 +35,15 @@ impl AreaDefinition {
     /// `sphere_share` the part of the overlap that belongs to this sphere (delta for a wall,
     /// delta/2 for two equal spheres).
     #[inline]
-    pub fn area(self, delta: f64, force_n: f64, radius: f64, r_eff: f64, sphere_share: f64, e_star: f64) -> f64 {
+    pub fn area(
+        self,
+        delta: f64,
+        force_n: f64,
+        radius: f64,
+        r_eff: f64,
+        sphere_share: f64,
+        e_star: f64,
+    ) -> f64 {
         let a2 = match self {
             AreaDefinition::HertzOverlap => r_eff * delta,
             AreaDefinition::GeometricCap => {
@@ -52,7 +60,15 @@ impl AreaDefinition {
 
     /// Contact stress F / A (Pa); zero for a non-compressive force or zero area.
     #[inline]
-    pub fn stress(self, delta: f64, force_n: f64, radius: f64, r_eff: f64, sphere_share: f64, e_star: f64) -> f64 {
+    pub fn stress(
+        self,
+        delta: f64,
+        force_n: f64,
+        radius: f64,
+        r_eff: f64,
+        sphere_share: f64,
+        e_star: f64,
+    ) -> f64 {
         if force_n <= 0.0 || delta <= 0.0 {
             return 0.0;
         }
@@ -71,7 +87,11 @@ impl std::str::FromStr for AreaDefinition {
         AreaDefinition::ALL
             .into_iter()
             .find(|a| a.name() == s)
-            .ok_or_else(|| format!("area = {s:?}: allowed values are hertz_overlap, geometric_cap, force_hertz"))
+            .ok_or_else(|| {
+                format!(
+                    "area = {s:?}: allowed values are hertz_overlap, geometric_cap, force_hertz"
+                )
+            })
     }
 }
 
@@ -82,7 +102,7 @@ mod tests {
     #[test]
     fn hertz_definitions_agree_for_hertz_force() {
         // For a Hertz force the overlap- and force-based radii coincide.
-        let (e_star, r, d) = (1.16e11, 0.0025, 1e-6);
+        let (e_star, r, d): (f64, f64, f64) = (1.16e11, 0.0025, 1e-6);
         let f = 4.0 / 3.0 * e_star * r.sqrt() * d.powf(1.5);
         let s1 = AreaDefinition::HertzOverlap.stress(d, f, r, r, d, e_star);
         let s2 = AreaDefinition::ForceHertz.stress(d, f, r, r, d, e_star);
@@ -90,6 +110,9 @@ mod tests {
         // Mean Hertz pressure is 2/3 of p0 = 2 E* a / (pi R).
         let p0 = 2.0 * e_star * (r * d).sqrt() / (std::f64::consts::PI * r);
         assert!((s1 - 2.0 / 3.0 * p0).abs() / s1 < 1e-12);
-        assert_eq!(AreaDefinition::GeometricCap.stress(d, -1.0, r, r, d, e_star), 0.0);
+        assert_eq!(
+            AreaDefinition::GeometricCap.stress(d, -1.0, r, r, d, e_star),
+            0.0
+        );
     }
 }

@@ -72,15 +72,16 @@ pub fn paper_dt(mass: f64, kn: f64) -> f64 {
 
 /// Default number of time steps across the shortest contact, per law.
 ///
-/// Hertz: 50 steps give duration, peak force and restitution within 0.1 % (the force starts
-/// from zero). Linear (Voigt): the dashpot force jumps to c v at first touch and back at
-/// separation, so the step-sampled impulse carries an O(dt) error; 100 steps keep duration
-/// within 0.25 % and restitution within 0.1 % (50 steps: 0.47 % and 0.41 %). Measured in
+/// Hertz: 50 steps give duration, peak force and restitution within 0.3 % for e >= 0.4 (the
+/// force starts from zero; very strong damping, e = 0.2, needs ~400 steps for 0.5 %).
+/// Linear (Voigt): the dashpot force jumps to c v at first touch and back at separation, so
+/// the step-sampled impulse carries an O(dt) error; 200 steps keep duration and restitution
+/// within 0.35 % for ball–ball, the harder case (100 steps: 0.7 %). Measured in
 /// tests/verification.rs.
 pub fn default_steps_per_contact(kind: LawKind) -> f64 {
     match kind {
         LawKind::Hertz => 50.0,
-        LawKind::Linear => 100.0,
+        LawKind::Linear => 200.0,
     }
 }
 

@@ -184,15 +184,29 @@ struct PairOut {
 
 impl World {
     /// Build a world; returns warnings (e.g. a time step above the stability bound).
-    pub fn new(config: SimConfig, walls: Vec<Wall>, particles: Particles) -> Result<(World, Vec<String>), String> {
+    pub fn new(
+        config: SimConfig,
+        walls: Vec<Wall>,
+        particles: Particles,
+    ) -> Result<(World, Vec<String>), String> {
         if !config.dt_s.is_finite() || config.dt_s <= 0.0 {
             return Err(format!("dt = {} s must be > 0", config.dt_s));
         }
         if !config.skin_m.is_finite() || config.skin_m <= 0.0 {
             return Err(format!("skin = {} m must be > 0", config.skin_m));
         }
-        let ball_law = ContactLaw::new(&config.law, &config.ball_material, &config.ball_material, false)?;
-        let wall_law = ContactLaw::new(&config.law, &config.ball_material, &config.wall_material, true)?;
+        let ball_law = ContactLaw::new(
+            &config.law,
+            &config.ball_material,
+            &config.ball_material,
+            false,
+        )?;
+        let wall_law = ContactLaw::new(
+            &config.law,
+            &config.ball_material,
+            &config.wall_material,
+            true,
+        )?;
         let n = particles.len();
         let nw = walls.len();
         let w = World {
@@ -232,7 +246,10 @@ impl World {
         // per-pair state. Forces and torques come from the snapshot: no recomputation.
         w.neighbors.build(&s.list_ref_pos, &w.particles.radius);
         if w.neighbors.pair_i != s.pair_i || w.neighbors.pair_j != s.pair_j {
-            return Err("checkpoint is inconsistent: the neighbour list does not rebuild identically".into());
+            return Err(
+                "checkpoint is inconsistent: the neighbour list does not rebuild identically"
+                    .into(),
+            );
         }
         w.old_i = s.pair_i;
         w.old_j = s.pair_j;
@@ -438,14 +455,18 @@ impl World {
         let ps = &mut self.pairs;
         type Slots<'a> = (
             (
-                (((((&'a mut Vec3, &'a mut bool), &'a mut Vec3), &'a mut Vec3), &'a mut Vec3), &'a mut f64),
+                (
+                    (
+                        (((&'a mut Vec3, &'a mut bool), &'a mut Vec3), &'a mut Vec3),
+                        &'a mut Vec3,
+                    ),
+                    &'a mut f64,
+                ),
                 &'a mut f64,
             ),
             &'a mut f64,
         );
-        let store = |(((((((h, t), f), ti), tj), on), ov), fnn): Slots,
-                     i: u32,
-                     j: u32| {
+        let store = |(((((((h, t), f), ti), tj), on), ov), fnn): Slots, i: u32, j: u32| {
             let o = pair_kernel(i as usize, j as usize, h, *t);
             *t = o.touching;
             *f = o.f;
@@ -561,17 +582,37 @@ impl World {
         let n = p.len();
         if nw == 0 {
             // chunks_mut(0) is not allowed; walls arrays are empty.
-            let run = |(i, (fo, to)): (usize, (&mut Vec3, &mut Vec3))| ball_kernel(i, fo, to, &mut [], &mut [], &mut [], &mut []);
+            let run = |(i, (fo, to)): (usize, (&mut Vec3, &mut Vec3))| {
+                ball_kernel(i, fo, to, &mut [], &mut [], &mut [], &mut [])
+            };
             if par {
-                force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(256).for_each(run);
+                force
+                    .par_iter_mut()
+                    .zip(torque.par_iter_mut())
+                    .enumerate()
+                    .with_min_len(256)
+                    .for_each(run);
             } else {
-                force.iter_mut().zip(torque.iter_mut()).enumerate().for_each(run);
+                force
+                    .iter_mut()
+                    .zip(torque.iter_mut())
+                    .enumerate()
+                    .for_each(run);
             }
         } else {
-            let run = |(i, ((((fo, to), wh), wo), (wf, wv))): (
+            type BallSlots<'a> = (
                 usize,
-                ((((&mut Vec3, &mut Vec3), &mut [Vec3]), &mut [f64]), (&mut [f64], &mut [f64])),
-            )| ball_kernel(i, fo, to, wh, wo, wf, wv);
+                (
+                    (
+                        ((&'a mut Vec3, &'a mut Vec3), &'a mut [Vec3]),
+                        &'a mut [f64],
+                    ),
+                    (&'a mut [f64], &'a mut [f64]),
+                ),
+            );
+            let run = |(i, ((((fo, to), wh), wo), (wf, wv))): BallSlots| {
+                ball_kernel(i, fo, to, wh, wo, wf, wv)
+            };
             if par {
                 force
                     .par_iter_mut()
@@ -625,7 +666,9 @@ impl World {
             p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
             p.omega[i] += p.torque[i] * (h * p.inv_inertia[i]);
             let v2 = p.vel[i].norm_squared();
-            if bad.is_none() && (!v2.is_finite() || !p.pos[i].norm_squared().is_finite() || v2 > vlim2) {
+            if bad.is_none()
+                && (!v2.is_finite() || !p.pos[i].norm_squared().is_finite() || v2 > vlim2)
+            {
                 bad = Some((
                     i,
                     if v2.is_finite() {
@@ -671,9 +714,14 @@ impl World {
             }
         }
         for k in 0..self.neighbors.len() {
-            let (i, j) = (self.neighbors.pair_i[k] as usize, self.neighbors.pair_j[k] as usize);
+            let (i, j) = (
+                self.neighbors.pair_i[k] as usize,
+                self.neighbors.pair_j[k] as usize,
+            );
             let (re, rl) = self.ball_law.radii(p.radius[i], p.radius[j]);
-            e += self.ball_law.normal_potential(self.pairs.overlap[k], re, rl);
+            e += self
+                .ball_law
+                .normal_potential(self.pairs.overlap[k], re, rl);
         }
         e
     }

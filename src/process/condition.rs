@@ -16,7 +16,8 @@ pub enum Amount {
 }
 
 /// The ff convention, recorded in every output.
-pub const FF_CONVENTION: &str = "ff = N * (pi/6) d^3 / V_ref, V_ref = 50 g / (0.19 * rho_ZrO2) = 43.86 cm^3 \
+pub const FF_CONVENTION: &str =
+    "ff = N * (pi/6) d^3 / V_ref, V_ref = 50 g / (0.19 * rho_ZrO2) = 43.86 cm^3 \
 (the paper's 19 % <-> 50 g pairing); balls = round(ff * V_ref / V_ball)";
 
 /// A bad input, naming the field and the allowed range.
@@ -91,7 +92,10 @@ pub struct Condition {
 
 fn positive(field: &'static str, v: f64, unit: &str) -> Result<(), ConditionError> {
     if !v.is_finite() || v <= 0.0 {
-        return Err(err(field, format!("{v} {unit}: must be a finite number > 0")));
+        return Err(err(
+            field,
+            format!("{v} {unit}: must be a finite number > 0"),
+        ));
     }
     Ok(())
 }
@@ -128,16 +132,17 @@ impl Condition {
             ));
         }
         positive("frequency", vibration.frequency_hz, "Hz")?;
-        material
-            .validate()
-            .map_err(|m| err("material", m))?;
+        material.validate().map_err(|m| err("material", m))?;
         let v_ball = std::f64::consts::PI / 6.0 * diameter_m.powi(3);
         let m_ball = sphere_mass(diameter_m, material.density_kg_per_m3);
         let v_ref = consts::FF_REFERENCE_VOLUME_M3;
         let balls = match amount {
             Amount::FillFraction(ff) => {
                 if !ff.is_finite() || ff <= 0.0 {
-                    return Err(err("ff", format!("{ff}: must be a fraction > 0 (0.19 = 19 %)")));
+                    return Err(err(
+                        "ff",
+                        format!("{ff}: must be a fraction > 0 (0.19 = 19 %)"),
+                    ));
                 }
                 if ff >= 1.0 {
                     return Err(err(
@@ -173,7 +178,11 @@ impl Condition {
                 if n < 1.0 {
                     return Err(err(
                         "mass",
-                        format!("{} g is less than one ball ({:.4} g)", m * 1e3, m_ball * 1e3),
+                        format!(
+                            "{} g is less than one ball ({:.4} g)",
+                            m * 1e3,
+                            m_ball * 1e3
+                        ),
                     ));
                 }
                 n as usize
@@ -233,7 +242,11 @@ mod tests {
     fn paper_pairs() {
         // 19 % at 1 mm: paper 15,921 balls; 5 mm: paper 125 (we give 127, 1.6 %).
         let c1 = Condition::paper(1e-3, Amount::FillFraction(0.19)).unwrap();
-        assert!((c1.balls as f64 - 15921.0).abs() / 15921.0 < 0.001, "{}", c1.balls);
+        assert!(
+            (c1.balls as f64 - 15921.0).abs() / 15921.0 < 0.001,
+            "{}",
+            c1.balls
+        );
         assert!((c1.mass_kg - 0.050).abs() < 0.0002);
         let c5 = Condition::paper(5e-3, Amount::FillFraction(0.19)).unwrap();
         assert_eq!(c5.balls, 127);
@@ -251,10 +264,29 @@ mod tests {
         assert!(e.message.contains("0.19"), "{}", e.message);
         let e = Condition::paper(5e-3, Amount::FillFraction(0.9)).unwrap_err();
         assert!(e.message.contains("at most"), "{}", e.message);
-        assert_eq!(Condition::paper(0.05, Amount::Balls(1)).unwrap_err().field, "d");
-        assert_eq!(Condition::paper(-1.0, Amount::Balls(1)).unwrap_err().field, "d");
-        assert_eq!(Condition::paper(f64::NAN, Amount::Balls(1)).unwrap_err().field, "d");
-        assert_eq!(Condition::paper(5e-3, Amount::Balls(0)).unwrap_err().field, "balls");
-        assert_eq!(Condition::paper(5e-3, Amount::MassKg(-2.0)).unwrap_err().field, "mass");
+        assert_eq!(
+            Condition::paper(0.05, Amount::Balls(1)).unwrap_err().field,
+            "d"
+        );
+        assert_eq!(
+            Condition::paper(-1.0, Amount::Balls(1)).unwrap_err().field,
+            "d"
+        );
+        assert_eq!(
+            Condition::paper(f64::NAN, Amount::Balls(1))
+                .unwrap_err()
+                .field,
+            "d"
+        );
+        assert_eq!(
+            Condition::paper(5e-3, Amount::Balls(0)).unwrap_err().field,
+            "balls"
+        );
+        assert_eq!(
+            Condition::paper(5e-3, Amount::MassKg(-2.0))
+                .unwrap_err()
+                .field,
+            "mass"
+        );
     }
 }

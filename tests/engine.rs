@@ -1,0 +1,292 @@
+//! Engine properties: energy conservation, neighbour search = brute force, determinism
+//! across thread counts, checkpoint round trip, blow-up detection.
+
+use bic::dem::contact::{LawConfig, LawKind};
+use bic::dem::material::Material;
+use bic::dem::neighbors::brute_force_contacts;
+use bic::dem::walls::{closed_cylinder, Wall, WallRole, WallShape};
+use bic::dem::{FrameMotion, Particles, SimConfig, Vec3, World};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn config(law: LawKind, dt: f64) -> SimConfig {
+    SimConfig {
+        law: LawConfig::new(law),
+        ball_material: Material::zro2(),
+        wall_material: Material::zro2(),
+        gravity: Vec3::new(0.0, 0.0, -9.80665),
+        frame: FrameMotion::Static,
+        dt_s: dt,
+        skin_m: 0.3e-3,
+        parallel_min_balls: usize::MAX,
+        v_limit_m_per_s: 200.0,
+    }
+}
+
+/// Random polydisperse balls (radii r_lo..r_hi) in the 20 x 40 mm cylinder, some
+/// overlapping each other and the walls, with random velocities.
+fn random_packing(n: usize, r_lo: f64, r_hi: f64, seed: u64) -> Particles {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut p = Particles::with_capacity(n);
+    while p.len() < n {
+        let r = rng.gen_range(r_lo..r_hi);
+        // Overlaps of at most 0.1 % of the radius, so that contacts exist but forces stay sane.
+        let inset = r * (1.0 - 1e-3);
+        let mut rho = rng.gen_range(0.0..(0.02 - inset));
+        if rng.gen_bool(0.1) {
+            rho = 0.02 - inset; // touching the side wall
+        }
+        let phi = rng.gen_range(0.0..std::f64::consts::TAU);
+        let mut z = rng.gen_range(inset..(0.04 - inset));
+        if rng.gen_bool(0.05) {
+            z = inset; // touching the floor
+        } else if rng.gen_bool(0.05) {
+            z = 0.04 - inset; // touching the top
+        }
+        let mut x = Vec3::new(rho * phi.cos(), rho * phi.sin(), z);
+        if !p.is_empty() && rng.gen_bool(0.4) {
+            // Touching a random earlier ball.
+            let j = rng.gen_range(0..p.len());
+            let dir = Vec3::new(
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+            )
+            .normalize();
+            x = p.pos[j] + dir * (r + p.radius[j]) * (1.0 - 5e-4);
+            let rr = (x.x * x.x + x.y * x.y).sqrt();
+            if rr > 0.02 - inset || x.z < inset || x.z > 0.04 - inset {
+                continue;
+            }
+        }
+        let ok = (0..p.len()).all(|j| (p.pos[j] - x).norm() > (1.0 - 1e-3) * (r + p.radius[j]));
+        if ok {
+            let v = Vec3::new(
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+            );
+            p.push(x, v, r, 6000.0);
+        }
+    }
+    p
+}
+
+/// Neighbour search gives exactly the brute-force contact set, also after many steps of
+/// motion (list reuse with skin, rebuilds), and wall contacts match direct probing.
+#[test]
+fn neighbour_search_equals_brute_force() {
+    for (seed, (lo, hi)) in [
+        (1u64, (0.5e-3, 2.5e-3)),
+        (2, (1.0e-3, 1.1e-3)),
+        (3, (0.3e-3, 4.0e-3)),
+    ] {
+        let p = random_packing(300, lo, hi, seed);
+        let (mut w, _) =
+            World::new(config(LawKind::Hertz, 2e-7), closed_cylinder(0.02, 0.04), p).unwrap();
+        let mut checked = 0;
+        let mut pair_contacts = 0;
+        let mut total_wall = 0;
+        for step in 0..2000 {
+            w.step().unwrap();
+            if step % 50 != 0 {
+                continue;
+            }
+            // The engine's touching set was computed at the current positions.
+            let mut engine: Vec<(u32, u32)> = (0..w.neighbors.len())
+                .filter(|&k| w.pairs.touching[k])
+                .map(|k| (w.neighbors.pair_i[k], w.neighbors.pair_j[k]))
+                .collect();
+            engine.sort_unstable();
+            let brute = brute_force_contacts(&w.particles.pos, &w.particles.radius);
+            assert_eq!(engine, brute, "seed {seed} step {step}");
+            pair_contacts += brute.len();
+            let nw = w.n_walls();
+            let mut wall_contacts = 0;
+            for i in 0..w.particles.len() {
+                for k in 0..nw {
+                    let probe = w.walls[k].probe(&w.particles.pos[i], w.particles.radius[i]);
+                    assert_eq!(
+                        probe.is_some(),
+                        w.walls_state.overlap[i * nw + k] > 0.0,
+                        "ball {i} wall {k}"
+                    );
+                    wall_contacts += probe.is_some() as usize;
+                }
+            }
+            total_wall += wall_contacts;
+            checked += 1;
+        }
+        assert!(pair_contacts > 100, "{pair_contacts}");
+        assert!(total_wall > 20, "packing should touch walls: {total_wall}");
+        assert!(w.neighbors.builds > 1, "list must have been rebuilt");
+        assert!(checked >= 40);
+    }
+}
+
+/// Energy: e = 1, mu = 0, a ball bouncing on a floor under gravity conserves mechanical
+/// energy over 1000 bounces' worth of steps (~7e7 steps). Bound: 2e-5 of the bounce
+/// energy at 200 steps per contact. Justification: velocity Verlet integrates the flight
+/// exactly and is symplectic inside a contact, but the contact force is not smooth at
+/// first touch (Hertz: delta^1.5; linear: a kink), so each bounce leaves an error that
+/// falls as ~(steps per contact)^-2.5 (measured, Hertz: 3.2e-4 at 50 steps, 9.9e-6 at
+/// 200); 1e-6 would need ~500 steps per contact.
+#[test]
+fn bouncing_ball_conserves_energy() {
+    // Hertz only: the linear law's 0.86 us contact against a 9 ms flight would need 3e9
+    // steps for 1000 bounces.
+    {
+        let law = LawKind::Hertz;
+        let mut m = Material::zro2();
+        m.restitution = 1.0;
+        m.friction = 0.0;
+        let r = 0.0025;
+        let h = 1e-4; // drop height above contact
+        let mut p = Particles::with_capacity(1);
+        p.push(Vec3::new(0.0, 0.0, r + h), Vec3::zeros(), r, 6000.0);
+        let floor = vec![Wall {
+            shape: WallShape::HorizontalPlane {
+                z_m: 0.0,
+                facing_up: true,
+            },
+            role: WallRole::Bottom,
+        }];
+        let mut cfg = config(law, 1.0);
+        cfg.ball_material = m;
+        cfg.wall_material = m;
+        let v_imp = (2.0 * 9.80665 * h).sqrt();
+        let (probe, _) = World::new(cfg.clone(), floor.clone(), p.clone()).unwrap();
+        let (_, dur) = probe.contact_limits(v_imp);
+        cfg.dt_s = dur / 200.0;
+        let period = 2.0 * (2.0 * h / 9.80665).sqrt() + dur;
+        let steps = (1000.0 * period / cfg.dt_s) as u64;
+        let (mut w, _) = World::new(cfg, floor, p).unwrap();
+        w.step().unwrap();
+        // Energy measured from the contact level: E = m g h at the start.
+        let e_ref = w.particles.mass[0] * 9.80665 * r;
+        let e0 = w.mechanical_energy() - e_ref;
+        let mut bounces = 0;
+        let mut was = false;
+        let mut worst: f64 = 0.0;
+        for _ in 0..steps {
+            w.step().unwrap();
+            let touching = w.walls_state.overlap[0] > 0.0;
+            if touching && !was {
+                bounces += 1;
+            }
+            if !touching {
+                worst = worst.max((w.mechanical_energy() - e_ref - e0).abs() / e0);
+            }
+            was = touching;
+        }
+        println!(
+            "{law:?}: {bounces} bounces, {steps} steps, worst relative energy error {worst:.2e}"
+        );
+        assert!(bounces >= 990, "{bounces}");
+        assert!(worst < 2e-5, "{law:?}: {worst}");
+    }
+}
+
+fn state_bits(w: &World) -> Vec<u64> {
+    let p = &w.particles;
+    let mut out = Vec::new();
+    for i in 0..p.len() {
+        for v in [p.pos[i], p.vel[i], p.omega[i], p.force[i]] {
+            out.extend(v.iter().map(|x| x.to_bits()));
+        }
+    }
+    out
+}
+
+fn vibrating_world(parallel_min: usize) -> World {
+    let p = random_packing(400, 0.8e-3, 1.2e-3, 7);
+    let mut cfg = config(LawKind::Hertz, 5e-8);
+    cfg.parallel_min_balls = parallel_min;
+    cfg.frame = FrameMotion::VerticalSine {
+        amplitude_m: 0.04,
+        frequency_hz: 20.0,
+        start_s: 0.0,
+    };
+    World::new(cfg, closed_cylinder(0.02, 0.04), p).unwrap().0
+}
+
+/// Determinism: the same input gives identical state bits on 1 and 2 threads (parallel
+/// code path forced on), and serial vs parallel paths agree bit for bit.
+#[test]
+fn deterministic_across_thread_counts() {
+    let run = |threads: usize, parallel_min: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut w = vibrating_world(parallel_min);
+            for _ in 0..3000 {
+                w.step().unwrap();
+            }
+            state_bits(&w)
+        })
+    };
+    let a = run(1, 0);
+    let b = run(2, 0);
+    let c = run(2, usize::MAX);
+    assert_eq!(a, b, "1 vs 2 threads");
+    assert_eq!(a, c, "parallel vs serial path");
+}
+
+/// Checkpoint: snapshot -> bytes -> restore -> continue equals never stopping, bit for bit.
+#[test]
+fn checkpoint_round_trip_is_exact() {
+    let mut a = vibrating_world(usize::MAX);
+    for _ in 0..1500 {
+        a.step().unwrap();
+    }
+    let bytes = bincode::serialize(&a.snapshot()).unwrap();
+    let mut b = World::from_snapshot(bincode::deserialize(&bytes).unwrap()).unwrap();
+    for _ in 0..1500 {
+        a.step().unwrap();
+        b.step().unwrap();
+    }
+    assert_eq!(state_bits(&a), state_bits(&b));
+    assert_eq!(a.time_s.to_bits(), b.time_s.to_bits());
+}
+
+/// The paper's time step with the linear law is past the stability bound for ball–ball
+/// contacts: the world warns, naming the bound, and a blow-up stops with the step and ball.
+#[test]
+fn unstable_dt_warns_and_blow_up_is_reported() {
+    let mut p = Particles::with_capacity(2);
+    p.push(
+        Vec3::new(0.0, 0.0, 0.01),
+        Vec3::new(0.0, 0.0, 5.0),
+        0.0025,
+        6000.0,
+    );
+    p.push(
+        Vec3::new(0.0, 0.0, 0.01 + 0.005),
+        Vec3::new(0.0, 0.0, -5.0),
+        0.0025,
+        6000.0,
+    );
+    let m = bic::dem::material::sphere_mass(0.005, 6000.0);
+    let kn = 5.48e9;
+    let dt = bic::dem::timestep::paper_dt(m, kn) * 1.5;
+    let mut cfg = config(LawKind::Linear, dt);
+    cfg.v_limit_m_per_s = 50.0;
+    let (mut w, warnings) = World::new(cfg, closed_cylinder(0.02, 0.04), p).unwrap();
+    assert!(
+        warnings.iter().any(|s| s.contains("stability bound")),
+        "{warnings:?}"
+    );
+    let mut err = None;
+    for _ in 0..10_000 {
+        if let Err(e) = w.step() {
+            err = Some(e);
+            break;
+        }
+    }
+    let e = err.expect("must blow up");
+    let msg = e.to_string();
+    assert!(msg.contains("step") && msg.contains("ball"), "{msg}");
+    assert!(e.ball < 2);
+}
