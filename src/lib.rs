@@ -4,4 +4,5 @@
 
 pub mod consts;
 pub mod dem;
+pub mod io;
 pub mod process;

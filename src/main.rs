@@ -21,6 +21,218 @@ enum Cmd {
     /// One ball hitting the flat top wall or an identical ball: overlap, force, contact
     /// time, restitution, peak contact stress (also the verification driver).
     Impact(ImpactArgs),
+    /// Simulate one operating condition: settle, vibrate, record the substrate contacts.
+    ///
+    /// Give the amount as exactly one of --ff, --balls, --mass-g. Filling-fraction convention:
+    /// ff = N (pi/6) d^3 / V_ref with V_ref = 43.86 cm^3 (the paper's 19 % <-> 50 g pairing:
+    /// 50 g / (0.19 * 6000 kg/m^3)), balls = round(ff V_ref / V_ball); it reproduces the
+    /// paper's 15,921 balls of 1 mm and gives 127 (paper: 125) of 5 mm.
+    Simulate(SimulateArgs),
+    /// Run every condition of a CSV (e.g. data/conditions/paper_table2.csv), in parallel
+    /// across conditions, skipping completed ones and resuming interrupted ones.
+    Sweep(SweepArgs),
+}
+
+#[derive(clap::Args, Clone)]
+struct ProtocolArgs {
+    /// Contact law: hertz (default) | linear (the paper's Voigt model).
+    #[arg(long, default_value = "hertz")]
+    law: LawKind,
+    /// Tensile normal force at the end of a damped contact: allow | clip.
+    #[arg(long, default_value = "allow", value_parser = parse_tensile)]
+    tensile: TensilePolicy,
+    /// Vibration time (s) (paper: 5).
+    #[arg(long, default_value_t = 1.5)]
+    time: f64,
+    /// Statistics window at the end of the vibration (s).
+    #[arg(long, default_value_t = 1.0)]
+    window: f64,
+    /// Time step (s); default: shortest contact / steps-per-contact.
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Steps across the shortest contact (default: 50 hertz, 200 linear).
+    #[arg(long)]
+    steps_per_contact: Option<f64>,
+    /// Area definition of the headline stress: force_hertz | hertz_overlap | geometric_cap.
+    #[arg(long, default_value = "force_hertz")]
+    area: bic::dem::stress::AreaDefinition,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+impl ProtocolArgs {
+    fn protocol(&self) -> bic::process::protocol::Protocol {
+        let mut law = bic::dem::LawConfig::new(self.law);
+        law.tensile = self.tensile;
+        let mut p = bic::process::protocol::Protocol::new(law);
+        p.vibration_s = self.time;
+        p.window_s = self.window;
+        p.dt_s = self.dt;
+        if let Some(n) = self.steps_per_contact {
+            p.steps_per_contact = n;
+        }
+        p.area = self.area;
+        p.seed = self.seed;
+        p
+    }
+}
+
+#[derive(clap::Args)]
+struct SimulateArgs {
+    /// Ball diameter (mm).
+    #[arg(long, default_value_t = 5.0)]
+    d: f64,
+    /// Filling fraction as a fraction (0.19 = 19 %).
+    #[arg(long, conflicts_with_all = ["balls", "mass_g"])]
+    ff: Option<f64>,
+    /// Number of balls.
+    #[arg(long, conflicts_with = "mass_g")]
+    balls: Option<usize>,
+    /// Total ball mass (g).
+    #[arg(long)]
+    mass_g: Option<f64>,
+    #[command(flatten)]
+    protocol: ProtocolArgs,
+    /// Output directory (default runs/d<d>_<amount>).
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
+    /// Continue the interrupted run in this directory.
+    #[arg(long, conflicts_with_all = ["ff", "balls", "mass_g", "out"])]
+    resume: Option<std::path::PathBuf>,
+    /// Print summary.json to stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// Conditions CSV (name,series,d_mm,balls,ff,vibration_s,window_s,steps_per_contact).
+    conditions: std::path::PathBuf,
+    #[command(flatten)]
+    protocol: ProtocolArgs,
+    /// Output root; results go to OUT/<law>/<name>/.
+    #[arg(long, default_value = "data/dem")]
+    out: std::path::PathBuf,
+    /// Only rows whose name contains this.
+    #[arg(long)]
+    only: Option<String>,
+}
+
+fn stop_flag() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let s = stop.clone();
+    let _ = ctrlc::set_handler(move || {
+        eprintln!("\ninterrupt: writing checkpoint...");
+        s.store(true, std::sync::atomic::Ordering::SeqCst);
+    });
+    stop
+}
+
+fn simulate(a: SimulateArgs) -> Result<()> {
+    use bic::process::condition::{Amount, Condition};
+    use bic::process::protocol::ProcessRun;
+    use bic::process::sweep::{read_checkpoint, run_to_dir, Outcome};
+    let (mut run, dir) = if let Some(dir) = a.resume {
+        (read_checkpoint(&dir).map_err(anyhow::Error::msg)?, dir)
+    } else {
+        let amount = match (a.ff, a.balls, a.mass_g) {
+            (Some(f), None, None) => Amount::FillFraction(f),
+            (None, Some(b), None) => Amount::Balls(b),
+            (None, None, Some(m)) => Amount::MassKg(m * 1e-3),
+            (None, None, None) => bail!("give the amount of balls: one of --ff, --balls, --mass-g"),
+            _ => bail!("give only one of --ff, --balls, --mass-g"),
+        };
+        let c = Condition::paper(a.d * 1e-3, amount)?;
+        let dir = a.out.clone().unwrap_or_else(|| format!("runs/d{}_n{}", a.d, c.balls).into());
+        (ProcessRun::new(c, a.protocol.protocol()).map_err(anyhow::Error::msg)?, dir)
+    };
+    let c = &run.condition;
+    eprintln!(
+        "condition: d = {} mm, {} balls, {:.2} g, ff = {:.4} ({}); law {}, dt = {:.3e} s, area {}",
+        c.diameter_m * 1e3,
+        c.balls,
+        c.mass_kg * 1e3,
+        c.ff,
+        bic::process::condition::FF_CONVENTION,
+        run.protocol.law.kind.name(),
+        run.world.config.dt_s,
+        run.protocol.area.name()
+    );
+    for w in &run.warnings {
+        eprintln!("warning: {w}");
+    }
+    let stop = stop_flag();
+    let bar = indicatif::ProgressBar::new(1000);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% sim {msg} elapsed {elapsed} eta {eta}")
+            .expect("valid template"),
+    );
+    let outcome = run_to_dir(&mut run, &dir, &stop, 60.0, &mut |f, t| {
+        bar.set_position((f * 1000.0) as u64);
+        bar.set_message(format!("{t:.3} s"));
+    })
+    .map_err(anyhow::Error::msg)?;
+    bar.finish_and_clear();
+    match outcome {
+        Outcome::Interrupted { checkpoint, simulated_s } => {
+            eprintln!(
+                "stopped at t = {simulated_s:.4} s; checkpoint {}; continue with: bic simulate --resume {}",
+                checkpoint.display(),
+                dir.display()
+            );
+        }
+        Outcome::Completed(s) => {
+            if a.json {
+                println!("{}", serde_json::to_string_pretty(&s)?);
+            } else {
+                println!("results in {}", dir.display());
+                println!(
+                    "  top surface: {} impacts ({:.0}/s), peak stress mean {:.0} MPa, p99 {:.0} MPa, max {:.0} MPa ({})",
+                    s.top.impacts,
+                    s.top.top_impacts_per_s.unwrap_or(0.0),
+                    s.top.stress_peak_mpa.mean,
+                    s.top.stress_peak_mpa.p99,
+                    s.top.stress_peak_mpa.max,
+                    s.condition.area_definition
+                );
+                println!(
+                    "  KE at collision with the top: {:.2} J/s (chamber frame), {:.2} J/s (lab frame)",
+                    s.top.ke_at_collision_rel_j_per_s, s.top.ke_at_collision_lab_j_per_s
+                );
+                println!(
+                    "  bottom: {:.0} impacts/s; ball-ball: {:.0} impacts/s",
+                    s.bottom.bottom_impacts_per_s.unwrap_or(0.0),
+                    s.ball_ball.impacts_per_s
+                );
+                println!(
+                    "  {} steps, {:.1} s wall, {:.3e} particle-steps/s",
+                    s.run.steps, s.run.wall_time_s, s.run.particle_steps_per_s
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+fn sweep(a: SweepArgs) -> Result<()> {
+    use bic::process::sweep::{read_conditions, sweep};
+    let mut rows = read_conditions(&a.conditions).map_err(anyhow::Error::msg)?;
+    if let Some(o) = &a.only {
+        rows.retain(|r| r.name.contains(o.as_str()));
+    }
+    let stop = stop_flag();
+    let res = sweep(&rows, &a.protocol.protocol(), &a.out, &stop, &|name, msg| eprintln!("[{name}] {msg}"));
+    let mut failed = 0;
+    for (name, r) in &res {
+        if let Err(e) = r {
+            eprintln!("[{name}] error: {e}");
+            failed += 1;
+        }
+    }
+    if failed > 0 {
+        bail!("{failed} of {} conditions failed", res.len());
+    }
+    Ok(())
 }
 
 #[derive(clap::Args)]
@@ -170,6 +382,8 @@ fn main() {
     let cli = Cli::parse();
     let res = match cli.cmd {
         Cmd::Impact(a) => impact(a),
+        Cmd::Simulate(a) => simulate(a),
+        Cmd::Sweep(a) => sweep(a),
     };
     if let Err(e) = res {
         eprintln!("error: {e:#}");

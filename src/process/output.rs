@@ -1,0 +1,258 @@
+//! Run summary (`summary.json`, keys per shared/design.md) and the CSV outputs.
+
+use super::condition::FF_CONVENTION;
+use super::protocol::{Phase, ProcessRun};
+use super::record::{Impact, WallRecorder};
+use super::stats::Quantiles;
+use crate::dem::stress::AreaDefinition;
+use crate::io::atomic_write;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConditionOut {
+    pub d_mm: f64,
+    pub balls: usize,
+    pub mass_g: f64,
+    pub ff: f64,
+    pub ff_convention: String,
+    pub amplitude_m: f64,
+    pub frequency_hz: f64,
+    pub chamber_radius_m: f64,
+    pub chamber_height_m: f64,
+    pub law: String,
+    pub tensile: String,
+    pub damping: String,
+    pub area_definition: String,
+    pub restitution: f64,
+    pub friction: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunOut {
+    pub dt_s: f64,
+    pub steps: u64,
+    pub steps_per_contact: f64,
+    pub simulated_s: f64,
+    pub settle_s: f64,
+    pub vibration_s: f64,
+    pub window_s: f64,
+    pub wall_time_s: f64,
+    pub particle_steps_per_s: f64,
+    pub threads: usize,
+    pub seed: u64,
+    pub version: String,
+    pub warnings: Vec<String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StressOut {
+    pub stress_peak_mpa: Quantiles,
+    pub stress_sample_mpa: Quantiles,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WallOut {
+    pub impacts: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub top_impacts_per_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bottom_impacts_per_s: Option<f64>,
+    /// Per-impact peak stress and per-step stress, headline area definition.
+    pub stress_peak_mpa: Quantiles,
+    pub stress_sample_mpa: Quantiles,
+    /// Sum over impacts in the window of the ball's translational KE at onset, per second.
+    pub ke_at_collision_rel_j_per_s: f64,
+    pub ke_at_collision_lab_j_per_s: f64,
+    pub ke_per_impact_rel_j: f64,
+    pub ke_per_impact_lab_j: f64,
+    pub onset_speed_m_per_s: Quantiles,
+    pub peak_force_n: Quantiles,
+    pub contact_duration_s: Quantiles,
+    /// Fraction of impacts whose peak stress exceeds the threshold (MPa key).
+    pub fraction_peak_above_mpa: BTreeMap<String, f64>,
+    /// The same stress statistics for every area definition.
+    pub by_area_definition: BTreeMap<String, StressOut>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BallBallOut {
+    pub impacts_per_s: f64,
+    /// Sum of 0.5 m* vn^2 at onset of ball–ball contacts, per second.
+    pub ke_at_collision_j_per_s: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub condition: ConditionOut,
+    pub run: RunOut,
+    pub top: WallOut,
+    pub bottom: WallOut,
+    pub ball_ball: BallBallOut,
+}
+
+fn window_impacts(rec: &WallRecorder, t0: f64) -> Vec<&Impact> {
+    rec.impacts.iter().filter(|i| i.onset_s >= t0).collect()
+}
+
+fn wall_out(rec: &WallRecorder, t0: f64, window: f64, area: AreaDefinition, top: bool) -> WallOut {
+    let imp = window_impacts(rec, t0);
+    let n = imp.len();
+    let ai = AreaDefinition::ALL.iter().position(|a| *a == area).expect("area in ALL");
+    let mut by = BTreeMap::new();
+    for (k, a) in AreaDefinition::ALL.iter().enumerate() {
+        let peaks: Vec<f64> = imp.iter().map(|i| i.peak_stress_pa[k]).collect();
+        by.insert(
+            a.name().to_string(),
+            StressOut {
+                stress_peak_mpa: Quantiles::of_sample(&peaks).scaled(1e-6),
+                stress_sample_mpa: Quantiles::of_histogram(&rec.samples[k]).scaled(1e-6),
+            },
+        );
+    }
+    let peaks: Vec<f64> = imp.iter().map(|i| i.peak_stress_pa[ai]).collect();
+    let mut frac = BTreeMap::new();
+    for th in [1000.0, 3000.0, 6000.0, 10000.0] {
+        let c = peaks.iter().filter(|&&p| p > th * 1e6).count();
+        frac.insert(format!("{th:.0}"), if n > 0 { c as f64 / n as f64 } else { 0.0 });
+    }
+    let ke_rel: f64 = imp.iter().map(|i| i.ke_rel_j).sum();
+    let ke_lab: f64 = imp.iter().map(|i| i.ke_lab_j).sum();
+    let per_s = n as f64 / window;
+    WallOut {
+        impacts: n,
+        top_impacts_per_s: top.then_some(per_s),
+        bottom_impacts_per_s: (!top).then_some(per_s),
+        stress_peak_mpa: by[area.name()].stress_peak_mpa,
+        stress_sample_mpa: by[area.name()].stress_sample_mpa,
+        ke_at_collision_rel_j_per_s: ke_rel / window,
+        ke_at_collision_lab_j_per_s: ke_lab / window,
+        ke_per_impact_rel_j: if n > 0 { ke_rel / n as f64 } else { 0.0 },
+        ke_per_impact_lab_j: if n > 0 { ke_lab / n as f64 } else { 0.0 },
+        onset_speed_m_per_s: Quantiles::of_sample(&imp.iter().map(|i| i.vn_onset_m_per_s).collect::<Vec<_>>()),
+        peak_force_n: Quantiles::of_sample(&imp.iter().map(|i| i.peak_force_n).collect::<Vec<_>>()),
+        contact_duration_s: Quantiles::of_sample(&imp.iter().map(|i| i.duration_s).collect::<Vec<_>>()),
+        fraction_peak_above_mpa: frac,
+        by_area_definition: by,
+    }
+}
+
+impl ProcessRun {
+    /// Statistics window start (s).
+    pub fn window_start_s(&self) -> f64 {
+        let start = match self.phase {
+            Phase::Settle => 0.0,
+            Phase::Vibrate { start_s } | Phase::Done { start_s } => start_s,
+        };
+        start + self.protocol.vibration_s - self.protocol.window_s
+    }
+
+    pub fn summary(&self) -> Summary {
+        let c = &self.condition;
+        let pr = &self.protocol;
+        let t0 = self.window_start_s();
+        let w = pr.window_s;
+        let steps = self.world.step;
+        Summary {
+            condition: ConditionOut {
+                d_mm: c.diameter_m * 1e3,
+                balls: c.balls,
+                mass_g: c.mass_kg * 1e3,
+                ff: c.ff,
+                ff_convention: FF_CONVENTION.to_string(),
+                amplitude_m: c.vibration.amplitude_m,
+                frequency_hz: c.vibration.frequency_hz,
+                chamber_radius_m: c.chamber.radius_m,
+                chamber_height_m: c.chamber.height_m,
+                law: pr.law.kind.name().to_string(),
+                tensile: format!("{:?}", pr.law.tensile).to_lowercase(),
+                damping: format!("{:?}", pr.law.damping).to_lowercase(),
+                area_definition: pr.area.name().to_string(),
+                restitution: c.material.restitution,
+                friction: c.material.friction,
+            },
+            run: RunOut {
+                dt_s: self.world.config.dt_s,
+                steps,
+                steps_per_contact: pr.steps_per_contact,
+                simulated_s: self.world.time_s,
+                settle_s: self.settle_end_s,
+                vibration_s: pr.vibration_s,
+                window_s: w,
+                wall_time_s: self.wall_time_s,
+                particle_steps_per_s: if self.wall_time_s > 0.0 {
+                    steps as f64 * c.balls as f64 / self.wall_time_s
+                } else {
+                    0.0
+                },
+                threads: rayon::current_num_threads(),
+                seed: pr.seed,
+                version: env!("CARGO_PKG_VERSION").to_string(),
+                warnings: self.warnings.clone(),
+            },
+            top: wall_out(&self.recorder.top, t0, w, pr.area, true),
+            bottom: wall_out(&self.recorder.bottom, t0, w, pr.area, false),
+            ball_ball: BallBallOut {
+                impacts_per_s: self.recorder.ball_ball_onsets as f64 / w,
+                ke_at_collision_j_per_s: self.recorder.ball_ball_ke_j / w,
+            },
+        }
+    }
+
+    /// Write summary.json and the CSVs into `dir`, each atomically.
+    pub fn write_outputs(&self, dir: &Path) -> std::io::Result<Summary> {
+        let s = self.summary();
+        for (name, rec) in [("top", &self.recorder.top), ("bottom", &self.recorder.bottom)] {
+            let mut csv = String::from(
+                "ball,onset_s,vn_onset_m_per_s,ke_rel_j,ke_lab_j,peak_force_n,peak_stress_hertz_overlap_mpa,peak_stress_geometric_cap_mpa,peak_stress_force_hertz_mpa,duration_s\n",
+            );
+            for i in &rec.impacts {
+                csv.push_str(&format!(
+                    "{},{:.9},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}\n",
+                    i.ball,
+                    i.onset_s,
+                    i.vn_onset_m_per_s,
+                    i.ke_rel_j,
+                    i.ke_lab_j,
+                    i.peak_force_n,
+                    i.peak_stress_pa[0] * 1e-6,
+                    i.peak_stress_pa[1] * 1e-6,
+                    i.peak_stress_pa[2] * 1e-6,
+                    i.duration_s
+                ));
+            }
+            atomic_write(&dir.join(format!("impacts_{name}.csv")), csv.as_bytes())?;
+            // Histogram of per-step stress samples in the window, per area definition.
+            let mut h = String::from("bin_lo_mpa,bin_hi_mpa");
+            for a in AreaDefinition::ALL {
+                h.push_str(&format!(",samples_{}", a.name()));
+            }
+            h.push('\n');
+            let h0 = &rec.samples[0];
+            for k in 0..h0.counts.len() {
+                if rec.samples.iter().all(|x| x.counts[k] == 0) {
+                    continue;
+                }
+                h.push_str(&format!("{:.6e},{:.6e}", h0.edge(k) * 1e-6, h0.edge(k + 1) * 1e-6));
+                for x in &rec.samples {
+                    h.push_str(&format!(",{}", x.counts[k]));
+                }
+                h.push('\n');
+            }
+            atomic_write(&dir.join(format!("histogram_{name}.csv")), h.as_bytes())?;
+        }
+        let mut snap = String::from("time_s,phase,chamber_z_m,ball,x_m,y_m,z_m\n");
+        for sn in &self.recorder.snapshots {
+            for b in 0..sn.x_m.len() {
+                snap.push_str(&format!(
+                    "{:.6},{:.4},{:.6e},{},{:.6e},{:.6e},{:.6e}\n",
+                    sn.time_s, sn.phase, sn.chamber_z_m, b, sn.x_m[b], sn.y_m[b], sn.z_m[b]
+                ));
+            }
+        }
+        atomic_write(&dir.join("snapshots.csv"), snap.as_bytes())?;
+        crate::io::write_json(&dir.join("summary.json"), &s)?;
+        Ok(s)
+    }
+}

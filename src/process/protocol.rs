@@ -1,0 +1,360 @@
+//! The paper's numerical experiment as a resumable run: balls on a jittered regular grid
+//! fall to rest in the static chamber, then the chamber vibrates z(t) = A sin(2 pi f t)
+//! (simulated in the chamber frame with the exact pseudo-force -m a(t)); contacts are
+//! recorded in a steady-state window at the end.
+
+use super::condition::Condition;
+use super::record::Recorder;
+use crate::consts::GRAVITY_M_PER_S2;
+use crate::dem::contact::LawConfig;
+use crate::dem::stress::AreaDefinition;
+use crate::dem::walls::{closed_cylinder, WallShape};
+use crate::dem::world::WorldSnapshot;
+use crate::dem::{timestep, FrameMotion, Particles, SimConfig, Vec3, World};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Protocol settings. Defaults are documented in docs/process.md (window study).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Protocol {
+    pub law: LawConfig,
+    /// Fixed time step (s); `None`: shortest contact at `v_ref` / `steps_per_contact`.
+    pub dt_s: Option<f64>,
+    pub steps_per_contact: f64,
+    pub seed: u64,
+    /// Settling ends when the mean kinetic energy per ball is below that of a ball at
+    /// `settle_speed_m_per_s`, or at `settle_max_s` (paper: 1 s).
+    pub settle_max_s: f64,
+    pub settle_speed_m_per_s: f64,
+    /// Vibration time (paper: 5 s) and the statistics window at its end.
+    pub vibration_s: f64,
+    pub window_s: f64,
+    /// Area definition of the headline stress statistics (all three are recorded).
+    pub area: AreaDefinition,
+    /// Grid jitter as a fraction of the grid gap, to break the symmetry of a perfect grid.
+    pub jitter: f64,
+    /// Number of snapshots across the last full cycle.
+    pub snapshots_per_cycle: usize,
+}
+
+impl Protocol {
+    pub fn new(law: LawConfig) -> Self {
+        Protocol {
+            law,
+            dt_s: None,
+            steps_per_contact: timestep::default_steps_per_contact(law.kind),
+            seed: 1,
+            settle_max_s: 1.0,
+            settle_speed_m_per_s: 1e-3,
+            vibration_s: 1.5,
+            window_s: 1.0,
+            area: AreaDefinition::ForceHertz,
+            jitter: 0.2,
+            snapshots_per_cycle: 8,
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |name: &str, v: f64| {
+            if !v.is_finite() || v <= 0.0 {
+                Err(format!("{name} = {v}: must be > 0"))
+            } else {
+                Ok(())
+            }
+        };
+        pos("time", self.vibration_s)?;
+        pos("window", self.window_s)?;
+        pos("settle-max", self.settle_max_s)?;
+        pos("steps-per-contact", self.steps_per_contact)?;
+        if let Some(dt) = self.dt_s {
+            pos("dt", dt)?;
+        }
+        if self.window_s > self.vibration_s {
+            return Err(format!(
+                "window = {} s must be <= time = {} s (the statistics window lies at the end of the vibration)",
+                self.window_s, self.vibration_s
+            ));
+        }
+        if !(0.0..=0.45).contains(&self.jitter) {
+            return Err(format!("jitter = {}: must be in [0, 0.45]", self.jitter));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Phase {
+    Settle,
+    Vibrate { start_s: f64 },
+    Done { start_s: f64 },
+}
+
+/// Speed that sets the default time step: the largest relative impact speed expected,
+/// twice the chamber's peak speed plus free fall over the chamber height.
+pub fn reference_speed(c: &Condition) -> f64 {
+    let w = 2.0 * std::f64::consts::PI * c.vibration.frequency_hz;
+    (2.0 * c.vibration.amplitude_m * w + (2.0 * GRAVITY_M_PER_S2 * c.chamber.height_m).sqrt()).max(1.0)
+}
+
+/// A run in progress: the world, the protocol phase and the recorder. Serializable as a
+/// checkpoint; resuming gives the same numbers as an uninterrupted run.
+pub struct ProcessRun {
+    pub condition: Condition,
+    pub protocol: Protocol,
+    pub world: World,
+    pub phase: Phase,
+    pub recorder: Recorder,
+    pub warnings: Vec<String>,
+    /// Wall-clock seconds spent so far (carried over checkpoints).
+    pub wall_time_s: f64,
+    pub vibration_steps: u64,
+    pub settle_end_s: f64,
+    lid_z_m: f64,
+}
+
+#[derive(Serialize, Deserialize)]
+pub struct Checkpoint {
+    pub version: String,
+    pub condition: Condition,
+    pub protocol: Protocol,
+    pub world: WorldSnapshot,
+    pub phase: Phase,
+    pub recorder: Recorder,
+    pub wall_time_s: f64,
+    pub vibration_steps: u64,
+    pub settle_end_s: f64,
+    pub lid_z_m: f64,
+}
+
+/// Regular grid positions in the cylinder, from the floor up; the settling column is made
+/// taller than the chamber when the grid does not fit (the lid closes after settling).
+fn grid_positions(c: &Condition, rng: &mut ChaCha8Rng, jitter: f64) -> (Vec<Vec3>, f64) {
+    let d = c.diameter_m;
+    let r = 0.5 * d;
+    let gap = 0.25 * d;
+    let s = d + gap;
+    let rmax = c.chamber.radius_m - r - 0.5 * gap;
+    let m = (rmax / s).floor() as i64;
+    let mut layer = Vec::new();
+    for ix in -m..=m {
+        for iy in -m..=m {
+            let (x, y) = (ix as f64 * s, iy as f64 * s);
+            if (x * x + y * y).sqrt() <= rmax {
+                layer.push((x, y));
+            }
+        }
+    }
+    if layer.is_empty() {
+        layer.push((0.0, 0.0));
+    }
+    let mut out = Vec::with_capacity(c.balls);
+    let mut k = 0usize;
+    while out.len() < c.balls {
+        let z = r + 0.5 * gap + k as f64 * s;
+        for &(x, y) in &layer {
+            if out.len() == c.balls {
+                break;
+            }
+            let j = jitter * gap;
+            let mut p = Vec3::new(
+                x + rng.gen_range(-j..=j),
+                y + rng.gen_range(-j..=j),
+                z + rng.gen_range(-j..=j),
+            );
+            // Stay inside the side wall after jitter.
+            let rho = (p.x * p.x + p.y * p.y).sqrt();
+            if rho > rmax + 0.25 * gap {
+                let f = (rmax + 0.25 * gap) / rho;
+                p.x *= f;
+                p.y *= f;
+            }
+            out.push(p);
+        }
+        k += 1;
+    }
+    let top = out.iter().map(|p| p.z).fold(0.0, f64::max) + r + 0.5 * gap;
+    (out, top.max(c.chamber.height_m))
+}
+
+impl ProcessRun {
+    pub fn new(condition: Condition, protocol: Protocol) -> Result<ProcessRun, String> {
+        protocol.validate()?;
+        let mut rng = ChaCha8Rng::seed_from_u64(protocol.seed);
+        let (pos, column_top) = grid_positions(&condition, &mut rng, protocol.jitter);
+        let mut particles = Particles::with_capacity(condition.balls);
+        for p in pos {
+            particles.push(p, Vec3::zeros(), 0.5 * condition.diameter_m, condition.material.density_kg_per_m3);
+        }
+        let walls = closed_cylinder(condition.chamber.radius_m, column_top);
+        let mut cfg = SimConfig {
+            law: protocol.law,
+            ball_material: condition.material,
+            wall_material: condition.material,
+            gravity: Vec3::new(0.0, 0.0, -GRAVITY_M_PER_S2),
+            frame: FrameMotion::Static,
+            dt_s: 1.0,
+            skin_m: 0.1 * condition.diameter_m,
+            parallel_min_balls: 2000,
+            v_limit_m_per_s: 100.0,
+        };
+        let v_ref = reference_speed(&condition);
+        let (probe, _) = World::new(cfg.clone(), walls.clone(), particles.clone())?;
+        let (_, duration) = probe.contact_limits(v_ref);
+        cfg.dt_s = protocol.dt_s.unwrap_or(duration / protocol.steps_per_contact);
+        let (world, _) = World::new(cfg, walls, particles)?;
+        let warnings = world.dt_warnings(v_ref);
+        let n = condition.balls;
+        Ok(ProcessRun {
+            condition,
+            protocol,
+            world,
+            phase: Phase::Settle,
+            recorder: Recorder::new(n, 2, 1),
+            warnings,
+            wall_time_s: 0.0,
+            vibration_steps: 0,
+            settle_end_s: 0.0,
+            lid_z_m: column_top,
+        })
+    }
+
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            version: env!("CARGO_PKG_VERSION").to_string(),
+            condition: self.condition,
+            protocol: self.protocol.clone(),
+            world: self.world.snapshot(),
+            phase: self.phase,
+            recorder: self.recorder.clone(),
+            wall_time_s: self.wall_time_s,
+            vibration_steps: self.vibration_steps,
+            settle_end_s: self.settle_end_s,
+            lid_z_m: self.lid_z_m,
+        }
+    }
+
+    pub fn from_checkpoint(c: Checkpoint) -> Result<ProcessRun, String> {
+        let world = World::from_snapshot(c.world)?;
+        let v_ref = reference_speed(&c.condition);
+        let warnings = world.dt_warnings(v_ref);
+        Ok(ProcessRun {
+            condition: c.condition,
+            protocol: c.protocol,
+            world,
+            phase: c.phase,
+            recorder: c.recorder,
+            warnings,
+            wall_time_s: c.wall_time_s,
+            vibration_steps: c.vibration_steps,
+            settle_end_s: c.settle_end_s,
+            lid_z_m: c.lid_z_m,
+        })
+    }
+
+    /// Planned end time of the whole run (s) given the current phase; the settling end is
+    /// estimated by its maximum while settling.
+    pub fn planned_end_s(&self) -> f64 {
+        match self.phase {
+            Phase::Settle => self.protocol.settle_max_s + self.protocol.vibration_s,
+            Phase::Vibrate { start_s } | Phase::Done { start_s } => start_s + self.protocol.vibration_s,
+        }
+    }
+
+    pub fn is_done(&self) -> bool {
+        matches!(self.phase, Phase::Done { .. })
+    }
+
+    fn settled(&self) -> bool {
+        let p = &self.world.particles;
+        let m = p.mass.iter().sum::<f64>() / p.len() as f64;
+        let ke = p.kinetic_energy() / p.len() as f64;
+        ke < 0.5 * m * self.protocol.settle_speed_m_per_s.powi(2)
+    }
+
+    fn close_lid(&mut self) -> Result<(), String> {
+        let h = self.condition.chamber.height_m;
+        let p = &self.world.particles;
+        let highest = (0..p.len()).map(|i| p.pos[i].z + p.radius[i]).fold(0.0, f64::max);
+        if highest > h {
+            return Err(format!(
+                "the settled packing is {:.2} mm high, above the chamber height {:.2} mm: fewer balls needed",
+                highest * 1e3,
+                h * 1e3
+            ));
+        }
+        for w in &mut self.world.walls {
+            if let WallShape::HorizontalPlane { z_m, facing_up: false } = &mut w.shape {
+                *z_m = h;
+            }
+        }
+        self.lid_z_m = h;
+        Ok(())
+    }
+
+    /// Advance up to `max_steps` steps or until `stop` is set or the run is done.
+    pub fn advance(&mut self, max_steps: u64, stop: &AtomicBool) -> Result<(), String> {
+        let t_wall = std::time::Instant::now();
+        let res = self.advance_inner(max_steps, stop);
+        self.wall_time_s += t_wall.elapsed().as_secs_f64();
+        res
+    }
+
+    fn advance_inner(&mut self, max_steps: u64, stop: &AtomicBool) -> Result<(), String> {
+        let check_every = 200u64;
+        let f = self.condition.vibration.frequency_hz;
+        for _ in 0..max_steps {
+            if stop.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            match self.phase {
+                Phase::Done { .. } => return Ok(()),
+                Phase::Settle => {
+                    self.world.step().map_err(|e| e.to_string())?;
+                    let t = self.world.time_s;
+                    let timed_out = t >= self.protocol.settle_max_s;
+                    // Not before the top layer could have fallen to the floor twice over.
+                    let min_s = (2.0 * (2.0 * self.lid_z_m / GRAVITY_M_PER_S2).sqrt()).min(self.protocol.settle_max_s);
+                    if timed_out || (t >= min_s && self.world.step % check_every == 0 && self.settled()) {
+                        self.close_lid()?;
+                        let start_s = self.world.time_s;
+                        self.settle_end_s = start_s;
+                        self.world.config.frame = FrameMotion::VerticalSine {
+                            amplitude_m: self.condition.vibration.amplitude_m,
+                            frequency_hz: f,
+                            start_s,
+                        };
+                        self.phase = Phase::Vibrate { start_s };
+                    }
+                }
+                Phase::Vibrate { start_s } => {
+                    let t_prev = self.world.time_s;
+                    self.world.step().map_err(|e| e.to_string())?;
+                    self.vibration_steps += 1;
+                    let t = self.world.time_s;
+                    let end = start_s + self.protocol.vibration_s;
+                    let in_window = t > end - self.protocol.window_s;
+                    let frame = self.world.config.frame;
+                    self.recorder.update(&self.world, frame.velocity(t), in_window);
+                    // Snapshots over the last full cycle before the end.
+                    let cycles = (self.protocol.vibration_s * f).floor();
+                    if cycles >= 1.0 && self.protocol.snapshots_per_cycle > 0 {
+                        let c0 = start_s + (cycles - 1.0) / f;
+                        let k = self.protocol.snapshots_per_cycle;
+                        for j in 0..k {
+                            let ts = c0 + j as f64 / (k as f64 * f);
+                            if t_prev < ts && t >= ts {
+                                self.recorder.snapshot(&self.world, j as f64 / k as f64, frame.displacement(t));
+                            }
+                        }
+                    }
+                    if t >= end {
+                        self.phase = Phase::Done { start_s };
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}

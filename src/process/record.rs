@@ -1,0 +1,176 @@
+//! Recording of contacts with the top inner surface (the substrate), the bottom and
+//! between balls: per-step contact stress, per-impact peak values and kinetic energy at
+//! collision, histograms, and ball snapshots for the motion figure.
+
+use super::stats::LogHistogram;
+use crate::dem::stress::AreaDefinition;
+use crate::dem::walls::WallRole;
+use crate::dem::World;
+use serde::{Deserialize, Serialize};
+
+/// Stress histograms span 1 MPa .. 1e7 MPa (in Pa: 1e6 .. 1e13), 70 bins a decade.
+pub const HIST_LOG10_MIN_PA: f64 = 6.0;
+pub const HIST_LOG10_MAX_PA: f64 = 13.0;
+pub const HIST_BINS: usize = 490;
+
+/// One completed impact (contact episode with compressive normal force).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Impact {
+    pub ball: u32,
+    pub onset_s: f64,
+    /// Normal approach speed of the contact point relative to the wall at onset (m/s).
+    pub vn_onset_m_per_s: f64,
+    /// Translational kinetic energy of the ball at onset, chamber (relative) frame (J).
+    pub ke_rel_j: f64,
+    /// The same in the lab frame (ball velocity + chamber velocity) (J).
+    pub ke_lab_j: f64,
+    pub peak_force_n: f64,
+    /// Peak stress (Pa) for each area definition, in `AreaDefinition::ALL` order.
+    pub peak_stress_pa: [f64; 3],
+    pub duration_s: f64,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct Active {
+    on: bool,
+    onset_s: f64,
+    vn: f64,
+    ke_rel: f64,
+    ke_lab: f64,
+    peak_f: f64,
+    peak_s: [f64; 3],
+}
+
+/// Recorder for one wall.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WallRecorder {
+    pub role: WallRole,
+    pub wall_index: usize,
+    active: Vec<Active>,
+    pub impacts: Vec<Impact>,
+    /// Per contact per step stress histograms inside the statistics window, per area definition.
+    pub samples: Vec<LogHistogram>,
+}
+
+impl WallRecorder {
+    pub fn new(role: WallRole, wall_index: usize, balls: usize) -> Self {
+        WallRecorder {
+            role,
+            wall_index,
+            active: vec![Active::default(); balls],
+            impacts: Vec::new(),
+            samples: (0..3)
+                .map(|_| LogHistogram::new(HIST_LOG10_MIN_PA, HIST_LOG10_MAX_PA, HIST_BINS))
+                .collect(),
+        }
+    }
+
+    /// Feed one step. `frame_vz` is the chamber's lab velocity; `in_window` selects whether
+    /// per-step samples enter the histograms.
+    pub fn update(&mut self, w: &World, frame_vz: f64, in_window: bool) {
+        let nw = w.n_walls();
+        let p = &w.particles;
+        let law = &w.wall_law;
+        let t = w.time_s;
+        for i in 0..p.len() {
+            let k = i * nw + self.wall_index;
+            let delta = w.walls_state.overlap[k];
+            let f = w.walls_state.fn_n[k];
+            let a = &mut self.active[i];
+            if delta > 0.0 && f > 0.0 {
+                let r = p.radius[i];
+                let (r_eff, _) = law.radii(r, f64::INFINITY);
+                if !a.on {
+                    let v = p.vel[i];
+                    let mut vl = v;
+                    vl.z += frame_vz;
+                    *a = Active {
+                        on: true,
+                        onset_s: t,
+                        vn: -w.walls_state.vn[k],
+                        ke_rel: 0.5 * p.mass[i] * v.norm_squared(),
+                        ke_lab: 0.5 * p.mass[i] * vl.norm_squared(),
+                        peak_f: 0.0,
+                        peak_s: [0.0; 3],
+                    };
+                }
+                a.peak_f = a.peak_f.max(f);
+                for (d, def) in AreaDefinition::ALL.iter().enumerate() {
+                    let s = def.stress(delta, f, r, r_eff, delta, law.e_star_pa);
+                    a.peak_s[d] = a.peak_s[d].max(s);
+                    if in_window {
+                        self.samples[d].add(s);
+                    }
+                }
+            } else if a.on {
+                self.impacts.push(Impact {
+                    ball: i as u32,
+                    onset_s: a.onset_s,
+                    vn_onset_m_per_s: a.vn,
+                    ke_rel_j: a.ke_rel,
+                    ke_lab_j: a.ke_lab,
+                    peak_force_n: a.peak_f,
+                    peak_stress_pa: a.peak_s,
+                    duration_s: t - a.onset_s,
+                });
+                a.on = false;
+            }
+        }
+    }
+}
+
+/// Positions of every ball at one phase of a vibration cycle (chamber frame) and the
+/// chamber's lab position, for the motion figure (paper Fig. 2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    pub time_s: f64,
+    /// Phase in the cycle, 0..1 (0 = chamber at mid stroke moving up).
+    pub phase: f64,
+    pub chamber_z_m: f64,
+    pub x_m: Vec<f64>,
+    pub y_m: Vec<f64>,
+    pub z_m: Vec<f64>,
+}
+
+/// Everything recorded during vibration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Recorder {
+    pub top: WallRecorder,
+    pub bottom: WallRecorder,
+    pub ball_ball_onsets: u64,
+    pub ball_ball_ke_j: f64,
+    pub snapshots: Vec<Snapshot>,
+}
+
+impl Recorder {
+    pub fn new(balls: usize, top_index: usize, bottom_index: usize) -> Self {
+        Recorder {
+            top: WallRecorder::new(WallRole::Top, top_index, balls),
+            bottom: WallRecorder::new(WallRole::Bottom, bottom_index, balls),
+            ball_ball_onsets: 0,
+            ball_ball_ke_j: 0.0,
+            snapshots: Vec::new(),
+        }
+    }
+
+    pub fn update(&mut self, w: &World, frame_vz: f64, in_window: bool) {
+        self.top.update(w, frame_vz, in_window);
+        self.bottom.update(w, frame_vz, in_window);
+        if in_window {
+            self.ball_ball_onsets += w.events.ball_ball_onsets as u64;
+            self.ball_ball_ke_j += w.events.ball_ball_onset_ke_j;
+        }
+    }
+
+    pub fn snapshot(&mut self, w: &World, phase: f64, chamber_z_m: f64) {
+        let p = &w.particles;
+        self.snapshots.push(Snapshot {
+            time_s: w.time_s,
+            phase,
+            chamber_z_m,
+            x_m: p.pos.iter().map(|v| v.x).collect(),
+            y_m: p.pos.iter().map(|v| v.y).collect(),
+            z_m: p.pos.iter().map(|v| v.z).collect(),
+        });
+    }
+}

@@ -1,0 +1,177 @@
+//! Running conditions to completion with checkpoints, one or many (a sweep over a CSV of
+//! conditions, in parallel across conditions, skipping finished ones, resuming the rest).
+
+use super::condition::{Amount, Condition};
+use super::output::Summary;
+use super::protocol::{Checkpoint, ProcessRun, Protocol};
+use crate::io::atomic_write;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+
+/// How a run ended.
+#[derive(Debug)]
+pub enum Outcome {
+    Completed(Box<Summary>),
+    Interrupted { checkpoint: PathBuf, simulated_s: f64 },
+}
+
+pub fn write_checkpoint(run: &ProcessRun, dir: &Path) -> Result<PathBuf, String> {
+    let bytes = bincode::serialize(&run.checkpoint()).map_err(|e| e.to_string())?;
+    let p = dir.join(CHECKPOINT_FILE);
+    atomic_write(&p, &bytes).map_err(|e| format!("{}: {e}", p.display()))?;
+    Ok(p)
+}
+
+pub fn read_checkpoint(dir: &Path) -> Result<ProcessRun, String> {
+    let p = dir.join(CHECKPOINT_FILE);
+    let bytes = std::fs::read(&p).map_err(|e| format!("{}: {e} (nothing to resume)", p.display()))?;
+    let c: Checkpoint = bincode::deserialize(&bytes).map_err(|e| format!("{}: not a bic checkpoint ({e})", p.display()))?;
+    if c.version != env!("CARGO_PKG_VERSION") {
+        return Err(format!(
+            "{}: written by bic {}, this is {}",
+            p.display(),
+            c.version,
+            env!("CARGO_PKG_VERSION")
+        ));
+    }
+    ProcessRun::from_checkpoint(c)
+}
+
+/// Run to completion (or until `stop`), checkpointing every `checkpoint_every_s` of wall time
+/// and on stop; `progress(fraction, simulated_s)` is called between chunks.
+pub fn run_to_dir(
+    run: &mut ProcessRun,
+    dir: &Path,
+    stop: &AtomicBool,
+    checkpoint_every_s: f64,
+    progress: &mut dyn FnMut(f64, f64),
+) -> Result<Outcome, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut last = Instant::now();
+    let chunk = 2000;
+    while !run.is_done() {
+        run.advance(chunk, stop)?;
+        progress((run.world.time_s / run.planned_end_s()).min(1.0), run.world.time_s);
+        if stop.load(Ordering::Relaxed) {
+            let checkpoint = write_checkpoint(run, dir)?;
+            return Ok(Outcome::Interrupted {
+                checkpoint,
+                simulated_s: run.world.time_s,
+            });
+        }
+        if last.elapsed().as_secs_f64() > checkpoint_every_s {
+            write_checkpoint(run, dir)?;
+            last = Instant::now();
+        }
+    }
+    let s = run.write_outputs(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let _ = std::fs::remove_file(dir.join(CHECKPOINT_FILE));
+    Ok(Outcome::Completed(Box::new(s)))
+}
+
+/// One row of a conditions file.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+pub struct ConditionRow {
+    pub name: String,
+    pub series: String,
+    pub d_mm: f64,
+    /// Ball count (the paper's Table 2 counts); empty = use ff.
+    pub balls: Option<usize>,
+    pub ff: Option<f64>,
+    /// Per-row overrides of the protocol (empty = the sweep's).
+    pub vibration_s: Option<f64>,
+    pub window_s: Option<f64>,
+    pub steps_per_contact: Option<f64>,
+}
+
+pub fn read_conditions(path: &Path) -> Result<Vec<ConditionRow>, String> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut out = Vec::new();
+    for (k, r) in rdr.deserialize::<ConditionRow>().enumerate() {
+        let row = r.map_err(|e| format!("{}: row {}: {e}", path.display(), k + 1))?;
+        if row.balls.is_none() && row.ff.is_none() {
+            return Err(format!("{}: row {} ({}): give balls or ff", path.display(), k + 1, row.name));
+        }
+        out.push(row);
+    }
+    Ok(out)
+}
+
+pub fn row_condition(row: &ConditionRow) -> Result<Condition, String> {
+    let amount = match (row.balls, row.ff) {
+        (Some(b), _) => Amount::Balls(b),
+        (None, Some(f)) => Amount::FillFraction(f),
+        (None, None) => return Err(format!("{}: give balls or ff", row.name)),
+    };
+    Condition::paper(row.d_mm * 1e-3, amount).map_err(|e| format!("{}: {e}", row.name))
+}
+
+/// Run every row not yet complete under `out/<law>/<name>/`, in parallel across rows.
+/// Returns (name, result) per row in file order.
+pub fn sweep(
+    rows: &[ConditionRow],
+    base: &Protocol,
+    out: &Path,
+    stop: &AtomicBool,
+    report: &(dyn Fn(&str, &str) + Sync),
+) -> Vec<(String, Result<Option<Summary>, String>)> {
+    rows.par_iter()
+        .with_max_len(1)
+        .map(|row| {
+            let dir = out.join(base.law.kind.name()).join(&row.name);
+            let res = (|| {
+                if dir.join("summary.json").exists() {
+                    report(&row.name, "already complete, skipped");
+                    return Ok(None);
+                }
+                let mut run = if dir.join(CHECKPOINT_FILE).exists() {
+                    report(&row.name, "resuming from checkpoint");
+                    read_checkpoint(&dir)?
+                } else {
+                    let mut p = base.clone();
+                    if let Some(v) = row.vibration_s {
+                        p.vibration_s = v;
+                    }
+                    if let Some(v) = row.window_s {
+                        p.window_s = v;
+                    }
+                    if let Some(v) = row.steps_per_contact {
+                        p.steps_per_contact = v;
+                    }
+                    ProcessRun::new(row_condition(row)?, p)?
+                };
+                report(
+                    &row.name,
+                    &format!("running: {} balls, dt = {:.3e} s", run.condition.balls, run.world.config.dt_s),
+                );
+                match run_to_dir(&mut run, &dir, stop, 120.0, &mut |_, _| {})? {
+                    Outcome::Completed(s) => {
+                        report(
+                            &row.name,
+                            &format!(
+                                "done in {:.0} s: mean peak stress {:.0} MPa, {:.0} top impacts/s",
+                                s.run.wall_time_s,
+                                s.top.stress_peak_mpa.mean,
+                                s.top.top_impacts_per_s.unwrap_or(0.0)
+                            ),
+                        );
+                        Ok(Some(*s))
+                    }
+                    Outcome::Interrupted { simulated_s, .. } => {
+                        report(&row.name, &format!("interrupted at {simulated_s:.4} s, checkpoint written"));
+                        Ok(None)
+                    }
+                }
+            })();
+            (row.name.clone(), res)
+        })
+        .collect()
+}
