@@ -2,6 +2,7 @@
 //! (`dem`), the coating process built on it (`process`), the adhesion regression
 //! (`adhesion`) and charts (`report`).
 
+pub mod adhesion;
 pub mod consts;
 pub mod dem;
 pub mod io;

@@ -31,6 +31,179 @@ enum Cmd {
     /// Run every condition of a CSV (e.g. data/conditions/paper_table2.csv), in parallel
     /// across conditions, skipping completed ones and resuming interrupted ones.
     Sweep(SweepArgs),
+    /// Write the ILLUSTRATIVE (not measured) adhesion dataset from DEM summaries, so the
+    /// pipeline runs out of the box; the file and every output made from it say so.
+    IllustrativeData {
+        #[arg(long, default_value = "data/dem/hertz")]
+        dem: std::path::PathBuf,
+        #[arg(long, default_value = "data/adhesion/illustrative_hap_ti.csv")]
+        out: std::path::PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Fit the adhesion model (models/adhesion.json) and the DEM response surface
+    /// (models/dem_surface.json) from adhesion CSVs and DEM summaries.
+    Fit {
+        /// Adhesion CSV files (schema: docs/adhesion.md).
+        #[arg(long, default_value = "data/adhesion/illustrative_hap_ti.csv")]
+        data: Vec<std::path::PathBuf>,
+        /// DEM summaries of one law.
+        #[arg(long, default_value = "data/dem/hertz")]
+        dem: std::path::PathBuf,
+        #[arg(long, default_value = bic::adhesion::DEFAULT_MODEL_PATH)]
+        model: std::path::PathBuf,
+        #[arg(long, default_value = bic::adhesion::DEFAULT_SURFACE_PATH)]
+        surface: std::path::PathBuf,
+    },
+    /// Predict coating adhesion for ball diameter d (mm) and filling fraction ff.
+    Predict {
+        #[arg(long)]
+        d: f64,
+        /// Filling fraction as a fraction (0.19 = 19 %).
+        #[arg(long)]
+        ff: f64,
+        /// Run a fresh DEM simulation (default protocol) instead of the response surface.
+        #[arg(long)]
+        simulate: bool,
+        #[arg(long, default_value = bic::adhesion::DEFAULT_MODEL_PATH)]
+        model: std::path::PathBuf,
+        #[arg(long, default_value = bic::adhesion::DEFAULT_SURFACE_PATH)]
+        surface: std::path::PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Rank operating conditions by predicted adhesion (lower bound first).
+    Recommend {
+        #[arg(long, default_value_t = 1)]
+        min_balls: usize,
+        #[arg(long, default_value_t = 100_000)]
+        max_balls: usize,
+        /// Ball diameter range in mm, a..b.
+        #[arg(long, default_value = "1..25")]
+        d_range: String,
+        /// How many to print.
+        #[arg(long, default_value_t = 10)]
+        top: usize,
+        #[arg(long, default_value = bic::adhesion::DEFAULT_MODEL_PATH)]
+        model: std::path::PathBuf,
+        #[arg(long, default_value = bic::adhesion::DEFAULT_SURFACE_PATH)]
+        surface: std::path::PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn parse_range_mm(s: &str) -> Result<(f64, f64)> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| anyhow::anyhow!("d-range = {s:?}: expected a..b in mm, e.g. 2..10"))?;
+    let (a, b): (f64, f64) = (a.trim().parse()?, b.trim().parse()?);
+    if !(a.is_finite() && b.is_finite() && a > 0.0 && b >= a) {
+        bail!("d-range = {s:?}: need 0 < a <= b (mm)");
+    }
+    Ok((a * 1e-3, b * 1e-3))
+}
+
+fn adhesion_cmd(cmd: Cmd) -> Result<()> {
+    use bic::adhesion as ad;
+    match cmd {
+        Cmd::IllustrativeData { dem, out, seed } => {
+            let sums = ad::load_summaries(&dem)?;
+            let rows =
+                ad::write_illustrative_csv(&out, &sums, seed, &ad::IllustrativeLaw::default())?;
+            println!(
+                "{}: wrote {} rows to {} from {} DEM summaries",
+                ad::ILLUSTRATIVE_BANNER,
+                rows.len(),
+                out.display(),
+                sums.len()
+            );
+        }
+        Cmd::Fit {
+            data,
+            dem,
+            model,
+            surface,
+        } => {
+            let m = ad::fit_to_file(&data, &dem, &model, &ad::FitOptions::default())?;
+            let s = ad::surface_to_file(&dem, &surface, &ad::SurfaceOptions::default())?;
+            println!("{m}");
+            println!(
+                "wrote {} and {} ({} DEM nodes)",
+                model.display(),
+                surface.display(),
+                s.d_series.nodes.len() + s.ff_series.nodes.len() - 1
+            );
+        }
+        Cmd::Predict {
+            d,
+            ff,
+            simulate,
+            model,
+            surface,
+            json,
+        } => {
+            let m = ad::load_model(&model)?;
+            let p = if simulate {
+                use bic::process::condition::{Amount, Condition};
+                let c = Condition::paper(d * 1e-3, Amount::FillFraction(ff))?;
+                let law = bic::dem::LawConfig::new(m.dem.law.parse().map_err(anyhow::Error::msg)?);
+                let mut proto = bic::process::protocol::Protocol::new(law);
+                proto.area = m.dem.area_definition.parse().map_err(anyhow::Error::msg)?;
+                eprintln!(
+                    "simulating d = {d} mm, {} balls ({:.1} g) with the default protocol...",
+                    c.balls,
+                    c.mass_kg * 1e3
+                );
+                let mut run = bic::process::protocol::ProcessRun::new(c, proto)
+                    .map_err(anyhow::Error::msg)?;
+                let dir = std::path::PathBuf::from(format!("runs/predict_d{d}_ff{ff}"));
+                let stop = stop_flag();
+                match bic::process::sweep::run_to_dir(&mut run, &dir, &stop, 60.0, &mut |_, _| {})
+                    .map_err(anyhow::Error::msg)?
+                {
+                    bic::process::sweep::Outcome::Completed(s) => {
+                        let bytes = serde_json::to_vec(&*s)?;
+                        let ds = ad::parse_summary(&bytes, "fresh simulation")?;
+                        ad::predict_from_summary(&ds, None, &m)?
+                    }
+                    bic::process::sweep::Outcome::Interrupted { .. } => bail!(
+                        "interrupted; resume with bic simulate --resume {}",
+                        dir.display()
+                    ),
+                }
+            } else {
+                let s = ad::load_surface(&surface)?;
+                ad::predict(d * 1e-3, ff, &m, &s)?
+            };
+            if json {
+                println!("{}", serde_json::to_string_pretty(&p)?);
+            } else {
+                println!("{p}");
+            }
+        }
+        Cmd::Recommend {
+            min_balls,
+            max_balls,
+            d_range,
+            top,
+            model,
+            surface,
+            json,
+        } => {
+            let m = ad::load_model(&model)?;
+            let s = ad::load_surface(&surface)?;
+            let mut r = ad::recommend(&m, &s, min_balls, max_balls, parse_range_mm(&d_range)?)?;
+            r.ranked.truncate(top);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!("{r}");
+            }
+        }
+        _ => unreachable!("adhesion_cmd called with a non-adhesion command"),
+    }
+    Ok(())
 }
 
 #[derive(clap::Args, Clone)]
@@ -42,10 +215,10 @@ struct ProtocolArgs {
     #[arg(long, default_value = "allow", value_parser = parse_tensile)]
     tensile: TensilePolicy,
     /// Vibration time (s) (paper: 5).
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, default_value_t = 1.0)]
     time: f64,
     /// Statistics window at the end of the vibration (s).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 0.5)]
     window: f64,
     /// Time step (s); default: shortest contact / steps-per-contact.
     #[arg(long)]
@@ -116,6 +289,9 @@ struct SweepArgs {
     /// Only rows whose name contains this.
     #[arg(long)]
     only: Option<String>,
+    /// Skip rows with these names (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    skip: Vec<String>,
 }
 
 fn stop_flag() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
@@ -143,8 +319,14 @@ fn simulate(a: SimulateArgs) -> Result<()> {
             _ => bail!("give only one of --ff, --balls, --mass-g"),
         };
         let c = Condition::paper(a.d * 1e-3, amount)?;
-        let dir = a.out.clone().unwrap_or_else(|| format!("runs/d{}_n{}", a.d, c.balls).into());
-        (ProcessRun::new(c, a.protocol.protocol()).map_err(anyhow::Error::msg)?, dir)
+        let dir = a
+            .out
+            .clone()
+            .unwrap_or_else(|| format!("runs/d{}_n{}", a.d, c.balls).into());
+        (
+            ProcessRun::new(c, a.protocol.protocol()).map_err(anyhow::Error::msg)?,
+            dir,
+        )
     };
     let c = &run.condition;
     eprintln!(
@@ -164,8 +346,10 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let stop = stop_flag();
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% sim {msg} elapsed {elapsed} eta {eta}")
-            .expect("valid template"),
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {percent:>3}% sim {msg} elapsed {elapsed} eta {eta}",
+        )
+        .expect("valid template"),
     );
     let outcome = run_to_dir(&mut run, &dir, &stop, 60.0, &mut |f, t| {
         bar.set_position((f * 1000.0) as u64);
@@ -174,7 +358,10 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     .map_err(anyhow::Error::msg)?;
     bar.finish_and_clear();
     match outcome {
-        Outcome::Interrupted { checkpoint, simulated_s } => {
+        Outcome::Interrupted {
+            checkpoint,
+            simulated_s,
+        } => {
             eprintln!(
                 "stopped at t = {simulated_s:.4} s; checkpoint {}; continue with: bic simulate --resume {}",
                 checkpoint.display(),
@@ -220,8 +407,15 @@ fn sweep(a: SweepArgs) -> Result<()> {
     if let Some(o) = &a.only {
         rows.retain(|r| r.name.contains(o.as_str()));
     }
+    rows.retain(|r| !a.skip.contains(&r.name));
     let stop = stop_flag();
-    let res = sweep(&rows, &a.protocol.protocol(), &a.out, &stop, &|name, msg| eprintln!("[{name}] {msg}"));
+    let res = sweep(
+        &rows,
+        &a.protocol.protocol(),
+        &a.out,
+        &stop,
+        &|name, msg| eprintln!("[{name}] {msg}"),
+    );
     let mut failed = 0;
     for (name, r) in &res {
         if let Err(e) = r {
@@ -384,6 +578,7 @@ fn main() {
         Cmd::Impact(a) => impact(a),
         Cmd::Simulate(a) => simulate(a),
         Cmd::Sweep(a) => sweep(a),
+        c => adhesion_cmd(c),
     };
     if let Err(e) = res {
         eprintln!("error: {e:#}");

@@ -99,7 +99,10 @@ fn window_impacts(rec: &WallRecorder, t0: f64) -> Vec<&Impact> {
 fn wall_out(rec: &WallRecorder, t0: f64, window: f64, area: AreaDefinition, top: bool) -> WallOut {
     let imp = window_impacts(rec, t0);
     let n = imp.len();
-    let ai = AreaDefinition::ALL.iter().position(|a| *a == area).expect("area in ALL");
+    let ai = AreaDefinition::ALL
+        .iter()
+        .position(|a| *a == area)
+        .expect("area in ALL");
     let mut by = BTreeMap::new();
     for (k, a) in AreaDefinition::ALL.iter().enumerate() {
         let peaks: Vec<f64> = imp.iter().map(|i| i.peak_stress_pa[k]).collect();
@@ -115,7 +118,10 @@ fn wall_out(rec: &WallRecorder, t0: f64, window: f64, area: AreaDefinition, top:
     let mut frac = BTreeMap::new();
     for th in [1000.0, 3000.0, 6000.0, 10000.0] {
         let c = peaks.iter().filter(|&&p| p > th * 1e6).count();
-        frac.insert(format!("{th:.0}"), if n > 0 { c as f64 / n as f64 } else { 0.0 });
+        frac.insert(
+            format!("{th:.0}"),
+            if n > 0 { c as f64 / n as f64 } else { 0.0 },
+        );
     }
     let ke_rel: f64 = imp.iter().map(|i| i.ke_rel_j).sum();
     let ke_lab: f64 = imp.iter().map(|i| i.ke_lab_j).sum();
@@ -130,9 +136,13 @@ fn wall_out(rec: &WallRecorder, t0: f64, window: f64, area: AreaDefinition, top:
         ke_at_collision_lab_j_per_s: ke_lab / window,
         ke_per_impact_rel_j: if n > 0 { ke_rel / n as f64 } else { 0.0 },
         ke_per_impact_lab_j: if n > 0 { ke_lab / n as f64 } else { 0.0 },
-        onset_speed_m_per_s: Quantiles::of_sample(&imp.iter().map(|i| i.vn_onset_m_per_s).collect::<Vec<_>>()),
+        onset_speed_m_per_s: Quantiles::of_sample(
+            &imp.iter().map(|i| i.vn_onset_m_per_s).collect::<Vec<_>>(),
+        ),
         peak_force_n: Quantiles::of_sample(&imp.iter().map(|i| i.peak_force_n).collect::<Vec<_>>()),
-        contact_duration_s: Quantiles::of_sample(&imp.iter().map(|i| i.duration_s).collect::<Vec<_>>()),
+        contact_duration_s: Quantiles::of_sample(
+            &imp.iter().map(|i| i.duration_s).collect::<Vec<_>>(),
+        ),
         fraction_peak_above_mpa: frac,
         by_area_definition: by,
     }
@@ -203,7 +213,10 @@ impl ProcessRun {
     /// Write summary.json and the CSVs into `dir`, each atomically.
     pub fn write_outputs(&self, dir: &Path) -> std::io::Result<Summary> {
         let s = self.summary();
-        for (name, rec) in [("top", &self.recorder.top), ("bottom", &self.recorder.bottom)] {
+        for (name, rec) in [
+            ("top", &self.recorder.top),
+            ("bottom", &self.recorder.bottom),
+        ] {
             let mut csv = String::from(
                 "ball,onset_s,vn_onset_m_per_s,ke_rel_j,ke_lab_j,peak_force_n,peak_stress_hertz_overlap_mpa,peak_stress_geometric_cap_mpa,peak_stress_force_hertz_mpa,duration_s\n",
             );
@@ -234,7 +247,11 @@ impl ProcessRun {
                 if rec.samples.iter().all(|x| x.counts[k] == 0) {
                     continue;
                 }
-                h.push_str(&format!("{:.6e},{:.6e}", h0.edge(k) * 1e-6, h0.edge(k + 1) * 1e-6));
+                h.push_str(&format!(
+                    "{:.6e},{:.6e}",
+                    h0.edge(k) * 1e-6,
+                    h0.edge(k + 1) * 1e-6
+                ));
                 for x in &rec.samples {
                     h.push_str(&format!(",{}", x.counts[k]));
                 }

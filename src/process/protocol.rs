@@ -48,8 +48,8 @@ impl Protocol {
             seed: 1,
             settle_max_s: 1.0,
             settle_speed_m_per_s: 1e-3,
-            vibration_s: 1.5,
-            window_s: 1.0,
+            vibration_s: 1.0,
+            window_s: 0.5,
             area: AreaDefinition::ForceHertz,
             jitter: 0.2,
             snapshots_per_cycle: 8,
@@ -95,7 +95,8 @@ pub enum Phase {
 /// twice the chamber's peak speed plus free fall over the chamber height.
 pub fn reference_speed(c: &Condition) -> f64 {
     let w = 2.0 * std::f64::consts::PI * c.vibration.frequency_hz;
-    (2.0 * c.vibration.amplitude_m * w + (2.0 * GRAVITY_M_PER_S2 * c.chamber.height_m).sqrt()).max(1.0)
+    (2.0 * c.vibration.amplitude_m * w + (2.0 * GRAVITY_M_PER_S2 * c.chamber.height_m).sqrt())
+        .max(1.0)
 }
 
 /// A run in progress: the world, the protocol phase and the recorder. Serializable as a
@@ -185,7 +186,12 @@ impl ProcessRun {
         let (pos, column_top) = grid_positions(&condition, &mut rng, protocol.jitter);
         let mut particles = Particles::with_capacity(condition.balls);
         for p in pos {
-            particles.push(p, Vec3::zeros(), 0.5 * condition.diameter_m, condition.material.density_kg_per_m3);
+            particles.push(
+                p,
+                Vec3::zeros(),
+                0.5 * condition.diameter_m,
+                condition.material.density_kg_per_m3,
+            );
         }
         let walls = closed_cylinder(condition.chamber.radius_m, column_top);
         let mut cfg = SimConfig {
@@ -202,7 +208,9 @@ impl ProcessRun {
         let v_ref = reference_speed(&condition);
         let (probe, _) = World::new(cfg.clone(), walls.clone(), particles.clone())?;
         let (_, duration) = probe.contact_limits(v_ref);
-        cfg.dt_s = protocol.dt_s.unwrap_or(duration / protocol.steps_per_contact);
+        cfg.dt_s = protocol
+            .dt_s
+            .unwrap_or(duration / protocol.steps_per_contact);
         let (world, _) = World::new(cfg, walls, particles)?;
         let warnings = world.dt_warnings(v_ref);
         let n = condition.balls;
@@ -258,7 +266,9 @@ impl ProcessRun {
     pub fn planned_end_s(&self) -> f64 {
         match self.phase {
             Phase::Settle => self.protocol.settle_max_s + self.protocol.vibration_s,
-            Phase::Vibrate { start_s } | Phase::Done { start_s } => start_s + self.protocol.vibration_s,
+            Phase::Vibrate { start_s } | Phase::Done { start_s } => {
+                start_s + self.protocol.vibration_s
+            }
         }
     }
 
@@ -276,7 +286,9 @@ impl ProcessRun {
     fn close_lid(&mut self) -> Result<(), String> {
         let h = self.condition.chamber.height_m;
         let p = &self.world.particles;
-        let highest = (0..p.len()).map(|i| p.pos[i].z + p.radius[i]).fold(0.0, f64::max);
+        let highest = (0..p.len())
+            .map(|i| p.pos[i].z + p.radius[i])
+            .fold(0.0, f64::max);
         if highest > h {
             return Err(format!(
                 "the settled packing is {:.2} mm high, above the chamber height {:.2} mm: fewer balls needed",
@@ -285,7 +297,11 @@ impl ProcessRun {
             ));
         }
         for w in &mut self.world.walls {
-            if let WallShape::HorizontalPlane { z_m, facing_up: false } = &mut w.shape {
+            if let WallShape::HorizontalPlane {
+                z_m,
+                facing_up: false,
+            } = &mut w.shape
+            {
                 *z_m = h;
             }
         }
@@ -315,8 +331,13 @@ impl ProcessRun {
                     let t = self.world.time_s;
                     let timed_out = t >= self.protocol.settle_max_s;
                     // Not before the top layer could have fallen to the floor twice over.
-                    let min_s = (2.0 * (2.0 * self.lid_z_m / GRAVITY_M_PER_S2).sqrt()).min(self.protocol.settle_max_s);
-                    if timed_out || (t >= min_s && self.world.step % check_every == 0 && self.settled()) {
+                    let min_s = (2.0 * (2.0 * self.lid_z_m / GRAVITY_M_PER_S2).sqrt())
+                        .min(self.protocol.settle_max_s);
+                    if timed_out
+                        || (t >= min_s
+                            && self.world.step.is_multiple_of(check_every)
+                            && self.settled())
+                    {
                         self.close_lid()?;
                         let start_s = self.world.time_s;
                         self.settle_end_s = start_s;
@@ -336,7 +357,8 @@ impl ProcessRun {
                     let end = start_s + self.protocol.vibration_s;
                     let in_window = t > end - self.protocol.window_s;
                     let frame = self.world.config.frame;
-                    self.recorder.update(&self.world, frame.velocity(t), in_window);
+                    self.recorder
+                        .update(&self.world, frame.velocity(t), in_window);
                     // Snapshots over the last full cycle before the end.
                     let cycles = (self.protocol.vibration_s * f).floor();
                     if cycles >= 1.0 && self.protocol.snapshots_per_cycle > 0 {
@@ -345,7 +367,11 @@ impl ProcessRun {
                         for j in 0..k {
                             let ts = c0 + j as f64 / (k as f64 * f);
                             if t_prev < ts && t >= ts {
-                                self.recorder.snapshot(&self.world, j as f64 / k as f64, frame.displacement(t));
+                                self.recorder.snapshot(
+                                    &self.world,
+                                    j as f64 / k as f64,
+                                    frame.displacement(t),
+                                );
                             }
                         }
                     }

@@ -32,7 +32,7 @@ impl LogHistogram {
 
     #[inline]
     pub fn add(&mut self, x: f64) {
-        if !(x > 0.0) || !x.is_finite() {
+        if x.is_nan() || x <= 0.0 || !x.is_finite() {
             return;
         }
         self.n += 1;

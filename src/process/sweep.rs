@@ -16,7 +16,10 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 #[derive(Debug)]
 pub enum Outcome {
     Completed(Box<Summary>),
-    Interrupted { checkpoint: PathBuf, simulated_s: f64 },
+    Interrupted {
+        checkpoint: PathBuf,
+        simulated_s: f64,
+    },
 }
 
 pub fn write_checkpoint(run: &ProcessRun, dir: &Path) -> Result<PathBuf, String> {
@@ -28,8 +31,10 @@ pub fn write_checkpoint(run: &ProcessRun, dir: &Path) -> Result<PathBuf, String>
 
 pub fn read_checkpoint(dir: &Path) -> Result<ProcessRun, String> {
     let p = dir.join(CHECKPOINT_FILE);
-    let bytes = std::fs::read(&p).map_err(|e| format!("{}: {e} (nothing to resume)", p.display()))?;
-    let c: Checkpoint = bincode::deserialize(&bytes).map_err(|e| format!("{}: not a bic checkpoint ({e})", p.display()))?;
+    let bytes =
+        std::fs::read(&p).map_err(|e| format!("{}: {e} (nothing to resume)", p.display()))?;
+    let c: Checkpoint = bincode::deserialize(&bytes)
+        .map_err(|e| format!("{}: not a bic checkpoint ({e})", p.display()))?;
     if c.version != env!("CARGO_PKG_VERSION") {
         return Err(format!(
             "{}: written by bic {}, this is {}",
@@ -55,7 +60,10 @@ pub fn run_to_dir(
     let chunk = 2000;
     while !run.is_done() {
         run.advance(chunk, stop)?;
-        progress((run.world.time_s / run.planned_end_s()).min(1.0), run.world.time_s);
+        progress(
+            (run.world.time_s / run.planned_end_s()).min(1.0),
+            run.world.time_s,
+        );
         if stop.load(Ordering::Relaxed) {
             let checkpoint = write_checkpoint(run, dir)?;
             return Ok(Outcome::Interrupted {
@@ -68,7 +76,9 @@ pub fn run_to_dir(
             last = Instant::now();
         }
     }
-    let s = run.write_outputs(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let s = run
+        .write_outputs(dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?;
     let _ = std::fs::remove_file(dir.join(CHECKPOINT_FILE));
     Ok(Outcome::Completed(Box::new(s)))
 }
@@ -98,7 +108,12 @@ pub fn read_conditions(path: &Path) -> Result<Vec<ConditionRow>, String> {
     for (k, r) in rdr.deserialize::<ConditionRow>().enumerate() {
         let row = r.map_err(|e| format!("{}: row {}: {e}", path.display(), k + 1))?;
         if row.balls.is_none() && row.ff.is_none() {
-            return Err(format!("{}: row {} ({}): give balls or ff", path.display(), k + 1, row.name));
+            return Err(format!(
+                "{}: row {} ({}): give balls or ff",
+                path.display(),
+                k + 1,
+                row.name
+            ));
         }
         out.push(row);
     }
@@ -150,7 +165,10 @@ pub fn sweep(
                 };
                 report(
                     &row.name,
-                    &format!("running: {} balls, dt = {:.3e} s", run.condition.balls, run.world.config.dt_s),
+                    &format!(
+                        "running: {} balls, dt = {:.3e} s",
+                        run.condition.balls, run.world.config.dt_s
+                    ),
                 );
                 match run_to_dir(&mut run, &dir, stop, 120.0, &mut |_, _| {})? {
                     Outcome::Completed(s) => {
@@ -166,7 +184,10 @@ pub fn sweep(
                         Ok(Some(*s))
                     }
                     Outcome::Interrupted { simulated_s, .. } => {
-                        report(&row.name, &format!("interrupted at {simulated_s:.4} s, checkpoint written"));
+                        report(
+                            &row.name,
+                            &format!("interrupted at {simulated_s:.4} s, checkpoint written"),
+                        );
                         Ok(None)
                     }
                 }

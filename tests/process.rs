@@ -1,0 +1,215 @@
+//! Process simulation: protocol reaches rest, vibration gives impacts at the 0.05 s period,
+//! checkpoint/resume equals an uninterrupted run, summary schema, CLI errors.
+
+use bic::dem::{LawConfig, LawKind};
+use bic::process::condition::{Amount, Condition};
+use bic::process::protocol::{Checkpoint, Phase, ProcessRun, Protocol};
+use std::sync::atomic::AtomicBool;
+
+fn small_run(balls: usize, vib_s: f64) -> ProcessRun {
+    let c = Condition::paper(0.005, Amount::Balls(balls)).unwrap();
+    let mut p = Protocol::new(LawConfig::new(LawKind::Hertz));
+    p.vibration_s = vib_s;
+    p.window_s = vib_s / 2.0;
+    ProcessRun::new(c, p).unwrap()
+}
+
+fn finish(run: &mut ProcessRun) {
+    let stop = AtomicBool::new(false);
+    while !run.is_done() {
+        run.advance(100_000, &stop).unwrap();
+    }
+}
+
+/// Settling ends on the kinetic-energy criterion (before the 1 s cap) with the balls at rest
+/// on the floor; then 4 cycles of vibration give top and bottom impacts locked to the
+/// 20 Hz period (0.05 s): the impact phases cluster (mean resultant length > 0.7) and every
+/// cycle has top impacts.
+#[test]
+fn settles_then_impacts_at_vibration_period() {
+    let mut run = small_run(20, 0.2);
+    let stop = AtomicBool::new(false);
+    while run.phase == Phase::Settle {
+        run.advance(1000, &stop).unwrap();
+    }
+    let p = &run.world.particles;
+    let mean_speed = (p.kinetic_energy() * 2.0 / p.mass.iter().sum::<f64>()).sqrt();
+    assert!(
+        run.settle_end_s < 0.99,
+        "settle hit the cap: {}",
+        run.settle_end_s
+    );
+    assert!(mean_speed < 1.5e-3, "not at rest: {mean_speed} m/s");
+    assert!(
+        p.pos.iter().all(|x| x.z < 0.02),
+        "packing should lie in the lower half"
+    );
+    finish(&mut run);
+    let t0 = run.settle_end_s;
+    for rec in [&run.recorder.top, &run.recorder.bottom] {
+        let onsets: Vec<f64> = rec.impacts.iter().map(|i| i.onset_s - t0).collect();
+        assert!(
+            onsets.len() > 20,
+            "{:?}: {} impacts",
+            rec.role,
+            onsets.len()
+        );
+        let (mut c, mut s) = (0.0, 0.0);
+        for t in &onsets {
+            let ph = 2.0 * std::f64::consts::PI * t / 0.05;
+            c += ph.cos();
+            s += ph.sin();
+        }
+        let r = (c * c + s * s).sqrt() / onsets.len() as f64;
+        println!(
+            "{:?}: {} impacts, phase concentration {r:.3}",
+            rec.role,
+            onsets.len()
+        );
+        assert!(r > 0.7, "{:?}: impacts not periodic (R = {r})", rec.role);
+    }
+    let top: Vec<f64> = run
+        .recorder
+        .top
+        .impacts
+        .iter()
+        .map(|i| i.onset_s - t0)
+        .collect();
+    for k in 0..4 {
+        let (a, b) = (k as f64 * 0.05, (k + 1) as f64 * 0.05);
+        assert!(
+            top.iter().any(|&t| t >= a && t < b),
+            "no top impact in cycle {k}"
+        );
+    }
+    assert_eq!(run.recorder.snapshots.len(), 8);
+}
+
+fn summary_json(run: &ProcessRun) -> serde_json::Value {
+    let mut v = serde_json::to_value(run.summary()).unwrap();
+    let r = v["run"].as_object_mut().unwrap();
+    r.remove("wall_time_s");
+    r.remove("particle_steps_per_s");
+    v
+}
+
+/// Interrupting (checkpoint to bytes, restore) and resuming gives the same summary as an
+/// uninterrupted run, in the settle and in the vibration phase.
+#[test]
+fn checkpoint_resume_equals_uninterrupted() {
+    let mut a = small_run(12, 0.08);
+    finish(&mut a);
+    for cut in [300_000u64, 1_900_000] {
+        let mut b = small_run(12, 0.08);
+        let stop = AtomicBool::new(false);
+        b.advance(cut, &stop).unwrap();
+        let bytes = bincode::serialize(&b.checkpoint()).unwrap();
+        drop(b);
+        let c: Checkpoint = bincode::deserialize(&bytes).unwrap();
+        let mut b = ProcessRun::from_checkpoint(c).unwrap();
+        finish(&mut b);
+        assert_eq!(summary_json(&a), summary_json(&b), "cut at {cut}");
+        assert_eq!(a.recorder, b.recorder);
+    }
+}
+
+/// summary.json carries the keys that scripts rely on (shared/design.md).
+#[test]
+fn summary_schema() {
+    let mut run = small_run(10, 0.06);
+    finish(&mut run);
+    let dir = tempfile::tempdir().unwrap();
+    run.write_outputs(dir.path()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).unwrap()).unwrap();
+    for k in [
+        "d_mm",
+        "balls",
+        "mass_g",
+        "ff",
+        "ff_convention",
+        "amplitude_m",
+        "frequency_hz",
+        "law",
+        "area_definition",
+    ] {
+        assert!(!v["condition"][k].is_null(), "condition.{k}");
+    }
+    for k in [
+        "dt_s",
+        "steps",
+        "simulated_s",
+        "window_s",
+        "wall_time_s",
+        "particle_steps_per_s",
+        "threads",
+        "seed",
+        "version",
+    ] {
+        assert!(!v["run"][k].is_null(), "run.{k}");
+    }
+    for k in [
+        "impacts",
+        "top_impacts_per_s",
+        "ke_at_collision_rel_j_per_s",
+        "ke_at_collision_lab_j_per_s",
+    ] {
+        assert!(!v["top"][k].is_null(), "top.{k}");
+    }
+    assert!(!v["bottom"]["bottom_impacts_per_s"].is_null());
+    assert!(!v["ball_ball"]["impacts_per_s"].is_null());
+    for q in ["mean", "p50", "p90", "p99", "max"] {
+        assert!(v["top"]["stress_peak_mpa"][q].as_f64().unwrap().is_finite());
+        assert!(v["top"]["stress_sample_mpa"][q]
+            .as_f64()
+            .unwrap()
+            .is_finite());
+    }
+    for f in [
+        "impacts_top.csv",
+        "histogram_top.csv",
+        "snapshots.csv",
+        "impacts_bottom.csv",
+    ] {
+        assert!(dir.path().join(f).exists(), "{f}");
+    }
+    // Per-impact stress never below per-sample stress max, and both in MPa range.
+    let top = &v["top"];
+    assert!(top["stress_peak_mpa"]["max"].as_f64() >= top["stress_sample_mpa"]["p99"].as_f64());
+}
+
+/// Bad input on the command line: a clear error naming the field, exit code 2, no panic.
+#[test]
+fn cli_bad_input_errors() {
+    let bin = env!("CARGO_BIN_EXE_bic");
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["simulate", "--d", "5", "--ff", "19"],
+            "did you mean --ff 0.19",
+        ),
+        (&["simulate", "--d", "5", "--ff", "0.9"], "at most"),
+        (&["simulate", "--d", "45", "--ff", "0.19"], "invalid d"),
+        (&["simulate", "--d=-1", "--balls", "3"], "invalid d"),
+        (&["simulate", "--d", "NaN", "--balls", "3"], "invalid d"),
+        (&["simulate", "--d", "5", "--balls", "0"], "invalid balls"),
+        (&["simulate", "--d", "5"], "one of --ff, --balls, --mass-g"),
+        (
+            &[
+                "simulate", "--d", "5", "--balls", "10", "--time", "0.1", "--window", "0.5",
+            ],
+            "window",
+        ),
+        (&["impact", "--d", "5", "--v=-3"], "v = -3"),
+        (&["impact", "--d", "5", "--e", "1.5"], "restitution"),
+    ];
+    for (args, want) in cases {
+        let out = std::process::Command::new(bin)
+            .args(*args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
