@@ -1,1 +1,55 @@
-fn main() {}
+//! Criterion benchmarks: the contact force kernel and one whole time step of the paper's
+//! case (125 balls of 5 mm in the vibrating cylinder).
+
+use bic::dem::contact::{ContactInput, ContactLaw, LawConfig, LawKind};
+use bic::dem::material::Material;
+use bic::dem::Vec3;
+use bic::process::condition::{Amount, Condition};
+use bic::process::protocol::{Phase, ProcessRun, Protocol};
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use std::sync::atomic::AtomicBool;
+
+fn force_kernel(c: &mut Criterion) {
+    let m = Material::zro2();
+    for law in [LawKind::Hertz, LawKind::Linear] {
+        let l = ContactLaw::new(&LawConfig::new(law), &m, &m, false).unwrap();
+        let input = ContactInput {
+            delta: 1e-5,
+            r_eff: 1.25e-3,
+            r_linear: 1.25e-3,
+            m_eff: 2e-4,
+            n: Vec3::new(0.0, 0.0, 1.0),
+            vn: -3.0,
+            vt: Vec3::new(0.5, 0.2, 0.0),
+            dt: 1e-7,
+        };
+        c.bench_function(&format!("contact_force_{}", law.name()), |b| {
+            let mut h = Vec3::zeros();
+            b.iter(|| {
+                let o = l.force(black_box(&input), &mut h);
+                black_box(o.fn_n)
+            })
+        });
+    }
+}
+
+fn whole_step(c: &mut Criterion) {
+    for law in [LawKind::Hertz, LawKind::Linear] {
+        let cond = Condition::paper(0.005, Amount::Balls(125)).unwrap();
+        let mut p = Protocol::new(LawConfig::new(law));
+        p.settle_max_s = 0.05;
+        p.vibration_s = 1e9;
+        let mut run = ProcessRun::new(cond, p).unwrap();
+        let stop = AtomicBool::new(false);
+        while run.phase == Phase::Settle {
+            run.advance(10_000, &stop).unwrap();
+        }
+        run.advance(20_000, &stop).unwrap();
+        c.bench_function(&format!("step_125_balls_{}", law.name()), |b| {
+            b.iter(|| run.world.step().unwrap())
+        });
+    }
+}
+
+criterion_group!(benches, force_kernel, whole_step);
+criterion_main!(benches);

@@ -3,6 +3,7 @@
 //! (`adhesion`) and charts (`report`).
 
 pub mod adhesion;
+pub mod bench;
 pub mod consts;
 pub mod dem;
 pub mod io;

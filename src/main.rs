@@ -31,6 +31,28 @@ enum Cmd {
     /// Run every condition of a CSV (e.g. data/conditions/paper_table2.csv), in parallel
     /// across conditions, skipping completed ones and resuming interrupted ones.
     Sweep(SweepArgs),
+    /// End-to-end throughput of the vibrating chamber (particle-steps per second, median
+    /// of several repeats).
+    Bench {
+        #[arg(long, default_value_t = 5.0)]
+        d: f64,
+        #[arg(long, default_value_t = 125)]
+        balls: usize,
+        #[arg(long, default_value = "hertz")]
+        law: LawKind,
+        /// Time step (s); default: the law's default.
+        #[arg(long)]
+        dt: Option<f64>,
+        #[arg(long, default_value_t = 100_000)]
+        steps: u64,
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Write the ILLUSTRATIVE (not measured) adhesion dataset from DEM summaries, so the
     /// pipeline runs out of the box; the file and every output made from it say so.
     IllustrativeData {
@@ -91,6 +113,43 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+}
+
+#[allow(clippy::too_many_arguments)]
+fn bench(
+    d: f64,
+    balls: usize,
+    law: LawKind,
+    dt: Option<f64>,
+    steps: u64,
+    repeats: usize,
+    threads: Option<usize>,
+    json: bool,
+) -> Result<()> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()?;
+    let r = pool
+        .install(|| bic::bench::throughput(d * 1e-3, balls, law, dt, steps, repeats, steps / 5))
+        .map_err(anyhow::Error::msg)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "{} balls of {} mm, {} law, dt = {:.3e} s, {} threads: median {:.3e} particle-steps/s over {} x {} steps ({:.2e} simulated s per wall s); all: {:?}",
+            r.balls,
+            r.d_mm,
+            r.law,
+            r.dt_s,
+            r.threads,
+            r.median_particle_steps_per_s,
+            r.repeats,
+            r.steps_per_repeat,
+            r.simulated_s_per_wall_s,
+            r.particle_steps_per_s.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>()
+        );
+    }
+    Ok(())
 }
 
 fn parse_range_mm(s: &str) -> Result<(f64, f64)> {
@@ -578,6 +637,16 @@ fn main() {
         Cmd::Impact(a) => impact(a),
         Cmd::Simulate(a) => simulate(a),
         Cmd::Sweep(a) => sweep(a),
+        Cmd::Bench {
+            d,
+            balls,
+            law,
+            dt,
+            steps,
+            repeats,
+            threads,
+            json,
+        } => bench(d, balls, law, dt, steps, repeats, threads, json),
         c => adhesion_cmd(c),
     };
     if let Err(e) = res {

@@ -74,6 +74,25 @@ pub struct WallOut {
     pub fraction_peak_above_mpa: BTreeMap<String, f64>,
     /// The same stress statistics for every area definition.
     pub by_area_definition: BTreeMap<String, StressOut>,
+    /// Statistics of the impacts that arrive at >= `IMPACT_MIN_SPEED_M_PER_S` only: most
+    /// contact episodes are slow re-contacts (chatter) of balls pressed against the wall
+    /// by the group, which dominate counts and averages (docs/reproduction.md).
+    pub fast_impacts: FastImpacts,
+}
+
+/// Approach speed above which a contact counts as a "fast impact" (m/s): a tenth of the
+/// ~10 m/s peak relative speed of the paper's vibration (reference.md).
+pub const IMPACT_MIN_SPEED_M_PER_S: f64 = 1.0;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FastImpacts {
+    pub min_speed_m_per_s: f64,
+    pub impacts: usize,
+    pub impacts_per_s: f64,
+    pub stress_peak_mpa: Quantiles,
+    pub ke_at_collision_rel_j_per_s: f64,
+    pub ke_at_collision_lab_j_per_s: f64,
+    pub by_area_definition: BTreeMap<String, Quantiles>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -126,7 +145,26 @@ fn wall_out(rec: &WallRecorder, t0: f64, window: f64, area: AreaDefinition, top:
     let ke_rel: f64 = imp.iter().map(|i| i.ke_rel_j).sum();
     let ke_lab: f64 = imp.iter().map(|i| i.ke_lab_j).sum();
     let per_s = n as f64 / window;
+    let fast: Vec<&&Impact> = imp
+        .iter()
+        .filter(|i| i.vn_onset_m_per_s >= IMPACT_MIN_SPEED_M_PER_S)
+        .collect();
+    let mut fast_by = BTreeMap::new();
+    for (k, a) in AreaDefinition::ALL.iter().enumerate() {
+        let v: Vec<f64> = fast.iter().map(|i| i.peak_stress_pa[k]).collect();
+        fast_by.insert(a.name().to_string(), Quantiles::of_sample(&v).scaled(1e-6));
+    }
+    let fast_impacts = FastImpacts {
+        min_speed_m_per_s: IMPACT_MIN_SPEED_M_PER_S,
+        impacts: fast.len(),
+        impacts_per_s: fast.len() as f64 / window,
+        stress_peak_mpa: fast_by[area.name()],
+        ke_at_collision_rel_j_per_s: fast.iter().map(|i| i.ke_rel_j).sum::<f64>() / window,
+        ke_at_collision_lab_j_per_s: fast.iter().map(|i| i.ke_lab_j).sum::<f64>() / window,
+        by_area_definition: fast_by,
+    };
     WallOut {
+        fast_impacts,
         impacts: n,
         top_impacts_per_s: top.then_some(per_s),
         bottom_impacts_per_s: (!top).then_some(per_s),
