@@ -113,7 +113,7 @@ fn linear_law_matches_damped_oscillator() {
 }
 
 /// The tensile-force choice and its effect on e: with the plain formula dashpot, clipping
-/// the tensile force raises e for the linear law (0.5 -> 0.58 by the closed form), and the
+/// the tensile force raises e for the linear law (0.5 -> 0.551 by the closed form), and the
 /// simulation follows the closed form within 0.5 %.
 #[test]
 fn tensile_clipping_raises_restitution() {

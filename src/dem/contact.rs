@@ -65,8 +65,9 @@ pub enum DampingRule {
     /// policy (closed form for linear/allow, otherwise solved once from the dimensionless
     /// contact equation). Default.
     Calibrated,
-    /// beta = ln e / sqrt(ln^2 e + pi^2) used as is (LIGGGHTS, Chrono, Yade). For the linear
-    /// law with `Allow` this is exact; for Hertz it gives a restitution a few per cent off.
+    /// beta = ln e / sqrt(ln^2 e + pi^2) used as is (LIGGGHTS, Chrono, Yade). With `Allow`
+    /// this is exact for both laws (Hertz: to 1e-5, see the tests); with `Clip` it gives a
+    /// higher restitution (e = 0.5 -> 0.550 Hertz, 0.551 linear).
     Formula,
 }
 
@@ -441,13 +442,20 @@ mod tests {
     }
 
     #[test]
-    fn formula_beta_is_not_exact_for_hertz() {
-        // The LIGGGHTS formula applied to Hertz gives a higher e than requested; the
-        // calibrated beta is larger. (Documented; the calibrated rule is the default.)
-        let b = formula_beta(0.5);
-        let (e, _, _) = hertz_dimensionless(b, TensilePolicy::Allow);
-        assert!(e > 0.5 && e < 0.6, "e = {e}");
-        let bc = calibrate_hertz(0.5, TensilePolicy::Allow).unwrap();
-        assert!(bc > b);
+    fn formula_beta_exact_for_hertz_only_without_clipping() {
+        // With the tensile force kept, the LIGGGHTS coefficient 2 sqrt(5/6) beta makes the
+        // Hertz–Tsuji restitution equal the requested e (to 1e-5, measured here); clipping
+        // the tensile force raises it (0.5 -> 0.550, 0.2 -> 0.325), which the calibrated
+        // rule corrects with a larger beta.
+        for &e in &[0.2, 0.5, 0.8] {
+            let b = formula_beta(e);
+            let (ea, _, _) = hertz_dimensionless(b, TensilePolicy::Allow);
+            assert!((ea - e).abs() < 1e-5, "allow: e = {ea} for {e}");
+            let (ec, _, _) = hertz_dimensionless(b, TensilePolicy::Clip);
+            assert!(ec > e + 0.005, "clip: e = {ec} for {e}");
+            let bc = calibrate_hertz(e, TensilePolicy::Clip).unwrap();
+            assert!(bc > b);
+            assert!((hertz_dimensionless(bc, TensilePolicy::Clip).0 - e).abs() < 1e-6);
+        }
     }
 }

@@ -1,0 +1,425 @@
+//! Reading the report's inputs: DEM condition directories (`summary.json` through the
+//! adhesion module's loader, plus `impacts_top.csv` and `snapshots.csv`), the sweep's
+//! condition table, and the adhesion artifacts. Every missing file is reported with the
+//! command that produces it.
+
+use crate::adhesion::summary::LoadedSummary;
+use crate::adhesion::SurfaceOptions;
+use anyhow::{bail, Context, Result};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// The command that writes `data/dem`.
+pub const SWEEP_CMD: &str = "bic sweep data/conditions/paper_table2.csv";
+/// The command that writes `models/*.json`.
+pub const FIT_CMD: &str = "bic fit";
+/// The sweep's condition table.
+pub const TABLE_PATH: &str = "data/conditions/paper_table2.csv";
+/// Contact laws the sweep is expected to cover.
+pub const EXPECTED_LAWS: [&str; 2] = ["hertz", "linear"];
+
+/// The `run` keys the report uses beyond the adhesion module's struct.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+pub struct RunExtra {
+    #[serde(default)]
+    pub settle_s: Option<f64>,
+    #[serde(default)]
+    pub vibration_s: Option<f64>,
+    #[serde(default)]
+    pub simulated_s: Option<f64>,
+    #[serde(default)]
+    pub window_s: Option<f64>,
+    #[serde(default)]
+    pub version: Option<String>,
+    #[serde(default)]
+    pub seed: Option<u64>,
+}
+
+/// The `condition` keys the report uses beyond the adhesion module's struct.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+pub struct ConditionExtra {
+    #[serde(default)]
+    pub chamber_radius_m: Option<f64>,
+    #[serde(default)]
+    pub chamber_height_m: Option<f64>,
+}
+
+#[derive(Default, Deserialize)]
+struct RawSummary {
+    #[serde(default)]
+    condition: ConditionExtra,
+    #[serde(default)]
+    run: RunExtra,
+}
+
+/// One simulated condition: its directory and summary.
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// Directory holding `summary.json`.
+    pub dir: PathBuf,
+    /// The directory relative to the repository root (for footers), `/`-separated.
+    pub rel: String,
+    pub loaded: LoadedSummary,
+    pub extra: RunExtra,
+    pub chamber: ConditionExtra,
+}
+
+impl Run {
+    pub fn law(&self) -> &str {
+        &self.loaded.summary.condition.law
+    }
+    /// Chamber radius, m (summary, else the shipped default).
+    pub fn radius_m(&self) -> f64 {
+        self.chamber
+            .chamber_radius_m
+            .unwrap_or(crate::consts::CHAMBER_RADIUS_M)
+    }
+    /// Chamber height, m (summary, else the shipped default).
+    pub fn height_m(&self) -> f64 {
+        self.chamber
+            .chamber_height_m
+            .unwrap_or(crate::consts::CHAMBER_HEIGHT_M)
+    }
+    pub fn area(&self) -> &str {
+        &self.loaded.summary.condition.area_definition
+    }
+    pub fn d_mm(&self) -> f64 {
+        self.loaded.summary.condition.d_mm
+    }
+    pub fn balls(&self) -> usize {
+        self.loaded.summary.condition.balls
+    }
+    pub fn ff(&self) -> f64 {
+        self.loaded.summary.condition.ff
+    }
+    /// Directory name (e.g. `d5_n125`), for short references only.
+    pub fn name(&self) -> String {
+        self.dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    }
+    /// Condition in words: `d = 5 mm, 125 balls, ff = 18.7 %`.
+    pub fn label(&self) -> String {
+        format!(
+            "d = {} mm, {} ball{}, ff = {:.1} %",
+            super::style::fmt_num(self.d_mm()),
+            self.balls(),
+            if self.balls() == 1 { "" } else { "s" },
+            self.ff() * 100.0
+        )
+    }
+    /// `rel/file`.
+    pub fn file(&self, name: &str) -> String {
+        format!("{}/{name}", self.rel)
+    }
+    pub fn summary_file(&self) -> String {
+        self.file("summary.json")
+    }
+}
+
+/// All DEM conditions under `data/dem`, sorted by law, d, balls.
+#[derive(Clone, Debug)]
+pub struct Dem {
+    pub runs: Vec<Run>,
+}
+
+/// `path` relative to `root`, `/`-separated (or as given when outside root).
+pub fn rel_path(root: &Path, path: &Path) -> String {
+    let p = path.strip_prefix(root).unwrap_or(path);
+    p.components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect::<Vec<_>>()
+        .join("/")
+}
+
+/// Load every `summary.json` under `root/data/dem`.
+pub fn load_dem(root: &Path) -> Result<Dem> {
+    let dir = root.join("data/dem");
+    if !dir.is_dir() {
+        bail!(
+            "{} not found (DEM results: data/dem/<law>/<condition>/summary.json): run `{SWEEP_CMD}` to produce it",
+            dir.display()
+        );
+    }
+    let loaded = crate::adhesion::load_summaries(&dir)
+        .with_context(|| format!("reading DEM results under data/dem (written by `{SWEEP_CMD}`)"))?;
+    let mut runs: Vec<Run> = loaded
+        .into_iter()
+        .map(|l| {
+            let raw = std::fs::read(&l.path)
+                .ok()
+                .and_then(|b| serde_json::from_slice::<RawSummary>(&b).ok())
+                .unwrap_or_default();
+            let d = l.path.parent().map(Path::to_path_buf).unwrap_or_default();
+            Run {
+                rel: rel_path(root, &d),
+                dir: d,
+                loaded: l,
+                extra: raw.run,
+                chamber: raw.condition,
+            }
+        })
+        .collect();
+    runs.sort_by(|a, b| {
+        a.law()
+            .cmp(b.law())
+            .then(a.d_mm().total_cmp(&b.d_mm()))
+            .then(a.balls().cmp(&b.balls()))
+            .then(a.rel.cmp(&b.rel))
+    });
+    Ok(Dem { runs })
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+/// Which series of the paper's cross a condition belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SeriesKind {
+    /// d = 5 mm, ff varied.
+    Ff,
+    /// ff = 19 %, d varied.
+    D,
+}
+
+impl SeriesKind {
+    /// Does (d, ff) lie on this series (the DEM surface's tolerances)?
+    pub fn contains(self, d_mm: f64, ff: f64) -> bool {
+        let o = SurfaceOptions::default();
+        match self {
+            SeriesKind::Ff => rel(d_mm * 1e-3, o.d_center_m) <= o.d_rel_tol,
+            SeriesKind::D => rel(ff, o.ff_center) <= o.ff_rel_tol,
+        }
+    }
+    pub fn tag(self) -> &'static str {
+        match self {
+            SeriesKind::Ff => "ff",
+            SeriesKind::D => "d",
+        }
+    }
+}
+
+impl Dem {
+    /// Laws present, sorted.
+    pub fn laws(&self) -> Vec<String> {
+        let mut v: Vec<String> = self.runs.iter().map(|r| r.law().to_string()).collect();
+        v.dedup();
+        v
+    }
+
+    /// Conditions of one series and law, ordered along the series.
+    pub fn series(&self, kind: SeriesKind, law: &str) -> Vec<&Run> {
+        let mut v: Vec<&Run> = self
+            .runs
+            .iter()
+            .filter(|r| r.law() == law && kind.contains(r.d_mm(), r.ff()))
+            .collect();
+        match kind {
+            SeriesKind::Ff => v.sort_by(|a, b| a.ff().total_cmp(&b.ff())),
+            SeriesKind::D => v.sort_by(|a, b| a.d_mm().total_cmp(&b.d_mm())),
+        }
+        v
+    }
+
+    /// The run at (d, balls), preferring laws in the order given.
+    pub fn find(&self, d_mm: f64, balls: usize, laws: &[&str]) -> Option<&Run> {
+        laws.iter().find_map(|law| {
+            self.runs
+                .iter()
+                .find(|r| r.law() == *law && r.balls() == balls && rel(r.d_mm(), d_mm) < 1e-6)
+        })
+    }
+}
+
+/// One row of the sweep's condition table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Planned {
+    pub name: String,
+    pub series: String,
+    pub d_mm: f64,
+    pub balls: Option<usize>,
+}
+
+/// The sweep's planned conditions (`data/conditions/paper_table2.csv`); empty when the
+/// table is absent or unreadable (it only feeds the "missing" notes).
+pub fn planned(root: &Path) -> Vec<Planned> {
+    let Ok(mut rdr) = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .flexible(true)
+        .from_path(root.join(TABLE_PATH))
+    else {
+        return vec![];
+    };
+    let Ok(h) = rdr.headers().cloned() else {
+        return vec![];
+    };
+    let col = |n: &str| h.iter().position(|c| c.trim() == n);
+    let (Some(cn), Some(cs), Some(cd), cb) = (col("name"), col("series"), col("d_mm"), col("balls"))
+    else {
+        return vec![];
+    };
+    rdr.records()
+        .filter_map(|r| r.ok())
+        .filter_map(|r| {
+            Some(Planned {
+                name: r.get(cn)?.trim().to_string(),
+                series: r.get(cs)?.trim().to_string(),
+                d_mm: r.get(cd)?.trim().parse().ok()?,
+                balls: cb.and_then(|c| r.get(c)).and_then(|b| b.trim().parse().ok()),
+            })
+        })
+        .collect()
+}
+
+/// "Missing" notes for one series: planned conditions without a run, per expected law.
+pub fn missing_in_series(root: &Path, dem: &Dem, kind: SeriesKind) -> Vec<String> {
+    let plan: Vec<Planned> = planned(root)
+        .into_iter()
+        .filter(|p| p.series.split('+').any(|s| s == kind.tag()))
+        .collect();
+    let laws = dem.laws();
+    let mut out = Vec::new();
+    for law in EXPECTED_LAWS {
+        if !laws.iter().any(|l| l == law) {
+            out.push(format!("{law} law: no data (data/dem/{law})"));
+            continue;
+        }
+        let lacking: Vec<&str> = plan
+            .iter()
+            .filter(|p| {
+                !dem.runs.iter().any(|r| {
+                    r.law() == law
+                        && rel(r.d_mm(), p.d_mm) < 1e-6
+                        && p.balls.is_none_or(|b| b == r.balls())
+                })
+            })
+            .map(|p| p.name.as_str())
+            .collect();
+        if !lacking.is_empty() {
+            out.push(format!("{law}: {} not simulated yet", lacking.join(", ")));
+        }
+    }
+    out
+}
+
+fn missing_file(file: &str) -> String {
+    format!("{file} not found: run `{SWEEP_CMD}` to produce it (the sweep writes it beside summary.json)")
+}
+
+/// Read named numeric columns of a CSV (comment lines `#`); errors name file and line.
+pub fn read_columns(path: &Path, shown: &str, cols: &[&str]) -> Result<Vec<Vec<f64>>> {
+    if !path.is_file() {
+        bail!(missing_file(shown));
+    }
+    let mut rdr = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_path(path)
+        .with_context(|| format!("cannot read {shown}"))?;
+    let h = rdr
+        .headers()
+        .with_context(|| format!("{shown}: cannot read the header row"))?
+        .clone();
+    let idx: Vec<usize> = cols
+        .iter()
+        .map(|c| {
+            h.iter().position(|x| x.trim() == *c).with_context(|| {
+                format!(
+                    "{shown}: no column `{c}` (has: {}); rerun `{SWEEP_CMD}` with this bic",
+                    h.iter().collect::<Vec<_>>().join(", ")
+                )
+            })
+        })
+        .collect::<Result<_>>()?;
+    let mut out = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.with_context(|| format!("{shown}: malformed row"))?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        let row = idx
+            .iter()
+            .zip(cols)
+            .map(|(&i, c)| {
+                let s = rec.get(i).unwrap_or("").trim();
+                s.parse::<f64>()
+                    .with_context(|| format!("{shown} line {line}: `{c}` = {s:?} is not a number"))
+            })
+            .collect::<Result<Vec<f64>>>()?;
+        out.push(row);
+    }
+    Ok(out)
+}
+
+/// One top-surface impact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Impact {
+    pub onset_s: f64,
+    pub ke_rel_j: f64,
+    pub ke_lab_j: f64,
+    /// Peak contact stress with the requested area definition, MPa.
+    pub stress_mpa: f64,
+}
+
+/// `impacts_top.csv` of a run, with the peak stress of `area` (an area definition name).
+pub fn load_impacts(run: &Run, area: &str) -> Result<Vec<Impact>> {
+    let stress = format!("peak_stress_{area}_mpa");
+    let rows = read_columns(
+        &run.dir.join("impacts_top.csv"),
+        &run.file("impacts_top.csv"),
+        &["onset_s", "ke_rel_j", "ke_lab_j", &stress],
+    )?;
+    Ok(rows
+        .into_iter()
+        .map(|r| Impact {
+            onset_s: r[0],
+            ke_rel_j: r[1],
+            ke_lab_j: r[2],
+            stress_mpa: r[3],
+        })
+        .collect())
+}
+
+/// Ball positions at one phase of the last cycle (chamber frame) and the chamber's lab
+/// displacement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    pub time_s: f64,
+    pub phase: f64,
+    pub chamber_z_m: f64,
+    /// (x, y, z) per ball, m.
+    pub balls: Vec<(f64, f64, f64)>,
+}
+
+/// `snapshots.csv` of a run, grouped by time (sorted).
+pub fn load_snapshots(run: &Run) -> Result<Vec<Snapshot>> {
+    let rows = read_columns(
+        &run.dir.join("snapshots.csv"),
+        &run.file("snapshots.csv"),
+        &["time_s", "phase", "chamber_z_m", "ball", "x_m", "y_m", "z_m"],
+    )?;
+    let mut out: Vec<Snapshot> = Vec::new();
+    for r in rows {
+        let same = out
+            .last()
+            .is_some_and(|s| s.time_s == r[0] && s.phase == r[1]);
+        if !same {
+            out.push(Snapshot {
+                time_s: r[0],
+                phase: r[1],
+                chamber_z_m: r[2],
+                balls: vec![],
+            });
+        }
+        if let Some(s) = out.last_mut() {
+            s.balls.push((r[4], r[5], r[6]));
+        }
+    }
+    out.sort_by(|a, b| a.time_s.total_cmp(&b.time_s).then(a.phase.total_cmp(&b.phase)));
+    if out.is_empty() {
+        bail!(
+            "{} has no rows: rerun `{SWEEP_CMD}`",
+            run.file("snapshots.csv")
+        );
+    }
+    Ok(out)
+}

@@ -1,0 +1,187 @@
+//! `motion_cycle.png`: ball motion over the last vibration cycle (the paper's Fig. 2):
+//! side views (x–z) at the 8 recorded phases, the chamber drawn where it is in the lab
+//! frame so the 2 x 40 mm stroke is visible, balls to scale.
+
+use super::inputs::{load_snapshots, Run};
+use super::style::{self, font, frame, Footer, Heading, PlotResult, GREY, LIGHT};
+use super::{Ctx, Rendered};
+use anyhow::{Context, Result};
+use plotters::prelude::*;
+use std::path::Path;
+
+pub const FILE: &str = "motion_cycle.png";
+/// The condition drawn: the paper's headline case.
+pub const D_MM: f64 = 5.0;
+pub const BALLS: usize = 125;
+const SIZE: (u32, u32) = (1800, 1050);
+
+/// The run drawn: d = 5 mm, 125 balls, hertz preferred.
+pub fn headline_run(ctx: &Ctx) -> Result<&Run> {
+    let dem = ctx.dem()?;
+    dem.find(D_MM, BALLS, &["hertz", "linear"]).with_context(|| {
+        format!(
+            "no DEM result for d = {D_MM} mm, {BALLS} balls (data/dem/hertz/d5_n125/summary.json): run `{}` to produce it",
+            super::inputs::SWEEP_CMD
+        )
+    })
+}
+
+pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
+    let run = headline_run(ctx)?;
+    draw(run, out)
+}
+
+/// Draw the chart for one run.
+pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
+    let snaps = load_snapshots(run)?;
+    let c = &run.loaded.summary.condition;
+    let (r_mm, h_mm) = (run.radius_m() * 1e3, run.height_m() * 1e3);
+    let stroke_mm = snaps
+        .iter()
+        .map(|s| s.chamber_z_m.abs())
+        .fold(c.amplitude_m, f64::max)
+        * 1e3;
+    let title = format!(
+        "Ball motion over one vibration cycle — {} ({} law)",
+        run.label(),
+        run.law()
+    );
+    let subtitle = format!(
+        "Side view (x–z) at {} phases of the last cycle ({} Hz, amplitude {} mm); chamber drawn at its lab position, top inner surface (substrate) in red; balls to scale, darker = nearer (smaller y)",
+        snaps.len(),
+        style::fmt_num(c.frequency_hz),
+        style::fmt_num(c.amplitude_m * 1e3)
+    );
+    let mut notes = vec![];
+    if let Some(v) = &run.extra.version {
+        notes.push(format!(
+            "DEM run by bic {v}, seed {}",
+            run.extra.seed.map(|s| s.to_string()).unwrap_or("n/a".into())
+        ));
+    }
+    let footer = Footer {
+        files: vec![run.summary_file(), run.file("snapshots.csv")],
+        law: run.law().to_string(),
+        area: run.area().to_string(),
+        notes,
+        missing: vec![],
+    };
+    let heading = Heading {
+        title: &title,
+        subtitle: &subtitle,
+        illustrative: false,
+    };
+    let mut fr = frame(out, SIZE, &heading, &footer)?;
+    let x_range = -(r_mm + 4.0)..(r_mm + 4.0);
+    let z_range = -(stroke_mm + 6.0)..(stroke_mm + h_mm + 6.0);
+    let (left, panels) = fr.body.split_horizontally(90);
+    let cols = snaps.len().max(1);
+    let areas = panels.split_evenly((1, cols));
+    let head_h = 52;
+    let x_area = 50;
+    // Shared lab-z axis on the left.
+    {
+        let (_, axis) = left.split_vertically(head_h);
+        let mut ch = ChartBuilder::on(&axis)
+            .x_label_area_size(x_area)
+            .y_label_area_size(88)
+            .build_cartesian_2d(0.0..1.0, z_range.clone())
+            .plot()?;
+        ch.configure_mesh()
+            .disable_x_mesh()
+            .disable_y_mesh()
+            .disable_x_axis()
+            .y_desc("lab height z, mm")
+            .y_label_style(font(16.0))
+            .axis_desc_style(font(18.0))
+            .draw()
+            .plot()?;
+    }
+    fr.note("lab height z, mm");
+    fr.note("x, mm");
+    for (k, (snap, area)) in snaps.iter().zip(&areas).enumerate() {
+        let (head, plot) = area.split_vertically(head_h);
+        let hs = font(17.0).pos(Pos::new(HPos::Center, VPos::Top));
+        let w = head.dim_in_pixel().0 as i32;
+        let l1 = format!("phase {}/{}", k, snaps.len());
+        let l2 = format!(
+            "t = {:.4} s, z_ch = {:+.1} mm",
+            snap.time_s,
+            snap.chamber_z_m * 1e3
+        );
+        head.draw_text(&l1, &hs, (w / 2, 4)).plot()?;
+        head.draw_text(&l2, &hs.clone().color(&GREY), (w / 2, 26))
+            .plot()?;
+        fr.note(l1);
+        fr.note(l2);
+        let mut ch = ChartBuilder::on(&plot)
+            .margin_right(6)
+            .margin_left(6)
+            .x_label_area_size(x_area)
+            .build_cartesian_2d(x_range.clone(), z_range.clone())
+            .plot()?;
+        ch.configure_mesh()
+            .disable_x_mesh()
+            .y_labels(8)
+            .light_line_style(WHITE)
+            .bold_line_style(LIGHT.mix(0.5))
+            .x_labels(3)
+            .x_desc("x, mm")
+            .x_label_style(font(14.0))
+            .axis_desc_style(font(16.0))
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .draw()
+            .plot()?;
+        let cz = snap.chamber_z_m * 1e3;
+        // Rest position of the chamber bottom and top (mid-stroke), for reference.
+        for z in [0.0, h_mm] {
+            ch.draw_series(std::iter::once(PathElement::new(
+                vec![(x_range.start, z), (x_range.end, z)],
+                GREY.mix(0.5).stroke_width(1),
+            )))
+            .plot()?;
+        }
+        // Chamber walls and bottom (black), top inner surface = substrate (red).
+        ch.draw_series(std::iter::once(PathElement::new(
+            vec![(-r_mm, cz + h_mm), (-r_mm, cz), (r_mm, cz), (r_mm, cz + h_mm)],
+            BLACK.stroke_width(3),
+        )))
+        .plot()?;
+        ch.draw_series(std::iter::once(PathElement::new(
+            vec![(-r_mm, cz + h_mm), (r_mm, cz + h_mm)],
+            RED.stroke_width(4),
+        )))
+        .plot()?;
+        // Balls, far ones first; pixel radius from the axis scale.
+        let (px, _) = ch.plotting_area().get_pixel_range();
+        let px_per_mm = (px.end - px.start) as f64 / (x_range.end - x_range.start);
+        let rad = ((c.d_mm / 2.0) * px_per_mm).round().max(1.0) as i32;
+        let mut balls = snap.balls.clone();
+        balls.sort_by(|a, b| b.1.total_cmp(&a.1));
+        ch.draw_series(balls.iter().map(|&(x, y, z)| {
+            let t = ((y * 1e3 / r_mm) + 1.0) / 2.0; // 0 = near, 1 = far
+            let shade = RGBColor(
+                (30.0 + 150.0 * t) as u8,
+                (80.0 + 120.0 * t) as u8,
+                (170.0 + 70.0 * t) as u8,
+            );
+            Circle::new((x * 1e3, z * 1e3 + cz), rad, shade.filled())
+        }))
+        .plot()?;
+        ch.draw_series(balls.iter().map(|&(x, _, z)| {
+            Circle::new((x * 1e3, z * 1e3 + cz), rad, BLACK.mix(0.6).stroke_width(1))
+        }))
+        .plot()?;
+    }
+    let texts = fr.finish()?;
+    Ok(Rendered {
+        file: out.to_path_buf(),
+        title,
+        explanation: format!(
+            "Side views of the {} balls at {} phases of the last vibration cycle, chamber at its lab position: shows whether the balls move as one group and when they hit the top surface (substrate, red).",
+            run.balls(),
+            snaps.len()
+        ),
+        texts,
+    })
+}
