@@ -21,6 +21,8 @@ pub struct BenchResult {
     pub particle_steps_per_s: Vec<f64>,
     pub median_particle_steps_per_s: f64,
     pub simulated_s_per_wall_s: f64,
+    /// One more block of `steps` with World::step alone (no recording).
+    pub engine_only_particle_steps_per_s: f64,
 }
 
 /// Settle briefly (0.05 s cap), vibrate for `warmup` steps, then time `repeats` blocks of
@@ -52,6 +54,22 @@ pub fn throughput(
         run.advance(steps, &stop)?;
         rates.push(steps as f64 * balls as f64 / t.elapsed().as_secs_f64());
     }
+    if std::env::var_os("BIC_BENCH_DEBUG").is_some() {
+        let w = &run.world;
+        let touching = w.pairs.touching.iter().filter(|&&t| t).count();
+        let wall = w.walls_state.overlap.iter().filter(|&&o| o > 0.0).count();
+        eprintln!(
+            "pairs in list {}, touching {touching}, wall contacts {wall}, list builds {}",
+            w.neighbors.len(),
+            w.neighbors.builds
+        );
+    }
+    // The engine alone (no recording, no protocol bookkeeping), same state.
+    let t = Instant::now();
+    for _ in 0..steps {
+        run.world.step().map_err(|e| e.to_string())?;
+    }
+    let engine_only = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
     let mut sorted = rates.clone();
     sorted.sort_by(|a, b| a.partial_cmp(b).expect("finite rates"));
     let median = sorted[sorted.len() / 2];
@@ -66,5 +84,6 @@ pub fn throughput(
         median_particle_steps_per_s: median,
         simulated_s_per_wall_s: median / balls as f64 * run.world.config.dt_s,
         particle_steps_per_s: rates,
+        engine_only_particle_steps_per_s: engine_only,
     })
 }

@@ -136,7 +136,7 @@ fn bench(
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         println!(
-            "{} balls of {} mm, {} law, dt = {:.3e} s, {} threads: median {:.3e} particle-steps/s over {} x {} steps ({:.2e} simulated s per wall s); all: {:?}",
+            "{} balls of {} mm, {} law, dt = {:.3e} s, {} threads: median {:.3e} particle-steps/s over {} x {} steps ({:.2e} simulated s per wall s); engine alone {:.3e}; all: {:?}",
             r.balls,
             r.d_mm,
             r.law,
@@ -146,6 +146,7 @@ fn bench(
             r.repeats,
             r.steps_per_repeat,
             r.simulated_s_per_wall_s,
+            r.engine_only_particle_steps_per_s,
             r.particle_steps_per_s.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>()
         );
     }

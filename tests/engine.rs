@@ -210,8 +210,10 @@ fn vibrating_world(parallel_min: usize) -> World {
     World::new(cfg, closed_cylinder(0.02, 0.04), p).unwrap().0
 }
 
-/// Determinism: the same input gives identical state bits on 1 and 2 threads (parallel
-/// code path forced on), and serial vs parallel paths agree bit for bit.
+/// Determinism: the same input gives identical state bits on 1 and 2 threads, on the
+/// parallel code path (forced on) and on the serial one. (Which path runs depends on the
+/// ball count only; the two sum pair forces in different orders, so they agree to
+/// rounding, not bit for bit.)
 #[test]
 fn deterministic_across_thread_counts() {
     let run = |threads: usize, parallel_min: usize| {
@@ -227,11 +229,12 @@ fn deterministic_across_thread_counts() {
             state_bits(&w)
         })
     };
-    let a = run(1, 0);
-    let b = run(2, 0);
-    let c = run(2, usize::MAX);
-    assert_eq!(a, b, "1 vs 2 threads");
-    assert_eq!(a, c, "parallel vs serial path");
+    assert_eq!(run(1, 0), run(2, 0), "parallel path, 1 vs 2 threads");
+    assert_eq!(
+        run(1, usize::MAX),
+        run(2, usize::MAX),
+        "serial path, 1 vs 2 threads"
+    );
 }
 
 /// Checkpoint: snapshot -> bytes -> restore -> continue equals never stopping, bit for bit.

@@ -169,6 +169,8 @@ pub struct World {
     old_hist: Vec<Vec3>,
     old_touching: Vec<bool>,
     initialised: bool,
+    /// Largest squared displacement since the last list build (set by the drift).
+    displacement2_since_build: f64,
 }
 
 #[derive(Clone, Copy)]
@@ -231,6 +233,7 @@ impl World {
             old_hist: Vec::new(),
             old_touching: Vec::new(),
             initialised: false,
+            displacement2_since_build: f64::INFINITY,
         };
         let warnings = w.dt_warnings(10.0);
         Ok((w, warnings))
@@ -392,7 +395,10 @@ impl World {
     }
 
     fn compute_forces(&mut self) {
-        if self.neighbors.needs_rebuild(&self.particles.pos) {
+        let lim = 0.5 * self.config.skin_m;
+        if self.displacement2_since_build > lim * lim
+            || self.neighbors.ref_positions().len() != self.particles.len()
+        {
             self.rebuild();
         }
         let dt = self.config.dt_s;
@@ -489,29 +495,49 @@ impl World {
                 .zip(nl.pair_i.par_iter().zip(nl.pair_j.par_iter()))
                 .with_min_len(512)
                 .for_each(|(s, (&i, &j))| store(s, i, j));
-        } else {
-            ps.hist
-                .iter_mut()
-                .zip(ps.touching.iter_mut())
-                .zip(ps.force.iter_mut())
-                .zip(ps.torque_i.iter_mut())
-                .zip(ps.torque_j.iter_mut())
-                .zip(ps.onset_vn.iter_mut())
-                .zip(ps.overlap.iter_mut())
-                .zip(ps.fn_n.iter_mut())
-                .zip(nl.pair_i.iter().zip(nl.pair_j.iter()))
-                .for_each(|(s, (&i, &j))| store(s, i, j));
-        }
-        // Events, summed in pair order (deterministic).
-        let mut ev = StepEvents::default();
-        for (k, &v) in ps.onset_vn.iter().enumerate() {
-            if v > 0.0 {
-                let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
-                ev.ball_ball_onsets += 1;
-                ev.ball_ball_onset_ke_j += 0.5 * harmonic(p.mass[i], p.mass[j]) * v * v;
+            // Events, summed in pair order (deterministic).
+            let mut ev = StepEvents::default();
+            for (k, &v) in ps.onset_vn.iter().enumerate() {
+                if v > 0.0 {
+                    let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+                    ev.ball_ball_onsets += 1;
+                    ev.ball_ball_onset_ke_j += 0.5 * harmonic(p.mass[i], p.mass[j]) * v * v;
+                }
             }
+            self.events = ev;
+        } else {
+            // Serial path (chosen by ball count only, never by thread count): accumulate
+            // pair forces straight into the balls, in pair order.
+            force.iter_mut().for_each(|f| *f = Vec3::zeros());
+            torque.iter_mut().for_each(|t| *t = Vec3::zeros());
+            let mut ev = StepEvents::default();
+            for k in 0..nl.pair_i.len() {
+                let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+                let was = ps.touching[k];
+                let o = pair_kernel(i, j, &mut ps.hist[k], was);
+                if !o.touching {
+                    if was {
+                        ps.touching[k] = false;
+                        ps.overlap[k] = 0.0;
+                        ps.fn_n[k] = 0.0;
+                    }
+                    continue;
+                }
+                ps.touching[k] = true;
+                ps.overlap[k] = o.overlap;
+                ps.fn_n[k] = o.fn_n;
+                if o.onset_vn > 0.0 {
+                    ev.ball_ball_onsets += 1;
+                    ev.ball_ball_onset_ke_j +=
+                        0.5 * harmonic(p.mass[i], p.mass[j]) * o.onset_vn * o.onset_vn;
+                }
+                force[i] += o.f;
+                force[j] -= o.f;
+                torque[i] += o.ti;
+                torque[j] += o.tj;
+            }
+            self.events = ev;
         }
-        self.events = ev;
 
         // Per-ball assembly: pair forces in adjacency order, then walls, then body force.
         let nw = self.walls.len();
@@ -526,27 +552,40 @@ impl World {
                            wo: &mut [f64],
                            wf: &mut [f64],
                            wv: &mut [f64]| {
-            let mut f = Vec3::zeros();
-            let mut t = Vec3::zeros();
-            let (s, e) = (nl.adj_start[i] as usize, nl.adj_start[i + 1] as usize);
-            for &a in &nl.adj[s..e] {
-                let k = (a >> 1) as usize;
-                if a & 1 == 0 {
-                    f += ps.force[k];
-                    t += ps.torque_i[k];
-                } else {
-                    f -= ps.force[k];
-                    t += ps.torque_j[k];
+            let (mut f, mut t) = if par {
+                let mut f = Vec3::zeros();
+                let mut t = Vec3::zeros();
+                let (s, e) = (nl.adj_start[i] as usize, nl.adj_start[i + 1] as usize);
+                for &a in &nl.adj[s..e] {
+                    let k = (a >> 1) as usize;
+                    if a & 1 == 0 {
+                        f += ps.force[k];
+                        t += ps.torque_i[k];
+                    } else {
+                        f -= ps.force[k];
+                        t += ps.torque_j[k];
+                    }
                 }
-            }
+                (f, t)
+            } else {
+                (*f_out, *t_out)
+            };
             let r = p.radius[i];
-            for w in 0..nw {
-                match walls[w].probe(&p.pos[i], r) {
+            for (((wall, h), o), (fw, v)) in walls
+                .iter()
+                .zip(wh.iter_mut())
+                .zip(wo.iter_mut())
+                .zip(wf.iter_mut().zip(wv.iter_mut()))
+            {
+                match wall.probe(&p.pos[i], r) {
                     None => {
-                        wh[w] = Vec3::zeros();
-                        wo[w] = 0.0;
-                        wf[w] = 0.0;
-                        wv[w] = 0.0;
+                        // Reset only on separation (most balls touch no wall).
+                        if *o != 0.0 {
+                            *h = Vec3::zeros();
+                            *o = 0.0;
+                            *fw = 0.0;
+                            *v = 0.0;
+                        }
                     }
                     Some(pr) => {
                         let lever = r - pr.delta;
@@ -564,13 +603,13 @@ impl World {
                             vt,
                             dt,
                         };
-                        let o = wlaw.force(&c, &mut wh[w]);
-                        let fw = pr.n * o.fn_n + o.ft;
-                        f += fw;
-                        t += (pr.n * -lever).cross(&fw);
-                        wo[w] = pr.delta;
-                        wf[w] = o.fn_n;
-                        wv[w] = vn;
+                        let out = wlaw.force(&c, h);
+                        let fwall = pr.n * out.fn_n + out.ft;
+                        f += fwall;
+                        t += (pr.n * -lever).cross(&fwall);
+                        *o = pr.delta;
+                        *fw = out.fn_n;
+                        *v = vn;
                     }
                 }
             }
@@ -647,40 +686,79 @@ impl World {
         }
         let dt = self.config.dt_s;
         let h = 0.5 * dt;
+        // Kick + drift, tracking the largest displacement since the last list build.
+        let mut max_d2 = 0.0f64;
         {
             let p = &mut self.particles;
-            for i in 0..p.len() {
-                p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
-                p.omega[i] += p.torque[i] * (h * p.inv_inertia[i]);
-                let v = p.vel[i];
-                p.pos[i] += v * dt;
+            let refs = self.neighbors.ref_positions();
+            let same = refs.len() == p.pos.len();
+            for (k, ((((x, v), w), (f, t)), (im, ii))) in p
+                .pos
+                .iter_mut()
+                .zip(p.vel.iter_mut())
+                .zip(p.omega.iter_mut())
+                .zip(p.force.iter().zip(p.torque.iter()))
+                .zip(p.inv_mass.iter().zip(p.inv_inertia.iter()))
+                .enumerate()
+            {
+                *v += f * (h * im);
+                *w += t * (h * ii);
+                *x += *v * dt;
+                if same {
+                    max_d2 = max_d2.max((*x - refs[k]).norm_squared());
+                }
+            }
+            if !same {
+                max_d2 = f64::INFINITY;
             }
         }
+        self.displacement2_since_build = max_d2;
         self.time_s += dt;
         self.step += 1;
         self.compute_forces();
         let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
         let p = &mut self.particles;
+        let mut worst = 0.0f64;
+        let mut any_nan = false;
+        for ((v, w), ((f, t), (im, ii))) in p.vel.iter_mut().zip(p.omega.iter_mut()).zip(
+            p.force
+                .iter()
+                .zip(p.torque.iter())
+                .zip(p.inv_mass.iter().zip(p.inv_inertia.iter())),
+        ) {
+            *v += f * (h * im);
+            *w += t * (h * ii);
+            // f64::max ignores NaN, so NaN is tracked on its own.
+            let v2 = v.norm_squared();
+            worst = worst.max(v2);
+            any_nan |= v2.is_nan();
+        }
         let mut bad: Option<(usize, String)> = None;
-        for i in 0..p.len() {
-            p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
-            p.omega[i] += p.torque[i] * (h * p.inv_inertia[i]);
-            let v2 = p.vel[i].norm_squared();
-            if bad.is_none()
-                && (!v2.is_finite() || !p.pos[i].norm_squared().is_finite() || v2 > vlim2)
-            {
-                bad = Some((
-                    i,
-                    if v2.is_finite() {
-                        format!(
-                            "speed {:.3e} m/s exceeds the limit {} m/s (kinetic energy blow-up)",
-                            v2.sqrt(),
-                            self.config.v_limit_m_per_s
-                        )
-                    } else {
-                        "position or velocity is NaN/infinite".to_string()
-                    },
-                ));
+        if any_nan
+            || worst > vlim2
+            || !p
+                .pos
+                .iter()
+                .all(|x| x.x.is_finite() && x.y.is_finite() && x.z.is_finite())
+        {
+            // Rare path: find the first offending ball.
+            for i in 0..p.len() {
+                let v2 = p.vel[i].norm_squared();
+                if !v2.is_finite() || !p.pos[i].norm_squared().is_finite() || v2 > vlim2 {
+                    bad = Some((
+                        i,
+                        if v2.is_finite() {
+                            format!(
+                                "speed {:.3e} m/s exceeds the limit {} m/s (kinetic energy blow-up)",
+                                v2.sqrt(),
+                                self.config.v_limit_m_per_s
+                            )
+                        } else {
+                            "position or velocity is NaN/infinite".to_string()
+                        },
+                    ));
+                    break;
+                }
             }
         }
         if let Some((ball, what)) = bad {

@@ -142,8 +142,9 @@ pub fn load_dem(root: &Path) -> Result<Dem> {
             dir.display()
         );
     }
-    let loaded = crate::adhesion::load_summaries(&dir)
-        .with_context(|| format!("reading DEM results under data/dem (written by `{SWEEP_CMD}`)"))?;
+    let loaded = crate::adhesion::load_summaries(&dir).with_context(|| {
+        format!("reading DEM results under data/dem (written by `{SWEEP_CMD}`)")
+    })?;
     let mut runs: Vec<Run> = loaded
         .into_iter()
         .map(|l| {
@@ -256,7 +257,8 @@ pub fn planned(root: &Path) -> Vec<Planned> {
         return vec![];
     };
     let col = |n: &str| h.iter().position(|c| c.trim() == n);
-    let (Some(cn), Some(cs), Some(cd), cb) = (col("name"), col("series"), col("d_mm"), col("balls"))
+    let (Some(cn), Some(cs), Some(cd), cb) =
+        (col("name"), col("series"), col("d_mm"), col("balls"))
     else {
         return vec![];
     };
@@ -267,7 +269,9 @@ pub fn planned(root: &Path) -> Vec<Planned> {
                 name: r.get(cn)?.trim().to_string(),
                 series: r.get(cs)?.trim().to_string(),
                 d_mm: r.get(cd)?.trim().parse().ok()?,
-                balls: cb.and_then(|c| r.get(c)).and_then(|b| b.trim().parse().ok()),
+                balls: cb
+                    .and_then(|c| r.get(c))
+                    .and_then(|b| b.trim().parse().ok()),
             })
         })
         .collect()
@@ -395,7 +399,15 @@ pub fn load_snapshots(run: &Run) -> Result<Vec<Snapshot>> {
     let rows = read_columns(
         &run.dir.join("snapshots.csv"),
         &run.file("snapshots.csv"),
-        &["time_s", "phase", "chamber_z_m", "ball", "x_m", "y_m", "z_m"],
+        &[
+            "time_s",
+            "phase",
+            "chamber_z_m",
+            "ball",
+            "x_m",
+            "y_m",
+            "z_m",
+        ],
     )?;
     let mut out: Vec<Snapshot> = Vec::new();
     for r in rows {
@@ -414,7 +426,11 @@ pub fn load_snapshots(run: &Run) -> Result<Vec<Snapshot>> {
             s.balls.push((r[4], r[5], r[6]));
         }
     }
-    out.sort_by(|a, b| a.time_s.total_cmp(&b.time_s).then(a.phase.total_cmp(&b.phase)));
+    out.sort_by(|a, b| {
+        a.time_s
+            .total_cmp(&b.time_s)
+            .then(a.phase.total_cmp(&b.phase))
+    });
     if out.is_empty() {
         bail!(
             "{} has no rows: rerun `{SWEEP_CMD}`",

@@ -51,7 +51,7 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
         .fold(0.0, f64::max)
         .max(1e-9)
         * 1e3
-        * 1.08;
+        * 1.35;
     let title = format!(
         "Kinetic energy of balls at collision with the top surface — {} ({} law)",
         run.label(),
@@ -97,7 +97,10 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
         .x_desc(xd)
         .y_desc(yd)
         .x_labels(9)
-        .x_label_formatter(&|v| format!("{v:.3}"))
+        .x_label_formatter(&|v| {
+            let s = format!("{v:.3}");
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        })
         .y_label_formatter(&|v| style::fmt_num(*v))
         .label_style(font(16.0))
         .axis_desc_style(font(18.0))
@@ -119,7 +122,7 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
         k += 1.0;
     }
     let (lab_c, rel_c) = (style::color(0), style::color(1));
-    let lab = format!("lab frame ({} impacts)", shown.len());
+    let lab = format!("lab frame ({} impacts)", style::fmt_num(shown.len() as f64));
     let rel = "relative to the wall".to_string();
     ch.draw_series(
         shown
@@ -129,9 +132,11 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
     .plot()?
     .label(lab.clone())
     .legend(move |(x, y)| Circle::new((x + 10, y), 5, lab_c.filled()));
-    ch.draw_series(shown.iter().map(|i| {
-        TriangleMarker::new((i.onset_s, i.ke_rel_j * 1e3), 4, rel_c.mix(0.8).filled())
-    }))
+    ch.draw_series(
+        shown.iter().map(|i| {
+            TriangleMarker::new((i.onset_s, i.ke_rel_j * 1e3), 4, rel_c.mix(0.8).filled())
+        }),
+    )
     .plot()?
     .label(rel.clone())
     .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 6, rel_c.filled()));

@@ -19,7 +19,7 @@ pub mod stress_vs;
 pub mod style;
 
 #[cfg(test)]
-mod fixtures;
+pub(crate) mod fixtures;
 
 use crate::adhesion::{AdhesionModel, DemSurface};
 use anyhow::{bail, Context, Result};
@@ -225,53 +225,45 @@ mod tests {
     use super::*;
     use crate::adhesion::ILLUSTRATIVE_BANNER;
 
+    /// One fixture tree, two renders: every chart is written, decodes, is not blank,
+    /// is the same both times, carries a footer, and carries the illustrative label
+    /// exactly when it uses the (illustrative) adhesion model.
     #[test]
-    fn renders_every_chart_from_fixtures() {
+    fn renders_every_chart_deterministically_with_labels() {
         let dir = tempfile::tempdir().unwrap();
         fixtures::full_tree(dir.path());
-        let out = dir.path().join("reports");
-        let files = render_all(dir.path(), &out).unwrap();
+        let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+        let files = render_all(dir.path(), &a).unwrap();
         assert_eq!(files.len(), CHARTS.len() + 1);
         for (name, _) in CHARTS {
-            let p = out.join(name);
+            let p = a.join(name);
             assert!(files.contains(&p), "{name} not returned");
             fixtures::assert_png_drawn(&p);
         }
-        let readme = std::fs::read_to_string(out.join("README.md")).unwrap();
+        let readme = std::fs::read_to_string(a.join("README.md")).unwrap();
         for (name, _) in CHARTS {
             assert!(readme.contains(&format!("]({name})")), "{readme}");
         }
         assert!(!readme.contains("Not drawn"));
-    }
 
-    #[test]
-    fn output_is_deterministic() {
-        let dir = tempfile::tempdir().unwrap();
-        fixtures::full_tree(dir.path());
-        let (a, b) = (dir.path().join("a"), dir.path().join("b"));
-        render_all(dir.path(), &a).unwrap();
-        render_all(dir.path(), &b).unwrap();
-        for (name, _) in CHARTS.iter().copied().chain([("README.md", CHARTS[0].1)]) {
+        let r = render_available(dir.path(), &b).unwrap();
+        assert!(r.skipped.is_empty(), "{:?}", r.skipped);
+        for name in CHARTS.iter().map(|c| c.0).chain(["README.md"]) {
             let (x, y) = (
                 std::fs::read(a.join(name)).unwrap(),
                 std::fs::read(b.join(name)).unwrap(),
             );
             assert!(x == y, "{name} differs between two renders");
         }
-    }
-
-    #[test]
-    fn illustrative_charts_carry_the_label() {
-        let dir = tempfile::tempdir().unwrap();
-        fixtures::full_tree(dir.path());
-        let r = render_available(dir.path(), &dir.path().join("r")).unwrap();
-        assert!(r.skipped.is_empty(), "{:?}", r.skipped);
         for c in &r.rendered {
             let name = c.file.file_name().unwrap().to_string_lossy().into_owned();
             let labelled = c.texts.iter().any(|t| t.contains(ILLUSTRATIVE_BANNER));
-            let adhesion = name.starts_with("adhesion_");
-            assert_eq!(labelled, adhesion, "{name}: {:?}", c.texts);
-            // Every chart carries a provenance footer with the version.
+            assert_eq!(
+                labelled,
+                name.starts_with("adhesion_"),
+                "{name}: {:?}",
+                c.texts
+            );
             assert!(
                 c.texts.iter().any(|t| t.contains("drawn by bic ")),
                 "{name}"
@@ -283,7 +275,10 @@ mod tests {
     #[test]
     fn missing_dem_names_file_and_sweep_command() {
         let dir = tempfile::tempdir().unwrap();
-        let e = format!("{:#}", render_all(dir.path(), &dir.path().join("r")).unwrap_err());
+        let e = format!(
+            "{:#}",
+            render_all(dir.path(), &dir.path().join("r")).unwrap_err()
+        );
         assert!(e.contains("data/dem"), "{e}");
         assert!(e.contains(inputs::SWEEP_CMD), "{e}");
         assert!(e.contains("models/adhesion.json"), "{e}");

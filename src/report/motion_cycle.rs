@@ -7,6 +7,7 @@ use super::style::{self, font, frame, Footer, Heading, PlotResult, GREY, LIGHT};
 use super::{Ctx, Rendered};
 use anyhow::{Context, Result};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 pub const FILE: &str = "motion_cycle.png";
@@ -56,7 +57,10 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
     if let Some(v) = &run.extra.version {
         notes.push(format!(
             "DEM run by bic {v}, seed {}",
-            run.extra.seed.map(|s| s.to_string()).unwrap_or("n/a".into())
+            run.extra
+                .seed
+                .map(|s| s.to_string())
+                .unwrap_or("n/a".into())
         ));
     }
     let footer = Footer {
@@ -74,17 +78,18 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
     let mut fr = frame(out, SIZE, &heading, &footer)?;
     let x_range = -(r_mm + 4.0)..(r_mm + 4.0);
     let z_range = -(stroke_mm + 6.0)..(stroke_mm + h_mm + 6.0);
-    let (left, panels) = fr.body.split_horizontally(90);
+    let (left, panels) = fr.body.split_horizontally(115);
     let cols = snaps.len().max(1);
     let areas = panels.split_evenly((1, cols));
-    let head_h = 52;
+    let head_h = 74;
     let x_area = 50;
     // Shared lab-z axis on the left.
     {
         let (_, axis) = left.split_vertically(head_h);
         let mut ch = ChartBuilder::on(&axis)
+            .margin_left(16)
             .x_label_area_size(x_area)
-            .y_label_area_size(88)
+            .y_label_area_size(96)
             .build_cartesian_2d(0.0..1.0, z_range.clone())
             .plot()?;
         ch.configure_mesh()
@@ -92,6 +97,7 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
             .disable_y_mesh()
             .disable_x_axis()
             .y_desc("lab height z, mm")
+            .y_label_formatter(&|v| style::fmt_num(*v))
             .y_label_style(font(16.0))
             .axis_desc_style(font(18.0))
             .draw()
@@ -104,16 +110,19 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
         let hs = font(17.0).pos(Pos::new(HPos::Center, VPos::Top));
         let w = head.dim_in_pixel().0 as i32;
         let l1 = format!("phase {}/{}", k, snaps.len());
-        let l2 = format!(
-            "t = {:.4} s, z_ch = {:+.1} mm",
-            snap.time_s,
-            snap.chamber_z_m * 1e3
-        );
+        let l2 = format!("t = {:.4} s", snap.time_s);
+        // Round first so that -0.0 prints as +0.0.
+        let zr = (snap.chamber_z_m * 1e4).round() / 10.0 + 0.0;
+        let l3 = format!("chamber z = {zr:+.1} mm");
         head.draw_text(&l1, &hs, (w / 2, 4)).plot()?;
-        head.draw_text(&l2, &hs.clone().color(&GREY), (w / 2, 26))
-            .plot()?;
+        let gs = font(15.0)
+            .color(&GREY)
+            .pos(Pos::new(HPos::Center, VPos::Top));
+        head.draw_text(&l2, &gs, (w / 2, 28)).plot()?;
+        head.draw_text(&l3, &gs, (w / 2, 48)).plot()?;
         fr.note(l1);
         fr.note(l2);
+        fr.note(l3);
         let mut ch = ChartBuilder::on(&plot)
             .margin_right(6)
             .margin_left(6)
@@ -143,7 +152,12 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
         }
         // Chamber walls and bottom (black), top inner surface = substrate (red).
         ch.draw_series(std::iter::once(PathElement::new(
-            vec![(-r_mm, cz + h_mm), (-r_mm, cz), (r_mm, cz), (r_mm, cz + h_mm)],
+            vec![
+                (-r_mm, cz + h_mm),
+                (-r_mm, cz),
+                (r_mm, cz),
+                (r_mm, cz + h_mm),
+            ],
             BLACK.stroke_width(3),
         )))
         .plot()?;

@@ -1,0 +1,368 @@
+//! `adhesion_map.png`: predicted adhesion over the (d, ff) plane inside the DEM
+//! surface's bounds (heat map with colour bar), the ISO 13779-2 15 MPa contour, the
+//! simulated cross, and the top recommended conditions; ILLUSTRATIVE label when the model
+//! was fitted to generated data.
+
+use super::style::{self, font, frame, legend_panel, text_box, Footer, Heading, Mark, PlotResult};
+use super::{Ctx, Rendered};
+use crate::adhesion::{predict, recommend, AdhesionUnit, Prediction};
+use anyhow::Result;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::Path;
+
+pub const FILE: &str = "adhesion_map.png";
+/// Heat-map cells along d (log) and ff.
+pub const NX: usize = 90;
+pub const NY: usize = 70;
+/// Recommended conditions marked.
+pub const TOP: usize = 5;
+const SIZE: (u32, u32) = (1500, 950);
+
+fn value(p: &Prediction) -> Option<f64> {
+    match (&p.adhesion_mpa, &p.adhesion_n) {
+        (Some(a), _) => Some(a.mean),
+        (None, Some(a)) => Some(a.mean),
+        _ => None,
+    }
+    .filter(|v| v.is_finite())
+}
+
+/// Segments of the `level` contour of a grid of cell-centre values (marching squares);
+/// points in fractional cell-centre index coordinates.
+pub fn contour(grid: &[Vec<Option<f64>>], level: f64) -> Vec<[(f64, f64); 2]> {
+    let mut out = vec![];
+    let nx = grid.len();
+    let ny = grid.first().map_or(0, |c| c.len());
+    for i in 0..nx.saturating_sub(1) {
+        for j in 0..ny.saturating_sub(1) {
+            let corners = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
+            let v: Vec<Option<f64>> = corners.iter().map(|&(a, b)| grid[a][b]).collect();
+            if v.iter().any(|x| x.is_none()) {
+                continue;
+            }
+            let v: Vec<f64> = v.into_iter().flatten().collect();
+            let mut pts = vec![];
+            for e in 0..4 {
+                let (a, b) = (e, (e + 1) % 4);
+                let (va, vb) = (v[a] - level, v[b] - level);
+                if (va < 0.0) != (vb < 0.0) {
+                    let t = va / (va - vb);
+                    let (pa, pb) = (corners[a], corners[b]);
+                    pts.push((
+                        pa.0 as f64 + t * (pb.0 as f64 - pa.0 as f64),
+                        pa.1 as f64 + t * (pb.1 as f64 - pa.1 as f64),
+                    ));
+                }
+            }
+            if pts.len() >= 2 {
+                out.push([pts[0], pts[1]]);
+            }
+            if pts.len() == 4 {
+                out.push([pts[2], pts[3]]);
+            }
+        }
+    }
+    out
+}
+
+pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
+    let model = ctx.model()?;
+    let surface = ctx.surface()?;
+    let b = &surface.bounds;
+    let widen = |lo: f64, hi: f64, f: f64| {
+        if hi > lo {
+            (lo, hi)
+        } else {
+            (lo * (1.0 - f), hi * (1.0 + f))
+        }
+    };
+    let (d0, d1) = widen(b.d_min_m * 1e3, b.d_max_m * 1e3, 0.1);
+    let (f0, f1) = widen(b.ff_min * 100.0, b.ff_max * 100.0, 0.1);
+    let cx = |i: f64| (d0.ln() + (d1.ln() - d0.ln()) * (i + 0.5) / NX as f64).exp();
+    let cy = |j: f64| f0 + (f1 - f0) * (j + 0.5) / NY as f64;
+    let mut grid = vec![vec![None; NY]; NX];
+    let mut warn_off_cross = false;
+    for (i, col) in grid.iter_mut().enumerate() {
+        for (j, cell) in col.iter_mut().enumerate() {
+            // Clamped into the bounds: a degenerate axis (one node) is widened for
+            // drawing, and every column then shows the value at that node.
+            let d = (cx(i as f64) * 1e-3).clamp(b.d_min_m, b.d_max_m);
+            let ff = (cy(j as f64) / 100.0).clamp(b.ff_min, b.ff_max);
+            if let Ok(p) = predict(d, ff, model, surface) {
+                warn_off_cross |= p.dem.on_cross == Some(false);
+                *cell = value(&p);
+            }
+        }
+    }
+    let vals: Vec<f64> = grid.iter().flatten().flatten().copied().collect();
+    let (mut vmin, mut vmax) = vals
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), &v| {
+            (a.min(v), c.max(v))
+        });
+    if !vmin.is_finite() {
+        anyhow::bail!(
+            "the adhesion model gives no prediction inside the DEM surface (d {}..{} mm, ff {:.3}..{:.3}): rerun `{}`",
+            d0,
+            d1,
+            b.ff_min,
+            b.ff_max,
+            super::inputs::FIT_CMD
+        );
+    }
+    if vmax - vmin < 1e-9 {
+        vmin -= 0.5;
+        vmax += 0.5;
+    }
+    let unit = model.data_unit;
+    let iso = unit == AdhesionUnit::MPa;
+    let iso_v = crate::consts::ISO_13779_ADHESION_PA / 1e6;
+    let rec = recommend(model, surface, 1, 10_000_000, (b.d_min_m, b.d_max_m))?;
+    let top: Vec<&Prediction> = rec.ranked.iter().take(TOP).map(|r| &r.prediction).collect();
+
+    let illustrative = model.data_is_illustrative;
+    let title = format!(
+        "Predicted coating adhesion over ball diameter and filling fraction — {} law",
+        surface.law
+    );
+    let subtitle = format!(
+        "Mean predicted adhesion ({}, {}) from the DEM response surface; white lines: the simulated cross (nodes = DEM runs), elsewhere the surface's separable rule; numbered: top {} conditions by lower {:.0} % bound",
+        unit,
+        model.test_method,
+        top.len(),
+        model.interval.level * 100.0
+    );
+    let mut notes = vec![format!(
+        "Model {} (bic {}, {}), surface bic {}, interpolation PCHIP along each series; {} grid cells",
+        &model.id()[..12],
+        model.crate_version,
+        model.method,
+        surface.crate_version,
+        NX * NY
+    )];
+    if warn_off_cross {
+        notes.push("Off the cross the DEM statistics are not simulated: check a chosen condition with `bic predict --simulate`".into());
+    }
+    let footer = Footer {
+        files: vec![
+            crate::adhesion::DEFAULT_MODEL_PATH.into(),
+            crate::adhesion::DEFAULT_SURFACE_PATH.into(),
+        ],
+        law: surface.law.clone(),
+        area: surface.area_definition.clone(),
+        notes,
+        missing: vec![],
+    };
+    let heading = Heading {
+        title: &title,
+        subtitle: &subtitle,
+        illustrative,
+    };
+    let mut fr = frame(out, SIZE, &heading, &footer)?;
+    let (main, side) = fr.body.split_horizontally(fr.body.dim_in_pixel().0 - 420);
+    let xd = "ball diameter d, mm (log scale)";
+    let yd = "filling fraction ff, % (bic convention)";
+    let mut ch = ChartBuilder::on(&main)
+        .margin(20)
+        .margin_right(30)
+        .x_label_area_size(60)
+        .y_label_area_size(80)
+        .build_cartesian_2d(
+            (d0..d1)
+                .log_scale()
+                .with_key_points(style::log_ticks_d(d0, d1)),
+            f0..f1,
+        )
+        .plot()?;
+    ch.configure_mesh()
+        .disable_mesh()
+        .x_desc(xd)
+        .y_desc(yd)
+        .x_label_formatter(&|v| style::fmt_num(*v))
+        .y_label_formatter(&|v| style::fmt_num(*v))
+        .label_style(font(16.0))
+        .axis_desc_style(font(18.0))
+        .draw()
+        .plot()?;
+    fr.note(xd);
+    fr.note(yd);
+    let norm = |v: f64| (v - vmin) / (vmax - vmin);
+    let edge_x = |i: usize| (d0.ln() + (d1.ln() - d0.ln()) * i as f64 / NX as f64).exp();
+    let edge_y = |j: usize| f0 + (f1 - f0) * j as f64 / NY as f64;
+    ch.draw_series(
+        (0..NX)
+            .flat_map(|i| (0..NY).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let c = match grid[i][j] {
+                    Some(v) => style::viridis(norm(v)).filled(),
+                    None => style::LIGHT.filled(),
+                };
+                Rectangle::new([(edge_x(i), edge_y(j)), (edge_x(i + 1), edge_y(j + 1))], c)
+            }),
+    )
+    .plot()?;
+    // The simulated cross and its nodes.
+    let (dc, ffc) = (surface.center.d_m * 1e3, surface.center.ff * 100.0);
+    for seg in [vec![(d0, ffc), (d1, ffc)], vec![(dc, f0), (dc, f1)]] {
+        ch.draw_series(DashedLineSeries::new(
+            seg,
+            8,
+            6,
+            WHITE.mix(0.8).stroke_width(2),
+        ))
+        .plot()?;
+    }
+    let nodes = surface
+        .d_series
+        .nodes
+        .iter()
+        .map(|n| (n.d_m * 1e3, ffc))
+        .chain(surface.ff_series.nodes.iter().map(|n| (dc, n.ff * 100.0)));
+    ch.draw_series(nodes.map(|p| {
+        EmptyElement::at(p)
+            + Circle::new((0, 0), 5, WHITE.filled())
+            + Circle::new((0, 0), 5, BLACK.stroke_width(1))
+    }))
+    .plot()?;
+    let mut legend = vec![(
+        Mark::Ring,
+        "DEM run (node of the surface), on the simulated cross (dashed)".to_string(),
+    )];
+    if iso && vmin < iso_v && vmax > iso_v {
+        let segs = contour(&grid, iso_v);
+        let red = style::BANNER_RED;
+        let ix = |x: f64| (d0.ln() + (d1.ln() - d0.ln()) * (x + 0.5) / NX as f64).exp();
+        let iy = |y: f64| f0 + (f1 - f0) * (y + 0.5) / NY as f64;
+        let l = "ISO 13779-2 minimum, 15 MPa (predicted mean)".to_string();
+        ch.draw_series(segs.iter().map(|s| {
+            PathElement::new(
+                vec![(ix(s[0].0), iy(s[0].1)), (ix(s[1].0), iy(s[1].1))],
+                red.stroke_width(3),
+            )
+        }))
+        .plot()?;
+        legend.push((Mark::Thick(red), l));
+    } else if iso {
+        legend.push((
+            Mark::Thick(style::BANNER_RED),
+            format!(
+                "15 MPa line outside the predicted range ({}..{} MPa)",
+                style::fmt_num(vmin),
+                style::fmt_num(vmax)
+            ),
+        ));
+    }
+    let l_top = format!("top {} recommended (rank)", top.len());
+    // Lowest rank drawn last (on top).
+    let centre = font(14.0).pos(Pos::new(HPos::Center, VPos::Center));
+    ch.draw_series(top.iter().enumerate().rev().map(|(k, p)| {
+        EmptyElement::at((p.condition.d_mm, p.condition.ff * 100.0))
+            + Circle::new((0, 0), 10, WHITE.filled())
+            + Circle::new((0, 0), 10, BLACK.stroke_width(2))
+            + Text::new(format!("{}", k + 1), (0, 1), centre.clone())
+    }))
+    .plot()?;
+    legend.push((Mark::Ring, l_top));
+    // Colour bar.
+    let (bar, list) = side.split_vertically(side.dim_in_pixel().1 * 2 / 5);
+    let bar_desc = format!("predicted adhesion, {unit}");
+    let mut cb = ChartBuilder::on(&bar.margin(20, 10, 10, 250))
+        .y_label_area_size(80)
+        .build_cartesian_2d(0.0..1.0, vmin..vmax)
+        .plot()?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(bar_desc.as_str())
+        .y_label_formatter(&|v| style::fmt_num(*v))
+        .label_style(font(15.0))
+        .axis_desc_style(font(16.0))
+        .draw()
+        .plot()?;
+    let steps = 100;
+    cb.draw_series((0..steps).map(|k| {
+        let (a, c) = (
+            vmin + (vmax - vmin) * k as f64 / steps as f64,
+            vmin + (vmax - vmin) * (k + 1) as f64 / steps as f64,
+        );
+        Rectangle::new(
+            [(0.0, a), (1.0, c)],
+            style::viridis((k as f64 + 0.5) / steps as f64).filled(),
+        )
+    }))
+    .plot()?;
+    if iso && vmin < iso_v && vmax > iso_v {
+        cb.draw_series(std::iter::once(PathElement::new(
+            vec![(0.0, iso_v), (1.0, iso_v)],
+            style::BANNER_RED.stroke_width(3),
+        )))
+        .plot()?;
+    }
+    fr.note(bar_desc);
+    // Top list.
+    let mut lines = vec![format!("Top {} (by lower bound):", top.len())];
+    for (k, p) in top.iter().enumerate() {
+        let (m, lo, hi) = match (&p.adhesion_mpa, &p.adhesion_n) {
+            (Some(a), _) => (a.mean, a.lower_mpa, a.upper_mpa),
+            (None, Some(a)) => (a.mean, a.lower_n, a.upper_n),
+            _ => (f64::NAN, f64::NAN, f64::NAN),
+        };
+        lines.push(format!(
+            "{}. d {} mm, {} balls, ff {:.1} %",
+            k + 1,
+            style::fmt_num(p.condition.d_mm),
+            p.condition.balls,
+            p.condition.ff * 100.0
+        ));
+        lines.push(format!(
+            "    {} {unit} [{}, {}]",
+            style::fmt_num(m),
+            style::fmt_num(lo),
+            style::fmt_num(hi)
+        ));
+    }
+    let (mw, _) = main.dim_in_pixel();
+    let (_, bar_h) = bar.dim_in_pixel();
+    let (drawn, legend_h) = legend_panel(&list, &legend, 10)?;
+    for l in drawn {
+        fr.note(l);
+    }
+    // text_box draws in body coordinates.
+    text_box(
+        &mut fr,
+        &lines,
+        (mw as i32 + 10, bar_h as i32 + legend_h + 6),
+        15.0,
+    )?;
+    let texts = fr.finish()?;
+    Ok(Rendered {
+        file: out.to_path_buf(),
+        title,
+        explanation: format!(
+            "{}predicted adhesion over (d, ff) inside the simulated range, with the ISO 13779-2 15 MPa contour and the top {} recommended conditions.",
+            if illustrative { "ILLUSTRATIVE (model fitted to generated data): " } else { "" },
+            top.len()
+        ),
+        texts,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn contour_crosses_where_the_level_is() {
+        // v = i (0..3) over a 4 x 3 grid: the level 1.5 runs at i = 1.5.
+        let grid: Vec<Vec<Option<f64>>> = (0..4).map(|i| vec![Some(i as f64); 3]).collect();
+        let segs = contour(&grid, 1.5);
+        assert_eq!(segs.len(), 2);
+        for s in &segs {
+            assert!((s[0].0 - 1.5).abs() < 1e-12 && (s[1].0 - 1.5).abs() < 1e-12);
+        }
+        let mut holed = grid.clone();
+        holed[1][0] = None;
+        assert_eq!(contour(&holed, 1.5).len(), 1);
+    }
+}
