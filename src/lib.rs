@@ -8,3 +8,4 @@ pub mod consts;
 pub mod dem;
 pub mod io;
 pub mod process;
+pub mod report;

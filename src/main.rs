@@ -53,6 +53,15 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Render every chart (PNG) from data/dem, data/adhesion and models into reports/,
+    /// with reports/README.md.
+    Report {
+        /// Repository root holding data/ and models/.
+        #[arg(long, default_value = ".")]
+        root: std::path::PathBuf,
+        #[arg(long, default_value = "reports")]
+        out: std::path::PathBuf,
+    },
     /// Write the ILLUSTRATIVE (not measured) adhesion dataset from DEM summaries, so the
     /// pipeline runs out of the box; the file and every output made from it say so.
     IllustrativeData {
@@ -648,6 +657,11 @@ fn main() {
             threads,
             json,
         } => bench(d, balls, law, dt, steps, repeats, threads, json),
+        Cmd::Report { root, out } => bic::report::render_all(&root, &out).map(|files| {
+            for f in files {
+                println!("{}", f.display());
+            }
+        }),
         c => adhesion_cmd(c),
     };
     if let Err(e) = res {

@@ -141,6 +141,23 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         surface.crate_version,
         NX * NY
     )];
+    let mut missing = vec![];
+    if b.d_max_m <= b.d_min_m {
+        missing.push(format!(
+            "d series has one node (d = {} mm): the map repeats its values across d; run the d series (`{}`), then `{}`",
+            style::fmt_num(b.d_min_m * 1e3),
+            super::inputs::SWEEP_CMD,
+            super::inputs::FIT_CMD
+        ));
+    }
+    if b.ff_max <= b.ff_min {
+        missing.push(format!(
+            "ff series has one node (ff = {:.3}): the map repeats its values across ff; run the ff series (`{}`), then `{}`",
+            b.ff_min,
+            super::inputs::SWEEP_CMD,
+            super::inputs::FIT_CMD
+        ));
+    }
     if warn_off_cross {
         notes.push("Off the cross the DEM statistics are not simulated: check a chosen condition with `bic predict --simulate`".into());
     }
@@ -152,7 +169,7 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         law: surface.law.clone(),
         area: surface.area_definition.clone(),
         notes,
-        missing: vec![],
+        missing,
     };
     let heading = Heading {
         title: &title,

@@ -149,6 +149,11 @@ pub fn dem_tree(root: &Path) {
 /// `models/dem_surface.json` made by the adhesion module from the hertz summaries.
 pub fn full_tree(root: &Path) {
     dem_tree(root);
+    fit_tree(root);
+}
+
+/// The adhesion artifacts of [`full_tree`] from whatever hertz summaries `root` holds.
+pub fn fit_tree(root: &Path) {
     let dem = root.join("data/dem/hertz");
     let summaries = load_summaries(&dem).unwrap();
     let csv = root.join("data/adhesion/illustrative.csv");

@@ -329,6 +329,21 @@ mod tests {
     }
 
     #[test]
+    fn map_is_drawn_when_the_surface_has_one_diameter() {
+        let dir = tempfile::tempdir().unwrap();
+        fixtures::dem_tree(dir.path());
+        for sub in ["hertz/d2_n1990", "hertz/d3_n590", "hertz/d10_n16"] {
+            std::fs::remove_dir_all(dir.path().join("data/dem").join(sub)).unwrap();
+        }
+        fixtures::fit_tree(dir.path());
+        let ctx = Ctx::new(dir.path());
+        let r = adhesion_map::render(&ctx, &dir.path().join("m.png")).unwrap();
+        fixtures::assert_png_drawn(&r.file);
+        let r = adhesion_fit::render(&ctx, &dir.path().join("f.png")).unwrap();
+        fixtures::assert_png_drawn(&r.file);
+    }
+
+    #[test]
     fn partial_sweep_is_drawn_and_footer_says_what_is_missing() {
         let dir = tempfile::tempdir().unwrap();
         fixtures::dem_tree(dir.path());
