@@ -71,6 +71,16 @@ enum Cmd {
         out: std::path::PathBuf,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Assumed law: adhesion = intercept + slope * mean per-impact peak stress (GPa)
+        /// + noise. Defaults map the shipped DEM's 0.9-2.4 GPa (hertz, force_hertz area)
+        /// onto ~12-25 MPa, inside the 5-35 MPa reported for HAp on Ti and around the
+        /// 15 MPa ISO line. An assumption for illustration, not a finding.
+        #[arg(long, default_value_t = 5.0)]
+        intercept_mpa: f64,
+        #[arg(long, default_value_t = 8.0)]
+        slope_mpa_per_gpa: f64,
+        #[arg(long, default_value_t = 1.0)]
+        noise_sd_mpa: f64,
     },
     /// Fit the adhesion model (models/adhesion.json) and the DEM response surface
     /// (models/dem_surface.json) from adhesion CSVs and DEM summaries.
@@ -176,10 +186,21 @@ fn parse_range_mm(s: &str) -> Result<(f64, f64)> {
 fn adhesion_cmd(cmd: Cmd) -> Result<()> {
     use bic::adhesion as ad;
     match cmd {
-        Cmd::IllustrativeData { dem, out, seed } => {
+        Cmd::IllustrativeData {
+            dem,
+            out,
+            seed,
+            intercept_mpa,
+            slope_mpa_per_gpa,
+            noise_sd_mpa,
+        } => {
             let sums = ad::load_summaries(&dem)?;
-            let rows =
-                ad::write_illustrative_csv(&out, &sums, seed, &ad::IllustrativeLaw::default())?;
+            let law = ad::IllustrativeLaw {
+                intercept_mpa,
+                slope_mpa_per_gpa,
+                noise_sd_mpa,
+            };
+            let rows = ad::write_illustrative_csv(&out, &sums, seed, &law)?;
             println!(
                 "{}: wrote {} rows to {} from {} DEM summaries",
                 ad::ILLUSTRATIVE_BANNER,

@@ -20,6 +20,9 @@ use std::path::Path;
 /// 16.6 MPa and its ~6 GPa plateau at 20 MPa, inside the 5-35 MPa range reported for
 /// tensile adhesion of HAp on Ti, and around the ISO 13779-2 15 MPa line, so that both
 /// passing and failing conditions appear. It is an assumption, not a finding.
+/// `bic illustrative-data` uses 5 MPa + 8 MPa/GPa instead (its `--help`): the shipped DEM
+/// (hertz law, force-based area, all contact episodes) has mean peak stresses of only
+/// 0.9–2.4 GPa, which the 8 + 2 law would put entirely below the 15 MPa line.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct IllustrativeLaw {
     pub intercept_mpa: f64,
