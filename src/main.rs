@@ -71,10 +71,10 @@ enum Cmd {
         out: std::path::PathBuf,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Assumed law: adhesion = intercept + slope * mean per-impact peak stress (GPa)
-        /// + noise. Defaults map the shipped DEM's 0.9-2.4 GPa (hertz, force_hertz area)
-        /// onto ~12-25 MPa, inside the 5-35 MPa reported for HAp on Ti and around the
-        /// 15 MPa ISO line. An assumption for illustration, not a finding.
+        /// Assumed law: adhesion = intercept plus slope times the mean per-impact peak
+        /// stress (GPa), plus noise. The defaults map the shipped DEM's 0.9-2.4 GPa (hertz,
+        /// force_hertz area) onto about 12-25 MPa, inside the 5-35 MPa reported for HAp on
+        /// Ti and around the 15 MPa ISO line: an assumption for illustration, not a finding.
         #[arg(long, default_value_t = 5.0)]
         intercept_mpa: f64,
         #[arg(long, default_value_t = 8.0)]
@@ -354,6 +354,33 @@ struct SimulateArgs {
     /// Total ball mass (g).
     #[arg(long)]
     mass_g: Option<f64>,
+    /// Chamber inner radius (mm).
+    #[arg(long, default_value_t = bic::consts::CHAMBER_RADIUS_M * 1e3)]
+    chamber_radius_mm: f64,
+    /// Chamber inner height (mm).
+    #[arg(long, default_value_t = bic::consts::CHAMBER_HEIGHT_M * 1e3)]
+    chamber_height_mm: f64,
+    /// Vibration amplitude (mm).
+    #[arg(long, default_value_t = bic::consts::VIBRATION_AMPLITUDE_M * 1e3)]
+    amplitude_mm: f64,
+    /// Vibration frequency (Hz).
+    #[arg(long, default_value_t = bic::consts::VIBRATION_FREQUENCY_HZ)]
+    frequency_hz: f64,
+    /// Ball and wall material: Young's modulus (GPa), default ZrO2 210.
+    #[arg(long, default_value_t = bic::consts::ZRO2_YOUNG_PA * 1e-9)]
+    young_gpa: f64,
+    /// Poisson's ratio, default ZrO2 0.31.
+    #[arg(long, default_value_t = bic::consts::ZRO2_POISSON)]
+    poisson: f64,
+    /// Density (kg/m^3), default 6000.
+    #[arg(long, default_value_t = bic::consts::ZRO2_DENSITY_KG_PER_M3)]
+    density: f64,
+    /// Restitution coefficient, default 0.5.
+    #[arg(long, default_value_t = bic::consts::ZRO2_RESTITUTION)]
+    e: f64,
+    /// Friction coefficient, default 0.6.
+    #[arg(long, default_value_t = bic::consts::ZRO2_FRICTION)]
+    mu: f64,
     #[command(flatten)]
     protocol: ProtocolArgs,
     /// Output directory (default runs/d<d>_<amount>).
@@ -408,7 +435,22 @@ fn simulate(a: SimulateArgs) -> Result<()> {
             (None, None, None) => bail!("give the amount of balls: one of --ff, --balls, --mass-g"),
             _ => bail!("give only one of --ff, --balls, --mass-g"),
         };
-        let c = Condition::paper(a.d * 1e-3, amount)?;
+        let chamber = bic::process::condition::Chamber {
+            radius_m: a.chamber_radius_mm * 1e-3,
+            height_m: a.chamber_height_mm * 1e-3,
+        };
+        let vibration = bic::process::condition::Vibration {
+            amplitude_m: a.amplitude_mm * 1e-3,
+            frequency_hz: a.frequency_hz,
+        };
+        let material = bic::dem::Material {
+            young_pa: a.young_gpa * 1e9,
+            poisson: a.poisson,
+            density_kg_per_m3: a.density,
+            restitution: a.e,
+            friction: a.mu,
+        };
+        let c = Condition::new(a.d * 1e-3, amount, chamber, vibration, material)?;
         let dir = a
             .out
             .clone()
