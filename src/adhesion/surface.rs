@@ -40,7 +40,9 @@ impl Default for SurfaceOptions {
             d_center_m: 0.005,
             ff_center: 0.19,
             d_rel_tol: 0.01,
-            ff_rel_tol: 0.05,
+            // 8 %: whole-ball rounding of "50 g" moves ff to 0.201 for 5 balls of 15 mm
+            // and 0.187 for 1 ball of 25 mm; the ff series' nearest points are 0.096 and 0.281.
+            ff_rel_tol: 0.08,
         }
     }
 }
