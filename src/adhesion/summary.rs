@@ -66,6 +66,17 @@ pub struct WallStats {
     /// Fraction of impacts whose peak stress exceeds the key (MPa), e.g. "3000".
     #[serde(default)]
     pub fraction_peak_above_mpa: BTreeMap<String, f64>,
+    /// Impacts arriving at >= `min_speed_m_per_s` only (absent in older summaries).
+    #[serde(default)]
+    pub fast_impacts: Option<FastImpactStats>,
+}
+
+/// `fast_impacts` block of a wall.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FastImpactStats {
+    pub min_speed_m_per_s: f64,
+    pub impacts_per_s: f64,
+    pub stress_peak_mpa: Dist,
 }
 
 /// `ball_ball` block.

@@ -36,11 +36,14 @@ struct Curve {
     points: Vec<(f64, f64)>,
 }
 
-const STATS: [&str; 3] = ["mean", "p99", "max"];
+/// "fast mean": mean over impacts arriving at >= 1 m/s (summary `fast_impacts`), the
+/// statistic closest to the paper's (docs/reproduction.md).
+const STATS: [&str; 4] = ["mean", "fast mean", "p99", "max"];
 
 fn stat_color(stat: &str) -> RGBColor {
     match stat {
         "mean" => style::color(0),
+        "fast mean" => style::color(1),
         "p99" => style::color(2),
         _ => style::color(3),
     }
@@ -72,9 +75,14 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
             let points = runs
                 .iter()
                 .map(|r| {
-                    let s = &r.loaded.summary.top.stress_peak_mpa;
+                    let top = &r.loaded.summary.top;
+                    let s = &top.stress_peak_mpa;
                     let v = match stat {
                         "mean" => s.mean,
+                        "fast mean" => top
+                            .fast_impacts
+                            .as_ref()
+                            .map_or(f64::NAN, |f| f.stress_peak_mpa.mean),
                         "p99" => s.p99,
                         _ => s.max,
                     };
@@ -116,12 +124,12 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
     let (title, subtitle, xd) = match kind {
         SeriesKind::D => (
             "Per-impact peak contact stress on the top surface vs ball diameter (ff ≈ 19 %, 50 g)".to_string(),
-            "Mean, 99th percentile and maximum over all top-surface impacts of each condition; black: the paper's values (5 mm: mean 4,300 and max 14,000 MPa; d ≥ 7 mm: mean ≈ 6,000 MPa)".to_string(),
+            "Mean, 99th percentile and maximum over all top-surface impacts of each condition, and the mean over impacts at >= 1 m/s (fast mean); black: the paper's values (5 mm: mean 4,300 and max 14,000 MPa; d ≥ 7 mm: mean ≈ 6,000 MPa)".to_string(),
             "ball diameter d, mm (log scale)",
         ),
         SeriesKind::Ff => (
             "Per-impact peak contact stress on the top surface vs filling fraction (d = 5 mm)".to_string(),
-            "Mean, 99th percentile and maximum over all top-surface impacts of each condition; black: the paper's values at 19 % (mean 4,300 MPa, max 14,000 MPa)".to_string(),
+            "Mean, 99th percentile and maximum over all top-surface impacts of each condition, and the mean over impacts at >= 1 m/s (fast mean); black: the paper's values at 19 % (mean 4,300 MPa, max 14,000 MPa)".to_string(),
             "filling fraction ff, % (bic convention, V_ref = 43.86 cm³)",
         ),
     };
