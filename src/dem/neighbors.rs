@@ -1,6 +1,7 @@
 //! Broad phase: a uniform cell grid builds a Verlet list of candidate pairs within
 //! r_i + r_j + skin; the list is reused until some ball has moved more than skin / 2
-//! (Verlet 1967; Allen & Tildesley ch. 5). O(N) per build, safe for any size mix
+//! (Verlet 1967; Allen & Tildesley ch. 5); the displacement test runs in the drift loop
+//! (`World::step`) against [`VerletList::ref_positions`]. O(N) per build, safe for any size mix
 //! (cell edge = largest diameter + skin).
 
 use super::state::Vec3;
@@ -32,17 +33,6 @@ impl VerletList {
             skin_m,
             ..Default::default()
         }
-    }
-
-    /// True when a rebuild is due (never built, ball count changed, or a ball moved > skin/2).
-    pub fn needs_rebuild(&self, pos: &[Vec3]) -> bool {
-        if self.ref_pos.len() != pos.len() {
-            return true;
-        }
-        let lim2 = 0.25 * self.skin_m * self.skin_m;
-        pos.iter()
-            .zip(&self.ref_pos)
-            .any(|(p, q)| (p - q).norm_squared() > lim2)
     }
 
     /// Rebuild the pair list with a cell grid over the particles' bounding box.
