@@ -514,6 +514,18 @@ impl World {
             for k in 0..nl.pair_i.len() {
                 let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
                 let was = ps.touching[k];
+                // Most listed pairs are apart: test that first. A pair that was not
+                // touching already has zero history, overlap and force.
+                let rsum = p.radius[i] + p.radius[j];
+                if (p.pos[i] - p.pos[j]).norm_squared() >= rsum * rsum {
+                    if was {
+                        ps.touching[k] = false;
+                        ps.hist[k] = Vec3::zeros();
+                        ps.overlap[k] = 0.0;
+                        ps.fn_n[k] = 0.0;
+                    }
+                    continue;
+                }
                 let o = pair_kernel(i, j, &mut ps.hist[k], was);
                 if !o.touching {
                     if was {
