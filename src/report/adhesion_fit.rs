@@ -4,7 +4,8 @@
 //! stress feature with the other one held at its training mean.
 
 use super::inputs::{rel_path, FIT_CMD, SWEEP_CMD};
-use super::style::{self, font, frame, text_box, Footer, Heading, PlotResult, LIGHT};
+use super::style::HouseMesh;
+use super::style::{self, font, frame, text_box, Footer, Heading, PlotResult};
 use super::{Ctx, Rendered};
 use crate::adhesion::features::FeatureValues;
 use crate::adhesion::model::FeatureDef;
@@ -240,10 +241,7 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         .y_desc(yd.as_str())
         .x_label_formatter(&|v| style::fmt_num(*v))
         .y_label_formatter(&|v| style::fmt_num(*v))
-        .label_style(font(16.0))
-        .axis_desc_style(font(18.0))
-        .light_line_style(WHITE)
-        .bold_line_style(LIGHT.mix(0.6))
+        .house()
         .draw()
         .plot()?;
     fr.note(xd.clone());

@@ -4,7 +4,8 @@
 
 use super::inputs::{load_impacts, Run};
 use super::motion_cycle::headline_run;
-use super::style::{self, font, frame, text_box, Footer, Heading, PlotResult, LIGHT};
+use super::style::HouseMesh;
+use super::style::{self, font, frame, text_box, Footer, Heading, PlotResult};
 use super::{Ctx, Rendered};
 use anyhow::{bail, Result};
 use plotters::prelude::*;
@@ -102,10 +103,7 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
             s.trim_end_matches('0').trim_end_matches('.').to_string()
         })
         .y_label_formatter(&|v| style::fmt_num(*v))
-        .label_style(font(16.0))
-        .axis_desc_style(font(18.0))
-        .light_line_style(WHITE)
-        .bold_line_style(LIGHT.mix(0.6))
+        .house()
         .draw()
         .plot()?;
     fr.note(xd);

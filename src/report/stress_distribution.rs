@@ -4,7 +4,8 @@
 //! `impacts_top.csv` with each condition's headline area definition.
 
 use super::inputs::{load_impacts, missing_in_series, Run, SeriesKind};
-use super::style::{self, font, frame, Footer, Heading, PlotResult, LIGHT};
+use super::style::HouseMesh;
+use super::style::{self, font, frame, Footer, Heading, PlotResult};
 use super::{Ctx, Rendered};
 use anyhow::{bail, Result};
 use plotters::prelude::*;
@@ -208,10 +209,7 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
             .y_desc(yd.as_str())
             .x_label_formatter(&|v| style::fmt_log_tick(*v))
             .y_label_formatter(&|v| style::fmt_num(*v))
-            .label_style(font(16.0))
-            .axis_desc_style(font(18.0))
-            .light_line_style(WHITE)
-            .bold_line_style(LIGHT.mix(0.6))
+            .house()
             .draw()
             .plot()?;
         for x in [4300.0, 14000.0] {

@@ -4,7 +4,8 @@
 //! paper's reported values as reference markers.
 
 use super::inputs::{missing_in_series, SeriesKind};
-use super::style::{self, font, frame, legend_panel, Footer, Heading, Mark, PlotResult, LIGHT};
+use super::style::HouseMesh;
+use super::style::{self, font, frame, legend_panel, Footer, Heading, Mark, PlotResult};
 use super::{Ctx, Rendered};
 use anyhow::{bail, Result};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
@@ -238,10 +239,7 @@ where
             SeriesKind::D | SeriesKind::Ff => style::fmt_num(*v),
         })
         .y_label_formatter(&|v| style::fmt_log_tick(*v))
-        .label_style(font(16.0))
-        .axis_desc_style(font(18.0))
-        .light_line_style(WHITE)
-        .bold_line_style(LIGHT.mix(0.6))
+        .house()
         .draw()
         .plot()?;
     let mut legend = vec![];

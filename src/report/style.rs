@@ -521,6 +521,26 @@ pub fn log_ticks_d(lo: f64, hi: f64) -> Vec<f64> {
     out
 }
 
+/// The house style of every chart's mesh (tick and axis-label fonts, grid lines), so the
+/// charts look alike: `ch.configure_mesh().x_desc(..).house().draw()`.
+pub trait HouseMesh {
+    fn house(&mut self) -> &mut Self;
+}
+
+impl<X, Y, DB> HouseMesh for plotters::chart::MeshStyle<'_, '_, X, Y, DB>
+where
+    X: plotters::coord::ranged1d::Ranged,
+    Y: plotters::coord::ranged1d::Ranged,
+    DB: plotters::prelude::DrawingBackend,
+{
+    fn house(&mut self) -> &mut Self {
+        self.label_style(font(16.0))
+            .axis_desc_style(font(18.0))
+            .light_line_style(WHITE)
+            .bold_line_style(LIGHT.mix(0.6))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
