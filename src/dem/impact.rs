@@ -171,7 +171,7 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
             );
         }
     }
-    let mut config = SimConfig {
+    let config = SimConfig {
         law: spec.law,
         ball_material: spec.material,
         wall_material: spec.material,
@@ -182,10 +182,10 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
         parallel_min_balls: usize::MAX,
         v_limit_m_per_s: 100.0 * v,
     };
-    let (probe, _) = World::new(config.clone(), walls.clone(), particles.clone())?;
-    let (_, duration) = probe.contact_limits(vn_in);
-    config.dt_s = spec.dt_s.unwrap_or(duration / spec.steps_per_contact);
-    let (mut world, warnings) = World::new(config, walls, particles)?;
+    // Build once with a placeholder step, then set the step from its contact scales.
+    let (mut world, _) = World::new(config, walls, particles)?;
+    let (_, duration) = world.contact_limits(vn_in);
+    let warnings = world.set_dt(spec.dt_s.unwrap_or(duration / spec.steps_per_contact))?;
     let law = match spec.target {
         Target::Wall => world.wall_law,
         Target::Ball => world.ball_law,

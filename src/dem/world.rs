@@ -173,6 +173,13 @@ pub struct World {
     displacement2_since_build: f64,
 }
 
+fn check_dt(dt_s: f64) -> Result<(), String> {
+    if !dt_s.is_finite() || dt_s <= 0.0 {
+        return Err(format!("dt = {dt_s} s must be > 0"));
+    }
+    Ok(())
+}
+
 #[derive(Clone, Copy)]
 struct PairOut {
     f: Vec3,
@@ -191,9 +198,7 @@ impl World {
         walls: Vec<Wall>,
         particles: Particles,
     ) -> Result<(World, Vec<String>), String> {
-        if !config.dt_s.is_finite() || config.dt_s <= 0.0 {
-            return Err(format!("dt = {} s must be > 0", config.dt_s));
-        }
+        check_dt(config.dt_s)?;
         if !config.skin_m.is_finite() || config.skin_m <= 0.0 {
             return Err(format!("skin = {} m must be > 0", config.skin_m));
         }
@@ -237,6 +242,14 @@ impl World {
         };
         let warnings = w.dt_warnings(10.0);
         Ok((w, warnings))
+    }
+
+    /// Change the time step (e.g. once the contact scales of the built world are known);
+    /// returns the same warnings as [`World::new`].
+    pub fn set_dt(&mut self, dt_s: f64) -> Result<Vec<String>, String> {
+        check_dt(dt_s)?;
+        self.config.dt_s = dt_s;
+        Ok(self.dt_warnings(10.0))
     }
 
     /// Restore from a checkpoint snapshot; continuing gives the same bits as never stopping.

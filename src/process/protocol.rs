@@ -194,7 +194,7 @@ impl ProcessRun {
             );
         }
         let walls = closed_cylinder(condition.chamber.radius_m, column_top);
-        let mut cfg = SimConfig {
+        let cfg = SimConfig {
             law: protocol.law,
             ball_material: condition.material,
             wall_material: condition.material,
@@ -206,12 +206,14 @@ impl ProcessRun {
             v_limit_m_per_s: 100.0,
         };
         let v_ref = reference_speed(&condition);
-        let (probe, _) = World::new(cfg.clone(), walls.clone(), particles.clone())?;
-        let (_, duration) = probe.contact_limits(v_ref);
-        cfg.dt_s = protocol
-            .dt_s
-            .unwrap_or(duration / protocol.steps_per_contact);
-        let (world, _) = World::new(cfg, walls, particles)?;
+        // Build once with a placeholder step, then set the step from its contact scales.
+        let (mut world, _) = World::new(cfg, walls, particles)?;
+        let (_, duration) = world.contact_limits(v_ref);
+        world.set_dt(
+            protocol
+                .dt_s
+                .unwrap_or(duration / protocol.steps_per_contact),
+        )?;
         let warnings = world.dt_warnings(v_ref);
         let n = condition.balls;
         Ok(ProcessRun {
