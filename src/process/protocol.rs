@@ -179,6 +179,18 @@ fn grid_positions(c: &Condition, rng: &mut ChaCha8Rng, jitter: f64) -> (Vec<Vec3
     (out, top.max(c.chamber.height_m))
 }
 
+/// Times of the snapshots across the last full vibration cycle (empty when the vibration
+/// is shorter than one cycle).
+fn snapshot_times(p: &Protocol, f: f64, start_s: f64) -> Vec<f64> {
+    let cycles = (p.vibration_s * f).floor();
+    if cycles < 1.0 || p.snapshots_per_cycle == 0 {
+        return Vec::new();
+    }
+    let c0 = start_s + (cycles - 1.0) / f;
+    let k = p.snapshots_per_cycle;
+    (0..k).map(|j| c0 + j as f64 / (k as f64 * f)).collect()
+}
+
 impl ProcessRun {
     pub fn new(condition: Condition, protocol: Protocol) -> Result<ProcessRun, String> {
         protocol.validate()?;
@@ -322,6 +334,7 @@ impl ProcessRun {
     fn advance_inner(&mut self, max_steps: u64, stop: &AtomicBool) -> Result<(), String> {
         let check_every = 200u64;
         let f = self.condition.vibration.frequency_hz;
+        let mut snap_times: Option<Vec<f64>> = None;
         for _ in 0..max_steps {
             if stop.load(Ordering::Relaxed) {
                 return Ok(());
@@ -361,20 +374,18 @@ impl ProcessRun {
                     let frame = self.world.config.frame;
                     self.recorder
                         .update(&self.world, frame.velocity(t), in_window);
-                    // Snapshots over the last full cycle before the end.
-                    let cycles = (self.protocol.vibration_s * f).floor();
-                    if cycles >= 1.0 && self.protocol.snapshots_per_cycle > 0 {
-                        let c0 = start_s + (cycles - 1.0) / f;
-                        let k = self.protocol.snapshots_per_cycle;
-                        for j in 0..k {
-                            let ts = c0 + j as f64 / (k as f64 * f);
-                            if t_prev < ts && t >= ts {
-                                self.recorder.snapshot(
-                                    &self.world,
-                                    j as f64 / k as f64,
-                                    frame.displacement(t),
-                                );
-                            }
+                    // Snapshots over the last full cycle before the end (schedule computed
+                    // once per call, not per step).
+                    let times = snap_times
+                        .get_or_insert_with(|| snapshot_times(&self.protocol, f, start_s));
+                    let k = times.len();
+                    for (j, &ts) in times.iter().enumerate() {
+                        if t_prev < ts && t >= ts {
+                            self.recorder.snapshot(
+                                &self.world,
+                                j as f64 / k as f64,
+                                frame.displacement(t),
+                            );
                         }
                     }
                     if t >= end {
