@@ -113,6 +113,16 @@ pub struct ContactLaw {
     pub is_wall: bool,
 }
 
+/// Per-pairing coefficients of a law, see [`ContactLaw::coefs`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawCoefs {
+    pub hertz: bool,
+    pub kn: f64,
+    pub cn: f64,
+    pub kt: f64,
+    pub ct: f64,
+}
+
 /// Geometry and kinematics of one contact at one instant.
 #[derive(Clone, Copy, Debug)]
 pub struct ContactInput {
@@ -183,15 +193,71 @@ impl ContactLaw {
         4.0 / 3.0 * self.e_star_pa * r_eff.sqrt()
     }
 
+    /// Coefficients of one pairing of bodies (R*, the linear-rule radius, m*), computed once
+    /// per pairing so that a contact costs two square roots (Hertz) or none (linear) for
+    /// its stiffness and damping. With s = sqrt(delta) and q = sqrt(s) (Hertz; s = q = 1
+    /// for the linear law):
+    /// Fn = kn s delta - cn q vn, kt_eff = kt s, ct_eff = ct q.
+    /// Hertz–Mindlin (LIGGGHTS `model hertz`, Di Renzo & Di Maio 2004; Tsuji et al. 1992):
+    /// S_n = 2 E* sqrt(R* delta), S_t = 8 G* sqrt(R* delta), elastic Fn = (2/3) S_n delta,
+    /// gamma_n,t = 2 sqrt(5/6) beta sqrt(S_n,t m*). Linear (the paper, eq. 1–4):
+    /// Kn = (4/3) E* sqrt(R*), Ks = Kn / (2 (1 + nu)), c = 2 zeta sqrt(m* K).
+    pub fn coefs(&self, r_eff: f64, r_linear: f64, m_eff: f64) -> LawCoefs {
+        match self.kind {
+            LawKind::Linear => {
+                let kn = self.linear_kn(r_linear);
+                let kt = kn * self.linear_shear_ratio;
+                let f = 2.0 * self.zeta * m_eff.sqrt();
+                LawCoefs {
+                    hertz: false,
+                    kn,
+                    cn: f * kn.sqrt(),
+                    kt,
+                    ct: f * kt.sqrt(),
+                }
+            }
+            LawKind::Hertz => {
+                let sr = r_eff.sqrt();
+                let g = 2.0 * (5.0f64 / 6.0).sqrt() * self.beta * m_eff.sqrt();
+                let sn = 2.0 * self.e_star_pa * sr;
+                let st = 8.0 * self.g_star_pa * sr;
+                LawCoefs {
+                    hertz: true,
+                    kn: 2.0 / 3.0 * sn,
+                    cn: g * sn.sqrt(),
+                    kt: st,
+                    ct: g * st.sqrt(),
+                }
+            }
+        }
+    }
+
     /// Evaluate the contact force and update the tangential spring `hist` (elastic
     /// tangential displacement, m) in place.
     #[inline]
     pub fn force(&self, c: &ContactInput, hist: &mut Vector3<f64>) -> ContactOutput {
+        let k = self.coefs(c.r_eff, c.r_linear, c.m_eff);
+        self.force_with(&k, c.delta, &c.n, c.vn, &c.vt, c.dt, hist)
+    }
+
+    /// [`ContactLaw::force`] with the pairing's coefficients precomputed (the hot path).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn force_with(
+        &self,
+        k: &LawCoefs,
+        delta: f64,
+        n: &Vector3<f64>,
+        vn: f64,
+        vt: &Vector3<f64>,
+        dt: f64,
+        hist: &mut Vector3<f64>,
+    ) -> ContactOutput {
         // Keep the history in the current tangent plane (rotate with the contact, keep its
         // length), then add this step's tangential displacement.
         let h2 = hist.norm_squared();
         if h2 > 0.0 {
-            let proj = *hist - c.n * hist.dot(&c.n);
+            let proj = *hist - n * hist.dot(n);
             let p2 = proj.norm_squared();
             *hist = if p2 > 0.0 {
                 proj * (h2 / p2).sqrt()
@@ -199,27 +265,18 @@ impl ContactLaw {
                 proj
             };
         }
-        *hist += c.vt * c.dt;
-        let (kn_el, cn, kt, ct) = match self.kind {
-            LawKind::Linear => {
-                let kn = self.linear_kn(c.r_linear);
-                let kt = kn * self.linear_shear_ratio;
-                let f = 2.0 * self.zeta * c.m_eff.sqrt();
-                // Elastic part kn * delta; return kn as "secant" stiffness.
-                (kn * c.delta, f * kn.sqrt(), kt, f * kt.sqrt())
-            }
-            LawKind::Hertz => {
-                let sq = (c.r_eff * c.delta).sqrt();
-                let sn = 2.0 * self.e_star_pa * sq;
-                let st = 8.0 * self.g_star_pa * sq;
-                let g = 2.0 * (5.0f64 / 6.0).sqrt() * self.beta * c.m_eff.sqrt();
-                (2.0 / 3.0 * sn * c.delta, g * sn.sqrt(), st, g * st.sqrt())
-            }
+        *hist += vt * dt;
+        let (s, q) = if k.hertz {
+            let s = delta.sqrt();
+            (s, s.sqrt())
+        } else {
+            (1.0, 1.0)
         };
-        let mut fn_n = kn_el - cn * c.vn;
+        let mut fn_n = k.kn * s * delta - k.cn * q * vn;
         if self.tensile == TensilePolicy::Clip && fn_n < 0.0 {
             fn_n = 0.0;
         }
+        let (kt, ct) = (k.kt * s, k.ct * q);
         // Coulomb slider (Cundall & Strack 1979; Luding 2008): the slip test is on the
         // spring. In slip the spring is cut back to the Coulomb force and the dashpot is off;
         // while sticking the dashpot acts, capped so that |Ft| never exceeds mu Fn. Testing
@@ -230,11 +287,11 @@ impl ContactLaw {
         let mut ft = -(*hist * kt);
         let fs2 = ft.norm_squared();
         if fs2 > limit * limit {
-            let s = if fs2 > 0.0 { limit / fs2.sqrt() } else { 0.0 };
-            *hist *= s;
-            ft *= s;
+            let sc = if fs2 > 0.0 { limit / fs2.sqrt() } else { 0.0 };
+            *hist *= sc;
+            ft *= sc;
         } else {
-            ft -= c.vt * ct;
+            ft -= vt * ct;
             let f2 = ft.norm_squared();
             if f2 > limit * limit {
                 ft *= limit / f2.sqrt();

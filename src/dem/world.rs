@@ -5,7 +5,7 @@
 //! Integration is velocity Verlet (kick-drift-kick) for translation and rotation; velocity
 //! dependent forces use the half-step velocity, as LIGGGHTS does.
 
-use super::contact::{ContactInput, ContactLaw, LawConfig};
+use super::contact::{ContactLaw, LawCoefs, LawConfig};
 use super::material::{harmonic, Material};
 use super::neighbors::VerletList;
 use super::state::{Particles, Vec3};
@@ -169,6 +169,7 @@ pub struct World {
     old_hist: Vec<Vec3>,
     old_touching: Vec<bool>,
     initialised: bool,
+    uniform: Option<Uniform>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
 }
@@ -185,10 +186,16 @@ struct PairOut {
     f: Vec3,
     ti: Vec3,
     tj: Vec3,
-    onset_vn: f64,
+    vn: f64,
     overlap: f64,
     fn_n: f64,
-    touching: bool,
+}
+
+/// Contact coefficients of a one-size system, see [`World::uniform_coefs`].
+#[derive(Clone, Copy)]
+struct Uniform {
+    ball: LawCoefs,
+    wall: LawCoefs,
 }
 
 impl World {
@@ -238,6 +245,7 @@ impl World {
             old_hist: Vec::new(),
             old_touching: Vec::new(),
             initialised: false,
+            uniform: None,
             displacement2_since_build: f64::INFINITY,
         };
         let warnings = w.dt_warnings(10.0);
@@ -407,95 +415,114 @@ impl World {
         self.config.gravity - Vec3::new(0.0, 0.0, self.config.frame.acceleration(t))
     }
 
+    /// Coefficients shared by every contact when all balls have the same radius and mass
+    /// (every run of the paper's protocol); `None` for a size mix.
+    fn uniform_coefs(&self) -> Option<Uniform> {
+        let p = &self.particles;
+        let (r, m) = (*p.radius.first()?, *p.mass.first()?);
+        if p.radius.iter().any(|&x| x != r) || p.mass.iter().any(|&x| x != m) {
+            return None;
+        }
+        let (re, rl) = self.ball_law.radii(r, r);
+        let (we, wl) = self.wall_law.radii(r, f64::INFINITY);
+        Some(Uniform {
+            ball: self.ball_law.coefs(re, rl, harmonic(m, m)),
+            wall: self.wall_law.coefs(we, wl, m),
+        })
+    }
+
     fn compute_forces(&mut self) {
         let lim = 0.5 * self.config.skin_m;
         if self.displacement2_since_build > lim * lim
             || self.neighbors.ref_positions().len() != self.particles.len()
         {
             self.rebuild();
+            self.uniform = self.uniform_coefs();
         }
         let dt = self.config.dt_s;
         let par = self.parallel();
+        let uniform = self.uniform;
         let mut force = std::mem::take(&mut self.particles.force);
         let mut torque = std::mem::take(&mut self.particles.torque);
         let p = &self.particles;
-        let (vp, wp) = (&p.vel, &p.omega);
         let law = &self.ball_law;
         let nl = &self.neighbors;
-        let pair_kernel = |i: usize, j: usize, hist: &mut Vec3, was: bool| -> PairOut {
-            let d = p.pos[i] - p.pos[j];
-            let rsum = p.radius[i] + p.radius[j];
-            let dist2 = d.norm_squared();
-            if dist2 >= rsum * rsum {
-                *hist = Vec3::zeros();
-                return PairOut {
-                    f: Vec3::zeros(),
-                    ti: Vec3::zeros(),
-                    tj: Vec3::zeros(),
-                    onset_vn: 0.0,
-                    overlap: 0.0,
-                    fn_n: 0.0,
-                    touching: false,
-                };
-            }
+        // The contact kernel of one touching pair (dist2 < (ri + rj)^2).
+        let pair_kernel = |i: usize, j: usize, d: Vec3, dist2: f64, hist: &mut Vec3| -> PairOut {
+            let (ri, rj) = (p.radius[i], p.radius[j]);
             let dist = dist2.sqrt();
-            let n = d / dist;
-            let delta = rsum - dist;
-            let li = p.radius[i] - 0.5 * delta;
-            let lj = p.radius[j] - 0.5 * delta;
-            let vci = vp[i] + wp[i].cross(&(n * -li));
-            let vcj = vp[j] + wp[j].cross(&(n * lj));
-            let vr = vci - vcj;
+            let n = d * (1.0 / dist);
+            let delta = ri + rj - dist;
+            let li = ri - 0.5 * delta;
+            let lj = rj - 0.5 * delta;
+            // Contact-point velocities: v_i + w_i x (-li n) minus v_j + w_j x (lj n).
+            let vr = (p.vel[i] - p.vel[j]) - (p.omega[i] * li + p.omega[j] * lj).cross(&n);
             let vn = vr.dot(&n);
             let vt = vr - n * vn;
-            let (r_eff, r_lin) = law.radii(p.radius[i], p.radius[j]);
-            let c = ContactInput {
-                delta,
-                r_eff,
-                r_linear: r_lin,
-                m_eff: harmonic(p.mass[i], p.mass[j]),
-                n,
-                vn,
-                vt,
-                dt,
+            let k = match uniform {
+                Some(u) => u.ball,
+                None => {
+                    let (r_eff, r_lin) = law.radii(ri, rj);
+                    law.coefs(r_eff, r_lin, harmonic(p.mass[i], p.mass[j]))
+                }
             };
-            let o = law.force(&c, hist);
+            let o = law.force_with(&k, delta, &n, vn, &vt, dt, hist);
             let f = n * o.fn_n + o.ft;
+            // Torques (-li n) x f and (lj n) x (-f): both are -l (n x f).
+            let c = n.cross(&f);
             PairOut {
                 f,
-                ti: (n * -li).cross(&f),
-                tj: (n * lj).cross(&(-f)),
-                onset_vn: if was { 0.0 } else { vn.abs() },
+                ti: c * -li,
+                tj: c * -lj,
+                vn,
                 overlap: delta,
                 fn_n: o.fn_n,
-                touching: true,
             }
         };
         let ps = &mut self.pairs;
-        type Slots<'a> = (
-            (
+        let mut ev = StepEvents::default();
+        let onset = |ev: &mut StepEvents, i: usize, j: usize, vn: f64| {
+            ev.ball_ball_onsets += 1;
+            ev.ball_ball_onset_ke_j += 0.5 * harmonic(p.mass[i], p.mass[j]) * vn * vn;
+        };
+        if par {
+            type Slots<'a> = (
                 (
                     (
-                        (((&'a mut Vec3, &'a mut bool), &'a mut Vec3), &'a mut Vec3),
-                        &'a mut Vec3,
+                        (
+                            (((&'a mut Vec3, &'a mut bool), &'a mut Vec3), &'a mut Vec3),
+                            &'a mut Vec3,
+                        ),
+                        &'a mut f64,
                     ),
                     &'a mut f64,
                 ),
                 &'a mut f64,
-            ),
-            &'a mut f64,
-        );
-        let store = |(((((((h, t), f), ti), tj), on), ov), fnn): Slots, i: u32, j: u32| {
-            let o = pair_kernel(i as usize, j as usize, h, *t);
-            *t = o.touching;
-            *f = o.f;
-            *ti = o.ti;
-            *tj = o.tj;
-            *on = o.onset_vn;
-            *ov = o.overlap;
-            *fnn = o.fn_n;
-        };
-        if par {
+            );
+            let store = |(((((((h, t), f), ti), tj), on), ov), fnn): Slots, i: u32, j: u32| {
+                let (i, j) = (i as usize, j as usize);
+                let d = p.pos[i] - p.pos[j];
+                let rsum = p.radius[i] + p.radius[j];
+                let dist2 = d.norm_squared();
+                if dist2 >= rsum * rsum {
+                    // A pair that was not touching already has zero history and overlap.
+                    if *t {
+                        *t = false;
+                        *h = Vec3::zeros();
+                        *ov = 0.0;
+                        *fnn = 0.0;
+                    }
+                    return;
+                }
+                let o = pair_kernel(i, j, d, dist2, h);
+                *on = if *t { 0.0 } else { o.vn.abs() };
+                *t = true;
+                *f = o.f;
+                *ti = o.ti;
+                *tj = o.tj;
+                *ov = o.overlap;
+                *fnn = o.fn_n;
+            };
             ps.hist
                 .par_iter_mut()
                 .zip(ps.touching.par_iter_mut())
@@ -509,29 +536,25 @@ impl World {
                 .with_min_len(512)
                 .for_each(|(s, (&i, &j))| store(s, i, j));
             // Events, summed in pair order (deterministic).
-            let mut ev = StepEvents::default();
-            for (k, &v) in ps.onset_vn.iter().enumerate() {
-                if v > 0.0 {
-                    let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
-                    ev.ball_ball_onsets += 1;
-                    ev.ball_ball_onset_ke_j += 0.5 * harmonic(p.mass[i], p.mass[j]) * v * v;
+            for (k, (&t, &v)) in ps.touching.iter().zip(&ps.onset_vn).enumerate() {
+                if t && v > 0.0 {
+                    onset(&mut ev, nl.pair_i[k] as usize, nl.pair_j[k] as usize, v);
                 }
             }
-            self.events = ev;
         } else {
             // Serial path (chosen by ball count only, never by thread count): accumulate
             // pair forces straight into the balls, in pair order.
             force.iter_mut().for_each(|f| *f = Vec3::zeros());
             torque.iter_mut().for_each(|t| *t = Vec3::zeros());
-            let mut ev = StepEvents::default();
-            for k in 0..nl.pair_i.len() {
-                let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
-                let was = ps.touching[k];
-                // Most listed pairs are apart: test that first. A pair that was not
-                // touching already has zero history, overlap and force.
-                let rsum = p.radius[i] + p.radius[j];
-                if (p.pos[i] - p.pos[j]).norm_squared() >= rsum * rsum {
-                    if was {
+            let r_uniform = uniform.map(|_| 2.0 * p.radius[0]);
+            for (k, (&i, &j)) in nl.pair_i.iter().zip(&nl.pair_j).enumerate() {
+                let (i, j) = (i as usize, j as usize);
+                // Most listed pairs are apart: test that first.
+                let d = p.pos[i] - p.pos[j];
+                let rsum = r_uniform.unwrap_or_else(|| p.radius[i] + p.radius[j]);
+                let dist2 = d.norm_squared();
+                if dist2 >= rsum * rsum {
+                    if ps.touching[k] {
                         ps.touching[k] = false;
                         ps.hist[k] = Vec3::zeros();
                         ps.overlap[k] = 0.0;
@@ -539,30 +562,20 @@ impl World {
                     }
                     continue;
                 }
-                let o = pair_kernel(i, j, &mut ps.hist[k], was);
-                if !o.touching {
-                    if was {
-                        ps.touching[k] = false;
-                        ps.overlap[k] = 0.0;
-                        ps.fn_n[k] = 0.0;
-                    }
-                    continue;
+                let o = pair_kernel(i, j, d, dist2, &mut ps.hist[k]);
+                if !ps.touching[k] {
+                    ps.touching[k] = true;
+                    onset(&mut ev, i, j, o.vn.abs());
                 }
-                ps.touching[k] = true;
                 ps.overlap[k] = o.overlap;
                 ps.fn_n[k] = o.fn_n;
-                if o.onset_vn > 0.0 {
-                    ev.ball_ball_onsets += 1;
-                    ev.ball_ball_onset_ke_j +=
-                        0.5 * harmonic(p.mass[i], p.mass[j]) * o.onset_vn * o.onset_vn;
-                }
                 force[i] += o.f;
                 force[j] -= o.f;
                 torque[i] += o.ti;
                 torque[j] += o.tj;
             }
-            self.events = ev;
         }
+        self.events = ev;
 
         // Per-ball assembly: pair forces in adjacency order, then walls, then body force.
         let nw = self.walls.len();
@@ -583,6 +596,9 @@ impl World {
                 let (s, e) = (nl.adj_start[i] as usize, nl.adj_start[i + 1] as usize);
                 for &a in &nl.adj[s..e] {
                     let k = (a >> 1) as usize;
+                    if !ps.touching[k] {
+                        continue;
+                    }
                     if a & 1 == 0 {
                         f += ps.force[k];
                         t += ps.torque_i[k];
@@ -614,24 +630,20 @@ impl World {
                     }
                     Some(pr) => {
                         let lever = r - pr.delta;
-                        let vc = vp[i] + wp[i].cross(&(pr.n * -lever));
+                        let vc = p.vel[i] - p.omega[i].cross(&pr.n) * lever;
                         let vn = vc.dot(&pr.n);
                         let vt = vc - pr.n * vn;
-                        let (r_eff, r_lin) = wlaw.radii(r, f64::INFINITY);
-                        let c = ContactInput {
-                            delta: pr.delta,
-                            r_eff,
-                            r_linear: r_lin,
-                            m_eff: p.mass[i],
-                            n: pr.n,
-                            vn,
-                            vt,
-                            dt,
+                        let k = match uniform {
+                            Some(u) => u.wall,
+                            None => {
+                                let (r_eff, r_lin) = wlaw.radii(r, f64::INFINITY);
+                                wlaw.coefs(r_eff, r_lin, p.mass[i])
+                            }
                         };
-                        let out = wlaw.force(&c, h);
+                        let out = wlaw.force_with(&k, pr.delta, &pr.n, vn, &vt, dt, h);
                         let fwall = pr.n * out.fn_n + out.ft;
                         f += fwall;
-                        t += (pr.n * -lever).cross(&fwall);
+                        t -= pr.n.cross(&fwall) * lever;
                         *o = pr.delta;
                         *fw = out.fn_n;
                         *v = vn;
@@ -726,11 +738,15 @@ impl World {
                 .zip(p.inv_mass.iter().zip(p.inv_inertia.iter()))
                 .enumerate()
             {
-                *v += f * (h * im);
+                // Work on locals: reading back a Vec3 just stored as 16 + 8 bytes with a
+                // differently split load stalls store forwarding (seen in perf, ~30 %).
+                let nv = *v + f * (h * im);
+                let nx = *x + nv * dt;
+                *v = nv;
                 *w += t * (h * ii);
-                *x += *v * dt;
+                *x = nx;
                 if same {
-                    max_d2 = max_d2.max((*x - refs[k]).norm_squared());
+                    max_d2 = max_d2.max((nx - refs[k]).norm_squared());
                 }
             }
             if !same {
@@ -751,10 +767,11 @@ impl World {
                 .zip(p.torque.iter())
                 .zip(p.inv_mass.iter().zip(p.inv_inertia.iter())),
         ) {
-            *v += f * (h * im);
+            let nv = *v + f * (h * im);
+            *v = nv;
             *w += t * (h * ii);
             // f64::max ignores NaN, so NaN is tracked on its own.
-            let v2 = v.norm_squared();
+            let v2 = nv.norm_squared();
             worst = worst.max(v2);
             any_nan |= v2.is_nan();
         }
