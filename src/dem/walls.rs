@@ -38,6 +38,22 @@ pub struct WallProbe {
 }
 
 impl Wall {
+    /// Signed gap (m) between the ball's surface and the wall: > 0 apart, < 0 overlapping.
+    /// Used to list the balls that could reach a wall before the next neighbour-list build.
+    #[inline]
+    pub fn gap(&self, x: &Vec3, r: f64) -> f64 {
+        match self.shape {
+            WallShape::HorizontalPlane { z_m, facing_up } => {
+                if facing_up {
+                    x.z - z_m - r
+                } else {
+                    z_m - x.z - r
+                }
+            }
+            WallShape::CylinderInside { radius_m } => radius_m - (x.x * x.x + x.y * x.y).sqrt() - r,
+        }
+    }
+
     /// Overlap test. Cylinder curvature is not in the contact law (the wall is locally
     /// flat there: R* = R), a documented approximation (R/R_c = 0.125 at 5 mm).
     #[inline]

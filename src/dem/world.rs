@@ -170,6 +170,12 @@ pub struct World {
     old_touching: Vec<bool>,
     initialised: bool,
     uniform: Option<Uniform>,
+    /// Walls each ball may reach before the next list build (gap < skin at the build):
+    /// CSR by ball, `wall_of[wall_start[b]..wall_start[b + 1]]`, increasing wall index.
+    wall_start: Vec<u32>,
+    wall_of: Vec<u32>,
+    /// The same candidates by wall: balls (increasing) that may touch wall w.
+    wall_balls: Vec<Vec<u32>>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
 }
@@ -246,6 +252,9 @@ impl World {
             old_touching: Vec::new(),
             initialised: false,
             uniform: None,
+            wall_start: Vec::new(),
+            wall_of: Vec::new(),
+            wall_balls: Vec::new(),
             displacement2_since_build: f64::INFINITY,
         };
         let warnings = w.dt_warnings(10.0);
@@ -280,6 +289,7 @@ impl World {
         w.old_hist = s.pair_hist;
         w.old_touching = s.pair_touching;
         w.restore_pairs();
+        w.after_list_build();
         w.initialised = true;
         Ok(w)
     }
@@ -361,6 +371,39 @@ impl World {
         let p = &self.particles;
         self.neighbors.build(&p.pos, &p.radius);
         self.restore_pairs();
+        self.after_list_build();
+    }
+
+    /// Refresh what is valid until the next list build: the one-size coefficients and the
+    /// ball–wall candidates (the broad phase of the walls). A ball with gap >= skin cannot
+    /// touch the wall before the next build (it moves at most skin / 2 until then).
+    fn after_list_build(&mut self) {
+        self.uniform = self.uniform_coefs();
+        let p = &self.particles;
+        let nw = self.walls.len();
+        let skin = self.config.skin_m;
+        self.wall_start.clear();
+        self.wall_of.clear();
+        self.wall_start.push(0);
+        self.wall_balls.resize(nw, Vec::new());
+        self.wall_balls.iter_mut().for_each(Vec::clear);
+        let ws = &mut self.walls_state;
+        for i in 0..p.len() {
+            for (w, wall) in self.walls.iter().enumerate() {
+                if wall.gap(&p.pos[i], p.radius[i]) < skin {
+                    self.wall_of.push(w as u32);
+                    self.wall_balls[w].push(i as u32);
+                } else if ws.overlap[i * nw + w] != 0.0 {
+                    // Not reachable: cannot be touching (kept for safety).
+                    let k = i * nw + w;
+                    ws.hist[k] = Vec3::zeros();
+                    ws.overlap[k] = 0.0;
+                    ws.fn_n[k] = 0.0;
+                    ws.vn[k] = 0.0;
+                }
+            }
+            self.wall_start.push(self.wall_of.len() as u32);
+        }
     }
 
     /// Size the per-pair arrays for the current list and carry the old history over.
@@ -583,6 +626,7 @@ impl World {
         let wlaw = &self.wall_law;
         let acc = self.body_acceleration(self.time_s);
         let ps = &self.pairs;
+        let (wall_start, wall_of) = (&self.wall_start, &self.wall_of);
         let ball_kernel = |i: usize,
                            f_out: &mut Vec3,
                            t_out: &mut Vec3,
@@ -612,15 +656,13 @@ impl World {
                 (*f_out, *t_out)
             };
             let r = p.radius[i];
-            for (((wall, h), o), (fw, v)) in walls
-                .iter()
-                .zip(wh.iter_mut())
-                .zip(wo.iter_mut())
-                .zip(wf.iter_mut().zip(wv.iter_mut()))
-            {
-                match wall.probe(&p.pos[i], r) {
+            let (cs, ce) = (wall_start[i] as usize, wall_start[i + 1] as usize);
+            for &w in &wall_of[cs..ce] {
+                let w = w as usize;
+                let (h, o, fw, v) = (&mut wh[w], &mut wo[w], &mut wf[w], &mut wv[w]);
+                match walls[w].probe(&p.pos[i], r) {
                     None => {
-                        // Reset only on separation (most balls touch no wall).
+                        // Reset only on separation (most candidates touch no wall).
                         if *o != 0.0 {
                             *h = Vec3::zeros();
                             *o = 0.0;
@@ -812,6 +854,13 @@ impl World {
             });
         }
         Ok(())
+    }
+
+    /// Balls that may touch wall `w` until the next neighbour-list build (every ball
+    /// touching it now is among them), in increasing order. Changes only when
+    /// `neighbors.builds` does.
+    pub fn wall_candidates(&self, w: usize) -> &[u32] {
+        self.wall_balls.get(w).map_or(&[], |v| v.as_slice())
     }
 
     /// Number of walls (for indexing `walls_state`).

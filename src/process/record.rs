@@ -50,6 +50,20 @@ pub struct WallRecorder {
     pub impacts: Vec<Impact>,
     /// Per contact per step stress histograms inside the statistics window, per area definition.
     pub samples: Vec<LogHistogram>,
+    /// `World::neighbors.builds` at the last update: between list builds only the world's
+    /// wall candidates can touch the wall or end a contact (0 after a restore: full scan).
+    #[serde(skip)]
+    seen_builds: SeenBuilds,
+}
+
+/// Transient cache key: never part of a recorder's value (equal whatever it holds).
+#[derive(Clone, Copy, Debug, Default)]
+struct SeenBuilds(u64);
+
+impl PartialEq for SeenBuilds {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl WallRecorder {
@@ -62,59 +76,74 @@ impl WallRecorder {
             samples: (0..3)
                 .map(|_| LogHistogram::new(HIST_LOG10_MIN_PA, HIST_LOG10_MAX_PA, HIST_BINS))
                 .collect(),
+            seen_builds: SeenBuilds(0),
         }
     }
 
     /// Feed one step. `frame_vz` is the chamber's lab velocity; `in_window` selects whether
     /// per-step samples enter the histograms.
     pub fn update(&mut self, w: &World, frame_vz: f64, in_window: bool) {
+        let builds = w.neighbors.builds;
+        if builds != self.seen_builds.0 {
+            // The candidate list changed: visit every ball once (same order, same result).
+            self.seen_builds = SeenBuilds(builds);
+            for i in 0..w.particles.len() {
+                self.update_ball(w, i, frame_vz, in_window);
+            }
+        } else {
+            for &i in w.wall_candidates(self.wall_index) {
+                self.update_ball(w, i as usize, frame_vz, in_window);
+            }
+        }
+    }
+
+    #[inline]
+    fn update_ball(&mut self, w: &World, i: usize, frame_vz: f64, in_window: bool) {
         let nw = w.n_walls();
         let p = &w.particles;
         let law = &w.wall_law;
         let t = w.time_s;
-        for i in 0..p.len() {
-            let k = i * nw + self.wall_index;
-            let delta = w.walls_state.overlap[k];
-            let f = w.walls_state.fn_n[k];
-            let a = &mut self.active[i];
-            if delta > 0.0 && f > 0.0 {
-                let r = p.radius[i];
-                let (r_eff, _) = law.radii(r, f64::INFINITY);
-                if !a.on {
-                    let v = p.vel[i];
-                    let mut vl = v;
-                    vl.z += frame_vz;
-                    *a = Active {
-                        on: true,
-                        onset_s: t,
-                        vn: -w.walls_state.vn[k],
-                        ke_rel: 0.5 * p.mass[i] * v.norm_squared(),
-                        ke_lab: 0.5 * p.mass[i] * vl.norm_squared(),
-                        peak_f: 0.0,
-                        peak_s: [0.0; 3],
-                    };
-                }
-                a.peak_f = a.peak_f.max(f);
-                for (d, def) in AreaDefinition::ALL.iter().enumerate() {
-                    let s = def.stress(delta, f, r, r_eff, delta, law.e_star_pa);
-                    a.peak_s[d] = a.peak_s[d].max(s);
-                    if in_window {
-                        self.samples[d].add(s);
-                    }
-                }
-            } else if a.on {
-                self.impacts.push(Impact {
-                    ball: i as u32,
-                    onset_s: a.onset_s,
-                    vn_onset_m_per_s: a.vn,
-                    ke_rel_j: a.ke_rel,
-                    ke_lab_j: a.ke_lab,
-                    peak_force_n: a.peak_f,
-                    peak_stress_pa: a.peak_s,
-                    duration_s: t - a.onset_s,
-                });
-                a.on = false;
+        let k = i * nw + self.wall_index;
+        let delta = w.walls_state.overlap[k];
+        let f = w.walls_state.fn_n[k];
+        let a = &mut self.active[i];
+        if delta > 0.0 && f > 0.0 {
+            let r = p.radius[i];
+            let (r_eff, _) = law.radii(r, f64::INFINITY);
+            if !a.on {
+                let v = p.vel[i];
+                let mut vl = v;
+                vl.z += frame_vz;
+                *a = Active {
+                    on: true,
+                    onset_s: t,
+                    vn: -w.walls_state.vn[k],
+                    ke_rel: 0.5 * p.mass[i] * v.norm_squared(),
+                    ke_lab: 0.5 * p.mass[i] * vl.norm_squared(),
+                    peak_f: 0.0,
+                    peak_s: [0.0; 3],
+                };
             }
+            a.peak_f = a.peak_f.max(f);
+            for (d, def) in AreaDefinition::ALL.iter().enumerate() {
+                let s = def.stress(delta, f, r, r_eff, delta, law.e_star_pa);
+                a.peak_s[d] = a.peak_s[d].max(s);
+                if in_window {
+                    self.samples[d].add(s);
+                }
+            }
+        } else if a.on {
+            self.impacts.push(Impact {
+                ball: i as u32,
+                onset_s: a.onset_s,
+                vn_onset_m_per_s: a.vn,
+                ke_rel_j: a.ke_rel,
+                ke_lab_j: a.ke_lab,
+                peak_force_n: a.peak_f,
+                peak_stress_pa: a.peak_s,
+                duration_s: t - a.onset_s,
+            });
+            a.on = false;
         }
     }
 }
