@@ -1,5 +1,11 @@
 //! End-to-end throughput (particle-steps per second) of the paper's case: balls in the
 //! vibrating closed cylinder, as `bic bench` reports it. Timing lives here, not in tests.
+//!
+//! The timed window is the process's steady state, not its start: the balls settle by the
+//! protocol's criterion (untimed, optionally at a coarser step), the chamber vibrates for
+//! one untimed block, then `repeats` blocks of whole (or fixed fractions of) vibration
+//! cycles are timed. bench/liggghts/run.sh gives LIGGGHTS the same settling time, warm-up
+//! and blocks.
 
 use crate::dem::{LawConfig, LawKind};
 use crate::process::condition::{Amount, Condition};
@@ -8,13 +14,51 @@ use serde::Serialize;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+/// What is timed.
+#[derive(Clone, Copy, Debug)]
+pub struct BenchWindow {
+    /// Time step (s); `None`: the law's default.
+    pub dt_s: Option<f64>,
+    /// Steps per block; `None`: `block_cycles` vibration cycles.
+    pub steps: Option<u64>,
+    pub block_cycles: f64,
+    pub repeats: usize,
+    /// Settling runs at dt x this factor (untimed; 1 = the timed dt).
+    pub settle_dt_factor: f64,
+}
+
+impl BenchWindow {
+    /// Hertz: blocks of one whole cycle (0.05 s, 273,871 steps at 5 mm), settling at the
+    /// run's dt. Linear (dt 16x smaller): blocks of 1/20 cycle, settling at 10 dt (still 9x
+    /// below its stability bound).
+    pub fn default_for(law: LawKind) -> Self {
+        let (block_cycles, settle_dt_factor) = match law {
+            LawKind::Hertz => (1.0, 1.0),
+            LawKind::Linear => (0.05, 10.0),
+        };
+        BenchWindow {
+            dt_s: None,
+            steps: None,
+            block_cycles,
+            repeats: 5,
+            settle_dt_factor,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchResult {
     pub law: String,
     pub d_mm: f64,
     pub balls: usize,
     pub dt_s: f64,
+    /// Settling: simulated time (protocol's criterion) and its time step.
+    pub settle_s: f64,
+    pub settle_dt_s: f64,
+    /// Untimed vibration steps before the first timed block (one block).
+    pub warmup_steps: u64,
     pub steps_per_repeat: u64,
+    pub block_cycles: f64,
     pub repeats: usize,
     pub threads: usize,
     /// Particle-steps per second of each repeat, and their median.
@@ -23,33 +67,64 @@ pub struct BenchResult {
     pub simulated_s_per_wall_s: f64,
     /// One more block of `steps` with World::step alone (no recording).
     pub engine_only_particle_steps_per_s: f64,
+    /// Peak resident memory of the process (kB, Linux VmHWM; 0 where unknown).
+    pub peak_rss_kb: u64,
 }
 
-/// Settle briefly (0.05 s cap), vibrate for `warmup` steps, then time `repeats` blocks of
-/// `steps` steps of the vibrating chamber.
+/// Peak resident set size of this process in kB (Linux `/proc/self/status` VmHWM).
+pub fn peak_rss_kb() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|v| v.parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+/// Settle, vibrate one untimed block, then time `repeats` blocks of the vibrating chamber.
 pub fn throughput(
     d_m: f64,
     balls: usize,
     law: LawKind,
-    dt_s: Option<f64>,
-    steps: u64,
-    repeats: usize,
-    warmup: u64,
+    win: BenchWindow,
 ) -> Result<BenchResult, String> {
+    if !(win.settle_dt_factor.is_finite() && win.settle_dt_factor >= 1.0) {
+        return Err(format!(
+            "settle-dt-factor = {}: allowed range is >= 1",
+            win.settle_dt_factor
+        ));
+    }
+    if !(win.block_cycles.is_finite() && win.block_cycles > 0.0) {
+        return Err(format!(
+            "block-cycles = {}: allowed range is > 0",
+            win.block_cycles
+        ));
+    }
     let c = Condition::paper(d_m, Amount::Balls(balls)).map_err(|e| e.to_string())?;
+    let f_hz = c.vibration.frequency_hz;
     let mut p = Protocol::new(LawConfig::new(law));
-    p.settle_max_s = 0.05;
     p.vibration_s = 1e9;
     p.window_s = 1.0;
-    p.dt_s = dt_s;
+    p.dt_s = win.dt_s;
     let mut run = ProcessRun::new(c, p)?;
+    let dt = run.world.config.dt_s;
+    let settle_dt = dt * win.settle_dt_factor;
+    run.world.set_dt(settle_dt)?;
     let stop = AtomicBool::new(false);
     while run.phase == Phase::Settle {
         run.advance(10_000, &stop)?;
     }
-    run.advance(warmup, &stop)?;
-    let mut rates = Vec::with_capacity(repeats);
-    for _ in 0..repeats.max(1) {
+    let settle_s = run.world.time_s;
+    run.world.set_dt(dt)?;
+    let steps = win
+        .steps
+        .unwrap_or_else(|| (win.block_cycles / (f_hz * dt)).round().max(1.0) as u64);
+    run.advance(steps, &stop)?;
+    let mut rates = Vec::with_capacity(win.repeats);
+    for _ in 0..win.repeats.max(1) {
         let t = Instant::now();
         run.advance(steps, &stop)?;
         rates.push(steps as f64 * balls as f64 / t.elapsed().as_secs_f64());
@@ -77,13 +152,18 @@ pub fn throughput(
         law: law.name().into(),
         d_mm: d_m * 1e3,
         balls,
-        dt_s: run.world.config.dt_s,
+        dt_s: dt,
+        settle_s,
+        settle_dt_s: settle_dt,
+        warmup_steps: steps,
         steps_per_repeat: steps,
+        block_cycles: steps as f64 * dt * f_hz,
         repeats: rates.len(),
         threads: rayon::current_num_threads(),
         median_particle_steps_per_s: median,
-        simulated_s_per_wall_s: median / balls as f64 * run.world.config.dt_s,
+        simulated_s_per_wall_s: median / balls as f64 * dt,
         particle_steps_per_s: rates,
         engine_only_particle_steps_per_s: engine_only,
+        peak_rss_kb: peak_rss_kb(),
     })
 }

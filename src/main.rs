@@ -43,8 +43,15 @@ enum Cmd {
         /// Time step (s); default: the law's default.
         #[arg(long)]
         dt: Option<f64>,
-        #[arg(long, default_value_t = 100_000)]
-        steps: u64,
+        /// Steps per timed block (default: --block-cycles of vibration).
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Vibration cycles per timed block (default: hertz 1, linear 0.05).
+        #[arg(long)]
+        block_cycles: Option<f64>,
+        /// Settle (untimed) at dt x this factor (default: hertz 1, linear 10).
+        #[arg(long)]
+        settle_dt_factor: Option<f64>,
         #[arg(long, default_value_t = 5)]
         repeats: usize,
         /// Worker threads (default: all cores).
@@ -139,9 +146,7 @@ fn bench(
     d: f64,
     balls: usize,
     law: LawKind,
-    dt: Option<f64>,
-    steps: u64,
-    repeats: usize,
+    win: bic::bench::BenchWindow,
     threads: Option<usize>,
     json: bool,
 ) -> Result<()> {
@@ -149,23 +154,26 @@ fn bench(
         .num_threads(threads.unwrap_or(0))
         .build()?;
     let r = pool
-        .install(|| bic::bench::throughput(d * 1e-3, balls, law, dt, steps, repeats, steps / 5))
+        .install(|| bic::bench::throughput(d * 1e-3, balls, law, win))
         .map_err(anyhow::Error::msg)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         println!(
-            "{} balls of {} mm, {} law, dt = {:.3e} s, {} threads: median {:.3e} particle-steps/s over {} x {} steps ({:.2e} simulated s per wall s); engine alone {:.3e}; all: {:?}",
+            "{} balls of {} mm, {} law, dt = {:.3e} s, {} threads, settled {:.3} s: median {:.3e} particle-steps/s over {} x {} steps ({:.3} cycles each; {:.2e} simulated s per wall s); engine alone {:.3e}; peak memory {} MB; all: {:?}",
             r.balls,
             r.d_mm,
             r.law,
             r.dt_s,
             r.threads,
+            r.settle_s,
             r.median_particle_steps_per_s,
             r.repeats,
             r.steps_per_repeat,
+            r.block_cycles,
             r.simulated_s_per_wall_s,
             r.engine_only_particle_steps_per_s,
+            r.peak_rss_kb / 1024,
             r.particle_steps_per_s.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>()
         );
     }
@@ -716,10 +724,22 @@ fn main() {
             law,
             dt,
             steps,
+            block_cycles,
+            settle_dt_factor,
             repeats,
             threads,
             json,
-        } => bench(d, balls, law, dt, steps, repeats, threads, json),
+        } => {
+            let def = bic::bench::BenchWindow::default_for(law);
+            let win = bic::bench::BenchWindow {
+                dt_s: dt,
+                steps,
+                block_cycles: block_cycles.unwrap_or(def.block_cycles),
+                repeats,
+                settle_dt_factor: settle_dt_factor.unwrap_or(def.settle_dt_factor),
+            };
+            bench(d, balls, law, win, threads, json)
+        }
         Cmd::Report { root, out } => bic::report::render_all(&root, &out).map(|files| {
             for f in files {
                 println!("{}", f.display());

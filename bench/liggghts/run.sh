@@ -4,21 +4,22 @@
 # law. Prints particle-steps per second of every timed block, the medians, and the ratio
 # bic / LIGGGHTS; the last line is `ratio_hertz=... ratio_linear=...`.
 #
-#   bash bench/liggghts/run.sh                      # 5 blocks of 100000 steps per law
+#   bash bench/liggghts/run.sh                      # bic bench's default window, 5 blocks
 #   STEPS=2000 REPEATS=2 bash bench/liggghts/run.sh # smoke test
+#
+# The window is bic bench's: settle by bic's criterion (LIGGGHTS settles for the same
+# simulated time at the same settling step), one untimed block of vibration, then REPEATS
+# timed blocks (hertz: one whole 20 Hz cycle each; linear: 1/20 cycle).
 #
 # Environment:
 #   REPEATS   timed blocks per law and code (default 5)
-#   STEPS     steps per timed block (default 100000, as `bic bench`)
+#   STEPS     steps per timed block (default: bic bench's, one cycle hertz, 1/20 linear)
 #   LAWS      laws to run (default "hertz linear")
 #   BIC       bic executable (default <repo>/target/release/bic; build it with
 #             `cargo build --release` first)
 #   LIGGGHTS  LIGGGHTS executable (default: first of liggghts, lmp_serial, lmp_auto,
 #             lmp_debian, lmp on PATH; installed from Debian with apt-get when none)
 #   DT_HERTZ, DT_LINEAR  time step (s) for both codes; default: bic's default for the law
-#   DT_SETTLE_LINEAR     LIGGGHTS settling step for the linear law (default 3.0e-8 s,
-#             ~20 steps per ball-ball contact; the timed blocks use the common dt)
-#   SETTLE_S  LIGGGHTS settling time (default 0.05 s = bic bench's fixed settling)
 #   SEED      seed of the grid jitter on the LIGGGHTS side (default 1)
 #   PIN       CPU number to pin both codes to with taskset (default: no pinning)
 #   OUT       folder for logs and JSON (default: a new /tmp/bic-liggghts.XXXXXX)
@@ -28,11 +29,9 @@ set -euo pipefail
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 ROOT=$(cd "$HERE/../.." && pwd)
 REPEATS=${REPEATS:-5}
-STEPS=${STEPS:-100000}
+STEPS=${STEPS:-}
 LAWS=${LAWS:-"hertz linear"}
 BIC=${BIC:-$ROOT/target/release/bic}
-DT_SETTLE_LINEAR=${DT_SETTLE_LINEAR:-3.0e-8}
-SETTLE_S=${SETTLE_S:-0.05}
 SEED=${SEED:-1}
 PIN=${PIN:-}
 OUT=${OUT:-$(mktemp -d /tmp/bic-liggghts.XXXXXX)}
@@ -56,7 +55,7 @@ export OMPI_MCA_rmaps_base_oversubscribe=1
 die() { echo "run.sh: $*" >&2; exit 1; }
 
 case "$REPEATS" in '' | *[!0-9]* | 0) die "REPEATS=$REPEATS must be a positive integer" ;; esac
-case "$STEPS" in '' | *[!0-9]* | 0) die "STEPS=$STEPS must be a positive integer" ;; esac
+[ -z "$STEPS" ] || case "$STEPS" in *[!0-9]* | 0) die "STEPS=$STEPS must be a positive integer" ;; esac
 [ -x "$BIC" ] || die "no bic executable at $BIC (cargo build --release, or set BIC=...)"
 
 pin=()
@@ -151,13 +150,20 @@ for law in $LAWS; do
     dt_var=DT_${law^^}
     dt_user=${!dt_var:-}
 
-    # ---- 3a. bic (settles 0.05 s untimed, vibrates STEPS/5 steps, times REPEATS blocks) ----
-    bic_args=(bench --d "$D_MM" --balls "$BALLS" --law "$law" --steps "$STEPS" --repeats "$REPEATS" --threads 1 --json)
+    # ---- 3a. bic (settles untimed, vibrates one untimed block, times REPEATS blocks) ----
+    bic_args=(bench --d "$D_MM" --balls "$BALLS" --law "$law" --repeats "$REPEATS" --threads 1 --json)
+    [ -z "$STEPS" ] || bic_args+=(--steps "$STEPS")
     [ -z "$dt_user" ] || bic_args+=(--dt "$dt_user")
     echo "# bic: ${bic_args[*]}" >&2
     BIC_BENCH_DEBUG=1 "${pin[@]}" "$BIC" "${bic_args[@]}" >"$OUT/bic_$law.json" 2>"$OUT/bic_$law.err" ||
         { cat "$OUT/bic_$law.err" >&2; die "bic bench failed ($law)"; }
-    dt=$(sed -n 's/^ *"dt_s": *\([^,]*\),*$/\1/p' "$OUT/bic_$law.json")
+    jnum() { sed -n "s/^ *\"$1\": *\([^,]*\),*\$/\1/p" "$OUT/bic_$law.json"; }
+    dt=$(jnum dt_s)
+    settle_s=$(jnum settle_s)
+    dtsettle=$(jnum settle_dt_s)
+    warmup=$(jnum warmup_steps)
+    steps=$(jnum steps_per_repeat)
+    [ -n "$settle_s" ] && [ -n "$dtsettle" ] && [ -n "$warmup" ] && [ -n "$steps" ] || die "could not parse the window from $OUT/bic_$law.json"
     bic_rates=$(awk '/"particle_steps_per_s": *\[/ {on = 1; next} on && /\]/ {on = 0} on {gsub(/[ ,]/, ""); printf "%s ", $0}' "$OUT/bic_$law.json")
     [ -n "$dt" ] && [ -n "$bic_rates" ] || die "could not parse $OUT/bic_$law.json"
     grep -q '"threads": 1,' "$OUT/bic_$law.json" || die "bic did not run on 1 thread ($law)"
@@ -165,12 +171,10 @@ for law in $LAWS; do
     bic_engine=$(sed -n 's/^ *"engine_only_particle_steps_per_s": *\([^,]*\),*$/\1/p' "$OUT/bic_$law.json")
     bic_state=$(sed -n 's/^pairs in list \([0-9]*\), touching \([0-9]*\), wall contacts \([0-9]*\).*/\2 \3/p' "$OUT/bic_$law.err")
 
-    # ---- 3b. LIGGGHTS, same dt, same steps, same untimed warm-up ----
-    dtsettle=$dt
-    [ "$law" = linear ] && dtsettle=$DT_SETTLE_LINEAR
+    # ---- 3b. LIGGGHTS, same dt, same settling, same untimed warm-up, same blocks ----
     lmp_args=(-in "$HERE/in.vibrating_cylinder" -log "$OUT/log.$law" -screen "$OUT/screen.$law" -nocite
-        -var law "$law" -var dt "$dt" -var dtsettle "$dtsettle" -var settle "$SETTLE_S"
-        -var steps "$STEPS" -var warmup $((STEPS / 5)) -var repeats "$REPEATS" -var grid "$GRID"
+        -var law "$law" -var dt "$dt" -var dtsettle "$dtsettle" -var settle "$settle_s"
+        -var steps "$steps" -var warmup "$warmup" -var repeats "$REPEATS" -var grid "$GRID"
         -var kn "$KN" -var kt "$KT" -var gnbb "$GNBB" -var gnbw "$GNBW" -var gtbb "$GTBB" -var gtbw "$GTBW")
     echo "# LIGGGHTS: $LMP ${lmp_args[*]}" >&2
     (cd "$OUT" && "${pin[@]}" "$LMP" "${lmp_args[@]}") ||
@@ -191,7 +195,7 @@ for law in $LAWS; do
     ratio=$(awk -v a="$bic_med" -v b="$lmp_med" 'BEGIN {printf "%.2f", a / b}')
     RATIO[$law]=$ratio
     {
-        echo "law $law: dt = $dt s, $STEPS steps x $REPEATS blocks, $BALLS balls, 1 core"
+        echo "law $law: dt = $dt s, settle $settle_s s at $dtsettle s, warm-up $warmup steps, $steps steps x $REPEATS blocks, $BALLS balls, 1 core"
         printf "  %-9s median %s particle-steps/s  blocks:" bic "$(fmt "$bic_med")"
         for r in $bic_rates; do printf " %s" "$(fmt "$r")"; done
         printf "  (end: %s touching pairs, %s wall contacts)\n" ${bic_state:-- -}

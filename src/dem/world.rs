@@ -176,6 +176,8 @@ pub struct World {
     wall_of: Vec<u32>,
     /// The same candidates by wall: balls (increasing) that may touch wall w.
     wall_balls: Vec<Vec<u32>>,
+    /// Scratch: indices of this step's touching pairs (serial path).
+    touch_buf: Vec<u32>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
 }
@@ -255,6 +257,7 @@ impl World {
             wall_start: Vec::new(),
             wall_of: Vec::new(),
             wall_balls: Vec::new(),
+            touch_buf: Vec::new(),
             displacement2_since_build: f64::INFINITY,
         };
         let warnings = w.dt_warnings(10.0);
@@ -487,6 +490,7 @@ impl World {
         let uniform = self.uniform;
         let mut force = std::mem::take(&mut self.particles.force);
         let mut torque = std::mem::take(&mut self.particles.torque);
+        let mut touch_buf = std::mem::take(&mut self.touch_buf);
         let p = &self.particles;
         let law = &self.ball_law;
         let nl = &self.neighbors;
@@ -590,22 +594,34 @@ impl World {
             force.iter_mut().for_each(|f| *f = Vec3::zeros());
             torque.iter_mut().for_each(|t| *t = Vec3::zeros());
             let r_uniform = uniform.map(|_| 2.0 * p.radius[0]);
+            // Narrow phase first, without branches on the outcome: the indices of touching
+            // pairs go to a buffer (most listed pairs are apart); pairs that just separated
+            // lose their history. Then the contact law runs on the touching pairs only, in
+            // pair order, so independent contacts overlap in the CPU.
+            let np = nl.pair_i.len();
+            if touch_buf.len() < np {
+                touch_buf.resize(np, 0);
+            }
+            let mut m = 0usize;
             for (k, (&i, &j)) in nl.pair_i.iter().zip(&nl.pair_j).enumerate() {
                 let (i, j) = (i as usize, j as usize);
-                // Most listed pairs are apart: test that first.
                 let d = p.pos[i] - p.pos[j];
                 let rsum = r_uniform.unwrap_or_else(|| p.radius[i] + p.radius[j]);
-                let dist2 = d.norm_squared();
-                if dist2 >= rsum * rsum {
-                    if ps.touching[k] {
-                        ps.touching[k] = false;
-                        ps.hist[k] = Vec3::zeros();
-                        ps.overlap[k] = 0.0;
-                        ps.fn_n[k] = 0.0;
-                    }
-                    continue;
+                let now = d.norm_squared() < rsum * rsum;
+                touch_buf[m] = k as u32;
+                m += now as usize;
+                if !now && ps.touching[k] {
+                    ps.touching[k] = false;
+                    ps.hist[k] = Vec3::zeros();
+                    ps.overlap[k] = 0.0;
+                    ps.fn_n[k] = 0.0;
                 }
-                let o = pair_kernel(i, j, d, dist2, &mut ps.hist[k]);
+            }
+            for &k in &touch_buf[..m] {
+                let k = k as usize;
+                let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+                let d = p.pos[i] - p.pos[j];
+                let o = pair_kernel(i, j, d, d.norm_squared(), &mut ps.hist[k]);
                 if !ps.touching[k] {
                     ps.touching[k] = true;
                     onset(&mut ev, i, j, o.vn.abs());
@@ -627,6 +643,47 @@ impl World {
         let acc = self.body_acceleration(self.time_s);
         let ps = &self.pairs;
         let (wall_start, wall_of) = (&self.wall_start, &self.wall_of);
+        // One ball–wall candidate: updates the contact state, returns force and torque.
+        let wall_contact = |i: usize,
+                            w: usize,
+                            h: &mut Vec3,
+                            o: &mut f64,
+                            fw: &mut f64,
+                            v: &mut f64|
+         -> Option<(Vec3, Vec3)> {
+            let r = p.radius[i];
+            match walls[w].probe(&p.pos[i], r) {
+                None => {
+                    // Reset only on separation (most candidates touch no wall).
+                    if *o != 0.0 {
+                        *h = Vec3::zeros();
+                        *o = 0.0;
+                        *fw = 0.0;
+                        *v = 0.0;
+                    }
+                    None
+                }
+                Some(pr) => {
+                    let lever = r - pr.delta;
+                    let vc = p.vel[i] - p.omega[i].cross(&pr.n) * lever;
+                    let vn = vc.dot(&pr.n);
+                    let vt = vc - pr.n * vn;
+                    let k = match uniform {
+                        Some(u) => u.wall,
+                        None => {
+                            let (r_eff, r_lin) = wlaw.radii(r, f64::INFINITY);
+                            wlaw.coefs(r_eff, r_lin, p.mass[i])
+                        }
+                    };
+                    let out = wlaw.force_with(&k, pr.delta, &pr.n, vn, &vt, dt, h);
+                    let fwall = pr.n * out.fn_n + out.ft;
+                    *o = pr.delta;
+                    *fw = out.fn_n;
+                    *v = vn;
+                    Some((fwall, -(pr.n.cross(&fwall) * lever)))
+                }
+            }
+        };
         let ball_kernel = |i: usize,
                            f_out: &mut Vec3,
                            t_out: &mut Vec3,
@@ -634,62 +691,30 @@ impl World {
                            wo: &mut [f64],
                            wf: &mut [f64],
                            wv: &mut [f64]| {
-            let (mut f, mut t) = if par {
-                let mut f = Vec3::zeros();
-                let mut t = Vec3::zeros();
-                let (s, e) = (nl.adj_start[i] as usize, nl.adj_start[i + 1] as usize);
-                for &a in &nl.adj[s..e] {
-                    let k = (a >> 1) as usize;
-                    if !ps.touching[k] {
-                        continue;
-                    }
-                    if a & 1 == 0 {
-                        f += ps.force[k];
-                        t += ps.torque_i[k];
-                    } else {
-                        f -= ps.force[k];
-                        t += ps.torque_j[k];
-                    }
+            let mut f = Vec3::zeros();
+            let mut t = Vec3::zeros();
+            let (s, e) = (nl.adj_start[i] as usize, nl.adj_start[i + 1] as usize);
+            for &a in &nl.adj[s..e] {
+                let k = (a >> 1) as usize;
+                if !ps.touching[k] {
+                    continue;
                 }
-                (f, t)
-            } else {
-                (*f_out, *t_out)
-            };
-            let r = p.radius[i];
+                if a & 1 == 0 {
+                    f += ps.force[k];
+                    t += ps.torque_i[k];
+                } else {
+                    f -= ps.force[k];
+                    t += ps.torque_j[k];
+                }
+            }
             let (cs, ce) = (wall_start[i] as usize, wall_start[i + 1] as usize);
             for &w in &wall_of[cs..ce] {
                 let w = w as usize;
-                let (h, o, fw, v) = (&mut wh[w], &mut wo[w], &mut wf[w], &mut wv[w]);
-                match walls[w].probe(&p.pos[i], r) {
-                    None => {
-                        // Reset only on separation (most candidates touch no wall).
-                        if *o != 0.0 {
-                            *h = Vec3::zeros();
-                            *o = 0.0;
-                            *fw = 0.0;
-                            *v = 0.0;
-                        }
-                    }
-                    Some(pr) => {
-                        let lever = r - pr.delta;
-                        let vc = p.vel[i] - p.omega[i].cross(&pr.n) * lever;
-                        let vn = vc.dot(&pr.n);
-                        let vt = vc - pr.n * vn;
-                        let k = match uniform {
-                            Some(u) => u.wall,
-                            None => {
-                                let (r_eff, r_lin) = wlaw.radii(r, f64::INFINITY);
-                                wlaw.coefs(r_eff, r_lin, p.mass[i])
-                            }
-                        };
-                        let out = wlaw.force_with(&k, pr.delta, &pr.n, vn, &vt, dt, h);
-                        let fwall = pr.n * out.fn_n + out.ft;
-                        f += fwall;
-                        t -= pr.n.cross(&fwall) * lever;
-                        *o = pr.delta;
-                        *fw = out.fn_n;
-                        *v = vn;
-                    }
+                if let Some((fc, tc)) =
+                    wall_contact(i, w, &mut wh[w], &mut wo[w], &mut wf[w], &mut wv[w])
+                {
+                    f += fc;
+                    t += tc;
                 }
             }
             f += acc * p.mass[i];
@@ -698,25 +723,39 @@ impl World {
         };
         let ws = &mut self.walls_state;
         let n = p.len();
-        if nw == 0 {
-            // chunks_mut(0) is not allowed; walls arrays are empty.
-            let run = |(i, (fo, to)): (usize, (&mut Vec3, &mut Vec3))| {
-                ball_kernel(i, fo, to, &mut [], &mut [], &mut [], &mut [])
-            };
-            if par {
-                force
-                    .par_iter_mut()
-                    .zip(torque.par_iter_mut())
-                    .enumerate()
-                    .with_min_len(256)
-                    .for_each(run);
-            } else {
-                force
-                    .iter_mut()
-                    .zip(torque.iter_mut())
-                    .enumerate()
-                    .for_each(run);
+        if !par {
+            // Serial: walls (candidates, wall by wall: each ball still sums its walls in
+            // wall order after its pairs), then the body force, as the parallel path does.
+            for (w, balls) in self.wall_balls.iter().enumerate() {
+                for &i in balls {
+                    let i = i as usize;
+                    let k = i * nw + w;
+                    if let Some((fc, tc)) = wall_contact(
+                        i,
+                        w,
+                        &mut ws.hist[k],
+                        &mut ws.overlap[k],
+                        &mut ws.fn_n[k],
+                        &mut ws.vn[k],
+                    ) {
+                        force[i] += fc;
+                        torque[i] += tc;
+                    }
+                }
             }
+            for (f, &m) in force.iter_mut().zip(&p.mass) {
+                *f += acc * m;
+            }
+        } else if nw == 0 {
+            // chunks_mut(0) is not allowed; walls arrays are empty.
+            force
+                .par_iter_mut()
+                .zip(torque.par_iter_mut())
+                .enumerate()
+                .with_min_len(256)
+                .for_each(|(i, (fo, to))| {
+                    ball_kernel(i, fo, to, &mut [], &mut [], &mut [], &mut [])
+                });
         } else {
             type BallSlots<'a> = (
                 usize,
@@ -728,33 +767,22 @@ impl World {
                     (&'a mut [f64], &'a mut [f64]),
                 ),
             );
-            let run = |(i, ((((fo, to), wh), wo), (wf, wv))): BallSlots| {
-                ball_kernel(i, fo, to, wh, wo, wf, wv)
-            };
-            if par {
-                force
-                    .par_iter_mut()
-                    .zip(torque.par_iter_mut())
-                    .zip(ws.hist.par_chunks_mut(nw))
-                    .zip(ws.overlap.par_chunks_mut(nw))
-                    .zip(ws.fn_n.par_chunks_mut(nw).zip(ws.vn.par_chunks_mut(nw)))
-                    .enumerate()
-                    .with_min_len(256)
-                    .for_each(run);
-            } else {
-                force
-                    .iter_mut()
-                    .zip(torque.iter_mut())
-                    .zip(ws.hist.chunks_mut(nw))
-                    .zip(ws.overlap.chunks_mut(nw))
-                    .zip(ws.fn_n.chunks_mut(nw).zip(ws.vn.chunks_mut(nw)))
-                    .enumerate()
-                    .for_each(run);
-            }
+            force
+                .par_iter_mut()
+                .zip(torque.par_iter_mut())
+                .zip(ws.hist.par_chunks_mut(nw))
+                .zip(ws.overlap.par_chunks_mut(nw))
+                .zip(ws.fn_n.par_chunks_mut(nw).zip(ws.vn.par_chunks_mut(nw)))
+                .enumerate()
+                .with_min_len(256)
+                .for_each(|(i, ((((fo, to), wh), wo), (wf, wv))): BallSlots| {
+                    ball_kernel(i, fo, to, wh, wo, wf, wv)
+                });
         }
         debug_assert_eq!(force.len(), n);
         self.particles.force = force;
         self.particles.torque = torque;
+        self.touch_buf = touch_buf;
     }
 
     /// Advance one time step.
