@@ -15,7 +15,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// What is timed.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct BenchWindow {
     /// Time step (s); `None`: the law's default.
     pub dt_s: Option<f64>,
@@ -25,6 +25,11 @@ pub struct BenchWindow {
     pub repeats: usize,
     /// Settling runs at dt x this factor (untimed; 1 = the timed dt).
     pub settle_dt_factor: f64,
+    /// Cap on the settling time (s); `None`: the protocol's (1 s).
+    pub settle_max_s: Option<f64>,
+    /// Instead of one rayon pool: time blocks under each of these thread counts in turn
+    /// (round robin on the same evolving state), e.g. [1, 2] for the parallel speed-up.
+    pub thread_counts: Vec<usize>,
 }
 
 impl BenchWindow {
@@ -42,6 +47,8 @@ impl BenchWindow {
             block_cycles,
             repeats: 5,
             settle_dt_factor,
+            settle_max_s: None,
+            thread_counts: Vec::new(),
         }
     }
 }
@@ -69,6 +76,21 @@ pub struct BenchResult {
     pub engine_only_particle_steps_per_s: f64,
     /// Peak resident memory of the process (kB, Linux VmHWM; 0 where unknown).
     pub peak_rss_kb: u64,
+    /// With `thread_counts`: per thread count, the blocks' rates and their median.
+    pub by_threads: Vec<ThreadBlocks>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ThreadBlocks {
+    pub threads: usize,
+    pub particle_steps_per_s: Vec<f64>,
+    pub median_particle_steps_per_s: f64,
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.partial_cmp(b).expect("finite rates"));
+    s[s.len() / 2]
 }
 
 /// Peak resident set size of this process in kB (Linux `/proc/self/status` VmHWM).
@@ -109,6 +131,12 @@ pub fn throughput(
     p.vibration_s = 1e9;
     p.window_s = 1.0;
     p.dt_s = win.dt_s;
+    if let Some(m) = win.settle_max_s {
+        if !(m.is_finite() && m > 0.0) {
+            return Err(format!("settle-max-s = {m}: allowed range is > 0"));
+        }
+        p.settle_max_s = m;
+    }
     let mut run = ProcessRun::new(c, p)?;
     let dt = run.world.config.dt_s;
     let settle_dt = dt * win.settle_dt_factor;
@@ -124,10 +152,41 @@ pub fn throughput(
         .unwrap_or_else(|| (win.block_cycles / (f_hz * dt)).round().max(1.0) as u64);
     run.advance(steps, &stop)?;
     let mut rates = Vec::with_capacity(win.repeats);
+    let mut by_threads: Vec<ThreadBlocks> = win
+        .thread_counts
+        .iter()
+        .map(|&t| ThreadBlocks {
+            threads: t,
+            particle_steps_per_s: Vec::new(),
+            median_particle_steps_per_s: 0.0,
+        })
+        .collect();
+    let pools = win
+        .thread_counts
+        .iter()
+        .map(|&t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(|e| e.to_string())
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     for _ in 0..win.repeats.max(1) {
-        let t = Instant::now();
-        run.advance(steps, &stop)?;
-        rates.push(steps as f64 * balls as f64 / t.elapsed().as_secs_f64());
+        if pools.is_empty() {
+            let t = Instant::now();
+            run.advance(steps, &stop)?;
+            rates.push(steps as f64 * balls as f64 / t.elapsed().as_secs_f64());
+        }
+        for (pool, tb) in pools.iter().zip(by_threads.iter_mut()) {
+            let t = Instant::now();
+            pool.install(|| run.advance(steps, &stop))?;
+            let r = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
+            tb.particle_steps_per_s.push(r);
+            rates.push(r);
+        }
+    }
+    for tb in &mut by_threads {
+        tb.median_particle_steps_per_s = median(&tb.particle_steps_per_s);
     }
     if std::env::var_os("BIC_BENCH_DEBUG").is_some() {
         let w = &run.world;
@@ -145,9 +204,7 @@ pub fn throughput(
         run.world.step().map_err(|e| e.to_string())?;
     }
     let engine_only = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
-    let mut sorted = rates.clone();
-    sorted.sort_by(|a, b| a.partial_cmp(b).expect("finite rates"));
-    let median = sorted[sorted.len() / 2];
+    let median = median(&rates);
     Ok(BenchResult {
         law: law.name().into(),
         d_mm: d_m * 1e3,
@@ -165,5 +222,6 @@ pub fn throughput(
         particle_steps_per_s: rates,
         engine_only_particle_steps_per_s: engine_only,
         peak_rss_kb: peak_rss_kb(),
+        by_threads,
     })
 }

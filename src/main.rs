@@ -52,6 +52,12 @@ enum Cmd {
         /// Settle (untimed) at dt x this factor (default: hertz 1, linear 10).
         #[arg(long)]
         settle_dt_factor: Option<f64>,
+        /// Cap on the (untimed) settling time, s (default: the protocol's 1 s).
+        #[arg(long)]
+        settle_max_s: Option<f64>,
+        /// Time alternating blocks under these thread counts, e.g. 1,2 (parallel speed-up).
+        #[arg(long, value_delimiter = ',')]
+        compare_threads: Vec<usize>,
         #[arg(long, default_value_t = 5)]
         repeats: usize,
         /// Worker threads (default: all cores).
@@ -176,6 +182,17 @@ fn bench(
             r.peak_rss_kb / 1024,
             r.particle_steps_per_s.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>()
         );
+        for tb in &r.by_threads {
+            println!(
+                "  {} threads: median {:.3e} particle-steps/s, blocks {:?}",
+                tb.threads,
+                tb.median_particle_steps_per_s,
+                tb.particle_steps_per_s
+                    .iter()
+                    .map(|x| format!("{x:.3e}"))
+                    .collect::<Vec<_>>()
+            );
+        }
     }
     Ok(())
 }
@@ -726,6 +743,8 @@ fn main() {
             steps,
             block_cycles,
             settle_dt_factor,
+            settle_max_s,
+            compare_threads,
             repeats,
             threads,
             json,
@@ -737,6 +756,8 @@ fn main() {
                 block_cycles: block_cycles.unwrap_or(def.block_cycles),
                 repeats,
                 settle_dt_factor: settle_dt_factor.unwrap_or(def.settle_dt_factor),
+                settle_max_s,
+                thread_counts: compare_threads,
             };
             bench(d, balls, law, win, threads, json)
         }

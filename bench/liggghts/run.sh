@@ -20,6 +20,9 @@
 #   LIGGGHTS  LIGGGHTS executable (default: first of liggghts, lmp_serial, lmp_auto,
 #             lmp_debian, lmp on PATH; installed from Debian with apt-get when none)
 #   DT_HERTZ, DT_LINEAR  time step (s) for both codes; default: bic's default for the law
+#   SKIN      LIGGGHTS neighbour skin in m (default 0.0005 = 0.1 d, its fastest measured;
+#             bic uses 0.025 d, its own fastest; LIGGGHTS at 0.000125 was 1.5x slower,
+#             see docs/performance.md)
 #   SEED      seed of the grid jitter on the LIGGGHTS side (default 1)
 #   PIN       CPU number to pin both codes to with taskset (default: no pinning)
 #   OUT       folder for logs and JSON (default: a new /tmp/bic-liggghts.XXXXXX)
@@ -33,6 +36,7 @@ STEPS=${STEPS:-}
 LAWS=${LAWS:-"hertz linear"}
 BIC=${BIC:-$ROOT/target/release/bic}
 SEED=${SEED:-1}
+SKIN=${SKIN:-0.0005}
 PIN=${PIN:-}
 OUT=${OUT:-$(mktemp -d /tmp/bic-liggghts.XXXXXX)}
 mkdir -p "$OUT"
@@ -174,7 +178,7 @@ for law in $LAWS; do
     # ---- 3b. LIGGGHTS, same dt, same settling, same untimed warm-up, same blocks ----
     lmp_args=(-in "$HERE/in.vibrating_cylinder" -log "$OUT/log.$law" -screen "$OUT/screen.$law" -nocite
         -var law "$law" -var dt "$dt" -var dtsettle "$dtsettle" -var settle "$settle_s"
-        -var steps "$steps" -var warmup "$warmup" -var repeats "$REPEATS" -var grid "$GRID"
+        -var steps "$steps" -var warmup "$warmup" -var repeats "$REPEATS" -var grid "$GRID" -var skin "$SKIN"
         -var kn "$KN" -var kt "$KT" -var gnbb "$GNBB" -var gnbw "$GNBW" -var gtbb "$GTBB" -var gtbw "$GTBW")
     echo "# LIGGGHTS: $LMP ${lmp_args[*]}" >&2
     (cd "$OUT" && "${pin[@]}" "$LMP" "${lmp_args[@]}") ||

@@ -794,20 +794,22 @@ impl World {
         let dt = self.config.dt_s;
         let h = 0.5 * dt;
         // Kick + drift, tracking the largest displacement since the last list build.
-        let mut max_d2 = 0.0f64;
-        {
+        // Per ball independent; the max is exact in any order, so the parallel path gives
+        // the same bits as the serial one.
+        let par = self.parallel();
+        let max_d2 = {
             let p = &mut self.particles;
             let refs = self.neighbors.ref_positions();
             let same = refs.len() == p.pos.len();
-            for (k, ((((x, v), w), (f, t)), (im, ii))) in p
-                .pos
-                .iter_mut()
-                .zip(p.vel.iter_mut())
-                .zip(p.omega.iter_mut())
-                .zip(p.force.iter().zip(p.torque.iter()))
-                .zip(p.inv_mass.iter().zip(p.inv_inertia.iter()))
-                .enumerate()
-            {
+            let kick_drift = |k: usize,
+                              x: &mut Vec3,
+                              v: &mut Vec3,
+                              w: &mut Vec3,
+                              f: &Vec3,
+                              t: &Vec3,
+                              im: f64,
+                              ii: f64|
+             -> f64 {
                 // Work on locals: reading back a Vec3 just stored as 16 + 8 bytes with a
                 // differently split load stalls store forwarding (seen in perf, ~30 %).
                 let nv = *v + f * (h * im);
@@ -816,43 +818,91 @@ impl World {
                 *w += t * (h * ii);
                 *x = nx;
                 if same {
-                    max_d2 = max_d2.max((nx - refs[k]).norm_squared());
+                    (nx - refs[k]).norm_squared()
+                } else {
+                    f64::INFINITY
                 }
+            };
+            // Plain compare (one maxsd): a NaN position is caught after the step.
+            let pick = |a: f64, b: f64| if b > a { b } else { a };
+            if par {
+                p.pos
+                    .par_iter_mut()
+                    .zip(p.vel.par_iter_mut())
+                    .zip(p.omega.par_iter_mut())
+                    .zip(p.force.par_iter().zip(p.torque.par_iter()))
+                    .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter()))
+                    .enumerate()
+                    .with_min_len(1024)
+                    .map(|(k, ((((x, v), w), (f, t)), (&im, &ii)))| {
+                        kick_drift(k, x, v, w, f, t, im, ii)
+                    })
+                    .reduce(|| 0.0, pick)
+            } else {
+                let mut m = 0.0f64;
+                for (k, ((((x, v), w), (f, t)), (&im, &ii))) in p
+                    .pos
+                    .iter_mut()
+                    .zip(p.vel.iter_mut())
+                    .zip(p.omega.iter_mut())
+                    .zip(p.force.iter().zip(p.torque.iter()))
+                    .zip(p.inv_mass.iter().zip(p.inv_inertia.iter()))
+                    .enumerate()
+                {
+                    m = pick(m, kick_drift(k, x, v, w, f, t, im, ii));
+                }
+                m
             }
-            if !same {
-                max_d2 = f64::INFINITY;
-            }
-        }
+        };
         self.displacement2_since_build = max_d2;
         self.time_s += dt;
         self.step += 1;
         self.compute_forces();
         let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
         let p = &mut self.particles;
-        let mut worst = 0.0f64;
-        let mut any_nan = false;
-        for ((v, w), ((f, t), (im, ii))) in p.vel.iter_mut().zip(p.omega.iter_mut()).zip(
-            p.force
-                .iter()
-                .zip(p.torque.iter())
-                .zip(p.inv_mass.iter().zip(p.inv_inertia.iter())),
-        ) {
+        let kick = |v: &mut Vec3, w: &mut Vec3, x: &Vec3, f: &Vec3, t: &Vec3, im: f64, ii: f64| {
             let nv = *v + f * (h * im);
             *v = nv;
             *w += t * (h * ii);
-            // f64::max ignores NaN, so NaN is tracked on its own.
             let v2 = nv.norm_squared();
-            worst = worst.max(v2);
-            any_nan |= v2.is_nan();
-        }
+            // NaN or infinity in the velocity or position makes this sum non-finite.
+            (v2, !(v2 + x.x + x.y + x.z).is_finite())
+        };
+        let merge = |a: (f64, bool), b: (f64, bool)| (if b.0 > a.0 { b.0 } else { a.0 }, a.1 | b.1);
+        let (worst, any_bad) = if par {
+            p.vel
+                .par_iter_mut()
+                .zip(p.omega.par_iter_mut())
+                .zip(p.pos.par_iter())
+                .zip(
+                    p.force
+                        .par_iter()
+                        .zip(p.torque.par_iter())
+                        .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter())),
+                )
+                .with_min_len(1024)
+                .map(|(((v, w), x), ((f, t), (&im, &ii)))| kick(v, w, x, f, t, im, ii))
+                .reduce(|| (0.0, false), merge)
+        } else {
+            let mut acc = (0.0f64, false);
+            for (((v, w), x), ((f, t), (&im, &ii))) in p
+                .vel
+                .iter_mut()
+                .zip(p.omega.iter_mut())
+                .zip(p.pos.iter())
+                .zip(
+                    p.force
+                        .iter()
+                        .zip(p.torque.iter())
+                        .zip(p.inv_mass.iter().zip(p.inv_inertia.iter())),
+                )
+            {
+                acc = merge(acc, kick(v, w, x, f, t, im, ii));
+            }
+            acc
+        };
         let mut bad: Option<(usize, String)> = None;
-        if any_nan
-            || worst > vlim2
-            || !p
-                .pos
-                .iter()
-                .all(|x| x.x.is_finite() && x.y.is_finite() && x.z.is_finite())
-        {
+        if any_bad || worst > vlim2 {
             // Rare path: find the first offending ball.
             for i in 0..p.len() {
                 let v2 = p.vel[i].norm_squared();

@@ -213,7 +213,9 @@ impl ProcessRun {
             gravity: Vec3::new(0.0, 0.0, -GRAVITY_M_PER_S2),
             frame: FrameMotion::Static,
             dt_s: 1.0,
-            skin_m: 0.1 * condition.diameter_m,
+            // Verlet skin 0.025 d: the fastest of 0.1, 0.05, 0.025, 0.01 d in `bic bench`
+            // (docs/performance.md); results do not depend on it.
+            skin_m: 0.025 * condition.diameter_m,
             parallel_min_balls: 2000,
             v_limit_m_per_s: 100.0,
         };
