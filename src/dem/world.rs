@@ -204,6 +204,8 @@ struct PairOut {
 struct Uniform {
     ball: LawCoefs,
     wall: LawCoefs,
+    /// r_i + r_j of every pair.
+    rsum: f64,
 }
 
 impl World {
@@ -474,6 +476,7 @@ impl World {
         Some(Uniform {
             ball: self.ball_law.coefs(re, rl, harmonic(m, m)),
             wall: self.wall_law.coefs(we, wl, m),
+            rsum: 2.0 * r,
         })
     }
 
@@ -593,7 +596,6 @@ impl World {
             // pair forces straight into the balls, in pair order.
             force.iter_mut().for_each(|f| *f = Vec3::zeros());
             torque.iter_mut().for_each(|t| *t = Vec3::zeros());
-            let r_uniform = uniform.map(|_| 2.0 * p.radius[0]);
             // Narrow phase first, without branches on the outcome: the indices of touching
             // pairs go to a buffer (most listed pairs are apart); pairs that just separated
             // lose their history. Then the contact law runs on the touching pairs only, in
@@ -606,7 +608,7 @@ impl World {
             for (k, (&i, &j)) in nl.pair_i.iter().zip(&nl.pair_j).enumerate() {
                 let (i, j) = (i as usize, j as usize);
                 let d = p.pos[i] - p.pos[j];
-                let rsum = r_uniform.unwrap_or_else(|| p.radius[i] + p.radius[j]);
+                let rsum = uniform.map_or_else(|| p.radius[i] + p.radius[j], |u| u.rsum);
                 let now = d.norm_squared() < rsum * rsum;
                 touch_buf[m] = k as u32;
                 m += now as usize;
