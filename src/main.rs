@@ -341,6 +341,10 @@ struct ProtocolArgs {
     /// Steps across the shortest contact (default: 50 hertz, 200 linear).
     #[arg(long)]
     steps_per_contact: Option<f64>,
+    /// Steps across the fastest settling contact (free fall over the column); default:
+    /// settle at the vibration step.
+    #[arg(long)]
+    settle_steps_per_contact: Option<f64>,
     /// Area definition of the headline stress: force_hertz | hertz_overlap | geometric_cap.
     #[arg(long, default_value = "force_hertz")]
     area: bic::dem::stress::AreaDefinition,
@@ -359,6 +363,7 @@ impl ProtocolArgs {
         if let Some(n) = self.steps_per_contact {
             p.steps_per_contact = n;
         }
+        p.settle_steps_per_contact = self.settle_steps_per_contact;
         p.area = self.area;
         p.seed = self.seed;
         p
@@ -421,7 +426,7 @@ struct SimulateArgs {
 
 #[derive(clap::Args)]
 struct SweepArgs {
-    /// Conditions CSV (name,series,d_mm,balls,ff,vibration_s,window_s,steps_per_contact).
+    /// Conditions CSV (name,series,d_mm,balls,ff,vibration_s,window_s,steps_per_contact[,settle_steps_per_contact]).
     conditions: std::path::PathBuf,
     #[command(flatten)]
     protocol: ProtocolArgs,
@@ -566,12 +571,19 @@ fn sweep(a: SweepArgs) -> Result<()> {
     }
     rows.retain(|r| !a.skip.contains(&r.name));
     let stop = stop_flag();
+    let t0 = std::time::Instant::now();
     let res = sweep(
         &rows,
         &a.protocol.protocol(),
         &a.out,
         &stop,
         &|name, msg| eprintln!("[{name}] {msg}"),
+    );
+    eprintln!(
+        "sweep: {} conditions, {:.0} s wall on {} threads",
+        res.len(),
+        t0.elapsed().as_secs_f64(),
+        rayon::current_num_threads()
     );
     let mut failed = 0;
     for (name, r) in &res {

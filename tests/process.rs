@@ -113,6 +113,60 @@ fn checkpoint_resume_equals_uninterrupted() {
     }
 }
 
+/// A coarser settling step (`settle_steps_per_contact`): the packing still comes to rest
+/// on the KE criterion in the lower half, the vibration then runs at the vibration step
+/// (summary `dt_s`), the settling step is reported and is larger by the contact-duration
+/// ratio; a resumed run in the coarse settling phase equals the uninterrupted one; too few
+/// steps for stability is refused with the field's name.
+#[test]
+fn coarse_settling_step() {
+    let mk = |n: Option<f64>| {
+        let c = Condition::paper(0.005, Amount::Balls(20)).unwrap();
+        let mut p = Protocol::new(LawConfig::new(LawKind::Hertz));
+        p.vibration_s = 0.06;
+        p.window_s = 0.03;
+        p.settle_steps_per_contact = n;
+        ProcessRun::new(c, p)
+    };
+    let fine = mk(None).unwrap();
+    let mut a = mk(Some(10.0)).unwrap();
+    let vib_dt = fine.world.config.dt_s;
+    assert_eq!(a.settle_dt_s, a.world.config.dt_s);
+    // 50 -> 10 steps, and the free-fall speed (~0.9 m/s) instead of 10.9 m/s lengthens the
+    // Hertz contact by (10.9 / 0.9)^(1/5) ~ 1.65: about 8x.
+    let ratio = a.settle_dt_s / vib_dt;
+    assert!(
+        (6.0..11.0).contains(&ratio),
+        "settle/vibration step {ratio}"
+    );
+    let stop = AtomicBool::new(false);
+    while a.phase == Phase::Settle {
+        a.advance(1000, &stop).unwrap();
+    }
+    assert_eq!(a.world.config.dt_s, vib_dt);
+    let p = &a.world.particles;
+    let mean_speed = (p.kinetic_energy() * 2.0 / p.mass.iter().sum::<f64>()).sqrt();
+    assert!(a.settle_end_s < 0.99, "settle hit the cap");
+    assert!(mean_speed < 1.5e-3, "not at rest: {mean_speed} m/s");
+    assert!(p.pos.iter().all(|x| x.z < 0.02));
+    finish(&mut a);
+    let s = summary_json(&a);
+    assert_eq!(s["run"]["dt_s"].as_f64().unwrap(), vib_dt);
+    assert_eq!(s["run"]["settle_dt_s"].as_f64().unwrap(), a.settle_dt_s);
+    assert!(a.recorder.top.impacts.len() > 5);
+    // Resume from a checkpoint taken while settling at the coarse step.
+    let mut b = mk(Some(10.0)).unwrap();
+    b.advance(20_000, &stop).unwrap();
+    assert_eq!(b.phase, Phase::Settle);
+    let bytes = bincode::serialize(&b.checkpoint()).unwrap();
+    let c: Checkpoint = bincode::deserialize(&bytes).unwrap();
+    let mut b = ProcessRun::from_checkpoint(c).unwrap();
+    finish(&mut b);
+    assert_eq!(summary_json(&a), summary_json(&b));
+    let e = mk(Some(2.0)).err().unwrap();
+    assert!(e.contains("settle-steps-per-contact"), "{e}");
+}
+
 /// summary.json carries the keys that scripts rely on (shared/design.md).
 #[test]
 fn summary_schema() {

@@ -36,6 +36,9 @@ pub struct RunOut {
     pub steps_per_contact: f64,
     pub simulated_s: f64,
     pub settle_s: f64,
+    /// Settling step when it differs from `dt_s` (protocol `settle_steps_per_contact`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settle_dt_s: Option<f64>,
     pub vibration_s: f64,
     pub window_s: f64,
     pub wall_time_s: f64,
@@ -226,6 +229,7 @@ impl ProcessRun {
                 steps_per_contact: pr.steps_per_contact,
                 simulated_s: self.world.time_s,
                 settle_s: self.settle_end_s,
+                settle_dt_s: pr.settle_steps_per_contact.map(|_| self.settle_dt_s),
                 vibration_s: pr.vibration_s,
                 window_s: w,
                 wall_time_s: self.wall_time_s,

@@ -28,6 +28,11 @@ pub struct Protocol {
     /// `settle_speed_m_per_s`, or at `settle_max_s` (paper: 1 s).
     pub settle_max_s: f64,
     pub settle_speed_m_per_s: f64,
+    /// Steps across the fastest settling contact (a ball falling the column height onto
+    /// the floor or onto a resting ball); `None`: settle at the vibration step. The
+    /// settling packing is erased by the first vibration cycle, so a large system can
+    /// settle at a coarser, still resolved and stable, step (docs/performance.md).
+    pub settle_steps_per_contact: Option<f64>,
     /// Vibration time (paper: 5 s) and the statistics window at its end.
     pub vibration_s: f64,
     pub window_s: f64,
@@ -48,6 +53,7 @@ impl Protocol {
             seed: 1,
             settle_max_s: 1.0,
             settle_speed_m_per_s: 1e-3,
+            settle_steps_per_contact: None,
             vibration_s: 1.0,
             window_s: 0.5,
             area: AreaDefinition::ForceHertz,
@@ -70,6 +76,9 @@ impl Protocol {
         pos("steps-per-contact", self.steps_per_contact)?;
         if let Some(dt) = self.dt_s {
             pos("dt", dt)?;
+        }
+        if let Some(n) = self.settle_steps_per_contact {
+            pos("settle-steps-per-contact", n)?;
         }
         if self.window_s > self.vibration_s {
             return Err(format!(
@@ -99,6 +108,12 @@ pub fn reference_speed(c: &Condition) -> f64 {
         .max(1.0)
 }
 
+/// Fastest approach speed while settling: free fall over the column height (at least
+/// 0.1 m/s, for a column of one ball).
+pub fn settle_speed_limit(column_top_m: f64) -> f64 {
+    (2.0 * GRAVITY_M_PER_S2 * column_top_m).sqrt().max(0.1)
+}
+
 /// A run in progress: the world, the protocol phase and the recorder. Serializable as a
 /// checkpoint; resuming gives the same numbers as an uninterrupted run.
 pub struct ProcessRun {
@@ -113,6 +128,10 @@ pub struct ProcessRun {
     pub vibration_steps: u64,
     pub settle_end_s: f64,
     lid_z_m: f64,
+    /// Step of the vibration phase (the world runs at the settling step before it).
+    vibration_dt_s: f64,
+    /// Step of the settling phase (= `vibration_dt_s` unless `settle_steps_per_contact`).
+    pub settle_dt_s: f64,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -127,6 +146,8 @@ pub struct Checkpoint {
     pub vibration_steps: u64,
     pub settle_end_s: f64,
     pub lid_z_m: f64,
+    pub vibration_dt_s: f64,
+    pub settle_dt_s: f64,
 }
 
 /// Regular grid positions in the cylinder, from the floor up; the settling column is made
@@ -223,12 +244,30 @@ impl ProcessRun {
         // Build once with a placeholder step, then set the step from its contact scales.
         let (mut world, _) = World::new(cfg, walls, particles)?;
         let (_, duration) = world.contact_limits(v_ref);
-        world.set_dt(
-            protocol
-                .dt_s
-                .unwrap_or(duration / protocol.steps_per_contact),
-        )?;
-        let warnings = world.dt_warnings(v_ref);
+        let vibration_dt_s = protocol
+            .dt_s
+            .unwrap_or(duration / protocol.steps_per_contact);
+        world.set_dt(vibration_dt_s)?;
+        let mut warnings = world.dt_warnings(v_ref);
+        if let Some(n) = protocol.settle_steps_per_contact {
+            let v_fall = settle_speed_limit(column_top);
+            let (stable, settle_duration) = world.contact_limits(v_fall);
+            let settle_dt = settle_duration / n;
+            if settle_dt > 0.5 * stable {
+                return Err(format!(
+                    "settle-steps-per-contact = {n}: the settling step {settle_dt:.3e} s exceeds half the \
+                     stability bound {stable:.3e} s at the free-fall speed {v_fall:.2} m/s; use at least {:.1}",
+                    2.0 * n * settle_dt / stable
+                ));
+            }
+            if settle_dt < vibration_dt_s {
+                warnings.push(format!(
+                    "settling step {settle_dt:.3e} s is finer than the vibration step {vibration_dt_s:.3e} s"
+                ));
+            }
+            world.set_dt(settle_dt)?;
+        }
+        let settle_dt_s = world.config.dt_s;
         let n = condition.balls;
         Ok(ProcessRun {
             condition,
@@ -241,6 +280,8 @@ impl ProcessRun {
             vibration_steps: 0,
             settle_end_s: 0.0,
             lid_z_m: column_top,
+            vibration_dt_s,
+            settle_dt_s,
         })
     }
 
@@ -256,13 +297,19 @@ impl ProcessRun {
             vibration_steps: self.vibration_steps,
             settle_end_s: self.settle_end_s,
             lid_z_m: self.lid_z_m,
+            vibration_dt_s: self.vibration_dt_s,
+            settle_dt_s: self.settle_dt_s,
         }
     }
 
     pub fn from_checkpoint(c: Checkpoint) -> Result<ProcessRun, String> {
-        let world = World::from_snapshot(c.world)?;
+        let mut world = World::from_snapshot(c.world)?;
         let v_ref = reference_speed(&c.condition);
+        // Warnings are about the vibration step, also when resuming while settling.
+        let dt_now = world.config.dt_s;
+        world.config.dt_s = c.vibration_dt_s;
         let warnings = world.dt_warnings(v_ref);
+        world.config.dt_s = dt_now;
         Ok(ProcessRun {
             condition: c.condition,
             protocol: c.protocol,
@@ -274,6 +321,8 @@ impl ProcessRun {
             vibration_steps: c.vibration_steps,
             settle_end_s: c.settle_end_s,
             lid_z_m: c.lid_z_m,
+            vibration_dt_s: c.vibration_dt_s,
+            settle_dt_s: c.settle_dt_s,
         })
     }
 
@@ -356,6 +405,9 @@ impl ProcessRun {
                             && self.settled())
                     {
                         self.close_lid()?;
+                        if self.world.config.dt_s != self.vibration_dt_s {
+                            self.world.set_dt(self.vibration_dt_s)?;
+                        }
                         let start_s = self.world.time_s;
                         self.settle_end_s = start_s;
                         self.world.config.frame = FrameMotion::VerticalSine {

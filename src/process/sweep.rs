@@ -5,9 +5,9 @@ use super::condition::{Amount, Condition};
 use super::output::Summary;
 use super::protocol::{Checkpoint, ProcessRun, Protocol};
 use crate::io::atomic_write;
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
@@ -96,6 +96,9 @@ pub struct ConditionRow {
     pub vibration_s: Option<f64>,
     pub window_s: Option<f64>,
     pub steps_per_contact: Option<f64>,
+    /// Steps across the fastest settling contact (protocol `settle_steps_per_contact`).
+    #[serde(default)]
+    pub settle_steps_per_contact: Option<f64>,
 }
 
 pub fn read_conditions(path: &Path) -> Result<Vec<ConditionRow>, String> {
@@ -129,70 +132,117 @@ pub fn row_condition(row: &ConditionRow) -> Result<Condition, String> {
     Condition::paper(row.d_mm * 1e-3, amount).map_err(|e| format!("{}: {e}", row.name))
 }
 
-/// Run every row not yet complete under `out/<law>/<name>/`, in parallel across rows.
-/// Returns (name, result) per row in file order.
+/// A row's outcome: its summary, `None` when skipped (complete) or interrupted.
+pub type RowResult = Result<Option<Summary>, String>;
+
+/// Rough relative cost of a row (particle-steps): balls x simulated time / dt, with
+/// dt proportional to d / steps-per-contact and ~0.3 s of settling. Used only to start
+/// the most expensive rows first.
+fn row_cost(row: &ConditionRow, base: &Protocol) -> f64 {
+    let balls = row
+        .balls
+        .unwrap_or_else(|| row_condition(row).map(|c| c.balls).unwrap_or(1)) as f64;
+    let spc = row.steps_per_contact.unwrap_or(base.steps_per_contact);
+    let settle_spc = row
+        .settle_steps_per_contact
+        .or(base.settle_steps_per_contact)
+        .unwrap_or(spc);
+    let vib = row.vibration_s.unwrap_or(base.vibration_s);
+    balls * (vib * spc + 0.3 * settle_spc) / row.d_mm.max(1e-3)
+}
+
+/// Run every row not yet complete under `out/<law>/<name>/`, in parallel across rows:
+/// one worker per thread takes the most expensive remaining row (largest first, so that
+/// the large systems do not start last); a large system's step uses the threads that
+/// have run out of rows. Returns (name, result) per row in file order.
 pub fn sweep(
     rows: &[ConditionRow],
     base: &Protocol,
     out: &Path,
     stop: &AtomicBool,
     report: &(dyn Fn(&str, &str) + Sync),
-) -> Vec<(String, Result<Option<Summary>, String>)> {
-    rows.par_iter()
-        .with_max_len(1)
-        .map(|row| {
-            let dir = out.join(base.law.kind.name()).join(&row.name);
-            let res = (|| {
-                if dir.join("summary.json").exists() {
-                    report(&row.name, "already complete, skipped");
-                    return Ok(None);
+) -> Vec<(String, RowResult)> {
+    let mut order: Vec<usize> = (0..rows.len()).collect();
+    let cost: Vec<f64> = rows.iter().map(|r| row_cost(r, base)).collect();
+    order.sort_by(|&a, &b| cost[b].total_cmp(&cost[a]).then(a.cmp(&b)));
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<RowResult>>> =
+        Mutex::new((0..rows.len()).map(|_| None).collect());
+    let run_row = |row: &ConditionRow| -> RowResult {
+        let dir = out.join(base.law.kind.name()).join(&row.name);
+        let res = (|| {
+            if dir.join("summary.json").exists() {
+                report(&row.name, "already complete, skipped");
+                return Ok(None);
+            }
+            let mut run = if dir.join(CHECKPOINT_FILE).exists() {
+                report(&row.name, "resuming from checkpoint");
+                read_checkpoint(&dir)?
+            } else {
+                let mut p = base.clone();
+                if let Some(v) = row.vibration_s {
+                    p.vibration_s = v;
                 }
-                let mut run = if dir.join(CHECKPOINT_FILE).exists() {
-                    report(&row.name, "resuming from checkpoint");
-                    read_checkpoint(&dir)?
-                } else {
-                    let mut p = base.clone();
-                    if let Some(v) = row.vibration_s {
-                        p.vibration_s = v;
-                    }
-                    if let Some(v) = row.window_s {
-                        p.window_s = v;
-                    }
-                    if let Some(v) = row.steps_per_contact {
-                        p.steps_per_contact = v;
-                    }
-                    ProcessRun::new(row_condition(row)?, p)?
-                };
-                report(
-                    &row.name,
-                    &format!(
-                        "running: {} balls, dt = {:.3e} s",
-                        run.condition.balls, run.world.config.dt_s
-                    ),
-                );
-                match run_to_dir(&mut run, &dir, stop, 120.0, &mut |_, _| {})? {
-                    Outcome::Completed(s) => {
-                        report(
-                            &row.name,
-                            &format!(
-                                "done in {:.0} s: mean peak stress {:.0} MPa, {:.0} top impacts/s",
-                                s.run.wall_time_s,
-                                s.top.stress_peak_mpa.mean,
-                                s.top.top_impacts_per_s.unwrap_or(0.0)
-                            ),
-                        );
-                        Ok(Some(*s))
-                    }
-                    Outcome::Interrupted { simulated_s, .. } => {
-                        report(
-                            &row.name,
-                            &format!("interrupted at {simulated_s:.4} s, checkpoint written"),
-                        );
-                        Ok(None)
-                    }
+                if let Some(v) = row.window_s {
+                    p.window_s = v;
                 }
-            })();
-            (row.name.clone(), res)
+                if let Some(v) = row.steps_per_contact {
+                    p.steps_per_contact = v;
+                }
+                if let Some(v) = row.settle_steps_per_contact {
+                    p.settle_steps_per_contact = Some(v);
+                }
+                ProcessRun::new(row_condition(row)?, p)?
+            };
+            report(
+                &row.name,
+                &format!(
+                    "running: {} balls, dt = {:.3e} s",
+                    run.condition.balls, run.world.config.dt_s
+                ),
+            );
+            match run_to_dir(&mut run, &dir, stop, 120.0, &mut |_, _| {})? {
+                Outcome::Completed(s) => {
+                    report(
+                        &row.name,
+                        &format!(
+                            "done in {:.0} s: mean peak stress {:.0} MPa, {:.0} top impacts/s",
+                            s.run.wall_time_s,
+                            s.top.stress_peak_mpa.mean,
+                            s.top.top_impacts_per_s.unwrap_or(0.0)
+                        ),
+                    );
+                    Ok(Some(*s))
+                }
+                Outcome::Interrupted { simulated_s, .. } => {
+                    report(
+                        &row.name,
+                        &format!("interrupted at {simulated_s:.4} s, checkpoint written"),
+                    );
+                    Ok(None)
+                }
+            }
+        })();
+        res
+    };
+    rayon::scope(|s| {
+        for _ in 0..rayon::current_num_threads().max(1) {
+            s.spawn(|_| loop {
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                let Some(&r) = order.get(k) else { break };
+                let res = run_row(&rows[r]);
+                results.lock().unwrap()[r] = Some(res);
+            });
+        }
+    });
+    let results = results.into_inner().unwrap();
+    rows.iter()
+        .zip(results)
+        .map(|(row, r)| {
+            (
+                row.name.clone(),
+                r.unwrap_or_else(|| Err("not run".to_string())),
+            )
         })
         .collect()
 }
