@@ -199,7 +199,7 @@ fn state_bits(w: &World) -> Vec<u64> {
 }
 
 fn vibrating_world(parallel_min: usize) -> World {
-    let p = random_packing(400, 0.8e-3, 1.2e-3, 7);
+    let p = random_packing(1500, 0.8e-3, 1.2e-3, 7);
     let mut cfg = config(LawKind::Hertz, 5e-8);
     cfg.parallel_min_balls = parallel_min;
     cfg.frame = FrameMotion::VerticalSine {
@@ -210,7 +210,8 @@ fn vibrating_world(parallel_min: usize) -> World {
     World::new(cfg, closed_cylinder(0.02, 0.04), p).unwrap().0
 }
 
-/// Determinism: the same input gives identical state bits on 1 and 2 threads, on the
+/// Determinism: the same input gives identical state bits and contact events on 1 and 2
+/// threads, on the
 /// parallel code path (forced on) and on the serial one. (Which path runs depends on the
 /// ball count only; the two sum pair forces in different orders, so they agree to
 /// rounding, not bit for bit.)
@@ -223,10 +224,20 @@ fn deterministic_across_thread_counts() {
             .unwrap();
         pool.install(|| {
             let mut w = vibrating_world(parallel_min);
+            // Contact events of every step too (summed per fixed pair chunk in parallel).
+            let mut events = Vec::new();
             for _ in 0..3000 {
                 w.step().unwrap();
+                events.push(w.events.ball_ball_onsets as u64);
+                events.push(w.events.ball_ball_onset_ke_j.to_bits());
             }
-            state_bits(&w)
+            assert!(
+                events.iter().step_by(2).sum::<u64>() > 0,
+                "no ball–ball onsets"
+            );
+            let np = w.neighbors.pair_i.len();
+            assert!(np > 512, "{np} listed pairs: fewer than three chunks");
+            (state_bits(&w), events)
         })
     };
     assert_eq!(run(1, 0), run(2, 0), "parallel path, 1 vs 2 threads");

@@ -109,9 +109,6 @@ pub struct PairState {
     pub torque_i: Vec<Vec3>,
     #[serde(skip)]
     pub torque_j: Vec<Vec3>,
-    /// Normal relative speed at onset (m/s) for a pair that began touching this step, else 0.
-    #[serde(skip)]
-    pub onset_vn: Vec<f64>,
     #[serde(skip)]
     pub overlap: Vec<f64>,
     #[serde(skip)]
@@ -178,6 +175,8 @@ pub struct World {
     wall_balls: Vec<Vec<u32>>,
     /// Scratch: indices of this step's touching pairs (serial path).
     touch_buf: Vec<u32>,
+    /// Scratch: contact events per fixed chunk of listed pairs (parallel path).
+    chunk_events: Vec<StepEvents>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
 }
@@ -260,6 +259,7 @@ impl World {
             wall_of: Vec::new(),
             wall_balls: Vec::new(),
             touch_buf: Vec::new(),
+            chunk_events: Vec::new(),
             displacement2_since_build: f64::INFINITY,
         };
         let warnings = w.dt_warnings(10.0);
@@ -439,7 +439,7 @@ impl World {
             v.clear();
             v.resize(np, Vec3::zeros());
         }
-        for v in [&mut ps.onset_vn, &mut ps.overlap, &mut ps.fn_n] {
+        for v in [&mut ps.overlap, &mut ps.fn_n] {
             v.clear();
             v.resize(np, 0.0);
         }
@@ -494,6 +494,7 @@ impl World {
         let mut force = std::mem::take(&mut self.particles.force);
         let mut torque = std::mem::take(&mut self.particles.torque);
         let mut touch_buf = std::mem::take(&mut self.touch_buf);
+        let mut chunk_events = std::mem::take(&mut self.chunk_events);
         let p = &self.particles;
         let law = &self.ball_law;
         let nl = &self.neighbors;
@@ -536,60 +537,74 @@ impl World {
             ev.ball_ball_onset_ke_j += 0.5 * harmonic(p.mass[i], p.mass[j]) * vn * vn;
         };
         if par {
-            type Slots<'a> = (
+            // Fixed chunks of listed pairs (not one per thread): each chunk sums its own
+            // onset events in pair order and the chunk sums are added in chunk order, so
+            // the events do not depend on the thread count and need no serial pass.
+            const PAIR_CHUNK: usize = 256;
+            let chunk = |(((((((h, t), f), ti), tj), ov), fnn), (pi, pj)): PairChunk| {
+                let mut e = StepEvents::default();
+                for k in 0..pi.len() {
+                    let (i, j) = (pi[k] as usize, pj[k] as usize);
+                    let d = p.pos[i] - p.pos[j];
+                    let rsum = uniform.map_or_else(|| p.radius[i] + p.radius[j], |u| u.rsum);
+                    let dist2 = d.norm_squared();
+                    if dist2 >= rsum * rsum {
+                        // A pair that was not touching already has zero history and overlap.
+                        if t[k] {
+                            t[k] = false;
+                            h[k] = Vec3::zeros();
+                            ov[k] = 0.0;
+                            fnn[k] = 0.0;
+                        }
+                        continue;
+                    }
+                    let o = pair_kernel(i, j, d, dist2, &mut h[k]);
+                    if !t[k] {
+                        t[k] = true;
+                        onset(&mut e, i, j, o.vn.abs());
+                    }
+                    f[k] = o.f;
+                    ti[k] = o.ti;
+                    tj[k] = o.tj;
+                    ov[k] = o.overlap;
+                    fnn[k] = o.fn_n;
+                }
+                e
+            };
+            type PairChunk<'a> = (
                 (
                     (
                         (
-                            (((&'a mut Vec3, &'a mut bool), &'a mut Vec3), &'a mut Vec3),
-                            &'a mut Vec3,
+                            (
+                                ((&'a mut [Vec3], &'a mut [bool]), &'a mut [Vec3]),
+                                &'a mut [Vec3],
+                            ),
+                            &'a mut [Vec3],
                         ),
-                        &'a mut f64,
+                        &'a mut [f64],
                     ),
-                    &'a mut f64,
+                    &'a mut [f64],
                 ),
-                &'a mut f64,
+                (&'a [u32], &'a [u32]),
             );
-            let store = |(((((((h, t), f), ti), tj), on), ov), fnn): Slots, i: u32, j: u32| {
-                let (i, j) = (i as usize, j as usize);
-                let d = p.pos[i] - p.pos[j];
-                let rsum = p.radius[i] + p.radius[j];
-                let dist2 = d.norm_squared();
-                if dist2 >= rsum * rsum {
-                    // A pair that was not touching already has zero history and overlap.
-                    if *t {
-                        *t = false;
-                        *h = Vec3::zeros();
-                        *ov = 0.0;
-                        *fnn = 0.0;
-                    }
-                    return;
-                }
-                let o = pair_kernel(i, j, d, dist2, h);
-                *on = if *t { 0.0 } else { o.vn.abs() };
-                *t = true;
-                *f = o.f;
-                *ti = o.ti;
-                *tj = o.tj;
-                *ov = o.overlap;
-                *fnn = o.fn_n;
-            };
             ps.hist
-                .par_iter_mut()
-                .zip(ps.touching.par_iter_mut())
-                .zip(ps.force.par_iter_mut())
-                .zip(ps.torque_i.par_iter_mut())
-                .zip(ps.torque_j.par_iter_mut())
-                .zip(ps.onset_vn.par_iter_mut())
-                .zip(ps.overlap.par_iter_mut())
-                .zip(ps.fn_n.par_iter_mut())
-                .zip(nl.pair_i.par_iter().zip(nl.pair_j.par_iter()))
-                .with_min_len(512)
-                .for_each(|(s, (&i, &j))| store(s, i, j));
-            // Events, summed in pair order (deterministic).
-            for (k, (&t, &v)) in ps.touching.iter().zip(&ps.onset_vn).enumerate() {
-                if t && v > 0.0 {
-                    onset(&mut ev, nl.pair_i[k] as usize, nl.pair_j[k] as usize, v);
-                }
+                .par_chunks_mut(PAIR_CHUNK)
+                .zip(ps.touching.par_chunks_mut(PAIR_CHUNK))
+                .zip(ps.force.par_chunks_mut(PAIR_CHUNK))
+                .zip(ps.torque_i.par_chunks_mut(PAIR_CHUNK))
+                .zip(ps.torque_j.par_chunks_mut(PAIR_CHUNK))
+                .zip(ps.overlap.par_chunks_mut(PAIR_CHUNK))
+                .zip(ps.fn_n.par_chunks_mut(PAIR_CHUNK))
+                .zip(
+                    nl.pair_i
+                        .par_chunks(PAIR_CHUNK)
+                        .zip(nl.pair_j.par_chunks(PAIR_CHUNK)),
+                )
+                .map(chunk)
+                .collect_into_vec(&mut chunk_events);
+            for e in &chunk_events {
+                ev.ball_ball_onsets += e.ball_ball_onsets;
+                ev.ball_ball_onset_ke_j += e.ball_ball_onset_ke_j;
             }
         } else {
             // Serial path (chosen by ball count only, never by thread count): accumulate
@@ -785,6 +800,7 @@ impl World {
         self.particles.force = force;
         self.particles.torque = torque;
         self.touch_buf = touch_buf;
+        self.chunk_events = chunk_events;
     }
 
     /// Advance one time step.
