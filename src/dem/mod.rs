@@ -3,6 +3,7 @@
 
 pub mod contact;
 pub mod impact;
+pub mod lanes;
 pub mod material;
 pub mod neighbors;
 pub mod state;

@@ -6,11 +6,12 @@
 //! dependent forces use the half-step velocity, as LIGGGHTS does.
 
 use super::contact::{ContactLaw, LawCoefs, LawConfig};
+use super::lanes;
 use super::material::{harmonic, Material};
 use super::neighbors::VerletList;
 use super::state::{Particles, Vec3};
 use super::timestep;
-use super::walls::Wall;
+use super::walls::{Wall, WallProbe};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -177,6 +178,8 @@ pub struct World {
     touch_buf: Vec<u32>,
     /// Scratch: contact events per fixed chunk of listed pairs (parallel path).
     chunk_events: Vec<StepEvents>,
+    /// Scratch: this step's touching candidates of one wall (serial path, one size).
+    wall_buf: Vec<(u32, WallProbe)>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
 }
@@ -205,6 +208,7 @@ struct Uniform {
     wall: LawCoefs,
     /// r_i + r_j of every pair.
     rsum: f64,
+    radius: f64,
 }
 
 impl World {
@@ -260,6 +264,7 @@ impl World {
             wall_balls: Vec::new(),
             touch_buf: Vec::new(),
             chunk_events: Vec::new(),
+            wall_buf: Vec::new(),
             displacement2_since_build: f64::INFINITY,
         };
         let warnings = w.dt_warnings(10.0);
@@ -477,6 +482,7 @@ impl World {
             ball: self.ball_law.coefs(re, rl, harmonic(m, m)),
             wall: self.wall_law.coefs(we, wl, m),
             rsum: 2.0 * r,
+            radius: r,
         })
     }
 
@@ -495,6 +501,7 @@ impl World {
         let mut torque = std::mem::take(&mut self.particles.torque);
         let mut touch_buf = std::mem::take(&mut self.touch_buf);
         let mut chunk_events = std::mem::take(&mut self.chunk_events);
+        let mut wall_buf = std::mem::take(&mut self.wall_buf);
         let p = &self.particles;
         let law = &self.ball_law;
         let nl = &self.neighbors;
@@ -634,21 +641,69 @@ impl World {
                     ps.fn_n[k] = 0.0;
                 }
             }
-            for &k in &touch_buf[..m] {
-                let k = k as usize;
-                let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
-                let d = p.pos[i] - p.pos[j];
-                let o = pair_kernel(i, j, d, d.norm_squared(), &mut ps.hist[k]);
-                if !ps.touching[k] {
-                    ps.touching[k] = true;
-                    onset(&mut ev, i, j, o.vn.abs());
+            if let Some(u) = uniform {
+                // One size: the law on LANES contacts at once (same bits as the scalar
+                // kernel, dem/lanes.rs); gathered, computed, then applied in pair order.
+                let c = lanes::PairConst {
+                    law,
+                    k: u.ball,
+                    radius: u.radius,
+                    rsum: u.rsum,
+                    dt,
+                };
+                let set = |v: &mut lanes::V3, l: usize, x: &Vec3| {
+                    v.x[l] = x.x;
+                    v.y[l] = x.y;
+                    v.z[l] = x.z;
+                };
+                let get = |v: &lanes::V3, l: usize| Vec3::new(v.x[l], v.y[l], v.z[l]);
+                for block in touch_buf[..m].chunks(lanes::LANES) {
+                    let mut inp = lanes::PairIn::default();
+                    for l in 0..lanes::LANES {
+                        // Short last block: repeat its last pair; the copies are not applied.
+                        let k = block[l.min(block.len() - 1)] as usize;
+                        let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+                        set(&mut inp.d, l, &(p.pos[i] - p.pos[j]));
+                        set(&mut inp.dv, l, &(p.vel[i] - p.vel[j]));
+                        set(&mut inp.wi, l, &p.omega[i]);
+                        set(&mut inp.wj, l, &p.omega[j]);
+                        set(&mut inp.hist, l, &ps.hist[k]);
+                    }
+                    let o = lanes::ball_ball(&c, &inp);
+                    for (l, &k) in block.iter().enumerate() {
+                        let k = k as usize;
+                        let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+                        ps.hist[k] = get(&o.hist, l);
+                        if !ps.touching[k] {
+                            ps.touching[k] = true;
+                            onset(&mut ev, i, j, o.vn[l].abs());
+                        }
+                        ps.overlap[k] = o.delta[l];
+                        ps.fn_n[k] = o.fn_n[l];
+                        let f = get(&o.f, l);
+                        force[i] += f;
+                        force[j] -= f;
+                        torque[i] += get(&o.ti, l);
+                        torque[j] += get(&o.tj, l);
+                    }
                 }
-                ps.overlap[k] = o.overlap;
-                ps.fn_n[k] = o.fn_n;
-                force[i] += o.f;
-                force[j] -= o.f;
-                torque[i] += o.ti;
-                torque[j] += o.tj;
+            } else {
+                for &k in &touch_buf[..m] {
+                    let k = k as usize;
+                    let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+                    let d = p.pos[i] - p.pos[j];
+                    let o = pair_kernel(i, j, d, d.norm_squared(), &mut ps.hist[k]);
+                    if !ps.touching[k] {
+                        ps.touching[k] = true;
+                        onset(&mut ev, i, j, o.vn.abs());
+                    }
+                    ps.overlap[k] = o.overlap;
+                    ps.fn_n[k] = o.fn_n;
+                    force[i] += o.f;
+                    force[j] -= o.f;
+                    torque[i] += o.ti;
+                    torque[j] += o.tj;
+                }
             }
         }
         self.events = ev;
@@ -740,7 +795,68 @@ impl World {
         };
         let ws = &mut self.walls_state;
         let n = p.len();
-        if !par {
+        if let (false, Some(u)) = (par, uniform) {
+            // Serial, one size: per wall, probe the candidates (resetting separated ones),
+            // then the law on LANES touching candidates at once (dem/lanes.rs, same bits),
+            // applied in candidate order; then the body force.
+            let c = lanes::PairConst {
+                law: wlaw,
+                k: u.wall,
+                radius: u.radius,
+                rsum: u.rsum,
+                dt,
+            };
+            let set = |v: &mut lanes::V3, l: usize, x: &Vec3| {
+                v.x[l] = x.x;
+                v.y[l] = x.y;
+                v.z[l] = x.z;
+            };
+            let get = |v: &lanes::V3, l: usize| Vec3::new(v.x[l], v.y[l], v.z[l]);
+            for (w, balls) in self.wall_balls.iter().enumerate() {
+                wall_buf.clear();
+                for &i in balls {
+                    let iu = i as usize;
+                    match walls[w].probe(&p.pos[iu], u.radius) {
+                        Some(pr) => wall_buf.push((i, pr)),
+                        None => {
+                            let k = iu * nw + w;
+                            if ws.overlap[k] != 0.0 {
+                                ws.hist[k] = Vec3::zeros();
+                                ws.overlap[k] = 0.0;
+                                ws.fn_n[k] = 0.0;
+                                ws.vn[k] = 0.0;
+                            }
+                        }
+                    }
+                }
+                for block in wall_buf.chunks(lanes::LANES) {
+                    let mut inp = lanes::WallIn::default();
+                    for l in 0..lanes::LANES {
+                        let (i, pr) = block[l.min(block.len() - 1)];
+                        let i = i as usize;
+                        set(&mut inp.n, l, &pr.n);
+                        inp.delta[l] = pr.delta;
+                        set(&mut inp.v, l, &p.vel[i]);
+                        set(&mut inp.w, l, &p.omega[i]);
+                        set(&mut inp.hist, l, &ws.hist[i * nw + w]);
+                    }
+                    let o = lanes::ball_wall(&c, &inp);
+                    for (l, &(i, pr)) in block.iter().enumerate() {
+                        let i = i as usize;
+                        let k = i * nw + w;
+                        ws.hist[k] = get(&o.hist, l);
+                        ws.overlap[k] = pr.delta;
+                        ws.fn_n[k] = o.fn_n[l];
+                        ws.vn[k] = o.vn[l];
+                        force[i] += get(&o.f, l);
+                        torque[i] += get(&o.t, l);
+                    }
+                }
+            }
+            for (f, &m) in force.iter_mut().zip(&p.mass) {
+                *f += acc * m;
+            }
+        } else if !par {
             // Serial: walls (candidates, wall by wall: each ball still sums its walls in
             // wall order after its pairs), then the body force, as the parallel path does.
             for (w, balls) in self.wall_balls.iter().enumerate() {
@@ -801,6 +917,7 @@ impl World {
         self.particles.torque = torque;
         self.touch_buf = touch_buf;
         self.chunk_events = chunk_events;
+        self.wall_buf = wall_buf;
     }
 
     /// Advance one time step.

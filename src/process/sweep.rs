@@ -201,7 +201,18 @@ pub fn sweep(
                     run.condition.balls, run.world.config.dt_s
                 ),
             );
-            match run_to_dir(&mut run, &dir, stop, 120.0, &mut |_, _| {})? {
+            // Progress of long rows, about once a minute of wall time.
+            let mut last = Instant::now();
+            let mut progress = |frac: f64, t_s: f64| {
+                if last.elapsed().as_secs_f64() >= 60.0 {
+                    last = Instant::now();
+                    report(
+                        &row.name,
+                        &format!("{:.0} % ({t_s:.4} s simulated)", 100.0 * frac),
+                    );
+                }
+            };
+            match run_to_dir(&mut run, &dir, stop, 120.0, &mut progress)? {
                 Outcome::Completed(s) => {
                     report(
                         &row.name,
