@@ -209,6 +209,9 @@ struct Uniform {
     /// r_i + r_j of every pair.
     rsum: f64,
     radius: f64,
+    mass: f64,
+    /// The laws these coefficients came from (cache key with radius and mass).
+    laws: (ContactLaw, ContactLaw),
 }
 
 impl World {
@@ -419,6 +422,9 @@ impl World {
     /// Size the per-pair arrays for the current list and carry the old history over.
     fn restore_pairs(&mut self) {
         let np = self.neighbors.len();
+        // Per-pair force buffers of the parallel path: read only for pairs touching in
+        // the same step (which writes them first), so stale values need no zeroing.
+        let np_par = if self.parallel() { np } else { 0 };
         let ps = &mut self.pairs;
         ps.hist.clear();
         ps.hist.resize(np, Vec3::zeros());
@@ -441,8 +447,7 @@ impl World {
             }
         }
         for v in [&mut ps.force, &mut ps.torque_i, &mut ps.torque_j] {
-            v.clear();
-            v.resize(np, Vec3::zeros());
+            v.resize(np_par, Vec3::zeros());
         }
         for v in [&mut ps.overlap, &mut ps.fn_n] {
             v.clear();
@@ -476,6 +481,12 @@ impl World {
         if p.radius.iter().any(|&x| x != r) || p.mass.iter().any(|&x| x != m) {
             return None;
         }
+        // The coefficients (damping calibration included) only change with size and mass.
+        if let Some(u) = self.uniform {
+            if u.radius == r && u.mass == m && u.laws == (self.ball_law, self.wall_law) {
+                return Some(u);
+            }
+        }
         let (re, rl) = self.ball_law.radii(r, r);
         let (we, wl) = self.wall_law.radii(r, f64::INFINITY);
         Some(Uniform {
@@ -483,6 +494,8 @@ impl World {
             wall: self.wall_law.coefs(we, wl, m),
             rsum: 2.0 * r,
             radius: r,
+            mass: m,
+            laws: (self.ball_law, self.wall_law),
         })
     }
 
