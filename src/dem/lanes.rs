@@ -11,6 +11,7 @@
 //! same bits (tested against the scalar kernel below and end to end).
 
 use super::contact::{ContactLaw, LawCoefs, TensilePolicy};
+use super::state::Vec3;
 
 pub const LANES: usize = 4;
 type V = [f64; LANES];
@@ -72,6 +73,20 @@ impl V3 {
             z: sel(c, a.z, b.z),
         }
     }
+}
+
+/// Lane `l` of `v` := `x`.
+#[inline(always)]
+pub fn set(v: &mut V3, l: usize, x: &Vec3) {
+    v.x[l] = x.x;
+    v.y[l] = x.y;
+    v.z[l] = x.z;
+}
+
+/// Lane `l` of `v`.
+#[inline(always)]
+pub fn get(v: &V3, l: usize) -> Vec3 {
+    Vec3::new(v.x[l], v.y[l], v.z[l])
 }
 
 /// Gathered inputs of `LANES` touching pairs (i, j) of one size.
@@ -294,7 +309,6 @@ mod tests {
     use super::*;
     use crate::dem::contact::{LawConfig, LawKind};
     use crate::dem::material::{harmonic, Material};
-    use crate::dem::Vec3;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

@@ -563,31 +563,74 @@ impl World {
             const PAIR_CHUNK: usize = 256;
             let chunk = |(((((((h, t), f), ti), tj), ov), fnn), (pi, pj)): PairChunk| {
                 let mut e = StepEvents::default();
+                // Narrow phase into a local buffer of touching pairs (as the serial path).
+                let mut touch = [0u16; PAIR_CHUNK];
+                let mut m = 0usize;
                 for k in 0..pi.len() {
                     let (i, j) = (pi[k] as usize, pj[k] as usize);
                     let d = p.pos[i] - p.pos[j];
                     let rsum = uniform.map_or_else(|| p.radius[i] + p.radius[j], |u| u.rsum);
-                    let dist2 = d.norm_squared();
-                    if dist2 >= rsum * rsum {
+                    let now = d.norm_squared() < rsum * rsum;
+                    touch[m] = k as u16;
+                    m += now as usize;
+                    if !now && t[k] {
                         // A pair that was not touching already has zero history and overlap.
-                        if t[k] {
-                            t[k] = false;
-                            h[k] = Vec3::zeros();
-                            ov[k] = 0.0;
-                            fnn[k] = 0.0;
+                        t[k] = false;
+                        h[k] = Vec3::zeros();
+                        ov[k] = 0.0;
+                        fnn[k] = 0.0;
+                    }
+                }
+                if let Some(u) = uniform {
+                    let c = lanes::PairConst {
+                        law,
+                        k: u.ball,
+                        radius: u.radius,
+                        rsum: u.rsum,
+                        dt,
+                    };
+                    for block in touch[..m].chunks(lanes::LANES) {
+                        let mut inp = lanes::PairIn::default();
+                        for l in 0..lanes::LANES {
+                            let k = block[l.min(block.len() - 1)] as usize;
+                            let (i, j) = (pi[k] as usize, pj[k] as usize);
+                            lanes::set(&mut inp.d, l, &(p.pos[i] - p.pos[j]));
+                            lanes::set(&mut inp.dv, l, &(p.vel[i] - p.vel[j]));
+                            lanes::set(&mut inp.wi, l, &p.omega[i]);
+                            lanes::set(&mut inp.wj, l, &p.omega[j]);
+                            lanes::set(&mut inp.hist, l, &h[k]);
                         }
-                        continue;
+                        let o = lanes::ball_ball(&c, &inp);
+                        for (l, &k) in block.iter().enumerate() {
+                            let k = k as usize;
+                            h[k] = lanes::get(&o.hist, l);
+                            if !t[k] {
+                                t[k] = true;
+                                onset(&mut e, pi[k] as usize, pj[k] as usize, o.vn[l].abs());
+                            }
+                            f[k] = lanes::get(&o.f, l);
+                            ti[k] = lanes::get(&o.ti, l);
+                            tj[k] = lanes::get(&o.tj, l);
+                            ov[k] = o.delta[l];
+                            fnn[k] = o.fn_n[l];
+                        }
                     }
-                    let o = pair_kernel(i, j, d, dist2, &mut h[k]);
-                    if !t[k] {
-                        t[k] = true;
-                        onset(&mut e, i, j, o.vn.abs());
+                } else {
+                    for &k in &touch[..m] {
+                        let k = k as usize;
+                        let (i, j) = (pi[k] as usize, pj[k] as usize);
+                        let d = p.pos[i] - p.pos[j];
+                        let o = pair_kernel(i, j, d, d.norm_squared(), &mut h[k]);
+                        if !t[k] {
+                            t[k] = true;
+                            onset(&mut e, i, j, o.vn.abs());
+                        }
+                        f[k] = o.f;
+                        ti[k] = o.ti;
+                        tj[k] = o.tj;
+                        ov[k] = o.overlap;
+                        fnn[k] = o.fn_n;
                     }
-                    f[k] = o.f;
-                    ti[k] = o.ti;
-                    tj[k] = o.tj;
-                    ov[k] = o.overlap;
-                    fnn[k] = o.fn_n;
                 }
                 e
             };
@@ -664,40 +707,34 @@ impl World {
                     rsum: u.rsum,
                     dt,
                 };
-                let set = |v: &mut lanes::V3, l: usize, x: &Vec3| {
-                    v.x[l] = x.x;
-                    v.y[l] = x.y;
-                    v.z[l] = x.z;
-                };
-                let get = |v: &lanes::V3, l: usize| Vec3::new(v.x[l], v.y[l], v.z[l]);
                 for block in touch_buf[..m].chunks(lanes::LANES) {
                     let mut inp = lanes::PairIn::default();
                     for l in 0..lanes::LANES {
                         // Short last block: repeat its last pair; the copies are not applied.
                         let k = block[l.min(block.len() - 1)] as usize;
                         let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
-                        set(&mut inp.d, l, &(p.pos[i] - p.pos[j]));
-                        set(&mut inp.dv, l, &(p.vel[i] - p.vel[j]));
-                        set(&mut inp.wi, l, &p.omega[i]);
-                        set(&mut inp.wj, l, &p.omega[j]);
-                        set(&mut inp.hist, l, &ps.hist[k]);
+                        lanes::set(&mut inp.d, l, &(p.pos[i] - p.pos[j]));
+                        lanes::set(&mut inp.dv, l, &(p.vel[i] - p.vel[j]));
+                        lanes::set(&mut inp.wi, l, &p.omega[i]);
+                        lanes::set(&mut inp.wj, l, &p.omega[j]);
+                        lanes::set(&mut inp.hist, l, &ps.hist[k]);
                     }
                     let o = lanes::ball_ball(&c, &inp);
                     for (l, &k) in block.iter().enumerate() {
                         let k = k as usize;
                         let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
-                        ps.hist[k] = get(&o.hist, l);
+                        ps.hist[k] = lanes::get(&o.hist, l);
                         if !ps.touching[k] {
                             ps.touching[k] = true;
                             onset(&mut ev, i, j, o.vn[l].abs());
                         }
                         ps.overlap[k] = o.delta[l];
                         ps.fn_n[k] = o.fn_n[l];
-                        let f = get(&o.f, l);
+                        let f = lanes::get(&o.f, l);
                         force[i] += f;
                         force[j] -= f;
-                        torque[i] += get(&o.ti, l);
-                        torque[j] += get(&o.tj, l);
+                        torque[i] += lanes::get(&o.ti, l);
+                        torque[j] += lanes::get(&o.tj, l);
                     }
                 }
             } else {
@@ -819,12 +856,6 @@ impl World {
                 rsum: u.rsum,
                 dt,
             };
-            let set = |v: &mut lanes::V3, l: usize, x: &Vec3| {
-                v.x[l] = x.x;
-                v.y[l] = x.y;
-                v.z[l] = x.z;
-            };
-            let get = |v: &lanes::V3, l: usize| Vec3::new(v.x[l], v.y[l], v.z[l]);
             for (w, balls) in self.wall_balls.iter().enumerate() {
                 wall_buf.clear();
                 for &i in balls {
@@ -847,22 +878,22 @@ impl World {
                     for l in 0..lanes::LANES {
                         let (i, pr) = block[l.min(block.len() - 1)];
                         let i = i as usize;
-                        set(&mut inp.n, l, &pr.n);
+                        lanes::set(&mut inp.n, l, &pr.n);
                         inp.delta[l] = pr.delta;
-                        set(&mut inp.v, l, &p.vel[i]);
-                        set(&mut inp.w, l, &p.omega[i]);
-                        set(&mut inp.hist, l, &ws.hist[i * nw + w]);
+                        lanes::set(&mut inp.v, l, &p.vel[i]);
+                        lanes::set(&mut inp.w, l, &p.omega[i]);
+                        lanes::set(&mut inp.hist, l, &ws.hist[i * nw + w]);
                     }
                     let o = lanes::ball_wall(&c, &inp);
                     for (l, &(i, pr)) in block.iter().enumerate() {
                         let i = i as usize;
                         let k = i * nw + w;
-                        ws.hist[k] = get(&o.hist, l);
+                        ws.hist[k] = lanes::get(&o.hist, l);
                         ws.overlap[k] = pr.delta;
                         ws.fn_n[k] = o.fn_n[l];
                         ws.vn[k] = o.vn[l];
-                        force[i] += get(&o.f, l);
-                        torque[i] += get(&o.t, l);
+                        force[i] += lanes::get(&o.f, l);
+                        torque[i] += lanes::get(&o.t, l);
                     }
                 }
             }
