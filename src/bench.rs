@@ -30,6 +30,9 @@ pub struct BenchWindow {
     /// Instead of one rayon pool: time blocks under each of these thread counts in turn
     /// (round robin on the same evolving state), e.g. [1, 2] for the parallel speed-up.
     pub thread_counts: Vec<usize>,
+    /// Run the serial code path whatever the ball count (the parallel one is chosen from
+    /// 2,000 balls): the best single-thread reference for a large system.
+    pub serial_path: bool,
 }
 
 impl BenchWindow {
@@ -49,6 +52,7 @@ impl BenchWindow {
             settle_dt_factor,
             settle_max_s: None,
             thread_counts: Vec::new(),
+            serial_path: false,
         }
     }
 }
@@ -74,6 +78,8 @@ pub struct BenchResult {
     pub simulated_s_per_wall_s: f64,
     /// One more block of `steps` with World::step alone (no recording).
     pub engine_only_particle_steps_per_s: f64,
+    /// The serial code path was forced (`--serial-path`).
+    pub serial_path: bool,
     /// Peak resident memory of the process (kB, Linux VmHWM; 0 where unknown).
     pub peak_rss_kb: u64,
     /// With `thread_counts`: per thread count, the blocks' rates and their median.
@@ -138,6 +144,9 @@ pub fn throughput(
         p.settle_max_s = m;
     }
     let mut run = ProcessRun::new(c, p)?;
+    if win.serial_path {
+        run.world.config.parallel_min_balls = usize::MAX;
+    }
     let dt = run.world.config.dt_s;
     let settle_dt = dt * win.settle_dt_factor;
     run.world.set_dt(settle_dt)?;
@@ -221,6 +230,7 @@ pub fn throughput(
         simulated_s_per_wall_s: median / balls as f64 * dt,
         particle_steps_per_s: rates,
         engine_only_particle_steps_per_s: engine_only,
+        serial_path: win.serial_path,
         peak_rss_kb: peak_rss_kb(),
         by_threads,
     })

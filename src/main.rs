@@ -60,6 +60,9 @@ enum Cmd {
         compare_threads: Vec<usize>,
         #[arg(long, default_value_t = 5)]
         repeats: usize,
+        /// Serial code path whatever the ball count (default: parallel from 2,000 balls).
+        #[arg(long)]
+        serial_path: bool,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -758,6 +761,7 @@ fn main() {
             settle_max_s,
             compare_threads,
             repeats,
+            serial_path,
             threads,
             json,
         } => {
@@ -770,6 +774,7 @@ fn main() {
                 settle_dt_factor: settle_dt_factor.unwrap_or(def.settle_dt_factor),
                 settle_max_s,
                 thread_counts: compare_threads,
+                serial_path,
             };
             bench(d, balls, law, win, threads, json)
         }

@@ -650,6 +650,12 @@ impl World {
                 ),
                 (&'a [u32], &'a [u32]),
             );
+            // Sized at the list build when the path was parallel; the path may have been
+            // switched (config.parallel_min_balls) since.
+            let np = nl.pair_i.len();
+            for v in [&mut ps.force, &mut ps.torque_i, &mut ps.torque_j] {
+                v.resize(np, Vec3::zeros());
+            }
             ps.hist
                 .par_chunks_mut(PAIR_CHUNK)
                 .zip(ps.touching.par_chunks_mut(PAIR_CHUNK))
