@@ -31,6 +31,12 @@ enum Cmd {
     /// Run every condition of a CSV (e.g. data/conditions/paper_table2.csv), in parallel
     /// across conditions, skipping completed ones and resuming interrupted ones.
     Sweep(SweepArgs),
+    /// Progress of an interrupted or running run from its checkpoint (DIR/checkpoint.bin,
+    /// written every 1–2 minutes of wall time): phase, simulated time, wall time so far.
+    Status {
+        /// Run directory (e.g. data/dem/hertz/d1_n15921).
+        dir: std::path::PathBuf,
+    },
     /// End-to-end throughput of the vibrating chamber (particle-steps per second, median
     /// of several repeats).
     Bench {
@@ -566,6 +572,40 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     Ok(())
 }
 
+fn status(dir: &std::path::Path) -> Result<()> {
+    use bic::process::protocol::Phase;
+    if dir.join("summary.json").exists() {
+        println!("{}: complete (summary.json)", dir.display());
+        return Ok(());
+    }
+    let run = bic::process::sweep::read_checkpoint(dir).map_err(anyhow::Error::msg)?;
+    let t = run.world.time_s;
+    let phase = match run.phase {
+        Phase::Settle => format!(
+            "settling (ends by the KE criterion, at most {} s)",
+            run.protocol.settle_max_s
+        ),
+        Phase::Vibrate { start_s } => format!(
+            "vibrating since {start_s:.4} s, {:.4} of {} s done",
+            t - start_s,
+            run.protocol.vibration_s
+        ),
+        Phase::Done { .. } => "done (outputs not yet written)".to_string(),
+    };
+    println!(
+        "{}: {} balls of {} mm, {phase}; simulated {t:.4} s of ~{:.4} s ({:.0} %), {} steps, dt = {:.3e} s, {:.0} s wall so far",
+        dir.display(),
+        run.condition.balls,
+        run.condition.diameter_m * 1e3,
+        run.planned_end_s(),
+        100.0 * (t / run.planned_end_s()).min(1.0),
+        run.world.step,
+        run.world.config.dt_s,
+        run.wall_time_s
+    );
+    Ok(())
+}
+
 fn sweep(a: SweepArgs) -> Result<()> {
     use bic::process::sweep::{read_conditions, sweep};
     let mut rows = read_conditions(&a.conditions).map_err(anyhow::Error::msg)?;
@@ -750,6 +790,7 @@ fn main() {
         Cmd::Impact(a) => impact(a),
         Cmd::Simulate(a) => simulate(a),
         Cmd::Sweep(a) => sweep(a),
+        Cmd::Status { dir } => status(&dir),
         Cmd::Bench {
             d,
             balls,

@@ -267,3 +267,34 @@ fn cli_bad_input_errors() {
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
+
+/// `bic status DIR` reads a run's checkpoint: phase, simulated time, steps; a folder
+/// without one is a clear error (exit 2), a finished run says so.
+#[test]
+fn status_reports_checkpoint_progress() {
+    let bin = env!("CARGO_BIN_EXE_bic");
+    let dir = tempfile::tempdir().unwrap();
+    let mut run = small_run(8, 0.1);
+    let stop = AtomicBool::new(false);
+    while run.phase == Phase::Settle {
+        run.advance(20_000, &stop).unwrap();
+    }
+    run.advance(50_000, &stop).unwrap();
+    bic::process::sweep::write_checkpoint(&run, dir.path()).unwrap();
+    let out = std::process::Command::new(bin)
+        .args(["status", dir.path().to_str().unwrap()])
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{msg}");
+    assert!(msg.contains("8 balls of 5 mm, vibrating since"), "{msg}");
+    assert!(msg.contains(&format!("{} steps", run.world.step)), "{msg}");
+    let empty = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(bin)
+        .args(["status", empty.path().to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("nothing to resume"), "{err}");
+}
