@@ -184,6 +184,30 @@ pub struct World {
     displacement2_since_build: f64,
 }
 
+/// Inputs of the lane kernel for one block of at most `LANES` touching pairs (indices
+/// into `pair_i`, `pair_j`, `hist`); a short last block repeats its last pair (the copies
+/// are computed, not applied).
+#[inline(always)]
+fn gather_pairs(
+    p: &Particles,
+    pair_i: &[u32],
+    pair_j: &[u32],
+    hist: &[Vec3],
+    block: &[u32],
+) -> lanes::PairIn {
+    let mut inp = lanes::PairIn::default();
+    for l in 0..lanes::LANES {
+        let k = block[l.min(block.len() - 1)] as usize;
+        let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
+        lanes::set(&mut inp.d, l, &(p.pos[i] - p.pos[j]));
+        lanes::set(&mut inp.dv, l, &(p.vel[i] - p.vel[j]));
+        lanes::set(&mut inp.wi, l, &p.omega[i]);
+        lanes::set(&mut inp.wj, l, &p.omega[j]);
+        lanes::set(&mut inp.hist, l, &hist[k]);
+    }
+    inp
+}
+
 fn check_dt(dt_s: f64) -> Result<(), String> {
     if !dt_s.is_finite() || dt_s <= 0.0 {
         return Err(format!("dt = {dt_s} s must be > 0"));
@@ -564,14 +588,14 @@ impl World {
             let chunk = |(((((((h, t), f), ti), tj), ov), fnn), (pi, pj)): PairChunk| {
                 let mut e = StepEvents::default();
                 // Narrow phase into a local buffer of touching pairs (as the serial path).
-                let mut touch = [0u16; PAIR_CHUNK];
+                let mut touch = [0u32; PAIR_CHUNK];
                 let mut m = 0usize;
                 for k in 0..pi.len() {
                     let (i, j) = (pi[k] as usize, pj[k] as usize);
                     let d = p.pos[i] - p.pos[j];
                     let rsum = uniform.map_or_else(|| p.radius[i] + p.radius[j], |u| u.rsum);
                     let now = d.norm_squared() < rsum * rsum;
-                    touch[m] = k as u16;
+                    touch[m] = k as u32;
                     m += now as usize;
                     if !now && t[k] {
                         // A pair that was not touching already has zero history and overlap.
@@ -590,17 +614,7 @@ impl World {
                         dt,
                     };
                     for block in touch[..m].chunks(lanes::LANES) {
-                        let mut inp = lanes::PairIn::default();
-                        for l in 0..lanes::LANES {
-                            let k = block[l.min(block.len() - 1)] as usize;
-                            let (i, j) = (pi[k] as usize, pj[k] as usize);
-                            lanes::set(&mut inp.d, l, &(p.pos[i] - p.pos[j]));
-                            lanes::set(&mut inp.dv, l, &(p.vel[i] - p.vel[j]));
-                            lanes::set(&mut inp.wi, l, &p.omega[i]);
-                            lanes::set(&mut inp.wj, l, &p.omega[j]);
-                            lanes::set(&mut inp.hist, l, &h[k]);
-                        }
-                        let o = lanes::ball_ball(&c, &inp);
+                        let o = lanes::ball_ball(&c, &gather_pairs(p, pi, pj, h, block));
                         for (l, &k) in block.iter().enumerate() {
                             let k = k as usize;
                             h[k] = lanes::get(&o.hist, l);
@@ -714,17 +728,7 @@ impl World {
                     dt,
                 };
                 for block in touch_buf[..m].chunks(lanes::LANES) {
-                    let mut inp = lanes::PairIn::default();
-                    for l in 0..lanes::LANES {
-                        // Short last block: repeat its last pair; the copies are not applied.
-                        let k = block[l.min(block.len() - 1)] as usize;
-                        let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
-                        lanes::set(&mut inp.d, l, &(p.pos[i] - p.pos[j]));
-                        lanes::set(&mut inp.dv, l, &(p.vel[i] - p.vel[j]));
-                        lanes::set(&mut inp.wi, l, &p.omega[i]);
-                        lanes::set(&mut inp.wj, l, &p.omega[j]);
-                        lanes::set(&mut inp.hist, l, &ps.hist[k]);
-                    }
+                    let inp = gather_pairs(p, &nl.pair_i, &nl.pair_j, &ps.hist, block);
                     let o = lanes::ball_ball(&c, &inp);
                     for (l, &k) in block.iter().enumerate() {
                         let k = k as usize;
