@@ -2,7 +2,9 @@
 //! integration. Knows nothing about coating, recording or adhesion.
 
 pub mod contact;
+pub mod frame;
 pub mod impact;
+pub mod integrate;
 pub mod lanes;
 pub mod material;
 pub mod neighbors;

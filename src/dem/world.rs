@@ -6,6 +6,7 @@
 //! dependent forces use the half-step velocity, as LIGGGHTS does.
 
 use super::contact::{ContactLaw, LawCoefs, LawConfig};
+use super::integrate;
 use super::lanes;
 use super::material::{harmonic, Material};
 use super::neighbors::VerletList;
@@ -16,50 +17,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-/// Motion of the simulation frame relative to the lab. The walls are at rest in the
-/// simulation frame; a moving frame adds the pseudo-force -m a_frame(t) (exact for a
-/// translating frame).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub enum FrameMotion {
-    Static,
-    /// z_frame(t) = A sin(2 pi f (t - t0)) for t >= t0, at rest before.
-    VerticalSine {
-        amplitude_m: f64,
-        frequency_hz: f64,
-        start_s: f64,
-    },
-}
-
-impl FrameMotion {
-    fn phase(&self, t: f64) -> Option<(f64, f64, f64)> {
-        match *self {
-            FrameMotion::Static => None,
-            FrameMotion::VerticalSine {
-                amplitude_m,
-                frequency_hz,
-                start_s,
-            } => {
-                if t < start_s {
-                    return None;
-                }
-                let w = 2.0 * std::f64::consts::PI * frequency_hz;
-                Some((amplitude_m, w, w * (t - start_s)))
-            }
-        }
-    }
-    /// Frame position z (m) in the lab.
-    pub fn displacement(&self, t: f64) -> f64 {
-        self.phase(t).map_or(0.0, |(a, _, p)| a * p.sin())
-    }
-    /// Frame velocity dz/dt (m/s) in the lab.
-    pub fn velocity(&self, t: f64) -> f64 {
-        self.phase(t).map_or(0.0, |(a, w, p)| a * w * p.cos())
-    }
-    /// Frame acceleration (m/s^2) in the lab.
-    pub fn acceleration(&self, t: f64) -> f64 {
-        self.phase(t).map_or(0.0, |(a, w, p)| -a * w * w * p.sin())
-    }
-}
+pub use super::frame::FrameMotion;
 
 /// Everything that defines the dynamics, apart from the particles.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -982,114 +940,18 @@ impl World {
         }
         let dt = self.config.dt_s;
         let h = 0.5 * dt;
-        // Kick + drift, tracking the largest displacement since the last list build.
-        // Per ball independent; the max is exact in any order, so the parallel path gives
-        // the same bits as the serial one.
+        // Kick + drift (dem/integrate.rs), tracking the largest displacement since the
+        // last list build.
         let par = self.parallel();
-        let max_d2 = {
-            let p = &mut self.particles;
-            let refs = self.neighbors.ref_positions();
-            let same = refs.len() == p.pos.len();
-            let kick_drift = |k: usize,
-                              x: &mut Vec3,
-                              v: &mut Vec3,
-                              w: &mut Vec3,
-                              f: &Vec3,
-                              t: &Vec3,
-                              im: f64,
-                              ii: f64|
-             -> f64 {
-                // Work on locals: reading back a Vec3 just stored as 16 + 8 bytes with a
-                // differently split load stalls store forwarding (seen in perf, ~30 %).
-                let nv = *v + f * (h * im);
-                let nx = *x + nv * dt;
-                *v = nv;
-                *w += t * (h * ii);
-                *x = nx;
-                if same {
-                    (nx - refs[k]).norm_squared()
-                } else {
-                    f64::INFINITY
-                }
-            };
-            // Plain compare (one maxsd): a NaN position is caught after the step.
-            let pick = |a: f64, b: f64| if b > a { b } else { a };
-            if par {
-                p.pos
-                    .par_iter_mut()
-                    .zip(p.vel.par_iter_mut())
-                    .zip(p.omega.par_iter_mut())
-                    .zip(p.force.par_iter().zip(p.torque.par_iter()))
-                    .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter()))
-                    .enumerate()
-                    .with_min_len(1024)
-                    .map(|(k, ((((x, v), w), (f, t)), (&im, &ii)))| {
-                        kick_drift(k, x, v, w, f, t, im, ii)
-                    })
-                    .reduce(|| 0.0, pick)
-            } else {
-                let mut m = 0.0f64;
-                for (k, ((((x, v), w), (f, t)), (&im, &ii))) in p
-                    .pos
-                    .iter_mut()
-                    .zip(p.vel.iter_mut())
-                    .zip(p.omega.iter_mut())
-                    .zip(p.force.iter().zip(p.torque.iter()))
-                    .zip(p.inv_mass.iter().zip(p.inv_inertia.iter()))
-                    .enumerate()
-                {
-                    m = pick(m, kick_drift(k, x, v, w, f, t, im, ii));
-                }
-                m
-            }
-        };
+        let max_d2 =
+            integrate::kick_drift(&mut self.particles, self.neighbors.ref_positions(), dt, par);
         self.displacement2_since_build = max_d2;
         self.time_s += dt;
         self.step += 1;
         self.compute_forces();
         let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
+        let (worst, any_bad) = integrate::kick(&mut self.particles, h, par);
         let p = &mut self.particles;
-        let kick = |v: &mut Vec3, w: &mut Vec3, x: &Vec3, f: &Vec3, t: &Vec3, im: f64, ii: f64| {
-            let nv = *v + f * (h * im);
-            *v = nv;
-            *w += t * (h * ii);
-            let v2 = nv.norm_squared();
-            // NaN or infinity in the velocity or position makes this sum non-finite.
-            (v2, !(v2 + x.x + x.y + x.z).is_finite())
-        };
-        let merge = |a: (f64, bool), b: (f64, bool)| (if b.0 > a.0 { b.0 } else { a.0 }, a.1 | b.1);
-        let (worst, any_bad) = if par {
-            p.vel
-                .par_iter_mut()
-                .zip(p.omega.par_iter_mut())
-                .zip(p.pos.par_iter())
-                .zip(
-                    p.force
-                        .par_iter()
-                        .zip(p.torque.par_iter())
-                        .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter())),
-                )
-                .with_min_len(1024)
-                .map(|(((v, w), x), ((f, t), (&im, &ii)))| kick(v, w, x, f, t, im, ii))
-                .reduce(|| (0.0, false), merge)
-        } else {
-            let mut acc = (0.0f64, false);
-            for (((v, w), x), ((f, t), (&im, &ii))) in p
-                .vel
-                .iter_mut()
-                .zip(p.omega.iter_mut())
-                .zip(p.pos.iter())
-                .zip(
-                    p.force
-                        .iter()
-                        .zip(p.torque.iter())
-                        .zip(p.inv_mass.iter().zip(p.inv_inertia.iter())),
-                )
-            {
-                acc = merge(acc, kick(v, w, x, f, t, im, ii));
-            }
-            acc
-        };
         let mut bad: Option<(usize, String)> = None;
         if any_bad || worst > vlim2 {
             // Rare path: find the first offending ball.
