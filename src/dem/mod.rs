@@ -7,6 +7,7 @@ pub mod impact;
 pub mod integrate;
 pub mod lanes;
 pub mod material;
+pub mod narrow;
 pub mod neighbors;
 pub mod state;
 pub mod stress;

@@ -9,6 +9,7 @@ use super::contact::{ContactLaw, LawCoefs, LawConfig};
 use super::integrate;
 use super::lanes;
 use super::material::{harmonic, Material};
+use super::narrow;
 use super::neighbors::VerletList;
 use super::state::{Particles, Vec3};
 use super::timestep;
@@ -548,19 +549,36 @@ impl World {
                 // Narrow phase into a local buffer of touching pairs (as the serial path).
                 let mut touch = [0u32; PAIR_CHUNK];
                 let mut m = 0usize;
-                for k in 0..pi.len() {
-                    let (i, j) = (pi[k] as usize, pj[k] as usize);
-                    let d = p.pos[i] - p.pos[j];
-                    let rsum = uniform.map_or_else(|| p.radius[i] + p.radius[j], |u| u.rsum);
-                    let now = d.norm_squared() < rsum * rsum;
-                    touch[m] = k as u32;
-                    m += now as usize;
-                    if !now && t[k] {
-                        // A pair that was not touching already has zero history and overlap.
-                        t[k] = false;
-                        h[k] = Vec3::zeros();
-                        ov[k] = 0.0;
-                        fnn[k] = 0.0;
+                if let Some(u) = uniform {
+                    // A pair that was not touching already has zero history and overlap.
+                    m = narrow::touching_pairs(
+                        &p.pos,
+                        pi,
+                        pj,
+                        u.rsum * u.rsum,
+                        t,
+                        &mut touch,
+                        |k| {
+                            h[k] = Vec3::zeros();
+                            ov[k] = 0.0;
+                            fnn[k] = 0.0;
+                        },
+                    );
+                } else {
+                    for k in 0..pi.len() {
+                        let (i, j) = (pi[k] as usize, pj[k] as usize);
+                        let d = p.pos[i] - p.pos[j];
+                        let rsum = p.radius[i] + p.radius[j];
+                        let now = d.norm_squared() < rsum * rsum;
+                        touch[m] = k as u32;
+                        m += now as usize;
+                        if !now && t[k] {
+                            // A pair that was not touching already has zero history and overlap.
+                            t[k] = false;
+                            h[k] = Vec3::zeros();
+                            ov[k] = 0.0;
+                            fnn[k] = 0.0;
+                        }
                     }
                 }
                 if let Some(u) = uniform {
@@ -661,18 +679,35 @@ impl World {
                 touch_buf.resize(np, 0);
             }
             let mut m = 0usize;
-            for (k, (&i, &j)) in nl.pair_i.iter().zip(&nl.pair_j).enumerate() {
-                let (i, j) = (i as usize, j as usize);
-                let d = p.pos[i] - p.pos[j];
-                let rsum = uniform.map_or_else(|| p.radius[i] + p.radius[j], |u| u.rsum);
-                let now = d.norm_squared() < rsum * rsum;
-                touch_buf[m] = k as u32;
-                m += now as usize;
-                if !now && ps.touching[k] {
-                    ps.touching[k] = false;
-                    ps.hist[k] = Vec3::zeros();
-                    ps.overlap[k] = 0.0;
-                    ps.fn_n[k] = 0.0;
+            if let Some(u) = uniform {
+                let (hist, overlap, fn_n) = (&mut ps.hist, &mut ps.overlap, &mut ps.fn_n);
+                m = narrow::touching_pairs(
+                    &p.pos,
+                    &nl.pair_i,
+                    &nl.pair_j,
+                    u.rsum * u.rsum,
+                    &mut ps.touching,
+                    &mut touch_buf,
+                    |k| {
+                        hist[k] = Vec3::zeros();
+                        overlap[k] = 0.0;
+                        fn_n[k] = 0.0;
+                    },
+                );
+            } else {
+                for (k, (&i, &j)) in nl.pair_i.iter().zip(&nl.pair_j).enumerate() {
+                    let (i, j) = (i as usize, j as usize);
+                    let d = p.pos[i] - p.pos[j];
+                    let rsum = p.radius[i] + p.radius[j];
+                    let now = d.norm_squared() < rsum * rsum;
+                    touch_buf[m] = k as u32;
+                    m += now as usize;
+                    if !now && ps.touching[k] {
+                        ps.touching[k] = false;
+                        ps.hist[k] = Vec3::zeros();
+                        ps.overlap[k] = 0.0;
+                        ps.fn_n[k] = 0.0;
+                    }
                 }
             }
             if let Some(u) = uniform {
