@@ -195,6 +195,8 @@ struct Uniform {
     mass: f64,
     /// The laws these coefficients came from (cache key with radius and mass).
     laws: (ContactLaw, ContactLaw),
+    /// 1 / m and 1 / I of every ball, when they are shared too (the flat integration loops).
+    inverse: Option<integrate::UniformInverse>,
 }
 
 impl World {
@@ -464,10 +466,17 @@ impl World {
         if p.radius.iter().any(|&x| x != r) || p.mass.iter().any(|&x| x != m) {
             return None;
         }
+        let (im, ii) = (p.inv_mass[0], p.inv_inertia[0]);
+        let inverse = (p.inv_mass.iter().all(|&x| x == im)
+            && p.inv_inertia.iter().all(|&x| x == ii))
+        .then_some(integrate::UniformInverse {
+            inv_mass: im,
+            inv_inertia: ii,
+        });
         // The coefficients (damping calibration included) only change with size and mass.
         if let Some(u) = self.uniform {
             if u.radius == r && u.mass == m && u.laws == (self.ball_law, self.wall_law) {
-                return Some(u);
+                return Some(Uniform { inverse, ..u });
             }
         }
         let (re, rl) = self.ball_law.radii(r, r);
@@ -479,6 +488,7 @@ impl World {
             radius: r,
             mass: m,
             laws: (self.ball_law, self.wall_law),
+            inverse,
         })
     }
 
@@ -978,14 +988,24 @@ impl World {
         // Kick + drift (dem/integrate.rs), tracking the largest displacement since the
         // last list build.
         let par = self.parallel();
-        let max_d2 =
-            integrate::kick_drift(&mut self.particles, self.neighbors.ref_positions(), dt, par);
+        // One size (shared 1/m, 1/I; cached at list builds): flat loops, the same bits.
+        let inverse = self.uniform.and_then(|u| u.inverse);
+        let refs = self.neighbors.ref_positions();
+        let max_d2 = match inverse {
+            Some(u) => integrate::kick_drift_uniform(&mut self.particles, refs, dt, par, u),
+            None => integrate::kick_drift(&mut self.particles, refs, dt, par),
+        };
         self.displacement2_since_build = max_d2;
         self.time_s += dt;
         self.step += 1;
         self.compute_forces();
         let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
-        let (worst, any_bad) = integrate::kick(&mut self.particles, h, par);
+        let inverse = self.uniform.and_then(|u| u.inverse);
+        // `worst` may be an upper bound: it only gates the exact check below.
+        let (worst, any_bad) = match inverse {
+            Some(u) => integrate::kick_uniform(&mut self.particles, h, par, u),
+            None => integrate::kick(&mut self.particles, h, par),
+        };
         let p = &mut self.particles;
         let mut bad: Option<(usize, String)> = None;
         if any_bad || worst > vlim2 {
