@@ -210,11 +210,10 @@ fn vibrating_world(parallel_min: usize) -> World {
     World::new(cfg, closed_cylinder(0.02, 0.04), p).unwrap().0
 }
 
-/// Determinism: the same input gives identical state bits and contact events on 1 and 2
-/// threads, on the
-/// parallel code path (forced on) and on the serial one. (Which path runs depends on the
-/// ball count only; the two sum pair forces in different orders, so they agree to
-/// rounding, not bit for bit.)
+/// Determinism: the same input gives identical state bits and contact events on 1, 2 and
+/// 3 threads, on the parallel code path (forced on) and on the serial one; and the two
+/// paths give the same state bits (they add the forces on a ball in the same order; only
+/// the onset energy sums are associated differently, per chunk of pairs in parallel).
 #[test]
 fn deterministic_across_thread_counts() {
     let run = |threads: usize, parallel_min: usize| {
@@ -240,12 +239,17 @@ fn deterministic_across_thread_counts() {
             (state_bits(&w), events)
         })
     };
-    assert_eq!(run(1, 0), run(2, 0), "parallel path, 1 vs 2 threads");
-    assert_eq!(
-        run(1, usize::MAX),
-        run(2, usize::MAX),
-        "serial path, 1 vs 2 threads"
+    let par = run(1, 0);
+    assert_eq!(par, run(2, 0), "parallel path, 1 vs 2 threads");
+    assert_eq!(par, run(3, 0), "parallel path, 1 vs 3 threads");
+    let ser = run(1, usize::MAX);
+    assert_eq!(ser, run(2, usize::MAX), "serial path, 1 vs 2 threads");
+    assert!(
+        par.0 == ser.0,
+        "parallel and serial paths: state bits differ"
     );
+    let onsets = |e: &[u64]| e.iter().step_by(2).copied().collect::<Vec<_>>();
+    assert_eq!(onsets(&par.1), onsets(&ser.1), "onset counts");
 }
 
 /// Checkpoint: snapshot -> bytes -> restore -> continue equals never stopping, bit for bit.

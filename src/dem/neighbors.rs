@@ -6,17 +6,13 @@
 
 use super::state::Vec3;
 
-/// Candidate pairs (i < j, sorted by (i, j)) and the per-ball adjacency used to sum pair
-/// forces in a fixed order (deterministic whatever the thread count).
+/// Candidate pairs (i < j, sorted by (i, j)): both force paths add a ball's pair forces
+/// in this order (deterministic whatever the thread count).
 #[derive(Clone, Debug, Default)]
 pub struct VerletList {
     pub skin_m: f64,
     pub pair_i: Vec<u32>,
     pub pair_j: Vec<u32>,
-    /// CSR: pairs of ball b are `adj[adj_start[b]..adj_start[b+1]]`, each entry
-    /// `pair_index << 1 | side` (side 0: b is i, 1: b is j), in increasing pair index.
-    pub adj_start: Vec<u32>,
-    pub adj: Vec<u32>,
     /// Positions at the last build, for the displacement criterion.
     ref_pos: Vec<Vec3>,
     // Reused scratch buffers (no allocation after warm-up).
@@ -44,9 +40,6 @@ impl VerletList {
         self.ref_pos.clear();
         self.ref_pos.extend_from_slice(pos);
         if n == 0 {
-            self.adj_start.clear();
-            self.adj_start.push(0);
-            self.adj.clear();
             return;
         }
         let rmax = radius.iter().cloned().fold(0.0, f64::max);
@@ -137,32 +130,6 @@ impl VerletList {
                 self.pair_i.push(i as u32);
                 self.pair_j.push(j);
             }
-        }
-        self.build_adjacency(n);
-    }
-
-    fn build_adjacency(&mut self, n: usize) {
-        self.adj_start.clear();
-        self.adj_start.resize(n + 1, 0);
-        for (&i, &j) in self.pair_i.iter().zip(&self.pair_j) {
-            self.adj_start[i as usize + 1] += 1;
-            self.adj_start[j as usize + 1] += 1;
-        }
-        for b in 0..n {
-            self.adj_start[b + 1] += self.adj_start[b];
-        }
-        self.adj.clear();
-        self.adj.resize(2 * self.pair_i.len(), 0);
-        self.scratch_j.clear();
-        self.scratch_j.extend_from_slice(&self.adj_start[..n]);
-        for (p, (&i, &j)) in self.pair_i.iter().zip(&self.pair_j).enumerate() {
-            let p = p as u32;
-            let si = &mut self.scratch_j[i as usize];
-            self.adj[*si as usize] = p << 1;
-            *si += 1;
-            let sj = &mut self.scratch_j[j as usize];
-            self.adj[*sj as usize] = (p << 1) | 1;
-            *sj += 1;
         }
     }
 

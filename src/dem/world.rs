@@ -69,6 +69,10 @@ pub struct PairState {
     pub torque_i: Vec<Vec3>,
     #[serde(skip)]
     pub torque_j: Vec<Vec3>,
+    /// Parallel path: per chunk of listed pairs, the offsets (in the chunk) of its touching
+    /// pairs; `force`, `torque_i`, `torque_j` hold their results at the same positions.
+    #[serde(skip)]
+    pub touched: Vec<u32>,
     #[serde(skip)]
     pub overlap: Vec<f64>,
     #[serde(skip)]
@@ -136,12 +140,29 @@ pub struct World {
     /// Scratch: indices of this step's touching pairs (serial path).
     touch_buf: Vec<u32>,
     /// Scratch: contact events per fixed chunk of listed pairs (parallel path).
-    chunk_events: Vec<StepEvents>,
+    /// Scratch: per fixed chunk of listed pairs, its contact events and touching pairs
+    /// (parallel path).
+    chunk_events: Vec<ChunkOut>,
     /// Scratch: this step's touching candidates of one wall (serial path, one size).
     wall_buf: Vec<(u32, WallProbe)>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
 }
+
+/// What one chunk of the parallel pair loop hands to the assembly.
+#[derive(Clone, Copy, Debug, Default)]
+struct ChunkOut {
+    events: StepEvents,
+    /// Touching pairs (their offsets and results are in the chunk's part of the buffers).
+    touching: u32,
+    /// Smallest i and largest j among them (u32::MAX and 0 when none).
+    first_i: u32,
+    max_j: u32,
+}
+
+/// Listed pairs per task of the parallel pair loop (fixed, so that the per-chunk sums do
+/// not depend on the thread count).
+const PAIR_CHUNK: usize = 256;
 
 /// Inputs of the lane kernel for one block of at most `LANES` touching pairs (indices
 /// into `pair_i`, `pair_j`, `hist`); a short last block repeats its last pair (the copies
@@ -553,27 +574,20 @@ impl World {
             // Fixed chunks of listed pairs (not one per thread): each chunk sums its own
             // onset events in pair order and the chunk sums are added in chunk order, so
             // the events do not depend on the thread count and need no serial pass.
-            const PAIR_CHUNK: usize = 256;
-            let chunk = |(((((((h, t), f), ti), tj), ov), fnn), (pi, pj)): PairChunk| {
+            // Each chunk writes the list offsets of its touching pairs to its part of
+            // `touched` and their forces and torques compactly (entry e of the chunk's
+            // part: its e-th touching pair), for the assembly below.
+            let chunk = |((((((((h, t), f), ti), tj), ov), fnn), (pi, pj)), touch): PairChunk| {
                 let mut e = StepEvents::default();
-                // Narrow phase into a local buffer of touching pairs (as the serial path).
-                let mut touch = [0u32; PAIR_CHUNK];
+                // Narrow phase into the chunk's touching-pair buffer (as the serial path).
                 let mut m = 0usize;
                 if let Some(u) = uniform {
                     // A pair that was not touching already has zero history and overlap.
-                    m = narrow::touching_pairs(
-                        &p.pos,
-                        pi,
-                        pj,
-                        u.rsum * u.rsum,
-                        t,
-                        &mut touch,
-                        |k| {
-                            h[k] = Vec3::zeros();
-                            ov[k] = 0.0;
-                            fnn[k] = 0.0;
-                        },
-                    );
+                    m = narrow::touching_pairs(&p.pos, pi, pj, u.rsum * u.rsum, t, touch, |k| {
+                        h[k] = Vec3::zeros();
+                        ov[k] = 0.0;
+                        fnn[k] = 0.0;
+                    });
                 } else {
                     for k in 0..pi.len() {
                         let (i, j) = (pi[k] as usize, pj[k] as usize);
@@ -599,24 +613,24 @@ impl World {
                         rsum: u.rsum,
                         dt,
                     };
-                    for block in touch[..m].chunks(lanes::LANES) {
+                    for (b, block) in touch[..m].chunks(lanes::LANES).enumerate() {
                         let o = lanes::ball_ball(&c, &gather_pairs(p, pi, pj, h, block));
                         for (l, &k) in block.iter().enumerate() {
-                            let k = k as usize;
+                            let (k, e_out) = (k as usize, b * lanes::LANES + l);
                             h[k] = lanes::get(&o.hist, l);
                             if !t[k] {
                                 t[k] = true;
                                 onset(&mut e, pi[k] as usize, pj[k] as usize, o.vn[l].abs());
                             }
-                            f[k] = lanes::get(&o.f, l);
-                            ti[k] = lanes::get(&o.ti, l);
-                            tj[k] = lanes::get(&o.tj, l);
+                            f[e_out] = lanes::get(&o.f, l);
+                            ti[e_out] = lanes::get(&o.ti, l);
+                            tj[e_out] = lanes::get(&o.tj, l);
                             ov[k] = o.delta[l];
                             fnn[k] = o.fn_n[l];
                         }
                     }
                 } else {
-                    for &k in &touch[..m] {
+                    for (e_out, &k) in touch[..m].iter().enumerate() {
                         let k = k as usize;
                         let (i, j) = (pi[k] as usize, pj[k] as usize);
                         let d = p.pos[i] - p.pos[j];
@@ -625,30 +639,43 @@ impl World {
                             t[k] = true;
                             onset(&mut e, i, j, o.vn.abs());
                         }
-                        f[k] = o.f;
-                        ti[k] = o.ti;
-                        tj[k] = o.tj;
+                        f[e_out] = o.f;
+                        ti[e_out] = o.ti;
+                        tj[e_out] = o.tj;
                         ov[k] = o.overlap;
                         fnn[k] = o.fn_n;
                     }
                 }
-                e
+                // The chunk's ball range (pairs are sorted by i): the assembly skips chunks
+                // that touch none of its balls.
+                let (first_i, max_j) = touch[..m].iter().fold((u32::MAX, 0), |(a, b), &k| {
+                    (a.min(pi[k as usize]), b.max(pj[k as usize]))
+                });
+                ChunkOut {
+                    events: e,
+                    touching: m as u32,
+                    first_i,
+                    max_j,
+                }
             };
             type PairChunk<'a> = (
                 (
                     (
                         (
                             (
-                                ((&'a mut [Vec3], &'a mut [bool]), &'a mut [Vec3]),
+                                (
+                                    ((&'a mut [Vec3], &'a mut [bool]), &'a mut [Vec3]),
+                                    &'a mut [Vec3],
+                                ),
                                 &'a mut [Vec3],
                             ),
-                            &'a mut [Vec3],
+                            &'a mut [f64],
                         ),
                         &'a mut [f64],
                     ),
-                    &'a mut [f64],
+                    (&'a [u32], &'a [u32]),
                 ),
-                (&'a [u32], &'a [u32]),
+                &'a mut [u32],
             );
             // Sized at the list build when the path was parallel; the path may have been
             // switched (config.parallel_min_balls) since.
@@ -656,6 +683,7 @@ impl World {
             for v in [&mut ps.force, &mut ps.torque_i, &mut ps.torque_j] {
                 v.resize(np, Vec3::zeros());
             }
+            ps.touched.resize(np, 0);
             ps.hist
                 .par_chunks_mut(PAIR_CHUNK)
                 .zip(ps.touching.par_chunks_mut(PAIR_CHUNK))
@@ -669,11 +697,12 @@ impl World {
                         .par_chunks(PAIR_CHUNK)
                         .zip(nl.pair_j.par_chunks(PAIR_CHUNK)),
                 )
+                .zip(ps.touched.par_chunks_mut(PAIR_CHUNK))
                 .map(chunk)
                 .collect_into_vec(&mut chunk_events);
-            for e in &chunk_events {
-                ev.ball_ball_onsets += e.ball_ball_onsets;
-                ev.ball_ball_onset_ke_j += e.ball_ball_onset_ke_j;
+            for c in &chunk_events {
+                ev.ball_ball_onsets += c.events.ball_ball_onsets;
+                ev.ball_ball_onset_ke_j += c.events.ball_ball_onset_ke_j;
             }
         } else {
             // Serial path (chosen by ball count only, never by thread count): accumulate
@@ -771,7 +800,7 @@ impl World {
         }
         self.events = ev;
 
-        // Per-ball assembly: pair forces in adjacency order, then walls, then body force.
+        // Assembly: pair forces in list order (above, or per part below), walls, body force.
         let nw = self.walls.len();
         let walls = &self.walls;
         let wlaw = &self.wall_law;
@@ -818,43 +847,6 @@ impl World {
                     Some((fwall, -(pr.n.cross(&fwall) * lever)))
                 }
             }
-        };
-        let ball_kernel = |i: usize,
-                           f_out: &mut Vec3,
-                           t_out: &mut Vec3,
-                           wh: &mut [Vec3],
-                           wo: &mut [f64],
-                           wf: &mut [f64],
-                           wv: &mut [f64]| {
-            let mut f = Vec3::zeros();
-            let mut t = Vec3::zeros();
-            let (s, e) = (nl.adj_start[i] as usize, nl.adj_start[i + 1] as usize);
-            for &a in &nl.adj[s..e] {
-                let k = (a >> 1) as usize;
-                if !ps.touching[k] {
-                    continue;
-                }
-                if a & 1 == 0 {
-                    f += ps.force[k];
-                    t += ps.torque_i[k];
-                } else {
-                    f -= ps.force[k];
-                    t += ps.torque_j[k];
-                }
-            }
-            let (cs, ce) = (wall_start[i] as usize, wall_start[i + 1] as usize);
-            for &w in &wall_of[cs..ce] {
-                let w = w as usize;
-                if let Some((fc, tc)) =
-                    wall_contact(i, w, &mut wh[w], &mut wo[w], &mut wf[w], &mut wv[w])
-                {
-                    f += fc;
-                    t += tc;
-                }
-            }
-            f += acc * p.mass[i];
-            *f_out = f;
-            *t_out = t;
         };
         let ws = &mut self.walls_state;
         let n = p.len();
@@ -936,38 +928,96 @@ impl World {
             for (f, &m) in force.iter_mut().zip(&p.mass) {
                 *f += acc * m;
             }
-        } else if nw == 0 {
-            // chunks_mut(0) is not allowed; walls arrays are empty.
-            force
-                .par_iter_mut()
-                .zip(torque.par_iter_mut())
-                .enumerate()
-                .with_min_len(256)
-                .for_each(|(i, (fo, to))| {
-                    ball_kernel(i, fo, to, &mut [], &mut [], &mut [], &mut [])
-                });
         } else {
-            type BallSlots<'a> = (
-                usize,
-                (
+            // Parallel: one part of the balls per thread (the number of parts does not
+            // change the bits). A part sums, for each of its balls, the touching pairs'
+            // forces in list order (the chunks' compact results, chunk by chunk), then the
+            // ball's walls in wall order, then the body force: the serial path's order of
+            // additions, so both paths give the same bits (tests/engine.rs).
+            let chunk_events = &chunk_events;
+            let assemble = |lo: usize,
+                            fo: &mut [Vec3],
+                            to: &mut [Vec3],
+                            wh: &mut [Vec3],
+                            wo: &mut [f64],
+                            wf: &mut [f64],
+                            wv: &mut [f64]| {
+                let hi = lo + fo.len();
+                fo.fill(Vec3::zeros());
+                to.fill(Vec3::zeros());
+                for (c, out) in chunk_events.iter().enumerate() {
+                    if out.touching == 0 {
+                        continue;
+                    }
+                    if out.first_i as usize >= hi {
+                        // Sorted by i: no later chunk has a pair of this part either.
+                        break;
+                    }
+                    if (out.max_j as usize) < lo {
+                        continue;
+                    }
+                    let base = c * PAIR_CHUNK;
+                    for e in base..base + out.touching as usize {
+                        let k = base + ps.touched[e] as usize;
+                        let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+                        if (lo..hi).contains(&i) {
+                            fo[i - lo] += ps.force[e];
+                            to[i - lo] += ps.torque_i[e];
+                        }
+                        if (lo..hi).contains(&j) {
+                            fo[j - lo] -= ps.force[e];
+                            to[j - lo] += ps.torque_j[e];
+                        }
+                    }
+                }
+                for i in lo..hi {
+                    let (cs, ce) = (wall_start[i] as usize, wall_start[i + 1] as usize);
+                    for &w in &wall_of[cs..ce] {
+                        let w = w as usize;
+                        let s = (i - lo) * nw + w;
+                        if let Some((fc, tc)) =
+                            wall_contact(i, w, &mut wh[s], &mut wo[s], &mut wf[s], &mut wv[s])
+                        {
+                            fo[i - lo] += fc;
+                            to[i - lo] += tc;
+                        }
+                    }
+                    fo[i - lo] += acc * p.mass[i];
+                }
+            };
+            let cb = n.div_ceil(rayon::current_num_threads().max(1)).max(1);
+            if nw == 0 {
+                // chunks_mut(0) is not allowed; the walls arrays are empty.
+                force
+                    .par_chunks_mut(cb)
+                    .zip(torque.par_chunks_mut(cb))
+                    .enumerate()
+                    .for_each(|(c, (fo, to))| {
+                        assemble(c * cb, fo, to, &mut [], &mut [], &mut [], &mut [])
+                    });
+            } else {
+                type Part<'a> = (
+                    usize,
                     (
-                        ((&'a mut Vec3, &'a mut Vec3), &'a mut [Vec3]),
-                        &'a mut [f64],
+                        (
+                            ((&'a mut [Vec3], &'a mut [Vec3]), &'a mut [Vec3]),
+                            &'a mut [f64],
+                        ),
+                        (&'a mut [f64], &'a mut [f64]),
                     ),
-                    (&'a mut [f64], &'a mut [f64]),
-                ),
-            );
-            force
-                .par_iter_mut()
-                .zip(torque.par_iter_mut())
-                .zip(ws.hist.par_chunks_mut(nw))
-                .zip(ws.overlap.par_chunks_mut(nw))
-                .zip(ws.fn_n.par_chunks_mut(nw).zip(ws.vn.par_chunks_mut(nw)))
-                .enumerate()
-                .with_min_len(256)
-                .for_each(|(i, ((((fo, to), wh), wo), (wf, wv))): BallSlots| {
-                    ball_kernel(i, fo, to, wh, wo, wf, wv)
-                });
+                );
+                let cw = cb * nw;
+                force
+                    .par_chunks_mut(cb)
+                    .zip(torque.par_chunks_mut(cb))
+                    .zip(ws.hist.par_chunks_mut(cw))
+                    .zip(ws.overlap.par_chunks_mut(cw))
+                    .zip(ws.fn_n.par_chunks_mut(cw).zip(ws.vn.par_chunks_mut(cw)))
+                    .enumerate()
+                    .for_each(|(c, ((((fo, to), wh), wo), (wf, wv))): Part| {
+                        assemble(c * cb, fo, to, wh, wo, wf, wv)
+                    });
+            }
         }
         debug_assert_eq!(force.len(), n);
         self.particles.force = force;
