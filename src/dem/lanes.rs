@@ -75,6 +75,25 @@ impl V3 {
     }
 }
 
+impl V3 {
+    /// Lane l := `f(l)` (built in place: no zeroing first).
+    #[inline(always)]
+    pub fn from_lanes(f: impl Fn(usize) -> Vec3) -> V3 {
+        let mut v = V3 {
+            x: [0.0; LANES],
+            y: [0.0; LANES],
+            z: [0.0; LANES],
+        };
+        for l in 0..LANES {
+            let a = f(l);
+            v.x[l] = a.x;
+            v.y[l] = a.y;
+            v.z[l] = a.z;
+        }
+        v
+    }
+}
+
 /// Lane `l` of `v` := `x`.
 #[inline(always)]
 pub fn set(v: &mut V3, l: usize, x: &Vec3) {

@@ -7,7 +7,7 @@
 
 use super::contact::{ContactLaw, LawCoefs, LawConfig};
 use super::integrate;
-use super::lanes;
+use super::lanes::{self, V3};
 use super::material::{harmonic, Material};
 use super::narrow;
 use super::neighbors::VerletList;
@@ -143,11 +143,15 @@ pub struct World {
     /// Scratch: per fixed chunk of listed pairs, its contact events and touching pairs
     /// (parallel path).
     chunk_events: Vec<ChunkOut>,
-    /// Scratch: this step's touching candidates of one wall (serial path, one size).
-    wall_buf: Vec<(u32, WallProbe)>,
+    /// Scratch: this step's touching ball–wall candidates (ball, slot `ball * n_walls +
+    /// wall`, probe), wall by wall (serial path, one size).
+    wall_buf: Vec<(u32, u32, WallProbe)>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
 }
+
+/// Balls per part of the parallel force assembly.
+const PART_BALLS: usize = 1024;
 
 /// What one chunk of the parallel pair loop hands to the assembly.
 #[derive(Clone, Copy, Debug, Default)]
@@ -175,17 +179,22 @@ fn gather_pairs(
     hist: &[Vec3],
     block: &[u32],
 ) -> lanes::PairIn {
-    let mut inp = lanes::PairIn::default();
+    let (mut k, mut i, mut j) = (
+        [0usize; lanes::LANES],
+        [0usize; lanes::LANES],
+        [0usize; lanes::LANES],
+    );
     for l in 0..lanes::LANES {
-        let k = block[l.min(block.len() - 1)] as usize;
-        let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-        lanes::set(&mut inp.d, l, &(p.pos[i] - p.pos[j]));
-        lanes::set(&mut inp.dv, l, &(p.vel[i] - p.vel[j]));
-        lanes::set(&mut inp.wi, l, &p.omega[i]);
-        lanes::set(&mut inp.wj, l, &p.omega[j]);
-        lanes::set(&mut inp.hist, l, &hist[k]);
+        k[l] = block[l.min(block.len() - 1)] as usize;
+        (i[l], j[l]) = (pair_i[k[l]] as usize, pair_j[k[l]] as usize);
     }
-    inp
+    lanes::PairIn {
+        d: V3::from_lanes(|l| p.pos[i[l]] - p.pos[j[l]]),
+        dv: V3::from_lanes(|l| p.vel[i[l]] - p.vel[j[l]]),
+        wi: V3::from_lanes(|l| p.omega[i[l]]),
+        wj: V3::from_lanes(|l| p.omega[j[l]]),
+        hist: V3::from_lanes(|l| hist[k[l]]),
+    }
 }
 
 fn check_dt(dt_s: f64) -> Result<(), String> {
@@ -698,6 +707,8 @@ impl World {
                         .zip(nl.pair_j.par_chunks(PAIR_CHUNK)),
                 )
                 .zip(ps.touched.par_chunks_mut(PAIR_CHUNK))
+                // Small tasks: dense and loose regions of the list differ in work.
+                .with_max_len(8)
                 .map(chunk)
                 .collect_into_vec(&mut chunk_events);
             for c in &chunk_events {
@@ -851,9 +862,9 @@ impl World {
         let ws = &mut self.walls_state;
         let n = p.len();
         if let (false, Some(u)) = (par, uniform) {
-            // Serial, one size: per wall, probe the candidates (resetting separated ones),
-            // then the law on LANES touching candidates at once (dem/lanes.rs, same bits),
-            // applied in candidate order; then the body force.
+            // Serial, one size: probe the candidates (resetting separated ones), then the
+            // law on LANES touching candidates at once (dem/lanes.rs, same bits); then the
+            // body force.
             let c = lanes::PairConst {
                 law: wlaw,
                 k: u.wall,
@@ -861,14 +872,18 @@ impl World {
                 rsum: u.rsum,
                 dt,
             };
+            // The touching candidates of every wall, wall by wall, into one buffer: a
+            // lane block may mix walls (same coefficients; the normal is per lane), so
+            // few contacts fill fewer blocks; applied in buffer order, each ball still
+            // gets its walls in wall order.
+            wall_buf.clear();
             for (w, balls) in self.wall_balls.iter().enumerate() {
-                wall_buf.clear();
                 for &i in balls {
                     let iu = i as usize;
+                    let k = iu * nw + w;
                     match walls[w].probe(&p.pos[iu], u.radius) {
-                        Some(pr) => wall_buf.push((i, pr)),
+                        Some(pr) => wall_buf.push((i, k as u32, pr)),
                         None => {
-                            let k = iu * nw + w;
                             if ws.overlap[k] != 0.0 {
                                 ws.hist[k] = Vec3::zeros();
                                 ws.overlap[k] = 0.0;
@@ -878,28 +893,29 @@ impl World {
                         }
                     }
                 }
-                for block in wall_buf.chunks(lanes::LANES) {
-                    let mut inp = lanes::WallIn::default();
-                    for l in 0..lanes::LANES {
-                        let (i, pr) = block[l.min(block.len() - 1)];
-                        let i = i as usize;
-                        lanes::set(&mut inp.n, l, &pr.n);
-                        inp.delta[l] = pr.delta;
-                        lanes::set(&mut inp.v, l, &p.vel[i]);
-                        lanes::set(&mut inp.w, l, &p.omega[i]);
-                        lanes::set(&mut inp.hist, l, &ws.hist[i * nw + w]);
-                    }
-                    let o = lanes::ball_wall(&c, &inp);
-                    for (l, &(i, pr)) in block.iter().enumerate() {
-                        let i = i as usize;
-                        let k = i * nw + w;
-                        ws.hist[k] = lanes::get(&o.hist, l);
-                        ws.overlap[k] = pr.delta;
-                        ws.fn_n[k] = o.fn_n[l];
-                        ws.vn[k] = o.vn[l];
-                        force[i] += lanes::get(&o.f, l);
-                        torque[i] += lanes::get(&o.t, l);
-                    }
+            }
+            for block in wall_buf.chunks(lanes::LANES) {
+                let e = |l: usize| &block[l.min(block.len() - 1)];
+                let mut delta = [0.0; lanes::LANES];
+                for (l, d) in delta.iter_mut().enumerate() {
+                    *d = e(l).2.delta;
+                }
+                let inp = lanes::WallIn {
+                    n: V3::from_lanes(|l| e(l).2.n),
+                    delta,
+                    v: V3::from_lanes(|l| p.vel[e(l).0 as usize]),
+                    w: V3::from_lanes(|l| p.omega[e(l).0 as usize]),
+                    hist: V3::from_lanes(|l| ws.hist[e(l).1 as usize]),
+                };
+                let o = lanes::ball_wall(&c, &inp);
+                for (l, &(i, k, pr)) in block.iter().enumerate() {
+                    let (i, k) = (i as usize, k as usize);
+                    ws.hist[k] = lanes::get(&o.hist, l);
+                    ws.overlap[k] = pr.delta;
+                    ws.fn_n[k] = o.fn_n[l];
+                    ws.vn[k] = o.vn[l];
+                    force[i] += lanes::get(&o.f, l);
+                    torque[i] += lanes::get(&o.t, l);
                 }
             }
             for (f, &m) in force.iter_mut().zip(&p.mass) {
@@ -929,8 +945,7 @@ impl World {
                 *f += acc * m;
             }
         } else {
-            // Parallel: one part of the balls per thread (the number of parts does not
-            // change the bits). A part sums, for each of its balls, the touching pairs'
+            // Parallel: by parts of the balls (their number does not change the bits). A part sums, for each of its balls, the touching pairs'
             // forces in list order (the chunks' compact results, chunk by chunk), then the
             // ball's walls in wall order, then the body force: the serial path's order of
             // additions, so both paths give the same bits (tests/engine.rs).
@@ -985,7 +1000,9 @@ impl World {
                     fo[i - lo] += acc * p.mass[i];
                 }
             };
-            let cb = n.div_ceil(rayon::current_num_threads().max(1)).max(1);
+            // Parts of PART_BALLS balls (not one per thread): the bottom of a bed holds
+            // more contacts than its top, and small parts let the threads even out.
+            let cb = PART_BALLS;
             if nw == 0 {
                 // chunks_mut(0) is not allowed; the walls arrays are empty.
                 force
