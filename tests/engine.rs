@@ -124,6 +124,25 @@ fn neighbour_search_equals_brute_force() {
     }
 }
 
+/// The parallel list build (fixed blocks of balls, joined in order) gives the serial
+/// build's list exactly, on polydisperse packings of several blocks.
+#[test]
+fn parallel_list_build_equals_serial() {
+    for (n, seed) in [(2100, 11u64), (3500, 12)] {
+        let p = random_packing(n, 0.5e-3, 0.8e-3, seed);
+        let mut a = bic::dem::neighbors::VerletList::new(0.3e-3);
+        let mut b = a.clone();
+        a.build(&p.pos, &p.radius);
+        b.build_with(&p.pos, &p.radius, true);
+        assert!(
+            a.pair_i.len() > n / 4,
+            "{n} balls: {} pairs",
+            a.pair_i.len()
+        );
+        assert_eq!((&a.pair_i, &a.pair_j), (&b.pair_i, &b.pair_j), "{n} balls");
+    }
+}
+
 /// Energy: e = 1, mu = 0, a ball bouncing on a floor under gravity conserves mechanical
 /// energy over 1000 bounces' worth of steps (~7e7 steps). Bound: 2e-5 of the bounce
 /// energy at 200 steps per contact. Justification: velocity Verlet integrates the flight

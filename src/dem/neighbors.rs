@@ -5,6 +5,7 @@
 //! (cell edge = largest diameter + skin).
 
 use super::state::Vec3;
+use rayon::prelude::*;
 
 /// Candidate pairs (i < j, sorted by (i, j)): both force paths add a ball's pair forces
 /// in this order (deterministic whatever the thread count).
@@ -20,7 +21,88 @@ pub struct VerletList {
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
     scratch_j: Vec<u32>,
+    /// Parallel build: per block of balls its pairs (i, j) and candidate scratch.
+    blocks: Vec<(Vec<u32>, Vec<u32>, Vec<u32>)>,
     pub builds: u64,
+}
+
+/// Balls per task of the parallel list build.
+const BUILD_BLOCK: usize = 1024;
+
+/// The cell grid of one build (counting-sorted ball indices per cell).
+struct Grid<'a> {
+    lo: Vec3,
+    cell: f64,
+    dims: [usize; 3],
+    cell_start: &'a [u32],
+    cell_items: &'a [u32],
+}
+
+impl Grid<'_> {
+    fn cidx(&self, p: &Vec3) -> [usize; 3] {
+        let d = &self.dims;
+        [
+            (((p.x - self.lo.x) / self.cell) as usize).min(d[0] - 1),
+            (((p.y - self.lo.y) / self.cell) as usize).min(d[1] - 1),
+            (((p.z - self.lo.z) / self.cell) as usize).min(d[2] - 1),
+        ]
+    }
+
+    /// Appends the pairs (i, j), j > i, closer than r_i + r_j + skin, of the balls i in
+    /// `range`, sorted by (i, j).
+    #[allow(clippy::too_many_arguments)]
+    fn pairs_of(
+        &self,
+        pos: &[Vec3],
+        radius: &[f64],
+        skin: f64,
+        range: std::ops::Range<usize>,
+        scratch: &mut Vec<u32>,
+        pair_i: &mut Vec<u32>,
+        pair_j: &mut Vec<u32>,
+    ) {
+        let dims = self.dims;
+        let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+        for i in range {
+            let ci = self.cidx(&pos[i]);
+            scratch.clear();
+            for dz in -1i64..=1 {
+                let z = ci[2] as i64 + dz;
+                if z < 0 || z >= dims[2] as i64 {
+                    continue;
+                }
+                for dy in -1i64..=1 {
+                    let y = ci[1] as i64 + dy;
+                    if y < 0 || y >= dims[1] as i64 {
+                        continue;
+                    }
+                    for dx in -1i64..=1 {
+                        let x = ci[0] as i64 + dx;
+                        if x < 0 || x >= dims[0] as i64 {
+                            continue;
+                        }
+                        let c = flat([x as usize, y as usize, z as usize]);
+                        let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+                        for &j in &self.cell_items[s..e] {
+                            let ju = j as usize;
+                            if ju <= i {
+                                continue;
+                            }
+                            let cut = radius[i] + radius[ju] + skin;
+                            if (pos[i] - pos[ju]).norm_squared() < cut * cut {
+                                scratch.push(j);
+                            }
+                        }
+                    }
+                }
+            }
+            scratch.sort_unstable();
+            for &j in scratch.iter() {
+                pair_i.push(i as u32);
+                pair_j.push(j);
+            }
+        }
+    }
 }
 
 impl VerletList {
@@ -33,6 +115,12 @@ impl VerletList {
 
     /// Rebuild the pair list with a cell grid over the particles' bounding box.
     pub fn build(&mut self, pos: &[Vec3], radius: &[f64]) {
+        self.build_with(pos, radius, false)
+    }
+
+    /// [`VerletList::build`], with the per-ball candidate search in parallel when
+    /// `parallel` (the same list either way).
+    pub fn build_with(&mut self, pos: &[Vec3], radius: &[f64], parallel: bool) {
         let n = pos.len();
         self.builds += 1;
         self.pair_i.clear();
@@ -59,12 +147,12 @@ impl VerletList {
             (ext.z / cell).floor() as usize + 1,
         ];
         let ncell = dims[0] * dims[1] * dims[2];
-        let cidx = |p: &Vec3| -> [usize; 3] {
-            [
-                (((p.x - lo.x) / cell) as usize).min(dims[0] - 1),
-                (((p.y - lo.y) / cell) as usize).min(dims[1] - 1),
-                (((p.z - lo.z) / cell) as usize).min(dims[2] - 1),
-            ]
+        let cells = Grid {
+            lo,
+            cell,
+            dims,
+            cell_start: &[],
+            cell_items: &[],
         };
         let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
         // Counting sort of balls into cells.
@@ -72,7 +160,7 @@ impl VerletList {
         self.cell_start.resize(ncell + 1, 0);
         self.cell_of.clear();
         for p in pos {
-            let c = flat(cidx(p)) as u32;
+            let c = flat(cells.cidx(p)) as u32;
             self.cell_of.push(c);
             self.cell_start[c as usize + 1] += 1;
         }
@@ -91,45 +179,46 @@ impl VerletList {
                 *slot += 1;
             }
         }
+        // Candidates of each ball (j > i, sorted): independent per ball, so fixed blocks
+        // of balls run in parallel into their own buffers, joined in block order (the
+        // same list as one pass).
+        let grid = Grid {
+            lo,
+            cell,
+            dims,
+            cell_start: &self.cell_start,
+            cell_items: &self.cell_items,
+        };
         let skin = self.skin_m;
-        for i in 0..n {
-            let ci = cidx(&pos[i]);
-            self.scratch_j.clear();
-            for dz in -1i64..=1 {
-                let z = ci[2] as i64 + dz;
-                if z < 0 || z >= dims[2] as i64 {
-                    continue;
-                }
-                for dy in -1i64..=1 {
-                    let y = ci[1] as i64 + dy;
-                    if y < 0 || y >= dims[1] as i64 {
-                        continue;
-                    }
-                    for dx in -1i64..=1 {
-                        let x = ci[0] as i64 + dx;
-                        if x < 0 || x >= dims[0] as i64 {
-                            continue;
-                        }
-                        let c = flat([x as usize, y as usize, z as usize]);
-                        let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
-                        for &j in &self.cell_items[s..e] {
-                            let ju = j as usize;
-                            if ju <= i {
-                                continue;
-                            }
-                            let cut = radius[i] + radius[ju] + skin;
-                            if (pos[i] - pos[ju]).norm_squared() < cut * cut {
-                                self.scratch_j.push(j);
-                            }
-                        }
-                    }
-                }
-            }
-            self.scratch_j.sort_unstable();
-            for &j in &self.scratch_j {
-                self.pair_i.push(i as u32);
-                self.pair_j.push(j);
-            }
+        let nblocks = n.div_ceil(BUILD_BLOCK);
+        if !parallel || nblocks < 2 {
+            grid.pairs_of(
+                pos,
+                radius,
+                skin,
+                0..n,
+                &mut self.scratch_j,
+                &mut self.pair_i,
+                &mut self.pair_j,
+            );
+            return;
+        }
+        if self.blocks.len() < nblocks {
+            self.blocks.resize_with(nblocks, Default::default);
+        }
+        self.blocks[..nblocks]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(b, out)| {
+                let (pi, pj, scratch) = out;
+                pi.clear();
+                pj.clear();
+                let range = b * BUILD_BLOCK..((b + 1) * BUILD_BLOCK).min(n);
+                grid.pairs_of(pos, radius, skin, range, scratch, pi, pj);
+            });
+        for (pi, pj, _) in &self.blocks[..nblocks] {
+            self.pair_i.extend_from_slice(pi);
+            self.pair_j.extend_from_slice(pj);
         }
     }
 

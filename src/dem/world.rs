@@ -396,8 +396,9 @@ impl World {
     }
 
     fn rebuild_keep_old(&mut self) {
+        let par = self.parallel();
         let p = &self.particles;
-        self.neighbors.build(&p.pos, &p.radius);
+        self.neighbors.build_with(&p.pos, &p.radius, par);
         self.restore_pairs();
         self.after_list_build();
     }
