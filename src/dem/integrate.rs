@@ -3,6 +3,7 @@
 //! largest speed, any non-finite value) are exact in any order, so the parallel loops give
 //! the serial loops' bits.
 
+use super::lanes::avx2_dispatch;
 use super::state::{Particles, Vec3};
 use rayon::prelude::*;
 
@@ -74,44 +75,20 @@ fn kick_drift_flat(
     m.into_iter().fold(0.0, |a, b| if b > a { b } else { a })
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn kick_drift_flat_avx2(
-    x: &mut [f64],
-    v: &mut [f64],
-    w: &mut [f64],
-    f: &[f64],
-    t: &[f64],
-    refs: Option<&[Vec3]>,
-    cv: f64,
-    cw: f64,
-    dt: f64,
-) -> f64 {
-    kick_drift_flat(x, v, w, f, t, refs, cv, cw, dt)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn kick_drift_flat_dispatch(
-    x: &mut [f64],
-    v: &mut [f64],
-    w: &mut [f64],
-    f: &[f64],
-    t: &[f64],
-    refs: Option<&[Vec3]>,
-    cv: f64,
-    cw: f64,
-    dt: f64,
-) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { kick_drift_flat_avx2(x, v, w, f, t, refs, cv, cw, dt) };
-        }
-    }
-    kick_drift_flat(x, v, w, f, t, refs, cv, cw, dt)
-}
+avx2_dispatch!(
+    #[allow(clippy::too_many_arguments)]
+    fn kick_drift_flat_dispatch => kick_drift_flat(
+        x: &mut [f64],
+        v: &mut [f64],
+        w: &mut [f64],
+        f: &[f64],
+        t: &[f64],
+        refs: Option<&[Vec3]>,
+        cv: f64,
+        cw: f64,
+        dt: f64,
+    ) -> f64
+);
 
 /// Second half kick of one chunk, component by component; returns an upper bound of the
 /// largest squared speed (3 x the largest squared component) and whether any velocity or
@@ -158,38 +135,17 @@ fn kick_flat(
     (3.000003 * worst, !z.iter().sum::<f64>().is_finite())
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn kick_flat_avx2(
-    v: &mut [f64],
-    w: &mut [f64],
-    x: &[f64],
-    f: &[f64],
-    t: &[f64],
-    cv: f64,
-    cw: f64,
-) -> (f64, bool) {
-    kick_flat(v, w, x, f, t, cv, cw)
-}
-
-fn kick_flat_dispatch(
-    v: &mut [f64],
-    w: &mut [f64],
-    x: &[f64],
-    f: &[f64],
-    t: &[f64],
-    cv: f64,
-    cw: f64,
-) -> (f64, bool) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { kick_flat_avx2(v, w, x, f, t, cv, cw) };
-        }
-    }
-    kick_flat(v, w, x, f, t, cv, cw)
-}
+avx2_dispatch!(
+    fn kick_flat_dispatch => kick_flat(
+        v: &mut [f64],
+        w: &mut [f64],
+        x: &[f64],
+        f: &[f64],
+        t: &[f64],
+        cv: f64,
+        cw: f64,
+    ) -> (f64, bool)
+);
 
 /// [`kick_drift`] for a one-size system: flat loops over the components.
 pub fn kick_drift_uniform(

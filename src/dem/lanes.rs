@@ -13,6 +13,30 @@
 use super::contact::{ContactLaw, LawCoefs, TensilePolicy};
 use super::state::Vec3;
 
+/// `$vis fn $name(args) -> R` that runs `$inner(args)` compiled with AVX2 when the CPU
+/// has it (runtime check) and as plain code otherwise: the same source, so the same
+/// results (no FMA is enabled). Used for every kernel of the one-size fast paths.
+macro_rules! avx2_dispatch {
+    ($(#[$m:meta])* $vis:vis fn $name:ident => $inner:ident($($a:ident: $t:ty),* $(,)?) -> $r:ty) => {
+        $(#[$m])*
+        $vis fn $name($($a: $t),*) -> $r {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2($($a: $t),*) -> $r {
+                    $inner($($a),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2 (checked just above).
+                    return unsafe { avx2($($a),*) };
+                }
+            }
+            $inner($($a),*)
+        }
+    };
+}
+pub(crate) use avx2_dispatch;
+
 pub const LANES: usize = 4;
 type V = [f64; LANES];
 
@@ -92,14 +116,6 @@ impl V3 {
         }
         v
     }
-}
-
-/// Lane `l` of `v` := `x`.
-#[inline(always)]
-pub fn set(v: &mut V3, l: usize, x: &Vec3) {
-    v.x[l] = x.x;
-    v.y[l] = x.y;
-    v.z[l] = x.z;
 }
 
 /// Lane `l` of `v`.
@@ -238,24 +254,11 @@ fn kernel(c: &PairConst, p: &PairIn) -> PairOut {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn kernel_avx2(c: &PairConst, p: &PairIn) -> PairOut {
-    kernel(c, p)
-}
-
-/// The kernel on `LANES` pairs, with AVX2 where the CPU has it (same results either way).
-#[inline]
-pub fn ball_ball(c: &PairConst, p: &PairIn) -> PairOut {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { kernel_avx2(c, p) };
-        }
-    }
-    kernel(c, p)
-}
+avx2_dispatch!(
+    /// The kernel on `LANES` pairs, with AVX2 where the CPU has it (same results either way).
+    #[inline]
+    pub fn ball_ball => kernel(c: &PairConst, p: &PairIn) -> PairOut
+);
 
 /// Gathered inputs of `LANES` ball–wall contacts of one ball size (from the wall probe).
 #[derive(Clone, Copy, Debug, Default)]
@@ -304,24 +307,11 @@ fn wall_kernel(c: &PairConst, p: &WallIn) -> WallOut {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn wall_kernel_avx2(c: &PairConst, p: &WallIn) -> WallOut {
-    wall_kernel(c, p)
-}
-
-/// The ball–wall kernel on `LANES` contacts (`c.k` holds the wall coefficients).
-#[inline]
-pub fn ball_wall(c: &PairConst, p: &WallIn) -> WallOut {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { wall_kernel_avx2(c, p) };
-        }
-    }
-    wall_kernel(c, p)
-}
+avx2_dispatch!(
+    /// The ball–wall kernel on `LANES` contacts (`c.k` holds the wall coefficients).
+    #[inline]
+    pub fn ball_wall => wall_kernel(c: &PairConst, p: &WallIn) -> WallOut
+);
 
 #[cfg(test)]
 mod tests {

@@ -2,6 +2,7 @@
 //! integration. Knows nothing about coating, recording or adhesion.
 
 pub mod contact;
+pub mod contacts;
 pub mod frame;
 pub mod impact;
 pub mod integrate;

@@ -7,7 +7,7 @@
 
 use super::contact::{ContactLaw, LawCoefs, LawConfig};
 use super::integrate;
-use super::lanes::{self, V3};
+use super::lanes;
 use super::material::{harmonic, Material};
 use super::narrow;
 use super::neighbors::VerletList;
@@ -18,6 +18,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
+use super::contacts::{self, gather_pairs, ChunkOut, PairOut, PAIR_CHUNK, PART_BALLS};
+pub use super::contacts::{PairState, StepEvents, WallState};
 pub use super::frame::FrameMotion;
 
 /// Everything that defines the dynamics, apart from the particles.
@@ -57,45 +59,6 @@ impl fmt::Display for StepError {
 }
 
 impl std::error::Error for StepError {}
-
-/// Per-pair state, parallel to the Verlet list.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct PairState {
-    pub hist: Vec<Vec3>,
-    pub touching: Vec<bool>,
-    #[serde(skip)]
-    pub force: Vec<Vec3>,
-    #[serde(skip)]
-    pub torque_i: Vec<Vec3>,
-    #[serde(skip)]
-    pub torque_j: Vec<Vec3>,
-    /// Parallel path: per chunk of listed pairs, the offsets (in the chunk) of its touching
-    /// pairs; `force`, `torque_i`, `torque_j` hold their results at the same positions.
-    #[serde(skip)]
-    pub touched: Vec<u32>,
-    #[serde(skip)]
-    pub overlap: Vec<f64>,
-    #[serde(skip)]
-    pub fn_n: Vec<f64>,
-}
-
-/// Per ball–wall state, index `ball * n_walls + wall`.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct WallState {
-    pub hist: Vec<Vec3>,
-    pub overlap: Vec<f64>,
-    pub fn_n: Vec<f64>,
-    /// Normal velocity of the ball's contact point relative to the wall (m/s, negative = approaching).
-    pub vn: Vec<f64>,
-}
-
-/// Counters of this step's events.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StepEvents {
-    pub ball_ball_onsets: u32,
-    /// Sum over new ball–ball contacts of 0.5 m* vn^2 (J).
-    pub ball_ball_onset_ke_j: f64,
-}
 
 /// Serializable snapshot of the full dynamic state, for checkpoints.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -150,68 +113,11 @@ pub struct World {
     displacement2_since_build: f64,
 }
 
-/// Balls per part of the parallel force assembly.
-const PART_BALLS: usize = 1024;
-
-/// What one chunk of the parallel pair loop hands to the assembly.
-#[derive(Clone, Copy, Debug, Default)]
-struct ChunkOut {
-    events: StepEvents,
-    /// Touching pairs (their offsets and results are in the chunk's part of the buffers).
-    touching: u32,
-    /// Smallest i and largest j among them (u32::MAX and 0 when none).
-    first_i: u32,
-    max_j: u32,
-}
-
-/// Listed pairs per task of the parallel pair loop (fixed, so that the per-chunk sums do
-/// not depend on the thread count).
-const PAIR_CHUNK: usize = 256;
-
-/// Inputs of the lane kernel for one block of at most `LANES` touching pairs (indices
-/// into `pair_i`, `pair_j`, `hist`); a short last block repeats its last pair (the copies
-/// are computed, not applied).
-#[inline(always)]
-fn gather_pairs(
-    p: &Particles,
-    pair_i: &[u32],
-    pair_j: &[u32],
-    hist: &[Vec3],
-    block: &[u32],
-) -> lanes::PairIn {
-    let (mut k, mut i, mut j) = (
-        [0usize; lanes::LANES],
-        [0usize; lanes::LANES],
-        [0usize; lanes::LANES],
-    );
-    for l in 0..lanes::LANES {
-        k[l] = block[l.min(block.len() - 1)] as usize;
-        (i[l], j[l]) = (pair_i[k[l]] as usize, pair_j[k[l]] as usize);
-    }
-    lanes::PairIn {
-        d: V3::from_lanes(|l| p.pos[i[l]] - p.pos[j[l]]),
-        dv: V3::from_lanes(|l| p.vel[i[l]] - p.vel[j[l]]),
-        wi: V3::from_lanes(|l| p.omega[i[l]]),
-        wj: V3::from_lanes(|l| p.omega[j[l]]),
-        hist: V3::from_lanes(|l| hist[k[l]]),
-    }
-}
-
 fn check_dt(dt_s: f64) -> Result<(), String> {
     if !dt_s.is_finite() || dt_s <= 0.0 {
         return Err(format!("dt = {dt_s} s must be > 0"));
     }
     Ok(())
-}
-
-#[derive(Clone, Copy)]
-struct PairOut {
-    f: Vec3,
-    ti: Vec3,
-    tj: Vec3,
-    vn: f64,
-    overlap: f64,
-    fn_n: f64,
 }
 
 /// Contact coefficients of a one-size system, see [`World::uniform_coefs`].
@@ -873,52 +779,16 @@ impl World {
                 rsum: u.rsum,
                 dt,
             };
-            // The touching candidates of every wall, wall by wall, into one buffer: a
-            // lane block may mix walls (same coefficients; the normal is per lane), so
-            // few contacts fill fewer blocks; applied in buffer order, each ball still
-            // gets its walls in wall order.
-            wall_buf.clear();
-            for (w, balls) in self.wall_balls.iter().enumerate() {
-                for &i in balls {
-                    let iu = i as usize;
-                    let k = iu * nw + w;
-                    match walls[w].probe(&p.pos[iu], u.radius) {
-                        Some(pr) => wall_buf.push((i, k as u32, pr)),
-                        None => {
-                            if ws.overlap[k] != 0.0 {
-                                ws.hist[k] = Vec3::zeros();
-                                ws.overlap[k] = 0.0;
-                                ws.fn_n[k] = 0.0;
-                                ws.vn[k] = 0.0;
-                            }
-                        }
-                    }
-                }
-            }
-            for block in wall_buf.chunks(lanes::LANES) {
-                let e = |l: usize| &block[l.min(block.len() - 1)];
-                let mut delta = [0.0; lanes::LANES];
-                for (l, d) in delta.iter_mut().enumerate() {
-                    *d = e(l).2.delta;
-                }
-                let inp = lanes::WallIn {
-                    n: V3::from_lanes(|l| e(l).2.n),
-                    delta,
-                    v: V3::from_lanes(|l| p.vel[e(l).0 as usize]),
-                    w: V3::from_lanes(|l| p.omega[e(l).0 as usize]),
-                    hist: V3::from_lanes(|l| ws.hist[e(l).1 as usize]),
-                };
-                let o = lanes::ball_wall(&c, &inp);
-                for (l, &(i, k, pr)) in block.iter().enumerate() {
-                    let (i, k) = (i as usize, k as usize);
-                    ws.hist[k] = lanes::get(&o.hist, l);
-                    ws.overlap[k] = pr.delta;
-                    ws.fn_n[k] = o.fn_n[l];
-                    ws.vn[k] = o.vn[l];
-                    force[i] += lanes::get(&o.f, l);
-                    torque[i] += lanes::get(&o.t, l);
-                }
-            }
+            contacts::walls_one_size(
+                &c,
+                walls,
+                &self.wall_balls,
+                p,
+                ws,
+                &mut wall_buf,
+                &mut force,
+                &mut torque,
+            );
             for (f, &m) in force.iter_mut().zip(&p.mass) {
                 *f += acc * m;
             }
