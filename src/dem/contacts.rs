@@ -4,6 +4,7 @@
 //! its task sizes.
 
 use super::lanes::{self, V3};
+use super::material::harmonic;
 use super::state::{Particles, Vec3};
 use super::walls::{Wall, WallProbe};
 use serde::{Deserialize, Serialize};
@@ -112,7 +113,8 @@ pub(super) struct PairOut {
 /// may mix walls (same coefficients; the normal is per lane), so few contacts fill fewer
 /// blocks, and applied in buffer order each ball still gets its walls in wall order.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn walls_one_size(
+#[inline(always)]
+fn walls_one_size_body(
     c: &lanes::PairConst,
     walls: &[Wall],
     wall_balls: &[Vec<u32>],
@@ -154,7 +156,7 @@ pub(super) fn walls_one_size(
             w: V3::from_lanes(|l| p.omega[e(l).0 as usize]),
             hist: V3::from_lanes(|l| ws.hist[e(l).1 as usize]),
         };
-        let o = lanes::ball_wall(c, &inp);
+        let o = lanes::wall_kernel(c, &inp);
         for (l, &(i, k, pr)) in block.iter().enumerate() {
             let (i, k) = (i as usize, k as usize);
             ws.hist[k] = lanes::get(&o.hist, l);
@@ -166,3 +168,78 @@ pub(super) fn walls_one_size(
         }
     }
 }
+
+lanes::avx2_dispatch!(
+    /// [`walls_one_size_body`], compiled with AVX2 where the CPU has it: the probes, the
+    /// gathers and scatters and the inlined lane kernel in one function (same bits).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn walls_one_size => walls_one_size_body(
+        c: &lanes::PairConst,
+        walls: &[Wall],
+        wall_balls: &[Vec<u32>],
+        p: &Particles,
+        ws: &mut WallState,
+        wall_buf: &mut Vec<(u32, u32, WallProbe)>,
+        force: &mut [Vec3],
+        torque: &mut [Vec3],
+    ) -> ()
+);
+
+/// Serial ball–ball pass of a one-size system over this step's touching pairs `touch`
+/// (list offsets, increasing): the law on `LANES` pairs at once, then, in pair order,
+/// the contact state, the onset events and the forces and torques added to the balls.
+/// Why one function: compiled as one AVX2 unit the gathers, the kernel and the scatters
+/// share registers instead of passing the lane structs through memory (perf: the glue
+/// around the kernel was ~25 % of a 125-ball step).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn pairs_one_size_body(
+    c: &lanes::PairConst,
+    p: &Particles,
+    pair_i: &[u32],
+    pair_j: &[u32],
+    touch: &[u32],
+    ps: &mut PairState,
+    force: &mut [Vec3],
+    torque: &mut [Vec3],
+    ev: &mut StepEvents,
+) {
+    for block in touch.chunks(lanes::LANES) {
+        let inp = gather_pairs(p, pair_i, pair_j, &ps.hist, block);
+        let o = lanes::kernel(c, &inp);
+        for (l, &k) in block.iter().enumerate() {
+            let k = k as usize;
+            let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
+            ps.hist[k] = lanes::get(&o.hist, l);
+            if !ps.touching[k] {
+                ps.touching[k] = true;
+                let vn = o.vn[l].abs();
+                ev.ball_ball_onsets += 1;
+                ev.ball_ball_onset_ke_j += 0.5 * harmonic(p.mass[i], p.mass[j]) * vn * vn;
+            }
+            ps.overlap[k] = o.delta[l];
+            ps.fn_n[k] = o.fn_n[l];
+            let f = lanes::get(&o.f, l);
+            force[i] += f;
+            force[j] -= f;
+            torque[i] += lanes::get(&o.ti, l);
+            torque[j] += lanes::get(&o.tj, l);
+        }
+    }
+}
+
+lanes::avx2_dispatch!(
+    /// [`pairs_one_size_body`] with AVX2 where the CPU has it (same bits either way).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn pairs_one_size => pairs_one_size_body(
+        c: &lanes::PairConst,
+        p: &Particles,
+        pair_i: &[u32],
+        pair_j: &[u32],
+        touch: &[u32],
+        ps: &mut PairState,
+        force: &mut [Vec3],
+        torque: &mut [Vec3],
+        ev: &mut StepEvents,
+    ) -> ()
+);

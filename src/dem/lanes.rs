@@ -225,7 +225,7 @@ fn law(
 }
 
 #[inline(always)]
-fn kernel(c: &PairConst, p: &PairIn) -> PairOut {
+pub(super) fn kernel(c: &PairConst, p: &PairIn) -> PairOut {
     let d = &p.d;
     let dist2 = d.dot(d);
     let dist = map(|l| dist2[l].sqrt());
@@ -283,7 +283,7 @@ pub struct WallOut {
 
 /// The ball–wall contact of `world.rs` (`wall_contact`) over the lanes.
 #[inline(always)]
-fn wall_kernel(c: &PairConst, p: &WallIn) -> WallOut {
+pub(super) fn wall_kernel(c: &PairConst, p: &WallIn) -> WallOut {
     let n = &p.n;
     let lever = map(|l| c.radius - p.delta[l]);
     // v - (w x n) lever

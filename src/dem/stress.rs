@@ -99,6 +99,33 @@ impl std::str::FromStr for AreaDefinition {
 mod tests {
     use super::*;
 
+    /// The recorder skips the force-based stress outside the statistics window when the
+    /// force is below the impact's peak force by more than 1e-9 (process/record.rs): that
+    /// is only exact if such a force can never give a larger computed stress.
+    #[test]
+    fn force_hertz_stress_below_the_peak_margin_stays_below() {
+        let (e_star, r) = (1.16e11, 0.0025);
+        let s = |f: f64| AreaDefinition::ForceHertz.stress(1e-6, f, r, r, 1e-6, e_star);
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        for _ in 0..200_000 {
+            // xorshift: peak forces over 1e-3 .. 1e5 N, forces just under the margin.
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+            let peak = 10f64.powf(-3.0 + 8.0 * u);
+            let f = peak * (1.0 - 1e-9);
+            let f = if f < peak * (1.0 - 1e-9) {
+                f
+            } else {
+                f.next_down()
+            };
+            assert!(s(f) <= s(peak), "F = {f} N, peak {peak} N");
+            let f2 = f * (1.0 - u * 1e-6);
+            assert!(s(f2) <= s(peak), "F = {f2} N, peak {peak} N");
+        }
+    }
+
     #[test]
     fn hertz_definitions_agree_for_hertz_force() {
         // For a Hertz force the overlap- and force-based radii coincide.

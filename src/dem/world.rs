@@ -677,26 +677,17 @@ impl World {
                     rsum: u.rsum,
                     dt,
                 };
-                for block in touch_buf[..m].chunks(lanes::LANES) {
-                    let inp = gather_pairs(p, &nl.pair_i, &nl.pair_j, &ps.hist, block);
-                    let o = lanes::ball_ball(&c, &inp);
-                    for (l, &k) in block.iter().enumerate() {
-                        let k = k as usize;
-                        let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
-                        ps.hist[k] = lanes::get(&o.hist, l);
-                        if !ps.touching[k] {
-                            ps.touching[k] = true;
-                            onset(&mut ev, i, j, o.vn[l].abs());
-                        }
-                        ps.overlap[k] = o.delta[l];
-                        ps.fn_n[k] = o.fn_n[l];
-                        let f = lanes::get(&o.f, l);
-                        force[i] += f;
-                        force[j] -= f;
-                        torque[i] += lanes::get(&o.ti, l);
-                        torque[j] += lanes::get(&o.tj, l);
-                    }
-                }
+                contacts::pairs_one_size(
+                    &c,
+                    p,
+                    &nl.pair_i,
+                    &nl.pair_j,
+                    &touch_buf[..m],
+                    ps,
+                    &mut force,
+                    &mut torque,
+                    &mut ev,
+                );
             } else {
                 for &k in &touch_buf[..m] {
                     let k = k as usize;
