@@ -156,7 +156,7 @@ fn walls_one_size_body(
             w: V3::from_lanes(|l| p.omega[e(l).0 as usize]),
             hist: V3::from_lanes(|l| ws.hist[e(l).1 as usize]),
         };
-        let o = lanes::wall_kernel(c, &inp);
+        let o = lanes::ball_wall(c, &inp);
         for (l, &(i, k, pr)) in block.iter().enumerate() {
             let (i, k) = (i as usize, k as usize);
             ws.hist[k] = lanes::get(&o.hist, l);
@@ -240,6 +240,65 @@ lanes::avx2_dispatch!(
         ps: &mut PairState,
         force: &mut [Vec3],
         torque: &mut [Vec3],
+        ev: &mut StepEvents,
+    ) -> ()
+);
+
+/// The parallel path's lane loop over one chunk's touching pairs `touch` (offsets in
+/// the chunk): contact state and onset events in pair order, and the forces and
+/// torques written compactly (entry e: the chunk's e-th touching pair) for the assembly.
+/// One AVX2 unit for the same reason as [`pairs_one_size_body`].
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+#[inline(always)]
+fn chunk_one_size_body(
+    c: &lanes::PairConst,
+    p: &Particles,
+    pair_i: &[u32],
+    pair_j: &[u32],
+    touch: &[u32],
+    hist: &mut [Vec3],
+    touching: &mut [bool],
+    out: (&mut [Vec3], &mut [Vec3], &mut [Vec3]),
+    overlap: &mut [f64],
+    fn_n: &mut [f64],
+    ev: &mut StepEvents,
+) {
+    let (f, ti, tj) = out;
+    for (b, block) in touch.chunks(lanes::LANES).enumerate() {
+        let o = lanes::kernel(c, &gather_pairs(p, pair_i, pair_j, hist, block));
+        for (l, &k) in block.iter().enumerate() {
+            let (k, e_out) = (k as usize, b * lanes::LANES + l);
+            hist[k] = lanes::get(&o.hist, l);
+            if !touching[k] {
+                touching[k] = true;
+                let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
+                let vn = o.vn[l].abs();
+                ev.ball_ball_onsets += 1;
+                ev.ball_ball_onset_ke_j += 0.5 * harmonic(p.mass[i], p.mass[j]) * vn * vn;
+            }
+            f[e_out] = lanes::get(&o.f, l);
+            ti[e_out] = lanes::get(&o.ti, l);
+            tj[e_out] = lanes::get(&o.tj, l);
+            overlap[k] = o.delta[l];
+            fn_n[k] = o.fn_n[l];
+        }
+    }
+}
+
+lanes::avx2_dispatch!(
+    /// [`chunk_one_size_body`] with AVX2 where the CPU has it (same bits either way).
+    #[allow(clippy::too_many_arguments, clippy::type_complexity)]
+    pub(super) fn chunk_one_size => chunk_one_size_body(
+        c: &lanes::PairConst,
+        p: &Particles,
+        pair_i: &[u32],
+        pair_j: &[u32],
+        touch: &[u32],
+        hist: &mut [Vec3],
+        touching: &mut [bool],
+        out: (&mut [Vec3], &mut [Vec3], &mut [Vec3]),
+        overlap: &mut [f64],
+        fn_n: &mut [f64],
         ev: &mut StepEvents,
     ) -> ()
 );

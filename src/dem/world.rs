@@ -18,7 +18,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-use super::contacts::{self, gather_pairs, ChunkOut, PairOut, PAIR_CHUNK, PART_BALLS};
+use super::contacts::{self, ChunkOut, PairOut, PAIR_CHUNK, PART_BALLS};
 pub use super::contacts::{PairState, StepEvents, WallState};
 pub use super::frame::FrameMotion;
 
@@ -529,22 +529,19 @@ impl World {
                         rsum: u.rsum,
                         dt,
                     };
-                    for (b, block) in touch[..m].chunks(lanes::LANES).enumerate() {
-                        let o = lanes::ball_ball(&c, &gather_pairs(p, pi, pj, h, block));
-                        for (l, &k) in block.iter().enumerate() {
-                            let (k, e_out) = (k as usize, b * lanes::LANES + l);
-                            h[k] = lanes::get(&o.hist, l);
-                            if !t[k] {
-                                t[k] = true;
-                                onset(&mut e, pi[k] as usize, pj[k] as usize, o.vn[l].abs());
-                            }
-                            f[e_out] = lanes::get(&o.f, l);
-                            ti[e_out] = lanes::get(&o.ti, l);
-                            tj[e_out] = lanes::get(&o.tj, l);
-                            ov[k] = o.delta[l];
-                            fnn[k] = o.fn_n[l];
-                        }
-                    }
+                    contacts::chunk_one_size(
+                        &c,
+                        p,
+                        pi,
+                        pj,
+                        &touch[..m],
+                        h,
+                        t,
+                        (f, ti, tj),
+                        ov,
+                        fnn,
+                        &mut e,
+                    );
                 } else {
                     for (e_out, &k) in touch[..m].iter().enumerate() {
                         let k = k as usize;
