@@ -201,8 +201,11 @@ pub fn throughput(
         let w = &run.world;
         let touching = w.pairs.touching.iter().filter(|&&t| t).count();
         let wall = w.walls_state.overlap.iter().filter(|&&o| o > 0.0).count();
+        let cands: Vec<usize> = (0..w.n_walls())
+            .map(|k| w.wall_candidates(k).len())
+            .collect();
         eprintln!(
-            "pairs in list {}, touching {touching}, wall contacts {wall}, list builds {}",
+            "pairs in list {}, touching {touching}, wall contacts {wall}, wall candidates {cands:?}, list builds {}",
             w.neighbors.len(),
             w.neighbors.builds
         );

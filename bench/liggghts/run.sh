@@ -13,6 +13,9 @@
 #
 # Environment:
 #   REPEATS   timed blocks per law and code (default 5)
+#   ROUNDS    alternate bic and LIGGGHTS this many times per law (default 1); the medians
+#             and the ratio are over the blocks of every round, so a slow drift of a shared
+#             machine's speed falls on both codes alike (the per-round ratios are printed)
 #   STEPS     steps per timed block (default: bic bench's, one cycle hertz, 1/20 linear)
 #   LAWS      laws to run (default "hertz linear")
 #   BIC       bic executable (default <repo>/target/release/bic; build it with
@@ -32,6 +35,7 @@ set -euo pipefail
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 ROOT=$(cd "$HERE/../.." && pwd)
 REPEATS=${REPEATS:-5}
+ROUNDS=${ROUNDS:-1}
 STEPS=${STEPS:-}
 LAWS=${LAWS:-"hertz linear"}
 BIC=${BIC:-$ROOT/target/release/bic}
@@ -59,6 +63,7 @@ export OMPI_MCA_rmaps_base_oversubscribe=1
 die() { echo "run.sh: $*" >&2; exit 1; }
 
 case "$REPEATS" in '' | *[!0-9]* | 0) die "REPEATS=$REPEATS must be a positive integer" ;; esac
+case "$ROUNDS" in '' | *[!0-9]* | 0) die "ROUNDS=$ROUNDS must be a positive integer" ;; esac
 [ -z "$STEPS" ] || case "$STEPS" in *[!0-9]* | 0) die "STEPS=$STEPS must be a positive integer" ;; esac
 [ -x "$BIC" ] || die "no bic executable at $BIC (cargo build --release, or set BIC=...)"
 
@@ -153,53 +158,64 @@ for law in $LAWS; do
     case "$law" in hertz | linear) ;; *) die "law $law: allowed values are hertz, linear" ;; esac
     dt_var=DT_${law^^}
     dt_user=${!dt_var:-}
+    all_bic="" all_lmp="" round_ratios=""
+    for round in $(seq 1 "$ROUNDS"); do
+        sfx=""
+        [ "$ROUNDS" -eq 1 ] || sfx=".r$round"
 
-    # ---- 3a. bic (settles untimed, vibrates one untimed block, times REPEATS blocks) ----
-    bic_args=(bench --d "$D_MM" --balls "$BALLS" --law "$law" --repeats "$REPEATS" --threads 1 --json)
-    [ -z "$STEPS" ] || bic_args+=(--steps "$STEPS")
-    [ -z "$dt_user" ] || bic_args+=(--dt "$dt_user")
-    echo "# bic: ${bic_args[*]}" >&2
-    BIC_BENCH_DEBUG=1 "${pin[@]}" "$BIC" "${bic_args[@]}" >"$OUT/bic_$law.json" 2>"$OUT/bic_$law.err" ||
-        { cat "$OUT/bic_$law.err" >&2; die "bic bench failed ($law)"; }
-    jnum() { sed -n "s/^ *\"$1\": *\([^,]*\),*\$/\1/p" "$OUT/bic_$law.json"; }
-    dt=$(jnum dt_s)
-    settle_s=$(jnum settle_s)
-    dtsettle=$(jnum settle_dt_s)
-    warmup=$(jnum warmup_steps)
-    steps=$(jnum steps_per_repeat)
-    [ -n "$settle_s" ] && [ -n "$dtsettle" ] && [ -n "$warmup" ] && [ -n "$steps" ] || die "could not parse the window from $OUT/bic_$law.json"
-    bic_rates=$(awk '/"particle_steps_per_s": *\[/ {on = 1; next} on && /\]/ {on = 0} on {gsub(/[ ,]/, ""); printf "%s ", $0}' "$OUT/bic_$law.json")
-    [ -n "$dt" ] && [ -n "$bic_rates" ] || die "could not parse $OUT/bic_$law.json"
-    grep -q '"threads": 1,' "$OUT/bic_$law.json" || die "bic did not run on 1 thread ($law)"
+        # ---- 3a. bic (settles untimed, vibrates one untimed block, times REPEATS blocks) ----
+        bic_args=(bench --d "$D_MM" --balls "$BALLS" --law "$law" --repeats "$REPEATS" --threads 1 --json)
+        [ -z "$STEPS" ] || bic_args+=(--steps "$STEPS")
+        [ -z "$dt_user" ] || bic_args+=(--dt "$dt_user")
+        echo "# bic: ${bic_args[*]}" >&2
+        BIC_BENCH_DEBUG=1 "${pin[@]}" "$BIC" "${bic_args[@]}" >"$OUT/bic_$law$sfx.json" 2>"$OUT/bic_$law$sfx.err" ||
+            { cat "$OUT/bic_$law$sfx.err" >&2; die "bic bench failed ($law)"; }
+        jnum() { sed -n "s/^ *\"$1\": *\([^,]*\),*\$/\1/p" "$OUT/bic_$law$sfx.json"; }
+        dt=$(jnum dt_s)
+        settle_s=$(jnum settle_s)
+        dtsettle=$(jnum settle_dt_s)
+        warmup=$(jnum warmup_steps)
+        steps=$(jnum steps_per_repeat)
+        [ -n "$settle_s" ] && [ -n "$dtsettle" ] && [ -n "$warmup" ] && [ -n "$steps" ] || die "could not parse the window from $OUT/bic_$law.json"
+        bic_rates=$(awk '/"particle_steps_per_s": *\[/ {on = 1; next} on && /\]/ {on = 0} on {gsub(/[ ,]/, ""); printf "%s ", $0}' "$OUT/bic_$law$sfx.json")
+        [ -n "$dt" ] && [ -n "$bic_rates" ] || die "could not parse $OUT/bic_$law.json"
+        grep -q '"threads": 1,' "$OUT/bic_$law$sfx.json" || die "bic did not run on 1 thread ($law)"
+        bic_med=$(echo "$bic_rates" | median)
+        bic_engine=$(sed -n 's/^ *"engine_only_particle_steps_per_s": *\([^,]*\),*$/\1/p' "$OUT/bic_$law$sfx.json")
+        bic_state=$(sed -n 's/^pairs in list \([0-9]*\), touching \([0-9]*\), wall contacts \([0-9]*\).*/\2 \3/p' "$OUT/bic_$law$sfx.err")
+
+        # ---- 3b. LIGGGHTS, same dt, same settling, same untimed warm-up, same blocks ----
+        lmp_args=(-in "$HERE/in.vibrating_cylinder" -log "$OUT/log.$law$sfx" -screen "$OUT/screen.$law$sfx" -nocite
+            -var law "$law" -var dt "$dt" -var dtsettle "$dtsettle" -var settle "$settle_s"
+            -var steps "$steps" -var warmup "$warmup" -var repeats "$REPEATS" -var grid "$GRID" -var skin "$SKIN"
+            -var kn "$KN" -var kt "$KT" -var gnbb "$GNBB" -var gnbw "$GNBW" -var gtbb "$GTBB" -var gtbw "$GTBW")
+        echo "# LIGGGHTS: $LMP ${lmp_args[*]}" >&2
+        (cd "$OUT" && "${pin[@]}" "$LMP" "${lmp_args[@]}") ||
+            { tail -20 "$OUT/screen.$law$sfx" >&2; die "LIGGGHTS failed ($law), see $OUT/log.$law"; }
+        # "Loop time of X on 1 procs for N steps with M atoms" after each "@@timed" marker
+        lmp_rates=$(awk '/^@@timed/ {t = 1; next}
+            t && /^Loop time of/ {t = 0; if ($6 != 1 || $4 <= 0) bad = 1; else printf "%.6e ", $9 * $12 / $4}
+            END {if (bad) exit 3}' "$OUT/log.$law$sfx") || die "LIGGGHTS ran on more than 1 proc, or a block too short to time ($law)"
+        n_lmp=$(echo "$lmp_rates" | wc -w)
+        [ "$n_lmp" -eq "$REPEATS" ] || die "found $n_lmp timed LIGGGHTS blocks in $OUT/log.$law, expected $REPEATS"
+        lmp_med=$(echo "$lmp_rates" | median)
+        # thermo line at the end of the last block: step time atoms ke ncsum nwall
+        lmp_state=$(awk '/^@@timed/ {t = 1} t && /^ *[0-9]+ +[0-9.e+-]+ +[0-9]+ / {last = $0} END {print last}' "$OUT/log.$law$sfx" |
+            awk '{printf "%d %d", $5 / 2, $6}')
+        atoms=$(awk '/^@@timed/ {t = 1} t && /^Loop time of/ {a = $12} END {print a}' "$OUT/log.$law$sfx")
+        [ "$atoms" = "$BALLS" ] || die "LIGGGHTS ran $atoms atoms, expected $BALLS (lost balls?)"
+
+        round_ratio=$(awk -v a="$bic_med" -v b="$lmp_med" 'BEGIN {printf "%.2f", a / b}')
+        [ "$ROUNDS" -eq 1 ] || echo "  round $round: bic $(fmt "$bic_med"), LIGGGHTS $(fmt "$lmp_med"), ratio $round_ratio" | tee -a "$TABLE"
+        all_bic+="$bic_rates " all_lmp+="$lmp_rates " round_ratios+="$round_ratio "
+    done
+    bic_rates=$all_bic lmp_rates=$all_lmp
     bic_med=$(echo "$bic_rates" | median)
-    bic_engine=$(sed -n 's/^ *"engine_only_particle_steps_per_s": *\([^,]*\),*$/\1/p' "$OUT/bic_$law.json")
-    bic_state=$(sed -n 's/^pairs in list \([0-9]*\), touching \([0-9]*\), wall contacts \([0-9]*\).*/\2 \3/p' "$OUT/bic_$law.err")
-
-    # ---- 3b. LIGGGHTS, same dt, same settling, same untimed warm-up, same blocks ----
-    lmp_args=(-in "$HERE/in.vibrating_cylinder" -log "$OUT/log.$law" -screen "$OUT/screen.$law" -nocite
-        -var law "$law" -var dt "$dt" -var dtsettle "$dtsettle" -var settle "$settle_s"
-        -var steps "$steps" -var warmup "$warmup" -var repeats "$REPEATS" -var grid "$GRID" -var skin "$SKIN"
-        -var kn "$KN" -var kt "$KT" -var gnbb "$GNBB" -var gnbw "$GNBW" -var gtbb "$GTBB" -var gtbw "$GTBW")
-    echo "# LIGGGHTS: $LMP ${lmp_args[*]}" >&2
-    (cd "$OUT" && "${pin[@]}" "$LMP" "${lmp_args[@]}") ||
-        { tail -20 "$OUT/screen.$law" >&2; die "LIGGGHTS failed ($law), see $OUT/log.$law"; }
-    # "Loop time of X on 1 procs for N steps with M atoms" after each "@@timed" marker
-    lmp_rates=$(awk '/^@@timed/ {t = 1; next}
-        t && /^Loop time of/ {t = 0; if ($6 != 1 || $4 <= 0) bad = 1; else printf "%.6e ", $9 * $12 / $4}
-        END {if (bad) exit 3}' "$OUT/log.$law") || die "LIGGGHTS ran on more than 1 proc, or a block too short to time ($law)"
-    n_lmp=$(echo "$lmp_rates" | wc -w)
-    [ "$n_lmp" -eq "$REPEATS" ] || die "found $n_lmp timed LIGGGHTS blocks in $OUT/log.$law, expected $REPEATS"
     lmp_med=$(echo "$lmp_rates" | median)
-    # thermo line at the end of the last block: step time atoms ke ncsum nwall
-    lmp_state=$(awk '/^@@timed/ {t = 1} t && /^ *[0-9]+ +[0-9.e+-]+ +[0-9]+ / {last = $0} END {print last}' "$OUT/log.$law" |
-        awk '{printf "%d %d", $5 / 2, $6}')
-    atoms=$(awk '/^@@timed/ {t = 1} t && /^Loop time of/ {a = $12} END {print a}' "$OUT/log.$law")
-    [ "$atoms" = "$BALLS" ] || die "LIGGGHTS ran $atoms atoms, expected $BALLS (lost balls?)"
-
     ratio=$(awk -v a="$bic_med" -v b="$lmp_med" 'BEGIN {printf "%.2f", a / b}')
     RATIO[$law]=$ratio
     {
-        echo "law $law: dt = $dt s, settle $settle_s s at $dtsettle s, warm-up $warmup steps, $steps steps x $REPEATS blocks, $BALLS balls, 1 core"
+        echo "law $law: dt = $dt s, settle $settle_s s at $dtsettle s, warm-up $warmup steps, $steps steps x $REPEATS blocks x $ROUNDS rounds, $BALLS balls, 1 core"
         printf "  %-9s median %s particle-steps/s  blocks:" bic "$(fmt "$bic_med")"
         for r in $bic_rates; do printf " %s" "$(fmt "$r")"; done
         printf "  (end: %s touching pairs, %s wall contacts)\n" ${bic_state:-- -}
@@ -207,7 +223,7 @@ for law in $LAWS; do
         printf "  %-9s median %s particle-steps/s  blocks:" LIGGGHTS "$(fmt "$lmp_med")"
         for r in $lmp_rates; do printf " %s" "$(fmt "$r")"; done
         printf "  (end: %s touching pairs, %s wall contacts)\n" ${lmp_state:-- -}
-        echo "  ratio bic/LIGGGHTS = $ratio"
+        echo "  ratio bic/LIGGGHTS = $ratio (median over all blocks; per round: ${round_ratios% })"
     } | tee -a "$TABLE"
 done
 
