@@ -9,7 +9,7 @@
 
 use crate::dem::{LawConfig, LawKind};
 use crate::process::condition::{Amount, Condition};
-use crate::process::protocol::{Phase, ProcessRun, Protocol};
+use crate::process::protocol::{Checkpoint, Phase, ProcessRun, Protocol};
 use serde::Serialize;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -27,12 +27,16 @@ pub struct BenchWindow {
     pub settle_dt_factor: f64,
     /// Cap on the settling time (s); `None`: the protocol's (1 s).
     pub settle_max_s: Option<f64>,
-    /// Instead of one rayon pool: time blocks under each of these thread counts in turn
-    /// (round robin on the same evolving state), e.g. [1, 2] for the parallel speed-up.
+    /// Instead of one rayon pool: time each block under each of these thread counts, from
+    /// the same state (the same work; the states after it must agree bit for bit), e.g.
+    /// [1, 2] for the parallel speed-up.
     pub thread_counts: Vec<usize>,
     /// Run the serial code path whatever the ball count (the parallel one is chosen from
     /// 2,000 balls): the best single-thread reference for a large system.
     pub serial_path: bool,
+    /// After each block: this many independent single-thread copies of the next block at
+    /// once, against one alone (what the machine's cores give to independent work).
+    pub copies: usize,
 }
 
 impl BenchWindow {
@@ -53,6 +57,7 @@ impl BenchWindow {
             settle_max_s: None,
             thread_counts: Vec::new(),
             serial_path: false,
+            copies: 0,
         }
     }
 }
@@ -84,6 +89,21 @@ pub struct BenchResult {
     pub peak_rss_kb: u64,
     /// With `thread_counts`: per thread count, the blocks' rates and their median.
     pub by_threads: Vec<ThreadBlocks>,
+    /// `copies` blocks (empty unless asked for).
+    pub copies: Vec<CopiesBlock>,
+    /// Median over `copies` of (sum of the copies' rates) / (rate alone).
+    pub copies_throughput_factor: Option<f64>,
+}
+
+/// One block run alone on one thread, then by `n` single-thread copies at once (same
+/// state, same steps).
+#[derive(Clone, Debug, Serialize)]
+pub struct CopiesBlock {
+    pub alone_particle_steps_per_s: f64,
+    pub each_particle_steps_per_s: Vec<f64>,
+    /// Sum of the copies' rates over the rate alone (n for cores that do not slow each
+    /// other down).
+    pub throughput_factor: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -91,6 +111,9 @@ pub struct ThreadBlocks {
     pub threads: usize,
     pub particle_steps_per_s: Vec<f64>,
     pub median_particle_steps_per_s: f64,
+    /// Median over blocks of this rate / the first thread count's rate on the same block
+    /// (paired: the same state and steps, so a drift of the machine's speed cancels).
+    pub median_speedup_vs_first: f64,
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -100,6 +123,64 @@ fn median(v: &[f64]) -> f64 {
 }
 
 /// Peak resident set size of this process in kB (Linux `/proc/self/status` VmHWM).
+/// Bits of the dynamic state (positions, velocities, spins, pair histories).
+fn state_bits(r: &ProcessRun) -> Vec<u64> {
+    let p = &r.world.particles;
+    let v3 = |v: &[crate::dem::Vec3]| v.iter().flat_map(|x| [x.x, x.y, x.z]).collect::<Vec<_>>();
+    [
+        v3(&p.pos),
+        v3(&p.vel),
+        v3(&p.omega),
+        v3(&r.world.pairs.hist),
+    ]
+    .concat()
+    .into_iter()
+    .map(f64::to_bits)
+    .collect()
+}
+
+/// See [`CopiesBlock`]: `n` copies from a checkpoint of `run`, each in its own
+/// one-thread pool on its own OS thread, started together.
+fn copies_block(
+    run: &ProcessRun,
+    steps: u64,
+    balls: usize,
+    n: usize,
+) -> Result<CopiesBlock, String> {
+    let start = run.checkpoint();
+    let one = || {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .map_err(|e| e.to_string())
+    };
+    let time_one = |c: Checkpoint| -> Result<f64, String> {
+        let mut r = ProcessRun::from_checkpoint(c)?;
+        let pool = one()?;
+        let stop = AtomicBool::new(false);
+        let t = Instant::now();
+        pool.install(|| r.advance(steps, &stop))?;
+        Ok(steps as f64 * balls as f64 / t.elapsed().as_secs_f64())
+    };
+    let alone = time_one(start.clone())?;
+    let each = std::thread::scope(|s| {
+        let hs: Vec<_> = (0..n)
+            .map(|_| {
+                let c = start.clone();
+                s.spawn(|| time_one(c))
+            })
+            .collect();
+        hs.into_iter()
+            .map(|h| h.join().map_err(|_| "a copy panicked".to_string())?)
+            .collect::<Result<Vec<f64>, String>>()
+    })?;
+    Ok(CopiesBlock {
+        alone_particle_steps_per_s: alone,
+        throughput_factor: each.iter().sum::<f64>() / alone,
+        each_particle_steps_per_s: each,
+    })
+}
+
 pub fn peak_rss_kb() -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
@@ -161,6 +242,7 @@ pub fn throughput(
         .unwrap_or_else(|| (win.block_cycles / (f_hz * dt)).round().max(1.0) as u64);
     run.advance(steps, &stop)?;
     let mut rates = Vec::with_capacity(win.repeats);
+    let mut copies: Vec<CopiesBlock> = Vec::new();
     let mut by_threads: Vec<ThreadBlocks> = win
         .thread_counts
         .iter()
@@ -168,6 +250,7 @@ pub fn throughput(
             threads: t,
             particle_steps_per_s: Vec::new(),
             median_particle_steps_per_s: 0.0,
+            median_speedup_vs_first: 0.0,
         })
         .collect();
     let pools = win
@@ -186,16 +269,48 @@ pub fn throughput(
             run.advance(steps, &stop)?;
             rates.push(steps as f64 * balls as f64 / t.elapsed().as_secs_f64());
         }
+        // Every thread count runs this block from the same state (a checkpoint: the round
+        // trip is exact), so the blocks do the same work; results must not depend on the
+        // thread count, and that is checked here too.
+        let start = (!pools.is_empty()).then(|| run.checkpoint());
+        let mut first_bits: Option<Vec<u64>> = None;
         for (pool, tb) in pools.iter().zip(by_threads.iter_mut()) {
+            let mut r = ProcessRun::from_checkpoint(start.clone().expect("pools"))?;
             let t = Instant::now();
-            pool.install(|| run.advance(steps, &stop))?;
-            let r = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
-            tb.particle_steps_per_s.push(r);
-            rates.push(r);
+            pool.install(|| r.advance(steps, &stop))?;
+            let rate = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
+            tb.particle_steps_per_s.push(rate);
+            rates.push(rate);
+            let bits = state_bits(&r);
+            match &first_bits {
+                None => first_bits = Some(bits),
+                Some(b) if *b != bits => {
+                    return Err(format!(
+                        "{} threads gave a different state than {} (a bug: results must not depend on the thread count)",
+                        tb.threads, win.thread_counts[0]
+                    ))
+                }
+                Some(_) => {}
+            }
+            run = r;
+        }
+        if win.copies > 1 {
+            copies.push(copies_block(&run, steps, balls, win.copies)?);
         }
     }
+    let first: Vec<f64> = by_threads
+        .first()
+        .map(|t| t.particle_steps_per_s.clone())
+        .unwrap_or_default();
     for tb in &mut by_threads {
         tb.median_particle_steps_per_s = median(&tb.particle_steps_per_s);
+        let paired: Vec<f64> = tb
+            .particle_steps_per_s
+            .iter()
+            .zip(&first)
+            .map(|(a, b)| a / b)
+            .collect();
+        tb.median_speedup_vs_first = median(&paired);
     }
     if std::env::var_os("BIC_BENCH_DEBUG").is_some() {
         let w = &run.world;
@@ -216,7 +331,7 @@ pub fn throughput(
         run.world.step().map_err(|e| e.to_string())?;
     }
     let engine_only = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
-    let median = median(&rates);
+    let median_rate = median(&rates);
     Ok(BenchResult {
         law: law.name().into(),
         d_mm: d_m * 1e3,
@@ -229,12 +344,58 @@ pub fn throughput(
         block_cycles: steps as f64 * dt * f_hz,
         repeats: rates.len(),
         threads: rayon::current_num_threads(),
-        median_particle_steps_per_s: median,
-        simulated_s_per_wall_s: median / balls as f64 * dt,
+        median_particle_steps_per_s: median_rate,
+        simulated_s_per_wall_s: median_rate / balls as f64 * dt,
         particle_steps_per_s: rates,
         engine_only_particle_steps_per_s: engine_only,
         serial_path: win.serial_path,
         peak_rss_kb: peak_rss_kb(),
         by_threads,
+        copies_throughput_factor: (!copies.is_empty()).then(|| {
+            median(
+                &copies
+                    .iter()
+                    .map(|c| c.throughput_factor)
+                    .collect::<Vec<_>>(),
+            )
+        }),
+        copies,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The parallel path (2,000 balls) under 1 and 2 threads from the same state: the
+    /// bench itself fails if the states after a block differ; copies are timed too.
+    #[test]
+    fn compare_threads_runs_each_block_from_the_same_state() {
+        let mut win = BenchWindow::default_for(LawKind::Hertz);
+        win.steps = Some(20);
+        win.repeats = 2;
+        win.settle_max_s = Some(0.002);
+        win.settle_dt_factor = 5.0;
+        win.thread_counts = vec![1, 2];
+        win.copies = 2;
+        let r = throughput(0.002, 2000, LawKind::Hertz, win).expect("bench runs");
+        assert_eq!(r.by_threads.len(), 2);
+        for tb in &r.by_threads {
+            assert_eq!(tb.particle_steps_per_s.len(), 2);
+            assert!(tb
+                .particle_steps_per_s
+                .iter()
+                .all(|&x| x.is_finite() && x > 0.0));
+            assert!(tb.median_speedup_vs_first.is_finite() && tb.median_speedup_vs_first > 0.0);
+        }
+        assert_eq!(r.by_threads[0].median_speedup_vs_first, 1.0);
+        assert_eq!(r.copies.len(), 2);
+        assert!(r
+            .copies
+            .iter()
+            .all(|c| c.each_particle_steps_per_s.len() == 2));
+        assert!(r
+            .copies_throughput_factor
+            .is_some_and(|f| f.is_finite() && f > 0.0));
+    }
 }

@@ -69,6 +69,11 @@ enum Cmd {
         /// Serial code path whatever the ball count (default: parallel from 2,000 balls).
         #[arg(long)]
         serial_path: bool,
+        /// After each block, time this many independent one-thread copies of the next
+        /// block at once against one alone: what the cores give to independent work, the
+        /// ceiling for --compare-threads (0 = off).
+        #[arg(long, default_value_t = 0)]
+        copies: usize,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -157,6 +162,12 @@ enum Cmd {
 }
 
 #[allow(clippy::too_many_arguments)]
+fn win_copies(r: &bic::bench::BenchResult) -> usize {
+    r.copies
+        .first()
+        .map_or(0, |c| c.each_particle_steps_per_s.len())
+}
+
 fn bench(
     d: f64,
     balls: usize,
@@ -191,11 +202,23 @@ fn bench(
             r.peak_rss_kb / 1024,
             r.particle_steps_per_s.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>()
         );
+        if let Some(f) = r.copies_throughput_factor {
+            println!(
+                "  {} one-thread copies at once: median throughput factor {:.3} (sum of their rates / one alone), blocks {:?}",
+                win_copies(&r),
+                f,
+                r.copies
+                    .iter()
+                    .map(|c| format!("{:.3}", c.throughput_factor))
+                    .collect::<Vec<_>>()
+            );
+        }
         for tb in &r.by_threads {
             println!(
-                "  {} threads: median {:.3e} particle-steps/s, blocks {:?}",
+                "  {} threads: median {:.3e} particle-steps/s, paired speed-up {:.3} (median over blocks), blocks {:?}",
                 tb.threads,
                 tb.median_particle_steps_per_s,
+                tb.median_speedup_vs_first,
                 tb.particle_steps_per_s
                     .iter()
                     .map(|x| format!("{x:.3e}"))
@@ -803,6 +826,7 @@ fn main() {
             compare_threads,
             repeats,
             serial_path,
+            copies,
             threads,
             json,
         } => {
@@ -816,6 +840,7 @@ fn main() {
                 settle_max_s,
                 thread_counts: compare_threads,
                 serial_path,
+                copies,
             };
             bench(d, balls, law, win, threads, json)
         }

@@ -134,7 +134,7 @@ pub struct ProcessRun {
     pub settle_dt_s: f64,
 }
 
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Serialize, Deserialize)]
 pub struct Checkpoint {
     pub version: String,
     pub condition: Condition,
