@@ -190,7 +190,6 @@ pub fn kick_drift_uniform(
 /// check in `World::step`.
 pub fn kick_uniform(p: &mut Particles, h: f64, par: bool, u: UniformInverse) -> (f64, bool) {
     let (cv, cw) = (h * u.inv_mass, h * u.inv_inertia);
-    let merge = |a: (f64, bool), b: (f64, bool)| (if b.0 > a.0 { b.0 } else { a.0 }, a.1 | b.1);
     let (v, w, x) = (flat_mut(&mut p.vel), flat_mut(&mut p.omega), flat(&p.pos));
     let (f, t) = (flat(&p.force), flat(&p.torque));
     if par {
@@ -200,10 +199,44 @@ pub fn kick_uniform(p: &mut Particles, h: f64, par: bool, u: UniformInverse) -> 
             .zip(x.par_chunks(c))
             .zip(f.par_chunks(c).zip(t.par_chunks(c)))
             .map(|(((v, w), x), (f, t))| kick_flat_dispatch(v, w, x, f, t, cv, cw))
-            .reduce(|| (0.0, false), merge)
+            .reduce(|| (0.0, false), merge_kick)
     } else {
         kick_flat_dispatch(v, w, x, f, t, cv, cw)
     }
+}
+
+/// The second half kick of one part of a one-size system, written to `v_out`, `w_out`
+/// (from `v`, `w`): the flat loop of [`kick_uniform`], so the same bits and the same
+/// speed bound; for the parallel force assembly, which kicks each part once its forces
+/// are complete. `cv`, `cw` = h / m, h / I as [`kick_uniform`] forms them.
+#[allow(clippy::too_many_arguments)]
+pub fn kick_part(
+    v: &[Vec3],
+    w: &[Vec3],
+    v_out: &mut [Vec3],
+    w_out: &mut [Vec3],
+    x: &[Vec3],
+    f: &[Vec3],
+    t: &[Vec3],
+    cv: f64,
+    cw: f64,
+) -> (f64, bool) {
+    v_out.copy_from_slice(v);
+    w_out.copy_from_slice(w);
+    kick_flat_dispatch(
+        flat_mut(v_out),
+        flat_mut(w_out),
+        flat(x),
+        flat(f),
+        flat(t),
+        cv,
+        cw,
+    )
+}
+
+/// Combines the (speed bound, any non-finite) of two parts: exact in any order.
+pub fn merge_kick(a: (f64, bool), b: (f64, bool)) -> (f64, bool) {
+    (if b.0 > a.0 { b.0 } else { a.0 }, a.1 | b.1)
 }
 
 /// First half kick and drift: v += f dt / 2m, x += v dt (and the spin's half kick).
@@ -289,7 +322,7 @@ pub fn kick(p: &mut Particles, h: f64, par: bool) -> (f64, bool) {
             )
             .with_min_len(1024)
             .map(|(((v, w), x), ((f, t), (&im, &ii)))| kick(v, w, x, f, t, im, ii))
-            .reduce(|| (0.0, false), merge)
+            .reduce(|| (0.0, false), merge_kick)
     } else {
         let mut acc = (0.0f64, false);
         for (((v, w), x), ((f, t), (&im, &ii))) in p

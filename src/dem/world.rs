@@ -111,6 +111,10 @@ pub struct World {
     wall_buf: Vec<(u32, u32, WallProbe)>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
+    /// Scratch: velocities and spins after the second half kick when the parallel
+    /// assembly does it (swapped with the particles' after the assembly).
+    vel_next: Vec<Vec3>,
+    omega_next: Vec<Vec3>,
 }
 
 fn check_dt(dt_s: f64) -> Result<(), String> {
@@ -190,6 +194,8 @@ impl World {
             chunk_events: Vec::new(),
             wall_buf: Vec::new(),
             displacement2_since_build: f64::INFINITY,
+            vel_next: Vec::new(),
+            omega_next: Vec::new(),
         };
         let warnings = w.dt_warnings(10.0);
         Ok((w, warnings))
@@ -429,7 +435,12 @@ impl World {
         })
     }
 
-    fn compute_forces(&mut self) {
+    /// Forces and torques of the current positions. With `kick_h` (the half step), the
+    /// parallel path of a one-size system also does the second half kick part by part
+    /// inside its assembly (one pass over the balls and one fork–join fewer per step) and
+    /// returns what [`integrate::kick_uniform`] would have; `None`: not done, the caller
+    /// kicks.
+    fn compute_forces(&mut self, kick_h: Option<f64>) -> Option<(f64, bool)> {
         let lim = 0.5 * self.config.skin_m;
         if self.displacement2_since_build > lim * lim
             || self.neighbors.ref_positions().len() != self.particles.len()
@@ -445,6 +456,9 @@ impl World {
         let mut touch_buf = std::mem::take(&mut self.touch_buf);
         let mut chunk_events = std::mem::take(&mut self.chunk_events);
         let mut wall_buf = std::mem::take(&mut self.wall_buf);
+        let mut vel_next = std::mem::take(&mut self.vel_next);
+        let mut omega_next = std::mem::take(&mut self.omega_next);
+        let mut kicked: Option<(f64, bool)> = None;
         let p = &self.particles;
         let law = &self.ball_law;
         let nl = &self.neighbors;
@@ -883,30 +897,72 @@ impl World {
                     ),
                 );
                 let cw = cb * nw;
-                force
+                let parts = force
                     .par_chunks_mut(cb)
                     .zip(torque.par_chunks_mut(cb))
                     .zip(ws.hist.par_chunks_mut(cw))
                     .zip(ws.overlap.par_chunks_mut(cw))
                     .zip(ws.fn_n.par_chunks_mut(cw).zip(ws.vn.par_chunks_mut(cw)))
-                    .enumerate()
-                    .for_each(|(c, ((((fo, to), wh), wo), (wf, wv))): Part| {
+                    .enumerate();
+                if let Some((h, u)) = kick_h.zip(uniform.and_then(|u| u.inverse)) {
+                    // Each part, once assembled, takes its second half kick (into the
+                    // scratch arrays: the wall contacts above read the old velocities).
+                    let (cv, cw) = (h * u.inv_mass, h * u.inv_inertia);
+                    vel_next.resize(n, Vec3::zeros());
+                    omega_next.resize(n, Vec3::zeros());
+                    kicked = Some(
+                        parts
+                            .zip(
+                                vel_next
+                                    .par_chunks_mut(cb)
+                                    .zip(omega_next.par_chunks_mut(cb)),
+                            )
+                            .map(
+                                |((c, ((((fo, to), wh), wo), (wf, wv))), (vo, om)): (Part, _)| {
+                                    let lo = c * cb;
+                                    assemble(lo, fo, to, wh, wo, wf, wv);
+                                    let r = lo..lo + fo.len();
+                                    integrate::kick_part(
+                                        &p.vel[r.clone()],
+                                        &p.omega[r.clone()],
+                                        vo,
+                                        om,
+                                        &p.pos[r],
+                                        fo,
+                                        to,
+                                        cv,
+                                        cw,
+                                    )
+                                },
+                            )
+                            .reduce(|| (0.0, false), integrate::merge_kick),
+                    );
+                } else {
+                    parts.for_each(|(c, ((((fo, to), wh), wo), (wf, wv))): Part| {
                         assemble(c * cb, fo, to, wh, wo, wf, wv)
                     });
+                }
             }
         }
         debug_assert_eq!(force.len(), n);
         self.particles.force = force;
         self.particles.torque = torque;
+        if kicked.is_some() {
+            std::mem::swap(&mut self.particles.vel, &mut vel_next);
+            std::mem::swap(&mut self.particles.omega, &mut omega_next);
+        }
+        self.vel_next = vel_next;
+        self.omega_next = omega_next;
         self.touch_buf = touch_buf;
         self.chunk_events = chunk_events;
         self.wall_buf = wall_buf;
+        kicked
     }
 
     /// Advance one time step.
     pub fn step(&mut self) -> Result<(), StepError> {
         if !self.initialised {
-            self.compute_forces();
+            self.compute_forces(None);
             self.initialised = true;
         }
         let dt = self.config.dt_s;
@@ -924,13 +980,14 @@ impl World {
         self.displacement2_since_build = max_d2;
         self.time_s += dt;
         self.step += 1;
-        self.compute_forces();
+        let fused = self.compute_forces(Some(h));
         let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
         let inverse = self.uniform.and_then(|u| u.inverse);
         // `worst` may be an upper bound: it only gates the exact check below.
-        let (worst, any_bad) = match inverse {
-            Some(u) => integrate::kick_uniform(&mut self.particles, h, par, u),
-            None => integrate::kick(&mut self.particles, h, par),
+        let (worst, any_bad) = match (fused, inverse) {
+            (Some(k), _) => k,
+            (None, Some(u)) => integrate::kick_uniform(&mut self.particles, h, par, u),
+            (None, None) => integrate::kick(&mut self.particles, h, par),
         };
         let p = &mut self.particles;
         let mut bad: Option<(usize, String)> = None;
