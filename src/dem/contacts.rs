@@ -48,6 +48,15 @@ pub struct StepEvents {
     pub ball_ball_onset_ke_j: f64,
 }
 
+impl StepEvents {
+    /// A new ball–ball contact of balls of masses `mi`, `mj` at normal speed `vn`.
+    #[inline(always)]
+    pub fn onset(&mut self, mi: f64, mj: f64, vn: f64) {
+        self.ball_ball_onsets += 1;
+        self.ball_ball_onset_ke_j += 0.5 * harmonic(mi, mj) * vn * vn;
+    }
+}
+
 /// Balls per part of the parallel force assembly.
 pub(super) const PART_BALLS: usize = 1024;
 
@@ -171,7 +180,8 @@ fn walls_one_size_body(
 
 lanes::avx2_dispatch!(
     /// [`walls_one_size_body`], compiled with AVX2 where the CPU has it: the probes, the
-    /// gathers and scatters and the inlined lane kernel in one function (same bits).
+    /// gathers and the scatters; the lane kernel stays out of line (inlined here, LLVM
+    /// scalarised it). Same bits either way.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn walls_one_size => walls_one_size_body(
         c: &lanes::PairConst,
@@ -213,9 +223,7 @@ fn pairs_one_size_body(
             ps.hist[k] = lanes::get(&o.hist, l);
             if !ps.touching[k] {
                 ps.touching[k] = true;
-                let vn = o.vn[l].abs();
-                ev.ball_ball_onsets += 1;
-                ev.ball_ball_onset_ke_j += 0.5 * harmonic(p.mass[i], p.mass[j]) * vn * vn;
+                ev.onset(p.mass[i], p.mass[j], o.vn[l].abs());
             }
             ps.overlap[k] = o.delta[l];
             ps.fn_n[k] = o.fn_n[l];
@@ -272,9 +280,7 @@ fn chunk_one_size_body(
             if !touching[k] {
                 touching[k] = true;
                 let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-                let vn = o.vn[l].abs();
-                ev.ball_ball_onsets += 1;
-                ev.ball_ball_onset_ke_j += 0.5 * harmonic(p.mass[i], p.mass[j]) * vn * vn;
+                ev.onset(p.mass[i], p.mass[j], o.vn[l].abs());
             }
             f[e_out] = lanes::get(&o.f, l);
             ti[e_out] = lanes::get(&o.ti, l);

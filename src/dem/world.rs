@@ -497,8 +497,7 @@ impl World {
         let ps = &mut self.pairs;
         let mut ev = StepEvents::default();
         let onset = |ev: &mut StepEvents, i: usize, j: usize, vn: f64| {
-            ev.ball_ball_onsets += 1;
-            ev.ball_ball_onset_ke_j += 0.5 * harmonic(p.mass[i], p.mass[j]) * vn * vn;
+            ev.onset(p.mass[i], p.mass[j], vn);
         };
         if par {
             // Fixed chunks of listed pairs (not one per thread): each chunk sums its own
