@@ -115,75 +115,15 @@ pub(super) struct PairOut {
     pub fn_n: f64,
 }
 
-/// Serial ball–wall pass of a one-size system: probes every wall's candidates (resetting
-/// the state of those that separated), then runs the law (`c`, wall coefficients) on
-/// `LANES` touching candidates at once and adds the results to `force` and `torque`.
-/// The touching candidates of all walls go into one buffer, wall by wall: a lane block
-/// may mix walls (same coefficients; the normal is per lane), so few contacts fill fewer
-/// blocks, and applied in buffer order each ball still gets its walls in wall order.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn walls_one_size_body(
-    c: &lanes::PairConst,
-    walls: &[Wall],
-    wall_balls: &[Vec<u32>],
-    p: &Particles,
-    ws: &mut WallState,
-    wall_buf: &mut Vec<(u32, u32, WallProbe)>,
-    force: &mut [Vec3],
-    torque: &mut [Vec3],
-) {
-    let nw = walls.len();
-    wall_buf.clear();
-    for (w, balls) in wall_balls.iter().enumerate() {
-        for &i in balls {
-            let iu = i as usize;
-            let k = iu * nw + w;
-            match walls[w].probe(&p.pos[iu], c.radius) {
-                Some(pr) => wall_buf.push((i, k as u32, pr)),
-                None => {
-                    if ws.overlap[k] != 0.0 {
-                        ws.hist[k] = Vec3::zeros();
-                        ws.overlap[k] = 0.0;
-                        ws.fn_n[k] = 0.0;
-                        ws.vn[k] = 0.0;
-                    }
-                }
-            }
-        }
-    }
-    for block in wall_buf.chunks(lanes::LANES) {
-        let e = |l: usize| &block[l.min(block.len() - 1)];
-        let mut delta = [0.0; lanes::LANES];
-        for (l, d) in delta.iter_mut().enumerate() {
-            *d = e(l).2.delta;
-        }
-        let inp = lanes::WallIn {
-            n: V3::from_lanes(|l| e(l).2.n),
-            delta,
-            v: V3::from_lanes(|l| p.vel[e(l).0 as usize]),
-            w: V3::from_lanes(|l| p.omega[e(l).0 as usize]),
-            hist: V3::from_lanes(|l| ws.hist[e(l).1 as usize]),
-        };
-        let o = lanes::ball_wall(c, &inp);
-        for (l, &(i, k, pr)) in block.iter().enumerate() {
-            let (i, k) = (i as usize, k as usize);
-            ws.hist[k] = lanes::get(&o.hist, l);
-            ws.overlap[k] = pr.delta;
-            ws.fn_n[k] = o.fn_n[l];
-            ws.vn[k] = o.vn[l];
-            force[i] += lanes::get(&o.f, l);
-            torque[i] += lanes::get(&o.t, l);
-        }
-    }
-}
-
-lanes::avx2_dispatch!(
-    /// [`walls_one_size_body`], compiled with AVX2 where the CPU has it: the probes, the
-    /// gathers and the scatters; the lane kernel stays out of line (inlined here, LLVM
-    /// scalarised it). Same bits either way.
+lanes::avx2_dispatch! {
+    /// Serial ball–wall pass of a one-size system: probes every wall's candidates (resetting
+    /// the state of those that separated), then runs the law (`c`, wall coefficients) on
+    /// `LANES` touching candidates at once and adds the results to `force` and `torque`.
+    /// The touching candidates of all walls go into one buffer, wall by wall: a lane block
+    /// may mix walls (same coefficients; the normal is per lane), so few contacts fill fewer
+    /// blocks, and applied in buffer order each ball still gets its walls in wall order.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn walls_one_size => walls_one_size_body(
+    pub(super) fn walls_one_size(
         c: &lanes::PairConst,
         walls: &[Wall],
         wall_balls: &[Vec<u32>],
@@ -192,54 +132,62 @@ lanes::avx2_dispatch!(
         wall_buf: &mut Vec<(u32, u32, WallProbe)>,
         force: &mut [Vec3],
         torque: &mut [Vec3],
-    ) -> ()
-);
-
-/// Serial ball–ball pass of a one-size system over this step's touching pairs `touch`
-/// (list offsets, increasing): the law on `LANES` pairs at once, then, in pair order,
-/// the contact state, the onset events and the forces and torques added to the balls.
-/// Why one function: compiled as one AVX2 unit the gathers, the kernel and the scatters
-/// share registers instead of passing the lane structs through memory (perf: the glue
-/// around the kernel was ~25 % of a 125-ball step).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn pairs_one_size_body(
-    c: &lanes::PairConst,
-    p: &Particles,
-    pair_i: &[u32],
-    pair_j: &[u32],
-    touch: &[u32],
-    ps: &mut PairState,
-    force: &mut [Vec3],
-    torque: &mut [Vec3],
-    ev: &mut StepEvents,
-) {
-    for block in touch.chunks(lanes::LANES) {
-        let inp = gather_pairs(p, pair_i, pair_j, &ps.hist, block);
-        let o = lanes::kernel(c, &inp);
-        for (l, &k) in block.iter().enumerate() {
-            let k = k as usize;
-            let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-            ps.hist[k] = lanes::get(&o.hist, l);
-            if !ps.touching[k] {
-                ps.touching[k] = true;
-                ev.onset(p.mass[i], p.mass[j], o.vn[l].abs());
+    ) {
+        let nw = walls.len();
+        wall_buf.clear();
+        for (w, balls) in wall_balls.iter().enumerate() {
+            for &i in balls {
+                let iu = i as usize;
+                let k = iu * nw + w;
+                match walls[w].probe(&p.pos[iu], c.radius) {
+                    Some(pr) => wall_buf.push((i, k as u32, pr)),
+                    None => {
+                        if ws.overlap[k] != 0.0 {
+                            ws.hist[k] = Vec3::zeros();
+                            ws.overlap[k] = 0.0;
+                            ws.fn_n[k] = 0.0;
+                            ws.vn[k] = 0.0;
+                        }
+                    }
+                }
             }
-            ps.overlap[k] = o.delta[l];
-            ps.fn_n[k] = o.fn_n[l];
-            let f = lanes::get(&o.f, l);
-            force[i] += f;
-            force[j] -= f;
-            torque[i] += lanes::get(&o.ti, l);
-            torque[j] += lanes::get(&o.tj, l);
+        }
+        for block in wall_buf.chunks(lanes::LANES) {
+            let e = |l: usize| &block[l.min(block.len() - 1)];
+            let mut delta = [0.0; lanes::LANES];
+            for (l, d) in delta.iter_mut().enumerate() {
+                *d = e(l).2.delta;
+            }
+            let inp = lanes::WallIn {
+                n: V3::from_lanes(|l| e(l).2.n),
+                delta,
+                v: V3::from_lanes(|l| p.vel[e(l).0 as usize]),
+                w: V3::from_lanes(|l| p.omega[e(l).0 as usize]),
+                hist: V3::from_lanes(|l| ws.hist[e(l).1 as usize]),
+            };
+            let o = lanes::ball_wall(c, &inp);
+            for (l, &(i, k, pr)) in block.iter().enumerate() {
+                let (i, k) = (i as usize, k as usize);
+                ws.hist[k] = lanes::get(&o.hist, l);
+                ws.overlap[k] = pr.delta;
+                ws.fn_n[k] = o.fn_n[l];
+                ws.vn[k] = o.vn[l];
+                force[i] += lanes::get(&o.f, l);
+                torque[i] += lanes::get(&o.t, l);
+            }
         }
     }
 }
 
-lanes::avx2_dispatch!(
-    /// [`pairs_one_size_body`] with AVX2 where the CPU has it (same bits either way).
+lanes::avx2_dispatch! {
+    /// Serial ball–ball pass of a one-size system over this step's touching pairs `touch`
+    /// (list offsets, increasing): the law on `LANES` pairs at once, then, in pair order,
+    /// the contact state, the onset events and the forces and torques added to the balls.
+    /// Why one function: compiled as one AVX2 unit the gathers, the kernel and the scatters
+    /// share registers instead of passing the lane structs through memory (perf: the glue
+    /// around the kernel was ~25 % of a 125-ball step).
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn pairs_one_size => pairs_one_size_body(
+    pub(super) fn pairs_one_size(
         c: &lanes::PairConst,
         p: &Particles,
         pair_i: &[u32],
@@ -249,52 +197,37 @@ lanes::avx2_dispatch!(
         force: &mut [Vec3],
         torque: &mut [Vec3],
         ev: &mut StepEvents,
-    ) -> ()
-);
-
-/// The parallel path's lane loop over one chunk's touching pairs `touch` (offsets in
-/// the chunk): contact state and onset events in pair order, and the forces and
-/// torques written compactly (entry e: the chunk's e-th touching pair) for the assembly.
-/// One AVX2 unit for the same reason as [`pairs_one_size_body`].
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
-#[inline(always)]
-fn chunk_one_size_body(
-    c: &lanes::PairConst,
-    p: &Particles,
-    pair_i: &[u32],
-    pair_j: &[u32],
-    touch: &[u32],
-    hist: &mut [Vec3],
-    touching: &mut [bool],
-    out: (&mut [Vec3], &mut [Vec3], &mut [Vec3]),
-    overlap: &mut [f64],
-    fn_n: &mut [f64],
-    ev: &mut StepEvents,
-) {
-    let (f, ti, tj) = out;
-    for (b, block) in touch.chunks(lanes::LANES).enumerate() {
-        let o = lanes::kernel(c, &gather_pairs(p, pair_i, pair_j, hist, block));
-        for (l, &k) in block.iter().enumerate() {
-            let (k, e_out) = (k as usize, b * lanes::LANES + l);
-            hist[k] = lanes::get(&o.hist, l);
-            if !touching[k] {
-                touching[k] = true;
+    ) {
+        for block in touch.chunks(lanes::LANES) {
+            let inp = gather_pairs(p, pair_i, pair_j, &ps.hist, block);
+            let o = lanes::kernel(c, &inp);
+            for (l, &k) in block.iter().enumerate() {
+                let k = k as usize;
                 let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-                ev.onset(p.mass[i], p.mass[j], o.vn[l].abs());
+                ps.hist[k] = lanes::get(&o.hist, l);
+                if !ps.touching[k] {
+                    ps.touching[k] = true;
+                    ev.onset(p.mass[i], p.mass[j], o.vn[l].abs());
+                }
+                ps.overlap[k] = o.delta[l];
+                ps.fn_n[k] = o.fn_n[l];
+                let f = lanes::get(&o.f, l);
+                force[i] += f;
+                force[j] -= f;
+                torque[i] += lanes::get(&o.ti, l);
+                torque[j] += lanes::get(&o.tj, l);
             }
-            f[e_out] = lanes::get(&o.f, l);
-            ti[e_out] = lanes::get(&o.ti, l);
-            tj[e_out] = lanes::get(&o.tj, l);
-            overlap[k] = o.delta[l];
-            fn_n[k] = o.fn_n[l];
         }
     }
 }
 
-lanes::avx2_dispatch!(
-    /// [`chunk_one_size_body`] with AVX2 where the CPU has it (same bits either way).
+lanes::avx2_dispatch! {
+    /// The parallel path's lane loop over one chunk's touching pairs `touch` (offsets in
+    /// the chunk): contact state and onset events in pair order, and the forces and
+    /// torques written compactly (entry e: the chunk's e-th touching pair) for the assembly.
+    /// One AVX2 unit for the same reason as [`pairs_one_size`].
     #[allow(clippy::too_many_arguments, clippy::type_complexity)]
-    pub(super) fn chunk_one_size => chunk_one_size_body(
+    pub(super) fn chunk_one_size(
         c: &lanes::PairConst,
         p: &Particles,
         pair_i: &[u32],
@@ -306,5 +239,24 @@ lanes::avx2_dispatch!(
         overlap: &mut [f64],
         fn_n: &mut [f64],
         ev: &mut StepEvents,
-    ) -> ()
-);
+    ) {
+        let (f, ti, tj) = out;
+        for (b, block) in touch.chunks(lanes::LANES).enumerate() {
+            let o = lanes::kernel(c, &gather_pairs(p, pair_i, pair_j, hist, block));
+            for (l, &k) in block.iter().enumerate() {
+                let (k, e_out) = (k as usize, b * lanes::LANES + l);
+                hist[k] = lanes::get(&o.hist, l);
+                if !touching[k] {
+                    touching[k] = true;
+                    let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
+                    ev.onset(p.mass[i], p.mass[j], o.vn[l].abs());
+                }
+                f[e_out] = lanes::get(&o.f, l);
+                ti[e_out] = lanes::get(&o.ti, l);
+                tj[e_out] = lanes::get(&o.tj, l);
+                overlap[k] = o.delta[l];
+                fn_n[k] = o.fn_n[l];
+            }
+        }
+    }
+}

@@ -27,57 +27,12 @@ fn flat_mut(v: &mut [Vec3]) -> &mut [f64] {
     bytemuck::cast_slice_mut(v)
 }
 
-/// Kick and drift of one chunk, component by component (the per-ball loop's operations
-/// on each component, so the same bits; one-size: the factors are shared, so the loop
-/// vectorises), then the largest squared displacement from `refs` ball by ball.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn kick_drift_flat(
-    x: &mut [f64],
-    v: &mut [f64],
-    w: &mut [f64],
-    f: &[f64],
-    t: &[f64],
-    refs: Option<&[Vec3]>,
-    cv: f64,
-    cw: f64,
-    dt: f64,
-) -> f64 {
-    for ((((x, v), w), &f), &t) in x
-        .iter_mut()
-        .zip(v.iter_mut())
-        .zip(w.iter_mut())
-        .zip(f)
-        .zip(t)
-    {
-        let nv = *v + f * cv;
-        *v = nv;
-        *x += nv * dt;
-        *w += t * cw;
-    }
-    let Some(refs) = refs else {
-        return f64::INFINITY;
-    };
-    let mut m = [0.0f64; 4];
-    let xs: &[Vec3] = bytemuck::cast_slice(x);
-    let mut blocks = xs.chunks_exact(4).zip(refs.chunks_exact(4));
-    for (a, r) in blocks.by_ref() {
-        for l in 0..4 {
-            let d2 = (a[l] - r[l]).norm_squared();
-            m[l] = if d2 > m[l] { d2 } else { m[l] };
-        }
-    }
-    let rest = xs.len() / 4 * 4;
-    for (a, r) in xs[rest..].iter().zip(&refs[rest..]) {
-        let d2 = (a - r).norm_squared();
-        m[0] = if d2 > m[0] { d2 } else { m[0] };
-    }
-    m.into_iter().fold(0.0, |a, b| if b > a { b } else { a })
-}
-
-avx2_dispatch!(
+avx2_dispatch! {
+    /// Kick and drift of one chunk, component by component (the per-ball loop's operations
+    /// on each component, so the same bits; one-size: the factors are shared, so the loop
+    /// vectorises), then the largest squared displacement from `refs` ball by ball.
     #[allow(clippy::too_many_arguments)]
-    fn kick_drift_flat_dispatch => kick_drift_flat(
+    fn kick_drift_flat_dispatch(
         x: &mut [f64],
         v: &mut [f64],
         w: &mut [f64],
@@ -87,56 +42,45 @@ avx2_dispatch!(
         cv: f64,
         cw: f64,
         dt: f64,
-    ) -> f64
-);
-
-/// Second half kick of one chunk, component by component; returns an upper bound of the
-/// largest squared speed (3 x the largest squared component) and whether any velocity or
-/// position component is non-finite.
-#[inline(always)]
-fn kick_flat(
-    v: &mut [f64],
-    w: &mut [f64],
-    x: &[f64],
-    f: &[f64],
-    t: &[f64],
-    cv: f64,
-    cw: f64,
-) -> (f64, bool) {
-    let mut m = [0.0f64; 4];
-    // x * 0 is 0 for a finite x and NaN otherwise; NaN stays in the sum.
-    let mut z = [0.0f64; 4];
-    for (w, &t) in w.iter_mut().zip(t) {
-        *w += t * cw;
-    }
-    for ((v, f), x) in v
-        .chunks_exact_mut(4)
-        .zip(f.chunks_exact(4))
-        .zip(x.chunks_exact(4))
-    {
-        for l in 0..4 {
-            let nv = v[l] + f[l] * cv;
-            v[l] = nv;
-            let v2 = nv * nv;
-            m[l] = if v2 > m[l] { v2 } else { m[l] };
-            z[l] += (nv + x[l]) * 0.0;
+    ) -> f64 {
+        for ((((x, v), w), &f), &t) in x
+            .iter_mut()
+            .zip(v.iter_mut())
+            .zip(w.iter_mut())
+            .zip(f)
+            .zip(t)
+        {
+            let nv = *v + f * cv;
+            *v = nv;
+            *x += nv * dt;
+            *w += t * cw;
         }
+        let Some(refs) = refs else {
+            return f64::INFINITY;
+        };
+        let mut m = [0.0f64; 4];
+        let xs: &[Vec3] = bytemuck::cast_slice(x);
+        let mut blocks = xs.chunks_exact(4).zip(refs.chunks_exact(4));
+        for (a, r) in blocks.by_ref() {
+            for l in 0..4 {
+                let d2 = (a[l] - r[l]).norm_squared();
+                m[l] = if d2 > m[l] { d2 } else { m[l] };
+            }
+        }
+        let rest = xs.len() / 4 * 4;
+        for (a, r) in xs[rest..].iter().zip(&refs[rest..]) {
+            let d2 = (a - r).norm_squared();
+            m[0] = if d2 > m[0] { d2 } else { m[0] };
+        }
+        m.into_iter().fold(0.0, |a, b| if b > a { b } else { a })
     }
-    let k = v.len() / 4 * 4;
-    for ((v, &f), &x) in v[k..].iter_mut().zip(&f[k..]).zip(&x[k..]) {
-        let nv = *v + f * cv;
-        *v = nv;
-        let v2 = nv * nv;
-        m[0] = if v2 > m[0] { v2 } else { m[0] };
-        z[0] += (nv + x) * 0.0;
-    }
-    let worst = m.into_iter().fold(0.0, |a, b| if b > a { b } else { a });
-    // 3 (1 + 1e-6) covers the rounding of (vx² + vy²) + vz².
-    (3.000003 * worst, !z.iter().sum::<f64>().is_finite())
 }
 
-avx2_dispatch!(
-    fn kick_flat_dispatch => kick_flat(
+avx2_dispatch! {
+    /// Second half kick of one chunk, component by component; returns an upper bound of the
+    /// largest squared speed (3 x the largest squared component) and whether any velocity or
+    /// position component is non-finite.
+    fn kick_flat_dispatch(
         v: &mut [f64],
         w: &mut [f64],
         x: &[f64],
@@ -144,8 +88,39 @@ avx2_dispatch!(
         t: &[f64],
         cv: f64,
         cw: f64,
-    ) -> (f64, bool)
-);
+    ) -> (f64, bool) {
+        let mut m = [0.0f64; 4];
+        // x * 0 is 0 for a finite x and NaN otherwise; NaN stays in the sum.
+        let mut z = [0.0f64; 4];
+        for (w, &t) in w.iter_mut().zip(t) {
+            *w += t * cw;
+        }
+        for ((v, f), x) in v
+            .chunks_exact_mut(4)
+            .zip(f.chunks_exact(4))
+            .zip(x.chunks_exact(4))
+        {
+            for l in 0..4 {
+                let nv = v[l] + f[l] * cv;
+                v[l] = nv;
+                let v2 = nv * nv;
+                m[l] = if v2 > m[l] { v2 } else { m[l] };
+                z[l] += (nv + x[l]) * 0.0;
+            }
+        }
+        let k = v.len() / 4 * 4;
+        for ((v, &f), &x) in v[k..].iter_mut().zip(&f[k..]).zip(&x[k..]) {
+            let nv = *v + f * cv;
+            *v = nv;
+            let v2 = nv * nv;
+            m[0] = if v2 > m[0] { v2 } else { m[0] };
+            z[0] += (nv + x) * 0.0;
+        }
+        let worst = m.into_iter().fold(0.0, |a, b| if b > a { b } else { a });
+        // 3 (1 + 1e-6) covers the rounding of (vx² + vy²) + vz².
+        (3.000003 * worst, !z.iter().sum::<f64>().is_finite())
+    }
+}
 
 /// [`kick_drift`] for a one-size system: flat loops over the components.
 pub fn kick_drift_uniform(

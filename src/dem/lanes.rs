@@ -13,10 +13,30 @@
 use super::contact::{ContactLaw, LawCoefs, TensilePolicy};
 use super::state::Vec3;
 
-/// `$vis fn $name(args) -> R` that runs `$inner(args)` compiled with AVX2 when the CPU
-/// has it (runtime check) and as plain code otherwise: the same source, so the same
+/// `$vis fn $name(args) -> R` that runs `$inner(args)` (first form) or its own body
+/// (second form: the function written once, inside the macro) compiled with AVX2 when the
+/// CPU has it (runtime check) and as plain code otherwise: the same source, so the same
 /// results (no FMA is enabled). Used for every kernel of the one-size fast paths.
 macro_rules! avx2_dispatch {
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($a:ident: $t:ty),* $(,)?) $(-> $r:ty)? $body:block) => {
+        $(#[$m])*
+        $vis fn $name($($a: $t),*) $(-> $r)? {
+            #[inline(always)]
+            fn body($($a: $t),*) $(-> $r)? $body
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2($($a: $t),*) $(-> $r)? {
+                    body($($a),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2 (checked just above).
+                    return unsafe { avx2($($a),*) };
+                }
+            }
+            body($($a),*)
+        }
+    };
     ($(#[$m:meta])* $vis:vis fn $name:ident => $inner:ident($($a:ident: $t:ty),* $(,)?) -> $r:ty) => {
         $(#[$m])*
         $vis fn $name($($a: $t),*) -> $r {
