@@ -1,0 +1,537 @@
+//! The force pass of a step: narrow phase and contact laws over the listed pairs
+//! (serial, or fixed chunks in parallel), then the deterministic assembly of pair, wall
+//! and body forces per ball (the parallel path also takes the second half kick there).
+
+use super::{StepEvents, World};
+use crate::dem::contacts::{self, ChunkOut, PairOut, PAIR_CHUNK, PART_BALLS};
+use crate::dem::integrate;
+use crate::dem::lanes;
+use crate::dem::material::harmonic;
+use crate::dem::narrow;
+use crate::dem::state::Vec3;
+use rayon::prelude::*;
+
+impl World {
+    /// Forces and torques of the current positions. With `kick_h` (the half step), the
+    /// parallel path of a one-size system also does the second half kick part by part
+    /// inside its assembly (one pass over the balls and one fork–join fewer per step) and
+    /// returns what [`integrate::kick_uniform`] would have; `None`: not done, the caller
+    /// kicks.
+    pub(super) fn compute_forces(&mut self, kick_h: Option<f64>) -> Option<(f64, bool)> {
+        let lim = 0.5 * self.config.skin_m;
+        if self.displacement2_since_build > lim * lim
+            || self.neighbors.ref_positions().len() != self.particles.len()
+        {
+            self.rebuild();
+            self.uniform = self.uniform_coefs();
+        }
+        let dt = self.config.dt_s;
+        let par = self.parallel();
+        let uniform = self.uniform;
+        let mut force = std::mem::take(&mut self.particles.force);
+        let mut torque = std::mem::take(&mut self.particles.torque);
+        let mut touch_buf = std::mem::take(&mut self.touch_buf);
+        let mut chunk_events = std::mem::take(&mut self.chunk_events);
+        let mut wall_buf = std::mem::take(&mut self.wall_buf);
+        let mut vel_next = std::mem::take(&mut self.vel_next);
+        let mut omega_next = std::mem::take(&mut self.omega_next);
+        let mut kicked: Option<(f64, bool)> = None;
+        let p = &self.particles;
+        let law = &self.ball_law;
+        let nl = &self.neighbors;
+        // The contact kernel of one touching pair (dist2 < (ri + rj)^2).
+        let pair_kernel = |i: usize, j: usize, d: Vec3, dist2: f64, hist: &mut Vec3| -> PairOut {
+            let (ri, rj) = (p.radius[i], p.radius[j]);
+            let dist = dist2.sqrt();
+            let n = d * (1.0 / dist);
+            let delta = ri + rj - dist;
+            let li = ri - 0.5 * delta;
+            let lj = rj - 0.5 * delta;
+            // Contact-point velocities: v_i + w_i x (-li n) minus v_j + w_j x (lj n).
+            let vr = (p.vel[i] - p.vel[j]) - (p.omega[i] * li + p.omega[j] * lj).cross(&n);
+            let vn = vr.dot(&n);
+            let vt = vr - n * vn;
+            let k = match uniform {
+                Some(u) => u.ball,
+                None => {
+                    let (r_eff, r_lin) = law.radii(ri, rj);
+                    law.coefs(r_eff, r_lin, harmonic(p.mass[i], p.mass[j]))
+                }
+            };
+            let o = law.force_with(&k, delta, &n, vn, &vt, dt, hist);
+            let f = n * o.fn_n + o.ft;
+            // Torques (-li n) x f and (lj n) x (-f): both are -l (n x f).
+            let c = n.cross(&f);
+            PairOut {
+                f,
+                ti: c * -li,
+                tj: c * -lj,
+                vn,
+                overlap: delta,
+                fn_n: o.fn_n,
+            }
+        };
+        let ps = &mut self.pairs;
+        let mut ev = StepEvents::default();
+        let onset = |ev: &mut StepEvents, i: usize, j: usize, vn: f64| {
+            ev.onset(p.mass[i], p.mass[j], vn);
+        };
+        if par {
+            // Fixed chunks of listed pairs (not one per thread): each chunk sums its own
+            // onset events in pair order and the chunk sums are added in chunk order, so
+            // the events do not depend on the thread count and need no serial pass.
+            // Each chunk writes the list offsets of its touching pairs to its part of
+            // `touched` and their forces and torques compactly (entry e of the chunk's
+            // part: its e-th touching pair), for the assembly below.
+            let chunk = |((((((((h, t), f), ti), tj), ov), fnn), (pi, pj)), touch): PairChunk| {
+                let mut e = StepEvents::default();
+                // Narrow phase into the chunk's touching-pair buffer (as the serial path).
+                let mut m = 0usize;
+                if let Some(u) = uniform {
+                    // A pair that was not touching already has zero history and overlap.
+                    m = narrow::touching_pairs(&p.pos, pi, pj, u.rsum * u.rsum, t, touch, |k| {
+                        h[k] = Vec3::zeros();
+                        ov[k] = 0.0;
+                        fnn[k] = 0.0;
+                    });
+                } else {
+                    for k in 0..pi.len() {
+                        let (i, j) = (pi[k] as usize, pj[k] as usize);
+                        let d = p.pos[i] - p.pos[j];
+                        let rsum = p.radius[i] + p.radius[j];
+                        let now = d.norm_squared() < rsum * rsum;
+                        touch[m] = k as u32;
+                        m += now as usize;
+                        if !now && t[k] {
+                            // A pair that was not touching already has zero history and overlap.
+                            t[k] = false;
+                            h[k] = Vec3::zeros();
+                            ov[k] = 0.0;
+                            fnn[k] = 0.0;
+                        }
+                    }
+                }
+                if let Some(u) = uniform {
+                    let c = lanes::PairConst {
+                        law,
+                        k: u.ball,
+                        radius: u.radius,
+                        rsum: u.rsum,
+                        dt,
+                    };
+                    contacts::chunk_one_size(
+                        &c,
+                        p,
+                        pi,
+                        pj,
+                        &touch[..m],
+                        h,
+                        t,
+                        (f, ti, tj),
+                        ov,
+                        fnn,
+                        &mut e,
+                    );
+                } else {
+                    for (e_out, &k) in touch[..m].iter().enumerate() {
+                        let k = k as usize;
+                        let (i, j) = (pi[k] as usize, pj[k] as usize);
+                        let d = p.pos[i] - p.pos[j];
+                        let o = pair_kernel(i, j, d, d.norm_squared(), &mut h[k]);
+                        if !t[k] {
+                            t[k] = true;
+                            onset(&mut e, i, j, o.vn.abs());
+                        }
+                        f[e_out] = o.f;
+                        ti[e_out] = o.ti;
+                        tj[e_out] = o.tj;
+                        ov[k] = o.overlap;
+                        fnn[k] = o.fn_n;
+                    }
+                }
+                // The chunk's ball range (pairs are sorted by i): the assembly skips chunks
+                // that touch none of its balls.
+                let (first_i, max_j) = touch[..m].iter().fold((u32::MAX, 0), |(a, b), &k| {
+                    (a.min(pi[k as usize]), b.max(pj[k as usize]))
+                });
+                ChunkOut {
+                    events: e,
+                    touching: m as u32,
+                    first_i,
+                    max_j,
+                }
+            };
+            type PairChunk<'a> = (
+                (
+                    (
+                        (
+                            (
+                                (
+                                    ((&'a mut [Vec3], &'a mut [bool]), &'a mut [Vec3]),
+                                    &'a mut [Vec3],
+                                ),
+                                &'a mut [Vec3],
+                            ),
+                            &'a mut [f64],
+                        ),
+                        &'a mut [f64],
+                    ),
+                    (&'a [u32], &'a [u32]),
+                ),
+                &'a mut [u32],
+            );
+            // Sized at the list build when the path was parallel; the path may have been
+            // switched (config.parallel_min_balls) since.
+            let np = nl.pair_i.len();
+            for v in [&mut ps.force, &mut ps.torque_i, &mut ps.torque_j] {
+                v.resize(np, Vec3::zeros());
+            }
+            ps.touched.resize(np, 0);
+            ps.hist
+                .par_chunks_mut(PAIR_CHUNK)
+                .zip(ps.touching.par_chunks_mut(PAIR_CHUNK))
+                .zip(ps.force.par_chunks_mut(PAIR_CHUNK))
+                .zip(ps.torque_i.par_chunks_mut(PAIR_CHUNK))
+                .zip(ps.torque_j.par_chunks_mut(PAIR_CHUNK))
+                .zip(ps.overlap.par_chunks_mut(PAIR_CHUNK))
+                .zip(ps.fn_n.par_chunks_mut(PAIR_CHUNK))
+                .zip(
+                    nl.pair_i
+                        .par_chunks(PAIR_CHUNK)
+                        .zip(nl.pair_j.par_chunks(PAIR_CHUNK)),
+                )
+                .zip(ps.touched.par_chunks_mut(PAIR_CHUNK))
+                // Small tasks: dense and loose regions of the list differ in work.
+                .with_max_len(8)
+                .map(chunk)
+                .collect_into_vec(&mut chunk_events);
+            for c in &chunk_events {
+                ev.ball_ball_onsets += c.events.ball_ball_onsets;
+                ev.ball_ball_onset_ke_j += c.events.ball_ball_onset_ke_j;
+            }
+        } else {
+            // Serial path (chosen by ball count only, never by thread count): accumulate
+            // pair forces straight into the balls, in pair order.
+            force.iter_mut().for_each(|f| *f = Vec3::zeros());
+            torque.iter_mut().for_each(|t| *t = Vec3::zeros());
+            // Narrow phase first, without branches on the outcome: the indices of touching
+            // pairs go to a buffer (most listed pairs are apart); pairs that just separated
+            // lose their history. Then the contact law runs on the touching pairs only, in
+            // pair order, so independent contacts overlap in the CPU.
+            let np = nl.pair_i.len();
+            if touch_buf.len() < np {
+                touch_buf.resize(np, 0);
+            }
+            let mut m = 0usize;
+            if let Some(u) = uniform {
+                let (hist, overlap, fn_n) = (&mut ps.hist, &mut ps.overlap, &mut ps.fn_n);
+                m = narrow::touching_pairs(
+                    &p.pos,
+                    &nl.pair_i,
+                    &nl.pair_j,
+                    u.rsum * u.rsum,
+                    &mut ps.touching,
+                    &mut touch_buf,
+                    |k| {
+                        hist[k] = Vec3::zeros();
+                        overlap[k] = 0.0;
+                        fn_n[k] = 0.0;
+                    },
+                );
+            } else {
+                for (k, (&i, &j)) in nl.pair_i.iter().zip(&nl.pair_j).enumerate() {
+                    let (i, j) = (i as usize, j as usize);
+                    let d = p.pos[i] - p.pos[j];
+                    let rsum = p.radius[i] + p.radius[j];
+                    let now = d.norm_squared() < rsum * rsum;
+                    touch_buf[m] = k as u32;
+                    m += now as usize;
+                    if !now && ps.touching[k] {
+                        ps.touching[k] = false;
+                        ps.hist[k] = Vec3::zeros();
+                        ps.overlap[k] = 0.0;
+                        ps.fn_n[k] = 0.0;
+                    }
+                }
+            }
+            if let Some(u) = uniform {
+                // One size: the law on LANES contacts at once (same bits as the scalar
+                // kernel, dem/lanes.rs); gathered, computed, then applied in pair order.
+                let c = lanes::PairConst {
+                    law,
+                    k: u.ball,
+                    radius: u.radius,
+                    rsum: u.rsum,
+                    dt,
+                };
+                contacts::pairs_one_size(
+                    &c,
+                    p,
+                    &nl.pair_i,
+                    &nl.pair_j,
+                    &touch_buf[..m],
+                    ps,
+                    &mut force,
+                    &mut torque,
+                    &mut ev,
+                );
+            } else {
+                for &k in &touch_buf[..m] {
+                    let k = k as usize;
+                    let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+                    let d = p.pos[i] - p.pos[j];
+                    let o = pair_kernel(i, j, d, d.norm_squared(), &mut ps.hist[k]);
+                    if !ps.touching[k] {
+                        ps.touching[k] = true;
+                        onset(&mut ev, i, j, o.vn.abs());
+                    }
+                    ps.overlap[k] = o.overlap;
+                    ps.fn_n[k] = o.fn_n;
+                    force[i] += o.f;
+                    force[j] -= o.f;
+                    torque[i] += o.ti;
+                    torque[j] += o.tj;
+                }
+            }
+        }
+        self.events = ev;
+
+        // Assembly: pair forces in list order (above, or per part below), walls, body force.
+        let nw = self.walls.len();
+        let walls = &self.walls;
+        let wlaw = &self.wall_law;
+        let acc = self.body_acceleration(self.time_s);
+        let ps = &self.pairs;
+        let (wall_start, wall_of) = (&self.wall_start, &self.wall_of);
+        // One ball–wall candidate: updates the contact state, returns force and torque.
+        let wall_contact = |i: usize,
+                            w: usize,
+                            h: &mut Vec3,
+                            o: &mut f64,
+                            fw: &mut f64,
+                            v: &mut f64|
+         -> Option<(Vec3, Vec3)> {
+            let r = p.radius[i];
+            match walls[w].probe(&p.pos[i], r) {
+                None => {
+                    // Reset only on separation (most candidates touch no wall).
+                    if *o != 0.0 {
+                        *h = Vec3::zeros();
+                        *o = 0.0;
+                        *fw = 0.0;
+                        *v = 0.0;
+                    }
+                    None
+                }
+                Some(pr) => {
+                    let lever = r - pr.delta;
+                    let vc = p.vel[i] - p.omega[i].cross(&pr.n) * lever;
+                    let vn = vc.dot(&pr.n);
+                    let vt = vc - pr.n * vn;
+                    let k = match uniform {
+                        Some(u) => u.wall,
+                        None => {
+                            let (r_eff, r_lin) = wlaw.radii(r, f64::INFINITY);
+                            wlaw.coefs(r_eff, r_lin, p.mass[i])
+                        }
+                    };
+                    let out = wlaw.force_with(&k, pr.delta, &pr.n, vn, &vt, dt, h);
+                    let fwall = pr.n * out.fn_n + out.ft;
+                    *o = pr.delta;
+                    *fw = out.fn_n;
+                    *v = vn;
+                    Some((fwall, -(pr.n.cross(&fwall) * lever)))
+                }
+            }
+        };
+        let ws = &mut self.walls_state;
+        let n = p.len();
+        if let (false, Some(u)) = (par, uniform) {
+            // Serial, one size: probe the candidates (resetting separated ones), then the
+            // law on LANES touching candidates at once (dem/lanes.rs, same bits); then the
+            // body force.
+            let c = lanes::PairConst {
+                law: wlaw,
+                k: u.wall,
+                radius: u.radius,
+                rsum: u.rsum,
+                dt,
+            };
+            contacts::walls_one_size(
+                &c,
+                walls,
+                &self.wall_balls,
+                p,
+                ws,
+                &mut wall_buf,
+                &mut force,
+                &mut torque,
+            );
+            for (f, &m) in force.iter_mut().zip(&p.mass) {
+                *f += acc * m;
+            }
+        } else if !par {
+            // Serial: walls (candidates, wall by wall: each ball still sums its walls in
+            // wall order after its pairs), then the body force, as the parallel path does.
+            for (w, balls) in self.wall_balls.iter().enumerate() {
+                for &i in balls {
+                    let i = i as usize;
+                    let k = i * nw + w;
+                    if let Some((fc, tc)) = wall_contact(
+                        i,
+                        w,
+                        &mut ws.hist[k],
+                        &mut ws.overlap[k],
+                        &mut ws.fn_n[k],
+                        &mut ws.vn[k],
+                    ) {
+                        force[i] += fc;
+                        torque[i] += tc;
+                    }
+                }
+            }
+            for (f, &m) in force.iter_mut().zip(&p.mass) {
+                *f += acc * m;
+            }
+        } else {
+            // Parallel: by parts of the balls (their number does not change the bits). A part sums, for each of its balls, the touching pairs'
+            // forces in list order (the chunks' compact results, chunk by chunk), then the
+            // ball's walls in wall order, then the body force: the serial path's order of
+            // additions, so both paths give the same bits (tests/engine.rs).
+            let chunk_events = &chunk_events;
+            let assemble = |lo: usize,
+                            fo: &mut [Vec3],
+                            to: &mut [Vec3],
+                            wh: &mut [Vec3],
+                            wo: &mut [f64],
+                            wf: &mut [f64],
+                            wv: &mut [f64]| {
+                let hi = lo + fo.len();
+                fo.fill(Vec3::zeros());
+                to.fill(Vec3::zeros());
+                for (c, out) in chunk_events.iter().enumerate() {
+                    if out.touching == 0 {
+                        continue;
+                    }
+                    if out.first_i as usize >= hi {
+                        // Sorted by i: no later chunk has a pair of this part either.
+                        break;
+                    }
+                    if (out.max_j as usize) < lo {
+                        continue;
+                    }
+                    let base = c * PAIR_CHUNK;
+                    for e in base..base + out.touching as usize {
+                        let k = base + ps.touched[e] as usize;
+                        let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+                        if (lo..hi).contains(&i) {
+                            fo[i - lo] += ps.force[e];
+                            to[i - lo] += ps.torque_i[e];
+                        }
+                        if (lo..hi).contains(&j) {
+                            fo[j - lo] -= ps.force[e];
+                            to[j - lo] += ps.torque_j[e];
+                        }
+                    }
+                }
+                for i in lo..hi {
+                    let (cs, ce) = (wall_start[i] as usize, wall_start[i + 1] as usize);
+                    for &w in &wall_of[cs..ce] {
+                        let w = w as usize;
+                        let s = (i - lo) * nw + w;
+                        if let Some((fc, tc)) =
+                            wall_contact(i, w, &mut wh[s], &mut wo[s], &mut wf[s], &mut wv[s])
+                        {
+                            fo[i - lo] += fc;
+                            to[i - lo] += tc;
+                        }
+                    }
+                    fo[i - lo] += acc * p.mass[i];
+                }
+            };
+            // Parts of PART_BALLS balls (not one per thread): the bottom of a bed holds
+            // more contacts than its top, and small parts let the threads even out.
+            let cb = PART_BALLS;
+            if nw == 0 {
+                // chunks_mut(0) is not allowed; the walls arrays are empty.
+                force
+                    .par_chunks_mut(cb)
+                    .zip(torque.par_chunks_mut(cb))
+                    .enumerate()
+                    .for_each(|(c, (fo, to))| {
+                        assemble(c * cb, fo, to, &mut [], &mut [], &mut [], &mut [])
+                    });
+            } else {
+                type Part<'a> = (
+                    usize,
+                    (
+                        (
+                            ((&'a mut [Vec3], &'a mut [Vec3]), &'a mut [Vec3]),
+                            &'a mut [f64],
+                        ),
+                        (&'a mut [f64], &'a mut [f64]),
+                    ),
+                );
+                let cw = cb * nw;
+                let parts = force
+                    .par_chunks_mut(cb)
+                    .zip(torque.par_chunks_mut(cb))
+                    .zip(ws.hist.par_chunks_mut(cw))
+                    .zip(ws.overlap.par_chunks_mut(cw))
+                    .zip(ws.fn_n.par_chunks_mut(cw).zip(ws.vn.par_chunks_mut(cw)))
+                    .enumerate();
+                if let Some((h, u)) = kick_h.zip(uniform.and_then(|u| u.inverse)) {
+                    // Each part, once assembled, takes its second half kick (into the
+                    // scratch arrays: the wall contacts above read the old velocities).
+                    let (cv, cw) = (h * u.inv_mass, h * u.inv_inertia);
+                    vel_next.resize(n, Vec3::zeros());
+                    omega_next.resize(n, Vec3::zeros());
+                    kicked = Some(
+                        parts
+                            .zip(
+                                vel_next
+                                    .par_chunks_mut(cb)
+                                    .zip(omega_next.par_chunks_mut(cb)),
+                            )
+                            .map(
+                                |((c, ((((fo, to), wh), wo), (wf, wv))), (vo, om)): (Part, _)| {
+                                    let lo = c * cb;
+                                    assemble(lo, fo, to, wh, wo, wf, wv);
+                                    let r = lo..lo + fo.len();
+                                    integrate::kick_part(
+                                        &p.vel[r.clone()],
+                                        &p.omega[r.clone()],
+                                        vo,
+                                        om,
+                                        &p.pos[r],
+                                        fo,
+                                        to,
+                                        cv,
+                                        cw,
+                                    )
+                                },
+                            )
+                            .reduce(|| (0.0, false), integrate::merge_kick),
+                    );
+                } else {
+                    parts.for_each(|(c, ((((fo, to), wh), wo), (wf, wv))): Part| {
+                        assemble(c * cb, fo, to, wh, wo, wf, wv)
+                    });
+                }
+            }
+        }
+        debug_assert_eq!(force.len(), n);
+        self.particles.force = force;
+        self.particles.torque = torque;
+        if kicked.is_some() {
+            std::mem::swap(&mut self.particles.vel, &mut vel_next);
+            std::mem::swap(&mut self.particles.omega, &mut omega_next);
+        }
+        self.vel_next = vel_next;
+        self.omega_next = omega_next;
+        self.touch_buf = touch_buf;
+        self.chunk_events = chunk_events;
+        self.wall_buf = wall_buf;
+        kicked
+    }
+}

@@ -1,0 +1,128 @@
+//! Neighbour-list builds: the new list, the contact history carried over from the old
+//! one, the ball–wall candidates, and the one-size coefficients cached with them.
+
+use super::{Uniform, World};
+use crate::dem::integrate;
+use crate::dem::material::harmonic;
+use crate::dem::state::Vec3;
+
+impl World {
+    pub(super) fn rebuild_keep_old(&mut self) {
+        let par = self.parallel();
+        let p = &self.particles;
+        self.neighbors.build_with(&p.pos, &p.radius, par);
+        self.restore_pairs();
+        self.after_list_build();
+    }
+
+    /// Refresh what is valid until the next list build: the one-size coefficients and the
+    /// ball–wall candidates (the broad phase of the walls). A ball with gap >= skin cannot
+    /// touch the wall before the next build (it moves at most skin / 2 until then).
+    pub(super) fn after_list_build(&mut self) {
+        self.uniform = self.uniform_coefs();
+        let p = &self.particles;
+        let nw = self.walls.len();
+        let skin = self.config.skin_m;
+        self.wall_start.clear();
+        self.wall_of.clear();
+        self.wall_start.push(0);
+        self.wall_balls.resize(nw, Vec::new());
+        self.wall_balls.iter_mut().for_each(Vec::clear);
+        let ws = &mut self.walls_state;
+        for i in 0..p.len() {
+            for (w, wall) in self.walls.iter().enumerate() {
+                if wall.gap(&p.pos[i], p.radius[i]) < skin {
+                    self.wall_of.push(w as u32);
+                    self.wall_balls[w].push(i as u32);
+                } else if ws.overlap[i * nw + w] != 0.0 {
+                    // Not reachable: cannot be touching (kept for safety).
+                    let k = i * nw + w;
+                    ws.hist[k] = Vec3::zeros();
+                    ws.overlap[k] = 0.0;
+                    ws.fn_n[k] = 0.0;
+                    ws.vn[k] = 0.0;
+                }
+            }
+            self.wall_start.push(self.wall_of.len() as u32);
+        }
+    }
+
+    /// Size the per-pair arrays for the current list and carry the old history over.
+    pub(super) fn restore_pairs(&mut self) {
+        let np = self.neighbors.len();
+        // Per-pair force buffers of the parallel path: read only for pairs touching in
+        // the same step (which writes them first), so stale values need no zeroing.
+        let np_par = if self.parallel() { np } else { 0 };
+        let ps = &mut self.pairs;
+        ps.hist.clear();
+        ps.hist.resize(np, Vec3::zeros());
+        ps.touching.clear();
+        ps.touching.resize(np, false);
+        // Merge old history into the new (both sorted by (i, j)).
+        let (mut a, mut b) = (0usize, 0usize);
+        while a < self.old_i.len() && b < np {
+            let ka = (self.old_i[a], self.old_j[a]);
+            let kb = (self.neighbors.pair_i[b], self.neighbors.pair_j[b]);
+            match ka.cmp(&kb) {
+                std::cmp::Ordering::Less => a += 1,
+                std::cmp::Ordering::Greater => b += 1,
+                std::cmp::Ordering::Equal => {
+                    ps.hist[b] = self.old_hist[a];
+                    ps.touching[b] = self.old_touching[a];
+                    a += 1;
+                    b += 1;
+                }
+            }
+        }
+        for v in [&mut ps.force, &mut ps.torque_i, &mut ps.torque_j] {
+            v.resize(np_par, Vec3::zeros());
+        }
+        for v in [&mut ps.overlap, &mut ps.fn_n] {
+            v.clear();
+            v.resize(np, 0.0);
+        }
+    }
+
+    pub(super) fn rebuild(&mut self) {
+        std::mem::swap(&mut self.old_i, &mut self.neighbors.pair_i);
+        std::mem::swap(&mut self.old_j, &mut self.neighbors.pair_j);
+        std::mem::swap(&mut self.old_hist, &mut self.pairs.hist);
+        std::mem::swap(&mut self.old_touching, &mut self.pairs.touching);
+        // neighbors.build clears pair_i/pair_j (now holding the older buffers).
+        self.rebuild_keep_old();
+    }
+
+    /// Coefficients shared by every contact when all balls have the same radius and mass
+    /// (every run of the paper's protocol); `None` for a size mix.
+    pub(super) fn uniform_coefs(&self) -> Option<Uniform> {
+        let p = &self.particles;
+        let (r, m) = (*p.radius.first()?, *p.mass.first()?);
+        if p.radius.iter().any(|&x| x != r) || p.mass.iter().any(|&x| x != m) {
+            return None;
+        }
+        let (im, ii) = (p.inv_mass[0], p.inv_inertia[0]);
+        let inverse = (p.inv_mass.iter().all(|&x| x == im)
+            && p.inv_inertia.iter().all(|&x| x == ii))
+        .then_some(integrate::UniformInverse {
+            inv_mass: im,
+            inv_inertia: ii,
+        });
+        // The coefficients (damping calibration included) only change with size and mass.
+        if let Some(u) = self.uniform {
+            if u.radius == r && u.mass == m && u.laws == (self.ball_law, self.wall_law) {
+                return Some(Uniform { inverse, ..u });
+            }
+        }
+        let (re, rl) = self.ball_law.radii(r, r);
+        let (we, wl) = self.wall_law.radii(r, f64::INFINITY);
+        Some(Uniform {
+            ball: self.ball_law.coefs(re, rl, harmonic(m, m)),
+            wall: self.wall_law.coefs(we, wl, m),
+            rsum: 2.0 * r,
+            radius: r,
+            mass: m,
+            laws: (self.ball_law, self.wall_law),
+            inverse,
+        })
+    }
+}
