@@ -198,26 +198,22 @@ lanes::avx2_dispatch! {
         torque: &mut [Vec3],
         ev: &mut StepEvents,
     ) {
-        for block in touch.chunks(lanes::LANES) {
-            let inp = gather_pairs(p, pair_i, pair_j, &ps.hist, block);
-            let o = lanes::kernel(c, &inp);
-            for (l, &k) in block.iter().enumerate() {
-                let k = k as usize;
-                let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-                ps.hist[k] = lanes::get(&o.hist, l);
-                if !ps.touching[k] {
-                    ps.touching[k] = true;
-                    ev.onset(p.mass[i], p.mass[j], o.vn[l].abs());
-                }
-                ps.overlap[k] = o.delta[l];
-                ps.fn_n[k] = o.fn_n[l];
-                let f = lanes::get(&o.f, l);
+        let (hist, touching) = (&mut ps.hist, &mut ps.touching);
+        let (overlap, fn_n) = (&mut ps.overlap, &mut ps.fn_n);
+        lane_law(
+            c,
+            p,
+            (pair_i, pair_j),
+            touch,
+            (hist, touching, overlap, fn_n),
+            ev,
+            |_, i, j, f, ti, tj| {
                 force[i] += f;
                 force[j] -= f;
-                torque[i] += lanes::get(&o.ti, l);
-                torque[j] += lanes::get(&o.tj, l);
-            }
-        }
+                torque[i] += ti;
+                torque[j] += tj;
+            },
+        );
     }
 }
 
@@ -241,22 +237,56 @@ lanes::avx2_dispatch! {
         ev: &mut StepEvents,
     ) {
         let (f, ti, tj) = out;
-        for (b, block) in touch.chunks(lanes::LANES).enumerate() {
-            let o = lanes::kernel(c, &gather_pairs(p, pair_i, pair_j, hist, block));
-            for (l, &k) in block.iter().enumerate() {
-                let (k, e_out) = (k as usize, b * lanes::LANES + l);
-                hist[k] = lanes::get(&o.hist, l);
-                if !touching[k] {
-                    touching[k] = true;
-                    let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-                    ev.onset(p.mass[i], p.mass[j], o.vn[l].abs());
-                }
-                f[e_out] = lanes::get(&o.f, l);
-                ti[e_out] = lanes::get(&o.ti, l);
-                tj[e_out] = lanes::get(&o.tj, l);
-                overlap[k] = o.delta[l];
-                fn_n[k] = o.fn_n[l];
+        lane_law(
+            c,
+            p,
+            (pair_i, pair_j),
+            touch,
+            (hist, touching, overlap, fn_n),
+            ev,
+            |e, _, _, fo, a, b| {
+                f[e] = fo;
+                ti[e] = a;
+                tj[e] = b;
+            },
+        );
+    }
+}
+
+/// The lane kernel over the touching pairs `touch` (list offsets, increasing) in blocks
+/// of `LANES`: updates each pair's state (history, touching flag with its onset event,
+/// overlap, normal force) in pair order and hands `apply` its entry e (position in
+/// `touch`), balls i and j, force on i and torques on i and j. Shared by the serial and
+/// the parallel pass, inlined into each one's AVX2 unit.
+#[allow(clippy::type_complexity)]
+#[inline(always)]
+fn lane_law(
+    c: &lanes::PairConst,
+    p: &Particles,
+    (pair_i, pair_j): (&[u32], &[u32]),
+    touch: &[u32],
+    (hist, touching, overlap, fn_n): (&mut [Vec3], &mut [bool], &mut [f64], &mut [f64]),
+    ev: &mut StepEvents,
+    mut apply: impl FnMut(usize, usize, usize, Vec3, Vec3, Vec3),
+) {
+    for (b, block) in touch.chunks(lanes::LANES).enumerate() {
+        let o = lanes::kernel(c, &gather_pairs(p, pair_i, pair_j, hist, block));
+        for (l, &k) in block.iter().enumerate() {
+            let k = k as usize;
+            let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
+            hist[k] = lanes::get(&o.hist, l);
+            if !touching[k] {
+                touching[k] = true;
+                ev.onset(p.mass[i], p.mass[j], o.vn[l].abs());
             }
+            overlap[k] = o.delta[l];
+            fn_n[k] = o.fn_n[l];
+            let (f, ti, tj) = (
+                lanes::get(&o.f, l),
+                lanes::get(&o.ti, l),
+                lanes::get(&o.tj, l),
+            );
+            apply(b * lanes::LANES + l, i, j, f, ti, tj);
         }
     }
 }

@@ -31,6 +31,13 @@ impl AreaDefinition {
         }
     }
 
+    /// Whether the stress depends on the normal force alone and never decreases with it
+    /// (force-based Hertz area: F / A grows as F^(1/3) at fixed R*, E*), so that a force
+    /// below an impact's peak force cannot raise its peak stress (process/record.rs).
+    pub fn rises_with_force_only(self) -> bool {
+        matches!(self, AreaDefinition::ForceHertz)
+    }
+
     /// Contact area (m^2). `radius` is the ball radius, `r_eff` the pair's R*,
     /// `sphere_share` the part of the overlap that belongs to this sphere (delta for a wall,
     /// delta/2 for two equal spheres).

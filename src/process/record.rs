@@ -124,15 +124,15 @@ impl WallRecorder {
                     peak_s: [0.0; 3],
                 };
             }
-            // Outside the window only the peaks are kept. The force-based stress grows as
-            // F^(1/3) (fixed R*, E*), so below the running peak force by more than its
-            // rounding error it cannot raise its peak: skipped (its cbrt was ~5 % of a
-            // 125-ball step). The 1e-9 margin covers the few ulp of the computed value,
+            // Outside the window only the peaks are kept. A stress that rises with the
+            // force alone (the force-based one, ~F^(1/3)) cannot raise its peak below the
+            // running peak force by more than its rounding error: skipped (its cbrt was
+            // ~3 % of a 125-ball step). The 1e-9 margin covers the few ulp of the computed value,
             // so the peaks keep their bits.
             let below_peak = f < a.peak_f * (1.0 - 1e-9);
             a.peak_f = a.peak_f.max(f);
             for (d, def) in AreaDefinition::ALL.iter().enumerate() {
-                if !in_window && below_peak && *def == AreaDefinition::ForceHertz {
+                if !in_window && below_peak && def.rises_with_force_only() {
                     continue;
                 }
                 let s = def.stress(delta, f, r, r_eff, delta, law.e_star_pa);
