@@ -7,6 +7,7 @@
 
 use super::contact::{ContactLaw, LawCoefs, LawConfig};
 use super::integrate;
+use super::lanes;
 use super::material::Material;
 use super::neighbors::VerletList;
 use super::state::{Particles, Vec3};
@@ -137,6 +138,20 @@ struct Uniform {
     laws: (ContactLaw, ContactLaw),
     /// 1 / m and 1 / I of every ball, when they are shared too (the flat integration loops).
     inverse: Option<integrate::UniformInverse>,
+}
+
+impl Uniform {
+    /// The lane kernels' constants for the law `law` with coefficients `k` (ball–ball or
+    /// ball–wall) of this one-size system.
+    fn lane_const<'a>(&self, law: &'a ContactLaw, k: LawCoefs, dt: f64) -> lanes::PairConst<'a> {
+        lanes::PairConst {
+            law,
+            k,
+            radius: self.radius,
+            rsum: self.rsum,
+            dt,
+        }
+    }
 }
 
 impl World {

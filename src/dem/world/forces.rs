@@ -5,7 +5,6 @@
 use super::{StepEvents, World};
 use crate::dem::contacts::{self, ChunkOut, PairOut, PAIR_CHUNK, PART_BALLS};
 use crate::dem::integrate;
-use crate::dem::lanes;
 use crate::dem::material::harmonic;
 use crate::dem::narrow;
 use crate::dem::state::Vec3;
@@ -112,13 +111,7 @@ impl World {
                     }
                 }
                 if let Some(u) = uniform {
-                    let c = lanes::PairConst {
-                        law,
-                        k: u.ball,
-                        radius: u.radius,
-                        rsum: u.rsum,
-                        dt,
-                    };
+                    let c = u.lane_const(law, u.ball, dt);
                     contacts::chunk_one_size(
                         &c,
                         p,
@@ -257,13 +250,7 @@ impl World {
             if let Some(u) = uniform {
                 // One size: the law on LANES contacts at once (same bits as the scalar
                 // kernel, dem/lanes.rs); gathered, computed, then applied in pair order.
-                let c = lanes::PairConst {
-                    law,
-                    k: u.ball,
-                    radius: u.radius,
-                    rsum: u.rsum,
-                    dt,
-                };
+                let c = u.lane_const(law, u.ball, dt);
                 contacts::pairs_one_size(
                     &c,
                     p,
@@ -350,13 +337,7 @@ impl World {
             // Serial, one size: probe the candidates (resetting separated ones), then the
             // law on LANES touching candidates at once (dem/lanes.rs, same bits); then the
             // body force.
-            let c = lanes::PairConst {
-                law: wlaw,
-                k: u.wall,
-                radius: u.radius,
-                rsum: u.rsum,
-                dt,
-            };
+            let c = u.lane_const(wlaw, u.wall, dt);
             contacts::walls_one_size(
                 &c,
                 walls,
