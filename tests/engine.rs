@@ -128,18 +128,22 @@ fn neighbour_search_equals_brute_force() {
 /// build's list exactly, on polydisperse packings of several blocks.
 #[test]
 fn parallel_list_build_equals_serial() {
+    use bic::dem::team::{Exec, Team};
+    let team = Team::new(2);
     for (n, seed) in [(2100, 11u64), (3500, 12)] {
         let p = random_packing(n, 0.5e-3, 0.8e-3, seed);
         let mut a = bic::dem::neighbors::VerletList::new(0.3e-3);
-        let mut b = a.clone();
         a.build(&p.pos, &p.radius);
-        b.build_with(&p.pos, &p.radius, true);
         assert!(
             a.pair_i.len() > n / 4,
             "{n} balls: {} pairs",
             a.pair_i.len()
         );
-        assert_eq!((&a.pair_i, &a.pair_j), (&b.pair_i, &b.pair_j), "{n} balls");
+        for exec in [Exec::Rayon, Exec::Team(&team)] {
+            let mut b = bic::dem::neighbors::VerletList::new(0.3e-3);
+            b.build_with(&p.pos, &p.radius, exec);
+            assert_eq!((&a.pair_i, &a.pair_j), (&b.pair_i, &b.pair_j), "{n} balls");
+        }
     }
 }
 
@@ -230,18 +234,20 @@ fn vibrating_world(parallel_min: usize) -> World {
 }
 
 /// Determinism: the same input gives identical state bits and contact events on 1, 2 and
-/// 3 threads, on the parallel code path (forced on) and on the serial one; and the two
+/// 3 threads, on the parallel code path (forced on; on a team of dedicated threads and on
+/// rayon's shared pool, as a sweep runs it) and on the serial one; and the two
 /// paths give the same state bits (they add the forces on a ball in the same order; only
 /// the onset energy sums are associated differently, per chunk of pairs in parallel).
 #[test]
 fn deterministic_across_thread_counts() {
-    let run = |threads: usize, parallel_min: usize| {
+    let run_on = |threads: usize, parallel_min: usize, shared: bool| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap();
         pool.install(|| {
             let mut w = vibrating_world(parallel_min);
+            w.share_threads(shared);
             // Contact events of every step too (summed per fixed pair chunk in parallel).
             let mut events = Vec::new();
             for _ in 0..3000 {
@@ -258,8 +264,14 @@ fn deterministic_across_thread_counts() {
             (state_bits(&w), events)
         })
     };
+    let run = |threads: usize, parallel_min: usize| run_on(threads, parallel_min, false);
     let par = run(1, 0);
     assert_eq!(par, run(2, 0), "parallel path, 1 vs 2 threads");
+    assert_eq!(
+        par,
+        run_on(2, 0, true),
+        "parallel path, 1 vs 2 shared threads"
+    );
     assert_eq!(par, run(3, 0), "parallel path, 1 vs 3 threads");
     let ser = run(1, usize::MAX);
     assert_eq!(ser, run(2, usize::MAX), "serial path, 1 vs 2 threads");

@@ -5,7 +5,8 @@
 
 use super::lanes::avx2_dispatch;
 use super::state::{Particles, Vec3};
-use rayon::prelude::*;
+use super::team::{Exec, MaxF64, Parts};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// 1 / m and 1 / I shared by every ball (a one-size system), for the flat loops.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -127,57 +128,59 @@ pub fn kick_drift_uniform(
     p: &mut Particles,
     refs: &[Vec3],
     dt: f64,
-    par: bool,
+    exec: Exec,
     u: UniformInverse,
 ) -> f64 {
     let h = 0.5 * dt;
     let (cv, cw) = (h * u.inv_mass, h * u.inv_inertia);
     let same = refs.len() == p.pos.len();
-    let pick = |a: f64, b: f64| if b > a { b } else { a };
     let (x, v, w) = (
         flat_mut(&mut p.pos),
         flat_mut(&mut p.vel),
         flat_mut(&mut p.omega),
     );
     let (f, t) = (flat(&p.force), flat(&p.torque));
-    if par {
-        let c = 3 * FLAT_CHUNK_BALLS;
-        x.par_chunks_mut(c)
-            .zip(v.par_chunks_mut(c))
-            .zip(w.par_chunks_mut(c))
-            .zip(f.par_chunks(c).zip(t.par_chunks(c)))
-            .enumerate()
-            .map(|(b, (((x, v), w), (f, t)))| {
-                let r = same.then(|| {
-                    let s = b * FLAT_CHUNK_BALLS;
-                    &refs[s..s + x.len() / 3]
-                });
-                kick_drift_flat_dispatch(x, v, w, f, t, r, cv, cw, dt)
-            })
-            .reduce(|| 0.0, pick)
-    } else {
-        kick_drift_flat_dispatch(x, v, w, f, t, same.then_some(refs), cv, cw, dt)
+    if !exec.is_parallel() {
+        return kick_drift_flat_dispatch(x, v, w, f, t, same.then_some(refs), cv, cw, dt);
     }
+    let c = 3 * FLAT_CHUNK_BALLS;
+    let (xs, vs, ws) = (Parts::new(x, c), Parts::new(v, c), Parts::new(w, c));
+    let worst = MaxF64::new();
+    exec.for_each(xs.count(), |b| {
+        // SAFETY: task b takes part b of each array, once.
+        let (x, v, w) = unsafe { (xs.get(b), vs.get(b), ws.get(b)) };
+        let s = b * c;
+        let r = same.then(|| &refs[b * FLAT_CHUNK_BALLS..b * FLAT_CHUNK_BALLS + x.len() / 3]);
+        let (f, t) = (&f[s..s + x.len()], &t[s..s + x.len()]);
+        worst.add(kick_drift_flat_dispatch(x, v, w, f, t, r, cv, cw, dt));
+    });
+    worst.get()
 }
 
 /// [`kick`] for a one-size system: flat loops over the components. The speed returned is
 /// an upper bound (3 x the largest squared velocity component): it only gates the exact
 /// check in `World::step`.
-pub fn kick_uniform(p: &mut Particles, h: f64, par: bool, u: UniformInverse) -> (f64, bool) {
+pub fn kick_uniform(p: &mut Particles, h: f64, exec: Exec, u: UniformInverse) -> (f64, bool) {
     let (cv, cw) = (h * u.inv_mass, h * u.inv_inertia);
     let (v, w, x) = (flat_mut(&mut p.vel), flat_mut(&mut p.omega), flat(&p.pos));
     let (f, t) = (flat(&p.force), flat(&p.torque));
-    if par {
-        let c = 3 * FLAT_CHUNK_BALLS;
-        v.par_chunks_mut(c)
-            .zip(w.par_chunks_mut(c))
-            .zip(x.par_chunks(c))
-            .zip(f.par_chunks(c).zip(t.par_chunks(c)))
-            .map(|(((v, w), x), (f, t))| kick_flat_dispatch(v, w, x, f, t, cv, cw))
-            .reduce(|| (0.0, false), merge_kick)
-    } else {
-        kick_flat_dispatch(v, w, x, f, t, cv, cw)
+    if !exec.is_parallel() {
+        return kick_flat_dispatch(v, w, x, f, t, cv, cw);
     }
+    let c = 3 * FLAT_CHUNK_BALLS;
+    let (vs, ws) = (Parts::new(v, c), Parts::new(w, c));
+    let (worst, bad) = (MaxF64::new(), AtomicBool::new(false));
+    exec.for_each(vs.count(), |b| {
+        // SAFETY: task b takes part b of each array, once.
+        let (v, w) = unsafe { (vs.get(b), ws.get(b)) };
+        let r = b * c..b * c + v.len();
+        let (m, z) = kick_flat_dispatch(v, w, &x[r.clone()], &f[r.clone()], &t[r], cv, cw);
+        worst.add(m);
+        if z {
+            bad.store(true, Ordering::Relaxed);
+        }
+    });
+    (worst.get(), bad.into_inner())
 }
 
 /// The second half kick of one part of a one-size system, written to `v_out`, `w_out`
@@ -217,105 +220,96 @@ pub fn merge_kick(a: (f64, bool), b: (f64, bool)) -> (f64, bool) {
 /// First half kick and drift: v += f dt / 2m, x += v dt (and the spin's half kick).
 /// Returns the largest squared displacement from `refs` (the positions at the last list
 /// build; infinity when their count differs).
-pub fn kick_drift(p: &mut Particles, refs: &[Vec3], dt: f64, par: bool) -> f64 {
+pub fn kick_drift(p: &mut Particles, refs: &[Vec3], dt: f64, exec: Exec) -> f64 {
     let h = 0.5 * dt;
     let same = refs.len() == p.pos.len();
-    let kick_drift = |k: usize,
-                      x: &mut Vec3,
-                      v: &mut Vec3,
-                      w: &mut Vec3,
-                      f: &Vec3,
-                      t: &Vec3,
-                      im: f64,
-                      ii: f64|
-     -> f64 {
-        // Work on locals: reading back a Vec3 just stored as 16 + 8 bytes with a
-        // differently split load stalls store forwarding (seen in perf, ~30 %).
-        let nv = *v + f * (h * im);
-        let nx = *x + nv * dt;
-        *v = nv;
-        *w += t * (h * ii);
-        *x = nx;
-        if same {
-            (nx - refs[k]).norm_squared()
-        } else {
-            f64::INFINITY
-        }
-    };
-    // Plain compare (one maxsd): a NaN position is caught after the step.
-    let pick = |a: f64, b: f64| if b > a { b } else { a };
-    if par {
-        p.pos
-            .par_iter_mut()
-            .zip(p.vel.par_iter_mut())
-            .zip(p.omega.par_iter_mut())
-            .zip(p.force.par_iter().zip(p.torque.par_iter()))
-            .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter()))
-            .enumerate()
-            .with_min_len(1024)
-            .map(|(k, ((((x, v), w), (f, t)), (&im, &ii)))| kick_drift(k, x, v, w, f, t, im, ii))
-            .reduce(|| 0.0, pick)
-    } else {
+    // Balls lo.. of one part (or all): x, v, w are the part's.
+    let part = |lo: usize, x: &mut [Vec3], v: &mut [Vec3], w: &mut [Vec3]| -> f64 {
+        // Plain compare (one maxsd): a NaN position is caught after the step.
         let mut m = 0.0f64;
-        for (k, ((((x, v), w), (f, t)), (&im, &ii))) in p
-            .pos
-            .iter_mut()
-            .zip(p.vel.iter_mut())
-            .zip(p.omega.iter_mut())
-            .zip(p.force.iter().zip(p.torque.iter()))
-            .zip(p.inv_mass.iter().zip(p.inv_inertia.iter()))
-            .enumerate()
-        {
-            m = pick(m, kick_drift(k, x, v, w, f, t, im, ii));
+        for (o, ((x, v), w)) in x.iter_mut().zip(v.iter_mut()).zip(w.iter_mut()).enumerate() {
+            let k = lo + o;
+            let (f, t, im, ii) = (p.force[k], p.torque[k], p.inv_mass[k], p.inv_inertia[k]);
+            // Work on locals: reading back a Vec3 just stored as 16 + 8 bytes with a
+            // differently split load stalls store forwarding (seen in perf, ~30 %).
+            let nv = *v + f * (h * im);
+            let nx = *x + nv * dt;
+            *v = nv;
+            *w += t * (h * ii);
+            *x = nx;
+            let d2 = if same {
+                (nx - refs[k]).norm_squared()
+            } else {
+                f64::INFINITY
+            };
+            m = if d2 > m { d2 } else { m };
         }
         m
-    }
+    };
+    let (mut x, mut v, mut w) = (
+        std::mem::take(&mut p.pos),
+        std::mem::take(&mut p.vel),
+        std::mem::take(&mut p.omega),
+    );
+    let worst = if exec.is_parallel() {
+        let (xs, vs, ws) = (
+            Parts::new(&mut x, FLAT_CHUNK_BALLS),
+            Parts::new(&mut v, FLAT_CHUNK_BALLS),
+            Parts::new(&mut w, FLAT_CHUNK_BALLS),
+        );
+        let worst = MaxF64::new();
+        exec.for_each(xs.count(), |b| {
+            // SAFETY: task b takes part b of each array, once.
+            let (x, v, w) = unsafe { (xs.get(b), vs.get(b), ws.get(b)) };
+            worst.add(part(b * FLAT_CHUNK_BALLS, x, v, w));
+        });
+        worst.get()
+    } else {
+        part(0, &mut x, &mut v, &mut w)
+    };
+    (p.pos, p.vel, p.omega) = (x, v, w);
+    worst
 }
 
 /// Second half kick with the new forces. Returns (largest squared speed, whether any
 /// velocity or position is non-finite).
-pub fn kick(p: &mut Particles, h: f64, par: bool) -> (f64, bool) {
-    let kick = |v: &mut Vec3, w: &mut Vec3, x: &Vec3, f: &Vec3, t: &Vec3, im: f64, ii: f64| {
-        let nv = *v + f * (h * im);
-        *v = nv;
-        *w += t * (h * ii);
-        let v2 = nv.norm_squared();
-        // NaN or infinity in the velocity or position makes this sum non-finite.
-        (v2, !(v2 + x.x + x.y + x.z).is_finite())
-    };
-    let merge = |a: (f64, bool), b: (f64, bool)| (if b.0 > a.0 { b.0 } else { a.0 }, a.1 | b.1);
-    if par {
-        p.vel
-            .par_iter_mut()
-            .zip(p.omega.par_iter_mut())
-            .zip(p.pos.par_iter())
-            .zip(
-                p.force
-                    .par_iter()
-                    .zip(p.torque.par_iter())
-                    .zip(p.inv_mass.par_iter().zip(p.inv_inertia.par_iter())),
-            )
-            .with_min_len(1024)
-            .map(|(((v, w), x), ((f, t), (&im, &ii)))| kick(v, w, x, f, t, im, ii))
-            .reduce(|| (0.0, false), merge_kick)
-    } else {
+pub fn kick(p: &mut Particles, h: f64, exec: Exec) -> (f64, bool) {
+    let part = |lo: usize, v: &mut [Vec3], w: &mut [Vec3]| -> (f64, bool) {
         let mut acc = (0.0f64, false);
-        for (((v, w), x), ((f, t), (&im, &ii))) in p
-            .vel
-            .iter_mut()
-            .zip(p.omega.iter_mut())
-            .zip(p.pos.iter())
-            .zip(
-                p.force
-                    .iter()
-                    .zip(p.torque.iter())
-                    .zip(p.inv_mass.iter().zip(p.inv_inertia.iter())),
-            )
-        {
-            acc = merge(acc, kick(v, w, x, f, t, im, ii));
+        for (o, (v, w)) in v.iter_mut().zip(w.iter_mut()).enumerate() {
+            let k = lo + o;
+            let (x, f, t) = (&p.pos[k], p.force[k], p.torque[k]);
+            let nv = *v + f * (h * p.inv_mass[k]);
+            *v = nv;
+            *w += t * (h * p.inv_inertia[k]);
+            let v2 = nv.norm_squared();
+            // NaN or infinity in the velocity or position makes this sum non-finite.
+            acc = merge_kick(acc, (v2, !(v2 + x.x + x.y + x.z).is_finite()));
         }
         acc
-    }
+    };
+    let (mut v, mut w) = (std::mem::take(&mut p.vel), std::mem::take(&mut p.omega));
+    let out = if exec.is_parallel() {
+        let (vs, ws) = (
+            Parts::new(&mut v, FLAT_CHUNK_BALLS),
+            Parts::new(&mut w, FLAT_CHUNK_BALLS),
+        );
+        let (worst, bad) = (MaxF64::new(), AtomicBool::new(false));
+        exec.for_each(vs.count(), |b| {
+            // SAFETY: task b takes part b of each array, once.
+            let (v, w) = unsafe { (vs.get(b), ws.get(b)) };
+            let (m, z) = part(b * FLAT_CHUNK_BALLS, v, w);
+            worst.add(m);
+            if z {
+                bad.store(true, Ordering::Relaxed);
+            }
+        });
+        (worst.get(), bad.into_inner())
+    } else {
+        part(0, &mut v, &mut w)
+    };
+    (p.vel, p.omega) = (v, w);
+    out
 }
 
 #[cfg(test)]
@@ -355,12 +349,14 @@ mod tests {
     /// counts around the lane and chunk sizes); the speed bound is an upper bound.
     #[test]
     fn flat_loops_equal_per_ball_loops() {
+        let team = crate::dem::team::Team::new(2);
         for (n, par) in [
-            (1, false),
-            (7, false),
-            (125, false),
-            (2051, true),
-            (3000, false),
+            (1, Exec::Serial),
+            (7, Exec::Serial),
+            (125, Exec::Team(&team)),
+            (2051, Exec::Team(&team)),
+            (2051, Exec::Rayon),
+            (3000, Exec::Serial),
         ] {
             let (mut a, dt) = (balls(n, n as u64), 1.8e-7);
             let refs: Vec<Vec3> = a

@@ -12,6 +12,7 @@ pub mod narrow;
 pub mod neighbors;
 pub mod state;
 pub mod stress;
+pub mod team;
 pub mod timestep;
 pub mod walls;
 pub mod world;

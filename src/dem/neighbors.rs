@@ -5,7 +5,7 @@
 //! (cell edge = largest diameter + skin).
 
 use super::state::Vec3;
-use rayon::prelude::*;
+use super::team::{Exec, Parts};
 
 /// Candidate pairs (i < j, sorted by (i, j)): both force paths add a ball's pair forces
 /// in this order (deterministic whatever the thread count).
@@ -115,12 +115,12 @@ impl VerletList {
 
     /// Rebuild the pair list with a cell grid over the particles' bounding box.
     pub fn build(&mut self, pos: &[Vec3], radius: &[f64]) {
-        self.build_with(pos, radius, false)
+        self.build_with(pos, radius, Exec::Serial)
     }
 
-    /// [`VerletList::build`], with the per-ball candidate search in parallel when
-    /// `parallel` (the same list either way).
-    pub fn build_with(&mut self, pos: &[Vec3], radius: &[f64], parallel: bool) {
+    /// [`VerletList::build`], with the per-ball candidate search on `exec` (the same list
+    /// on any executor).
+    pub fn build_with(&mut self, pos: &[Vec3], radius: &[f64], exec: Exec) {
         let n = pos.len();
         self.builds += 1;
         self.pair_i.clear();
@@ -191,7 +191,7 @@ impl VerletList {
         };
         let skin = self.skin_m;
         let nblocks = n.div_ceil(BUILD_BLOCK);
-        if !parallel || nblocks < 2 {
+        if !exec.is_parallel() || nblocks < 2 {
             grid.pairs_of(
                 pos,
                 radius,
@@ -206,16 +206,15 @@ impl VerletList {
         if self.blocks.len() < nblocks {
             self.blocks.resize_with(nblocks, Default::default);
         }
-        self.blocks[..nblocks]
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(b, out)| {
-                let (pi, pj, scratch) = out;
-                pi.clear();
-                pj.clear();
-                let range = b * BUILD_BLOCK..((b + 1) * BUILD_BLOCK).min(n);
-                grid.pairs_of(pos, radius, skin, range, scratch, pi, pj);
-            });
+        let blocks = Parts::new(&mut self.blocks[..nblocks], 1);
+        exec.for_each(nblocks, |b| {
+            // SAFETY: task b takes block b, once.
+            let (pi, pj, scratch) = &mut unsafe { blocks.get(b) }[0];
+            pi.clear();
+            pj.clear();
+            let range = b * BUILD_BLOCK..((b + 1) * BUILD_BLOCK).min(n);
+            grid.pairs_of(pos, radius, skin, range, scratch, pi, pj);
+        });
         for (pi, pj, _) in &self.blocks[..nblocks] {
             self.pair_i.extend_from_slice(pi);
             self.pair_j.extend_from_slice(pj);

@@ -11,6 +11,7 @@ use super::lanes;
 use super::material::Material;
 use super::neighbors::VerletList;
 use super::state::{Particles, Vec3};
+use super::team::{Exec, Team};
 use super::timestep;
 use super::walls::{Wall, WallProbe};
 use serde::{Deserialize, Serialize};
@@ -116,6 +117,12 @@ pub struct World {
     /// assembly does it (swapped with the particles' after the assembly).
     vel_next: Vec<Vec3>,
     omega_next: Vec<Vec3>,
+    /// Dedicated threads of the parallel path (created at the first parallel step, sized
+    /// by the current rayon pool; see dem/team.rs).
+    team: Option<Team>,
+    /// The step's threads are shared with other work (a sweep): rayon work stealing
+    /// instead of a team.
+    shared_threads: bool,
 }
 
 fn check_dt(dt_s: f64) -> Result<(), String> {
@@ -211,6 +218,8 @@ impl World {
             displacement2_since_build: f64::INFINITY,
             vel_next: Vec::new(),
             omega_next: Vec::new(),
+            team: None,
+            shared_threads: false,
         };
         let warnings = w.dt_warnings(10.0);
         Ok((w, warnings))
@@ -331,35 +340,69 @@ impl World {
         self.config.gravity - Vec3::new(0.0, 0.0, self.config.frame.acceleration(t))
     }
 
+    /// Run the parallel path's phases on rayon's pool (work stealing) instead of a team of
+    /// dedicated threads: for a caller that shares the threads with other work, such as a
+    /// sweep running several conditions at once. Same results either way.
+    pub fn share_threads(&mut self, shared: bool) {
+        self.shared_threads = shared;
+        if shared {
+            self.team = None;
+        }
+    }
+
+    /// Take the team for this step (created or resized to the current rayon pool; `None`
+    /// on the serial path, with one thread, or with shared threads).
+    fn take_team(&mut self) -> Option<Team> {
+        let threads = rayon::current_num_threads();
+        if !self.parallel() || self.shared_threads || threads < 2 {
+            return None;
+        }
+        match self.team.take() {
+            Some(t) if t.threads() == threads => Some(t),
+            _ => Some(Team::new(threads)),
+        }
+    }
+
     /// Advance one time step.
     pub fn step(&mut self) -> Result<(), StepError> {
+        let team = self.take_team();
+        let exec = match (&team, self.parallel() && self.shared_threads) {
+            (Some(t), _) => Exec::Team(t),
+            (None, true) => Exec::Rayon,
+            (None, false) => Exec::Serial,
+        };
+        let r = self.step_on(exec);
+        self.team = team;
+        r
+    }
+
+    fn step_on(&mut self, exec: Exec) -> Result<(), StepError> {
         if !self.initialised {
-            self.compute_forces(None);
+            self.compute_forces(exec, None);
             self.initialised = true;
         }
         let dt = self.config.dt_s;
         let h = 0.5 * dt;
         // Kick + drift (dem/integrate.rs), tracking the largest displacement since the
         // last list build.
-        let par = self.parallel();
         // One size (shared 1/m, 1/I; cached at list builds): flat loops, the same bits.
         let inverse = self.uniform.and_then(|u| u.inverse);
         let refs = self.neighbors.ref_positions();
         let max_d2 = match inverse {
-            Some(u) => integrate::kick_drift_uniform(&mut self.particles, refs, dt, par, u),
-            None => integrate::kick_drift(&mut self.particles, refs, dt, par),
+            Some(u) => integrate::kick_drift_uniform(&mut self.particles, refs, dt, exec, u),
+            None => integrate::kick_drift(&mut self.particles, refs, dt, exec),
         };
         self.displacement2_since_build = max_d2;
         self.time_s += dt;
         self.step += 1;
-        let fused = self.compute_forces(Some(h));
+        let fused = self.compute_forces(exec, Some(h));
         let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
         let inverse = self.uniform.and_then(|u| u.inverse);
         // `worst` may be an upper bound: it only gates the exact check below.
         let (worst, any_bad) = match (fused, inverse) {
             (Some(k), _) => k,
-            (None, Some(u)) => integrate::kick_uniform(&mut self.particles, h, par, u),
-            (None, None) => integrate::kick(&mut self.particles, h, par),
+            (None, Some(u)) => integrate::kick_uniform(&mut self.particles, h, exec, u),
+            (None, None) => integrate::kick(&mut self.particles, h, exec),
         };
         let p = &mut self.particles;
         let mut bad: Option<(usize, String)> = None;

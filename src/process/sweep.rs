@@ -194,6 +194,9 @@ pub fn sweep(
                 }
                 ProcessRun::new(row_condition(row)?, p)?
             };
+            // Several rows run at once: a large row's step shares the threads (work
+            // stealing) instead of holding a team of its own.
+            run.world.share_threads(true);
             report(
                 &row.name,
                 &format!(

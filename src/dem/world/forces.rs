@@ -8,7 +8,8 @@ use crate::dem::integrate;
 use crate::dem::material::harmonic;
 use crate::dem::narrow;
 use crate::dem::state::Vec3;
-use rayon::prelude::*;
+use crate::dem::team::{Exec, MaxF64, Parts};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 impl World {
     /// Forces and torques of the current positions. With `kick_h` (the half step), the
@@ -16,12 +17,16 @@ impl World {
     /// inside its assembly (one pass over the balls and one fork–join fewer per step) and
     /// returns what [`integrate::kick_uniform`] would have; `None`: not done, the caller
     /// kicks.
-    pub(super) fn compute_forces(&mut self, kick_h: Option<f64>) -> Option<(f64, bool)> {
+    pub(super) fn compute_forces(
+        &mut self,
+        exec: Exec,
+        kick_h: Option<f64>,
+    ) -> Option<(f64, bool)> {
         let lim = 0.5 * self.config.skin_m;
         if self.displacement2_since_build > lim * lim
             || self.neighbors.ref_positions().len() != self.particles.len()
         {
-            self.rebuild();
+            self.rebuild(exec);
             self.uniform = self.uniform_coefs();
         }
         let dt = self.config.dt_s;
@@ -82,7 +87,44 @@ impl World {
             // Each chunk writes the list offsets of its touching pairs to its part of
             // `touched` and their forces and torques compactly (entry e of the chunk's
             // part: its e-th touching pair), for the assembly below.
-            let chunk = |((((((((h, t), f), ti), tj), ov), fnn), (pi, pj)), touch): PairChunk| {
+            let np = nl.pair_i.len();
+            // Sized at the list build when the path was parallel; the path may have been
+            // switched (config.parallel_min_balls) since.
+            for v in [&mut ps.force, &mut ps.torque_i, &mut ps.torque_j] {
+                v.resize(np, Vec3::zeros());
+            }
+            ps.touched.resize(np, 0);
+            let nchunks = np.div_ceil(PAIR_CHUNK);
+            chunk_events.resize(nchunks, ChunkOut::default());
+            let c = PAIR_CHUNK;
+            let (hs, ts) = (Parts::new(&mut ps.hist, c), Parts::new(&mut ps.touching, c));
+            let (fs, tis) = (
+                Parts::new(&mut ps.force, c),
+                Parts::new(&mut ps.torque_i, c),
+            );
+            let (tjs, ovs) = (
+                Parts::new(&mut ps.torque_j, c),
+                Parts::new(&mut ps.overlap, c),
+            );
+            let (fns, tds) = (Parts::new(&mut ps.fn_n, c), Parts::new(&mut ps.touched, c));
+            let outs = Parts::new(&mut chunk_events, 1);
+            let chunk = |k: usize| {
+                // SAFETY: task k takes part k of each array, once.
+                let (h, t, f, ti, tj, ov, fnn, touch, out) = unsafe {
+                    (
+                        hs.get(k),
+                        ts.get(k),
+                        fs.get(k),
+                        tis.get(k),
+                        tjs.get(k),
+                        ovs.get(k),
+                        fns.get(k),
+                        tds.get(k),
+                        &mut outs.get(k)[0],
+                    )
+                };
+                let r = k * c..(k * c + c).min(np);
+                let (pi, pj) = (&nl.pair_i[r.clone()], &nl.pair_j[r]);
                 let mut e = StepEvents::default();
                 // Narrow phase into the chunk's touching-pair buffer (as the serial path).
                 let mut m = 0usize;
@@ -147,57 +189,14 @@ impl World {
                 let (first_i, max_j) = touch[..m].iter().fold((u32::MAX, 0), |(a, b), &k| {
                     (a.min(pi[k as usize]), b.max(pj[k as usize]))
                 });
-                ChunkOut {
+                *out = ChunkOut {
                     events: e,
                     touching: m as u32,
                     first_i,
                     max_j,
-                }
+                };
             };
-            type PairChunk<'a> = (
-                (
-                    (
-                        (
-                            (
-                                (
-                                    ((&'a mut [Vec3], &'a mut [bool]), &'a mut [Vec3]),
-                                    &'a mut [Vec3],
-                                ),
-                                &'a mut [Vec3],
-                            ),
-                            &'a mut [f64],
-                        ),
-                        &'a mut [f64],
-                    ),
-                    (&'a [u32], &'a [u32]),
-                ),
-                &'a mut [u32],
-            );
-            // Sized at the list build when the path was parallel; the path may have been
-            // switched (config.parallel_min_balls) since.
-            let np = nl.pair_i.len();
-            for v in [&mut ps.force, &mut ps.torque_i, &mut ps.torque_j] {
-                v.resize(np, Vec3::zeros());
-            }
-            ps.touched.resize(np, 0);
-            ps.hist
-                .par_chunks_mut(PAIR_CHUNK)
-                .zip(ps.touching.par_chunks_mut(PAIR_CHUNK))
-                .zip(ps.force.par_chunks_mut(PAIR_CHUNK))
-                .zip(ps.torque_i.par_chunks_mut(PAIR_CHUNK))
-                .zip(ps.torque_j.par_chunks_mut(PAIR_CHUNK))
-                .zip(ps.overlap.par_chunks_mut(PAIR_CHUNK))
-                .zip(ps.fn_n.par_chunks_mut(PAIR_CHUNK))
-                .zip(
-                    nl.pair_i
-                        .par_chunks(PAIR_CHUNK)
-                        .zip(nl.pair_j.par_chunks(PAIR_CHUNK)),
-                )
-                .zip(ps.touched.par_chunks_mut(PAIR_CHUNK))
-                // Small tasks: dense and loose regions of the list differ in work.
-                .with_max_len(8)
-                .map(chunk)
-                .collect_into_vec(&mut chunk_events);
+            exec.for_each(nchunks, chunk);
             for c in &chunk_events {
                 ev.ball_ball_onsets += c.events.ball_ball_onsets;
                 ev.ball_ball_onset_ke_j += c.events.ball_ball_onset_ke_j;
@@ -433,72 +432,65 @@ impl World {
             // Parts of PART_BALLS balls (not one per thread): the bottom of a bed holds
             // more contacts than its top, and small parts let the threads even out.
             let cb = PART_BALLS;
-            if nw == 0 {
-                // chunks_mut(0) is not allowed; the walls arrays are empty.
-                force
-                    .par_chunks_mut(cb)
-                    .zip(torque.par_chunks_mut(cb))
-                    .enumerate()
-                    .for_each(|(c, (fo, to))| {
-                        assemble(c * cb, fo, to, &mut [], &mut [], &mut [], &mut [])
-                    });
-            } else {
-                type Part<'a> = (
-                    usize,
+            let cw = cb * nw;
+            // With the second half kick: each part, once assembled, takes it (into the
+            // scratch arrays: the wall contacts above read the old velocities).
+            let kick = kick_h.zip(uniform.and_then(|u| u.inverse));
+            if kick.is_some() {
+                vel_next.resize(n, Vec3::zeros());
+                omega_next.resize(n, Vec3::zeros());
+            }
+            let (fs, ts) = (Parts::new(&mut force, cb), Parts::new(&mut torque, cb));
+            // Wall arrays of a part: `cw` slots (empty arrays without walls).
+            let cw1 = cw.max(1);
+            let (whs, wos) = (
+                Parts::new(&mut ws.hist, cw1),
+                Parts::new(&mut ws.overlap, cw1),
+            );
+            let (wfs, wvs) = (Parts::new(&mut ws.fn_n, cw1), Parts::new(&mut ws.vn, cw1));
+            let (vos, oms) = (
+                Parts::new(&mut vel_next, cb),
+                Parts::new(&mut omega_next, cb),
+            );
+            let (worst, bad) = (MaxF64::new(), AtomicBool::new(false));
+            exec.for_each(n.div_ceil(cb), |c| {
+                // SAFETY: task c takes part c of each array, once.
+                let (fo, to, wh, wo, wf, wv) = unsafe {
                     (
-                        (
-                            ((&'a mut [Vec3], &'a mut [Vec3]), &'a mut [Vec3]),
-                            &'a mut [f64],
-                        ),
-                        (&'a mut [f64], &'a mut [f64]),
-                    ),
-                );
-                let cw = cb * nw;
-                let parts = force
-                    .par_chunks_mut(cb)
-                    .zip(torque.par_chunks_mut(cb))
-                    .zip(ws.hist.par_chunks_mut(cw))
-                    .zip(ws.overlap.par_chunks_mut(cw))
-                    .zip(ws.fn_n.par_chunks_mut(cw).zip(ws.vn.par_chunks_mut(cw)))
-                    .enumerate();
-                if let Some((h, u)) = kick_h.zip(uniform.and_then(|u| u.inverse)) {
-                    // Each part, once assembled, takes its second half kick (into the
-                    // scratch arrays: the wall contacts above read the old velocities).
+                        fs.get(c),
+                        ts.get(c),
+                        whs.get(c),
+                        wos.get(c),
+                        wfs.get(c),
+                        wvs.get(c),
+                    )
+                };
+                let lo = c * cb;
+                assemble(lo, fo, to, wh, wo, wf, wv);
+                if let Some((h, u)) = kick {
                     let (cv, cw) = (h * u.inv_mass, h * u.inv_inertia);
-                    vel_next.resize(n, Vec3::zeros());
-                    omega_next.resize(n, Vec3::zeros());
-                    kicked = Some(
-                        parts
-                            .zip(
-                                vel_next
-                                    .par_chunks_mut(cb)
-                                    .zip(omega_next.par_chunks_mut(cb)),
-                            )
-                            .map(
-                                |((c, ((((fo, to), wh), wo), (wf, wv))), (vo, om)): (Part, _)| {
-                                    let lo = c * cb;
-                                    assemble(lo, fo, to, wh, wo, wf, wv);
-                                    let r = lo..lo + fo.len();
-                                    integrate::kick_part(
-                                        &p.vel[r.clone()],
-                                        &p.omega[r.clone()],
-                                        vo,
-                                        om,
-                                        &p.pos[r],
-                                        fo,
-                                        to,
-                                        cv,
-                                        cw,
-                                    )
-                                },
-                            )
-                            .reduce(|| (0.0, false), integrate::merge_kick),
+                    // SAFETY: as above.
+                    let (vo, om) = unsafe { (vos.get(c), oms.get(c)) };
+                    let r = lo..lo + fo.len();
+                    let (m, z) = integrate::kick_part(
+                        &p.vel[r.clone()],
+                        &p.omega[r.clone()],
+                        vo,
+                        om,
+                        &p.pos[r],
+                        fo,
+                        to,
+                        cv,
+                        cw,
                     );
-                } else {
-                    parts.for_each(|(c, ((((fo, to), wh), wo), (wf, wv))): Part| {
-                        assemble(c * cb, fo, to, wh, wo, wf, wv)
-                    });
+                    worst.add(m);
+                    if z {
+                        bad.store(true, Ordering::Relaxed);
+                    }
                 }
+            });
+            if kick.is_some() {
+                kicked = Some((worst.get(), bad.into_inner()));
             }
         }
         debug_assert_eq!(force.len(), n);

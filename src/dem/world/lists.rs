@@ -5,12 +5,12 @@ use super::{Uniform, World};
 use crate::dem::integrate;
 use crate::dem::material::harmonic;
 use crate::dem::state::Vec3;
+use crate::dem::team::Exec;
 
 impl World {
-    pub(super) fn rebuild_keep_old(&mut self) {
-        let par = self.parallel();
+    pub(super) fn rebuild_keep_old(&mut self, exec: Exec) {
         let p = &self.particles;
-        self.neighbors.build_with(&p.pos, &p.radius, par);
+        self.neighbors.build_with(&p.pos, &p.radius, exec);
         self.restore_pairs();
         self.after_list_build();
     }
@@ -83,13 +83,13 @@ impl World {
         }
     }
 
-    pub(super) fn rebuild(&mut self) {
+    pub(super) fn rebuild(&mut self, exec: Exec) {
         std::mem::swap(&mut self.old_i, &mut self.neighbors.pair_i);
         std::mem::swap(&mut self.old_j, &mut self.neighbors.pair_j);
         std::mem::swap(&mut self.old_hist, &mut self.pairs.hist);
         std::mem::swap(&mut self.old_touching, &mut self.pairs.touching);
         // neighbors.build clears pair_i/pair_j (now holding the older buffers).
-        self.rebuild_keep_old();
+        self.rebuild_keep_old(exec);
     }
 
     /// Coefficients shared by every contact when all balls have the same radius and mass
