@@ -37,6 +37,9 @@ pub struct BenchWindow {
     /// After each block: this many independent single-thread copies of the next block at
     /// once, against one alone (what the machine's cores give to independent work).
     pub copies: usize,
+    /// With `thread_counts`: time each count above 1 a second time on rayon's shared pool
+    /// (work stealing, as a sweep runs a large row) besides the team of dedicated threads.
+    pub compare_shared: bool,
 }
 
 impl BenchWindow {
@@ -58,6 +61,7 @@ impl BenchWindow {
             thread_counts: Vec::new(),
             serial_path: false,
             copies: 0,
+            compare_shared: false,
         }
     }
 }
@@ -109,6 +113,8 @@ pub struct CopiesBlock {
 #[derive(Clone, Debug, Serialize)]
 pub struct ThreadBlocks {
     pub threads: usize,
+    /// Run on rayon's shared pool (work stealing) instead of a team of dedicated threads.
+    pub shared: bool,
     pub particle_steps_per_s: Vec<f64>,
     pub median_particle_steps_per_s: f64,
     /// Median over blocks of this rate / the first thread count's rate on the same block
@@ -246,19 +252,23 @@ pub fn throughput(
     let mut by_threads: Vec<ThreadBlocks> = win
         .thread_counts
         .iter()
-        .map(|&t| ThreadBlocks {
+        .flat_map(|&t| {
+            let shared = win.compare_shared && t > 1;
+            [(t, false)].into_iter().chain(shared.then_some((t, true)))
+        })
+        .map(|(t, shared)| ThreadBlocks {
             threads: t,
+            shared,
             particle_steps_per_s: Vec::new(),
             median_particle_steps_per_s: 0.0,
             median_speedup_vs_first: 0.0,
         })
         .collect();
-    let pools = win
-        .thread_counts
+    let pools = by_threads
         .iter()
-        .map(|&t| {
+        .map(|tb| {
             rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
+                .num_threads(tb.threads)
                 .build()
                 .map_err(|e| e.to_string())
         })
@@ -276,6 +286,7 @@ pub fn throughput(
         let mut first_bits: Option<Vec<u64>> = None;
         for (pool, tb) in pools.iter().zip(by_threads.iter_mut()) {
             let mut r = ProcessRun::from_checkpoint(start.clone().expect("pools"))?;
+            r.world.share_threads(tb.shared);
             let t = Instant::now();
             pool.install(|| r.advance(steps, &stop))?;
             let rate = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
@@ -367,8 +378,9 @@ pub fn throughput(
 mod tests {
     use super::*;
 
-    /// The parallel path (2,000 balls) under 1 and 2 threads from the same state: the
-    /// bench itself fails if the states after a block differ; copies are timed too.
+    /// The parallel path (2,000 balls) under 1 and 2 threads (team and shared pool) from
+    /// the same state: the bench itself fails if the states after a block differ; copies
+    /// are timed too.
     #[test]
     fn compare_threads_runs_each_block_from_the_same_state() {
         let mut win = BenchWindow::default_for(LawKind::Hertz);
@@ -378,8 +390,11 @@ mod tests {
         win.settle_dt_factor = 5.0;
         win.thread_counts = vec![1, 2];
         win.copies = 2;
+        win.compare_shared = true;
         let r = throughput(0.002, 2000, LawKind::Hertz, win).expect("bench runs");
-        assert_eq!(r.by_threads.len(), 2);
+        // 1 thread, 2 on a team, 2 on the shared pool.
+        let kinds: Vec<_> = r.by_threads.iter().map(|t| (t.threads, t.shared)).collect();
+        assert_eq!(kinds, [(1, false), (2, false), (2, true)]);
         for tb in &r.by_threads {
             assert_eq!(tb.particle_steps_per_s.len(), 2);
             assert!(tb

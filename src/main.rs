@@ -74,6 +74,10 @@ enum Cmd {
         /// ceiling for --compare-threads (0 = off).
         #[arg(long, default_value_t = 0)]
         copies: usize,
+        /// With --compare-threads: time each count above 1 also on rayon's shared pool
+        /// (work stealing, as `bic sweep` runs a large row) besides the dedicated team.
+        #[arg(long)]
+        compare_shared: bool,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -215,8 +219,9 @@ fn bench(
         }
         for tb in &r.by_threads {
             println!(
-                "  {} threads: median {:.3e} particle-steps/s, paired speed-up {:.3} (median over blocks), blocks {:?}",
+                "  {} threads{}: median {:.3e} particle-steps/s, paired speed-up {:.3} (median over blocks), blocks {:?}",
                 tb.threads,
+                if tb.shared { " (shared pool)" } else { "" },
                 tb.median_particle_steps_per_s,
                 tb.median_speedup_vs_first,
                 tb.particle_steps_per_s
@@ -827,6 +832,7 @@ fn main() {
             repeats,
             serial_path,
             copies,
+            compare_shared,
             threads,
             json,
         } => {
@@ -841,6 +847,7 @@ fn main() {
                 thread_counts: compare_threads,
                 serial_path,
                 copies,
+                compare_shared,
             };
             bench(d, balls, law, win, threads, json)
         }
