@@ -237,6 +237,8 @@ impl Shared {
 /// first phase of a step spent ~4x longer fetching what the other core had just written:
 /// 25 % of a step instead of 6 %, docs/performance.md). A thread that finishes its share
 /// takes the others' last tasks, so uneven work (the bottom of a bed) still evens out.
+/// Phases do not nest: a `Team` is not `Sync` (its phase counter is a `Cell`), so a task,
+/// which must be `Sync`, cannot reach the team to start a phase of its own.
 pub struct Team {
     shared: Arc<Shared>,
     helpers: Vec<JoinHandle<()>>,
