@@ -159,28 +159,13 @@ pub fn kick_drift_uniform(
 
 /// [`kick`] for a one-size system: flat loops over the components. The speed returned is
 /// an upper bound (3 x the largest squared velocity component): it only gates the exact
-/// check in `World::step`.
-pub fn kick_uniform(p: &mut Particles, h: f64, exec: Exec, u: UniformInverse) -> (f64, bool) {
+/// check in `World::step`. Serial: the parallel path kicks each part inside its force
+/// assembly ([`kick_part`]).
+pub fn kick_uniform(p: &mut Particles, h: f64, u: UniformInverse) -> (f64, bool) {
     let (cv, cw) = (h * u.inv_mass, h * u.inv_inertia);
     let (v, w, x) = (flat_mut(&mut p.vel), flat_mut(&mut p.omega), flat(&p.pos));
     let (f, t) = (flat(&p.force), flat(&p.torque));
-    if !exec.is_parallel() {
-        return kick_flat_dispatch(v, w, x, f, t, cv, cw);
-    }
-    let c = 3 * FLAT_CHUNK_BALLS;
-    let (vs, ws) = (Parts::new(v, c), Parts::new(w, c));
-    let (worst, bad) = (MaxF64::new(), AtomicBool::new(false));
-    exec.for_each(vs.count(), |b| {
-        // SAFETY: task b takes part b of each array, once.
-        let (v, w) = unsafe { (vs.get(b), ws.get(b)) };
-        let r = b * c..b * c + v.len();
-        let (m, z) = kick_flat_dispatch(v, w, &x[r.clone()], &f[r.clone()], &t[r], cv, cw);
-        worst.add(m);
-        if z {
-            bad.store(true, Ordering::Relaxed);
-        }
-    });
-    (worst.get(), bad.into_inner())
+    kick_flat_dispatch(v, w, x, f, t, cv, cw)
 }
 
 /// The second half kick of one part of a one-size system, written to `v_out`, `w_out`
@@ -374,7 +359,7 @@ mod tests {
             assert_eq!(da.to_bits(), db.to_bits(), "{n} balls: displacement");
             assert_eq!(bits(&a), bits(&b), "{n} balls: kick + drift");
             let (va, bad_a) = kick(&mut a, 0.5 * dt, par);
-            let (vb, bad_b) = kick_uniform(&mut b, 0.5 * dt, par, u);
+            let (vb, bad_b) = kick_uniform(&mut b, 0.5 * dt, u);
             assert_eq!(bits(&a), bits(&b), "{n} balls: kick");
             assert!(
                 vb >= va && vb <= 3.0001 * va,
@@ -388,7 +373,7 @@ mod tests {
             );
             // A NaN is reported.
             b.vel[n / 2].y = f64::NAN;
-            assert!(kick_uniform(&mut b, 0.5 * dt, par, u).1, "{n} balls: NaN");
+            assert!(kick_uniform(&mut b, 0.5 * dt, u).1, "{n} balls: NaN");
         }
     }
 }

@@ -242,7 +242,6 @@ impl Shared {
 pub struct Team {
     shared: Arc<Shared>,
     helpers: Vec<JoinHandle<()>>,
-    threads: usize,
     phase: std::cell::Cell<u64>,
 }
 
@@ -273,13 +272,13 @@ impl Team {
         Team {
             shared,
             helpers,
-            threads,
             phase: std::cell::Cell::new(0),
         }
     }
 
+    /// Threads of the team, the caller included.
     pub fn threads(&self) -> usize {
-        self.threads
+        self.helpers.len() + 1
     }
 
     fn run(&self, n: usize, f: &(dyn Fn(usize) + Sync)) {
@@ -305,7 +304,7 @@ impl Team {
             *s.job.get() = std::mem::transmute::<&(dyn Fn(usize) + Sync), Job>(f);
         }
         s.finished.store(0, Ordering::Relaxed);
-        let t = self.threads;
+        let t = self.threads();
         for (k, slot) in s.slots.iter().enumerate() {
             slot.store(pack(phase, k * n / t, (k + 1) * n / t), Ordering::SeqCst);
         }

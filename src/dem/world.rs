@@ -366,10 +366,10 @@ impl World {
     /// Advance one time step.
     pub fn step(&mut self) -> Result<(), StepError> {
         let team = self.take_team();
-        let exec = match (&team, self.parallel() && self.shared_threads) {
-            (Some(t), _) => Exec::Team(t),
-            (None, true) => Exec::Rayon,
-            (None, false) => Exec::Serial,
+        let exec = match &team {
+            Some(t) => Exec::Team(t),
+            None if self.parallel() && self.shared_threads => Exec::Rayon,
+            None => Exec::Serial,
         };
         let r = self.step_on(exec);
         self.team = team;
@@ -401,7 +401,7 @@ impl World {
         // `worst` may be an upper bound: it only gates the exact check below.
         let (worst, any_bad) = match (fused, inverse) {
             (Some(k), _) => k,
-            (None, Some(u)) => integrate::kick_uniform(&mut self.particles, h, exec, u),
+            (None, Some(u)) => integrate::kick_uniform(&mut self.particles, h, u),
             (None, None) => integrate::kick(&mut self.particles, h, exec),
         };
         let p = &mut self.particles;

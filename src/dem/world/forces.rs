@@ -435,7 +435,10 @@ impl World {
             let cw = cb * nw;
             // With the second half kick: each part, once assembled, takes it (into the
             // scratch arrays: the wall contacts above read the old velocities).
-            let kick = kick_h.zip(uniform.and_then(|u| u.inverse));
+            // h / m and h / I of the kick, formed as `integrate::kick_uniform` forms them.
+            let kick = kick_h
+                .zip(uniform.and_then(|u| u.inverse))
+                .map(|(h, u)| (h * u.inv_mass, h * u.inv_inertia));
             if kick.is_some() {
                 vel_next.resize(n, Vec3::zeros());
                 omega_next.resize(n, Vec3::zeros());
@@ -467,8 +470,7 @@ impl World {
                 };
                 let lo = c * cb;
                 assemble(lo, fo, to, wh, wo, wf, wv);
-                if let Some((h, u)) = kick {
-                    let (cv, cw) = (h * u.inv_mass, h * u.inv_inertia);
+                if let Some((cv, c_spin)) = kick {
                     // SAFETY: as above.
                     let (vo, om) = unsafe { (vos.get(c), oms.get(c)) };
                     let r = lo..lo + fo.len();
@@ -481,7 +483,7 @@ impl World {
                         fo,
                         to,
                         cv,
-                        cw,
+                        c_spin,
                     );
                     worst.add(m);
                     if z {
