@@ -330,10 +330,24 @@ pub fn throughput(
         let cands: Vec<usize> = (0..w.n_walls())
             .map(|k| w.wall_candidates(k).len())
             .collect();
+        // How far apart in index the listed pairs' balls are (locality of the force pass).
+        let mut span: Vec<u32> = (w.neighbors.pair_i.iter().zip(&w.neighbors.pair_j))
+            .map(|(&i, &j)| j - i)
+            .collect();
+        span.sort_unstable();
+        let q = |f: f64| {
+            span.get(((span.len() as f64 - 1.0) * f) as usize)
+                .copied()
+                .unwrap_or(0)
+        };
         eprintln!(
-            "pairs in list {}, touching {touching}, wall contacts {wall}, wall candidates {cands:?}, list builds {}",
+            "pairs in list {}, touching {touching}, wall contacts {wall}, wall candidates {cands:?}, list builds {}, index span j - i: median {}, 90 % {}, 99 % {}, max {}",
             w.neighbors.len(),
-            w.neighbors.builds
+            w.neighbors.builds,
+            q(0.5),
+            q(0.9),
+            q(0.99),
+            q(1.0)
         );
     }
     // The engine alone (no recording, no protocol bookkeeping), same state.

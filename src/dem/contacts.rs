@@ -15,16 +15,6 @@ pub struct PairState {
     pub hist: Vec<Vec3>,
     pub touching: Vec<bool>,
     #[serde(skip)]
-    pub force: Vec<Vec3>,
-    #[serde(skip)]
-    pub torque_i: Vec<Vec3>,
-    #[serde(skip)]
-    pub torque_j: Vec<Vec3>,
-    /// Parallel path: per chunk of listed pairs, the offsets (in the chunk) of its touching
-    /// pairs; `force`, `torque_i`, `torque_j` hold their results at the same positions.
-    #[serde(skip)]
-    pub touched: Vec<u32>,
-    #[serde(skip)]
     pub overlap: Vec<f64>,
     #[serde(skip)]
     pub fn_n: Vec<f64>,
@@ -57,18 +47,115 @@ impl StepEvents {
     }
 }
 
-/// Balls per part of the parallel force assembly.
+/// Balls per part of the parallel force assembly (also the parts the chunks' contributions
+/// are bucketed by).
 pub(super) const PART_BALLS: usize = 1024;
 
-/// What one chunk of the parallel pair loop hands to the assembly.
+/// The parallel path's pair results on their way to the assembly: per fixed chunk of
+/// listed pairs, each touching pair's contributions to its two balls (ball i: force f and
+/// torque t_i; ball j: -f and t_j), bucketed by the part (`PART_BALLS`) of the receiving
+/// ball, stable, so that within a bucket each ball's contributions are in pair order. The
+/// assembly of part q then reads chunk after chunk only its own bucket: every ball gets
+/// its pair forces in list order (the serial path's additions, `a - f` being `a + (-f)`
+/// exactly), with no scan over other parts' pairs (that scan and its range tests took
+/// ~25 % of a one-thread 1 mm step; docs/performance.md, seventh round).
+#[derive(Clone, Debug, Default)]
+pub(super) struct Contributions {
+    /// Chunk c's entries at `c * PER_CHUNK ..`.
+    pub entries: Vec<Contribution>,
+    /// `ends[c * parts + q]`: end (offset in chunk c's entries) of its bucket for part q;
+    /// the bucket starts at the previous part's end (0 for part 0).
+    pub ends: Vec<u32>,
+}
+
+/// One pair's contribution to one ball: one record, so that writing and reading it
+/// touches one or two cache lines rather than one per array.
 #[derive(Clone, Copy, Debug, Default)]
-pub(super) struct ChunkOut {
-    pub events: StepEvents,
-    /// Touching pairs (their offsets and results are in the chunk's part of the buffers).
-    pub touching: u32,
-    /// Smallest i and largest j among them (u32::MAX and 0 when none).
-    pub first_i: u32,
-    pub max_j: u32,
+pub(super) struct Contribution {
+    pub force: Vec3,
+    pub torque: Vec3,
+    pub ball: u32,
+}
+
+impl Contributions {
+    /// Entries per chunk: two per listed pair.
+    pub const PER_CHUNK: usize = 2 * PAIR_CHUNK;
+
+    /// Sizes the buffers for `chunks` chunks and `parts` parts (grows only: no allocation
+    /// from step to step).
+    pub fn size(&mut self, chunks: usize, parts: usize) {
+        self.entries
+            .resize(chunks * Self::PER_CHUNK, Contribution::default());
+        self.ends.resize(chunks * parts, 0);
+    }
+}
+
+/// Where the lane loop puts each touching pair's force (on i) and torques, in pair order.
+pub(super) trait PairSink {
+    fn pair(&mut self, i: usize, j: usize, f: Vec3, ti: Vec3, tj: Vec3);
+}
+
+/// The serial path's sink: straight into the balls' sums.
+struct BallSums<'a> {
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+}
+
+impl PairSink for BallSums<'_> {
+    #[inline(always)]
+    fn pair(&mut self, i: usize, j: usize, f: Vec3, ti: Vec3, tj: Vec3) {
+        self.force[i] += f;
+        self.force[j] -= f;
+        self.torque[i] += ti;
+        self.torque[j] += tj;
+    }
+}
+
+/// One chunk's part of [`Contributions`] while its pairs are computed: `next[q]` is where
+/// part q's bucket takes its next entry, and its end once the chunk is done.
+pub(super) struct ChunkBuckets<'a> {
+    pub entries: &'a mut [Contribution],
+    pub next: &'a mut [u32],
+}
+
+impl ChunkBuckets<'_> {
+    /// Lays out the buckets for the touching pairs `touch` (offsets into `pair_i`,
+    /// `pair_j`): counts per part, then each bucket's start.
+    pub fn lay_out(&mut self, pair_i: &[u32], pair_j: &[u32], touch: &[u32]) {
+        self.next.fill(0);
+        for &k in touch {
+            let k = k as usize;
+            self.next[pair_i[k] as usize / PART_BALLS] += 1;
+            self.next[pair_j[k] as usize / PART_BALLS] += 1;
+        }
+        let mut start = 0;
+        for n in self.next.iter_mut() {
+            let count = *n;
+            *n = start;
+            start += count;
+        }
+    }
+
+    #[inline(always)]
+    fn put(&mut self, b: usize, force: Vec3, torque: Vec3) {
+        let e = &mut self.next[b / PART_BALLS];
+        let x = *e as usize;
+        *e += 1;
+        self.entries[x] = Contribution {
+            force,
+            torque,
+            ball: b as u32,
+        };
+    }
+}
+
+impl PairSink for ChunkBuckets<'_> {
+    /// Pair (i, j)'s two entries (after [`ChunkBuckets::lay_out`]).
+    #[inline(always)]
+    fn pair(&mut self, i: usize, j: usize, f: Vec3, ti: Vec3, tj: Vec3) {
+        self.put(i, f, ti);
+        self.put(j, -f, tj);
+    }
 }
 
 /// Listed pairs per task of the parallel pair loop (fixed, so that the per-chunk sums do
@@ -207,12 +294,7 @@ lanes::avx2_dispatch! {
             touch,
             (hist, touching, overlap, fn_n),
             ev,
-            |_, i, j, f, ti, tj| {
-                force[i] += f;
-                force[j] -= f;
-                torque[i] += ti;
-                torque[j] += tj;
-            },
+            &mut BallSums { force, torque },
         );
     }
 }
@@ -220,9 +302,9 @@ lanes::avx2_dispatch! {
 lanes::avx2_dispatch! {
     /// The parallel path's lane loop over one chunk's touching pairs `touch` (offsets in
     /// the chunk): contact state and onset events in pair order, and the forces and
-    /// torques written compactly (entry e: the chunk's e-th touching pair) for the assembly.
+    /// torques into the chunk's buckets (laid out already) for the assembly.
     /// One AVX2 unit for the same reason as [`pairs_one_size`].
-    #[allow(clippy::too_many_arguments, clippy::type_complexity)]
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn chunk_one_size(
         c: &lanes::PairConst,
         p: &Particles,
@@ -231,12 +313,11 @@ lanes::avx2_dispatch! {
         touch: &[u32],
         hist: &mut [Vec3],
         touching: &mut [bool],
-        out: (&mut [Vec3], &mut [Vec3], &mut [Vec3]),
+        out: &mut ChunkBuckets,
         overlap: &mut [f64],
         fn_n: &mut [f64],
         ev: &mut StepEvents,
     ) {
-        let (f, ti, tj) = out;
         lane_law(
             c,
             p,
@@ -244,21 +325,17 @@ lanes::avx2_dispatch! {
             touch,
             (hist, touching, overlap, fn_n),
             ev,
-            |e, _, _, fo, a, b| {
-                f[e] = fo;
-                ti[e] = a;
-                tj[e] = b;
-            },
+            out,
         );
     }
 }
 
 /// The lane kernel over the touching pairs `touch` (list offsets, increasing) in blocks
 /// of `LANES`: updates each pair's state (history, touching flag with its onset event,
-/// overlap, normal force) in pair order and hands `apply` its entry e (position in
-/// `touch`), balls i and j, force on i and torques on i and j. Shared by the serial and
-/// the parallel pass, inlined into each one's AVX2 unit.
-#[allow(clippy::type_complexity)]
+/// overlap, normal force) in pair order and hands `sink` balls i and j, the force on i
+/// and the torques on i and j. Shared by the serial and the parallel pass, inlined into
+/// each one's AVX2 unit (a trait method with `inline(always)`, not a closure: a closure
+/// this size was left out of line, a call per pair).
 #[inline(always)]
 fn lane_law(
     c: &lanes::PairConst,
@@ -267,9 +344,9 @@ fn lane_law(
     touch: &[u32],
     (hist, touching, overlap, fn_n): (&mut [Vec3], &mut [bool], &mut [f64], &mut [f64]),
     ev: &mut StepEvents,
-    mut apply: impl FnMut(usize, usize, usize, Vec3, Vec3, Vec3),
+    sink: &mut impl PairSink,
 ) {
-    for (b, block) in touch.chunks(lanes::LANES).enumerate() {
+    for block in touch.chunks(lanes::LANES) {
         let o = lanes::kernel(c, &gather_pairs(p, pair_i, pair_j, hist, block));
         for (l, &k) in block.iter().enumerate() {
             let k = k as usize;
@@ -286,7 +363,73 @@ fn lane_law(
                 lanes::get(&o.ti, l),
                 lanes::get(&o.tj, l),
             );
-            apply(b * lanes::LANES + l, i, j, f, ti, tj);
+            sink.pair(i, j, f, ti, tj);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Every bucket holds exactly its part's contributions, each ball's in pair order, with
+    /// +f on i and -f on j: what the assembly's order of additions relies on.
+    #[test]
+    fn buckets_keep_each_balls_contributions_in_pair_order() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let n = 5 * PART_BALLS + 17;
+        let parts = n.div_ceil(PART_BALLS);
+        // A chunk's listed pairs, sorted by (i, j) with i < j, j up to ~3 parts away.
+        let mut pairs: Vec<(u32, u32)> = (0..PAIR_CHUNK)
+            .map(|_| {
+                let i = rng.gen_range(0..n - 1);
+                let j = (i + 1 + rng.gen_range(0..3 * PART_BALLS)).min(n - 1);
+                (i as u32, j as u32)
+            })
+            .collect();
+        pairs.sort_unstable();
+        let (pi, pj): (Vec<u32>, Vec<u32>) = pairs.iter().copied().unzip();
+        let touch: Vec<u32> = (0..PAIR_CHUNK as u32)
+            .filter(|_| rng.gen_bool(0.4))
+            .collect();
+        let mut entries = vec![Contribution::default(); Contributions::PER_CHUNK];
+        let mut next = vec![0u32; parts];
+        let mut b = ChunkBuckets {
+            entries: &mut entries,
+            next: &mut next,
+        };
+        b.lay_out(&pi, &pj, &touch);
+        let f = |k: u32| Vec3::new(k as f64 + 0.5, -(k as f64), 1.0);
+        for &k in &touch {
+            let (i, j) = (pi[k as usize] as usize, pj[k as usize] as usize);
+            b.pair(
+                i,
+                j,
+                f(k),
+                Vec3::repeat(k as f64),
+                Vec3::repeat(-(k as f64)),
+            );
+        }
+        assert_eq!(next[parts - 1] as usize, 2 * touch.len());
+        for q in 0..parts {
+            let start = if q == 0 { 0 } else { next[q - 1] as usize };
+            let got: Vec<(u32, Vec3, Vec3)> = entries[start..next[q] as usize]
+                .iter()
+                .map(|e| (e.ball, e.force, e.torque))
+                .collect();
+            let mut want = Vec::new();
+            for &k in &touch {
+                let (i, j) = (pi[k as usize], pj[k as usize]);
+                let kf = k as f64;
+                if i as usize / PART_BALLS == q {
+                    want.push((i, f(k), Vec3::repeat(kf)));
+                }
+                if j as usize / PART_BALLS == q {
+                    want.push((j, -f(k), Vec3::repeat(-kf)));
+                }
+            }
+            assert_eq!(got, want, "part {q}");
         }
     }
 }

@@ -17,7 +17,7 @@ use super::walls::{Wall, WallProbe};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-use super::contacts::ChunkOut;
+use super::contacts::Contributions;
 pub use super::contacts::{PairState, StepEvents, WallState};
 pub use super::frame::FrameMotion;
 
@@ -105,9 +105,10 @@ pub struct World {
     /// Scratch: indices of this step's touching pairs (serial path).
     touch_buf: Vec<u32>,
     /// Scratch: contact events per fixed chunk of listed pairs (parallel path).
-    /// Scratch: per fixed chunk of listed pairs, its contact events and touching pairs
-    /// (parallel path).
-    chunk_events: Vec<ChunkOut>,
+    chunk_events: Vec<StepEvents>,
+    /// Scratch: the chunks' pair forces and torques, bucketed for the assembly (parallel
+    /// path).
+    contrib: Contributions,
     /// Scratch: this step's touching ball–wall candidates (ball, slot `ball * n_walls +
     /// wall`, probe), wall by wall (serial path, one size).
     wall_buf: Vec<(u32, u32, WallProbe)>,
@@ -214,6 +215,7 @@ impl World {
             wall_balls: Vec::new(),
             touch_buf: Vec::new(),
             chunk_events: Vec::new(),
+            contrib: Contributions::default(),
             wall_buf: Vec::new(),
             displacement2_since_build: f64::INFINITY,
             vel_next: Vec::new(),

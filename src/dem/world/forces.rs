@@ -3,7 +3,9 @@
 //! and body forces per ball (the parallel path also takes the second half kick there).
 
 use super::{StepEvents, World};
-use crate::dem::contacts::{self, ChunkOut, PairOut, PAIR_CHUNK, PART_BALLS};
+use crate::dem::contacts::{
+    self, ChunkBuckets, Contributions, PairOut, PairSink, PAIR_CHUNK, PART_BALLS,
+};
 use crate::dem::integrate;
 use crate::dem::material::harmonic;
 use crate::dem::narrow;
@@ -36,6 +38,7 @@ impl World {
         let mut torque = std::mem::take(&mut self.particles.torque);
         let mut touch_buf = std::mem::take(&mut self.touch_buf);
         let mut chunk_events = std::mem::take(&mut self.chunk_events);
+        let mut contrib = std::mem::take(&mut self.contrib);
         let mut wall_buf = std::mem::take(&mut self.wall_buf);
         let mut vel_next = std::mem::take(&mut self.vel_next);
         let mut omega_next = std::mem::take(&mut self.omega_next);
@@ -84,44 +87,43 @@ impl World {
             // Fixed chunks of listed pairs (not one per thread): each chunk sums its own
             // onset events in pair order and the chunk sums are added in chunk order, so
             // the events do not depend on the thread count and need no serial pass.
-            // Each chunk writes the list offsets of its touching pairs to its part of
-            // `touched` and their forces and torques compactly (entry e of the chunk's
-            // part: its e-th touching pair), for the assembly below.
+            // Each chunk puts its touching pairs' forces and torques into its buckets
+            // (`Contributions`), one per part of the receiving balls, for the assembly.
             let np = nl.pair_i.len();
-            // Sized at the list build when the path was parallel; the path may have been
-            // switched (config.parallel_min_balls) since.
-            for v in [&mut ps.force, &mut ps.torque_i, &mut ps.torque_j] {
-                v.resize(np, Vec3::zeros());
-            }
-            ps.touched.resize(np, 0);
             let nchunks = np.div_ceil(PAIR_CHUNK);
-            chunk_events.resize(nchunks, ChunkOut::default());
+            let nparts = p.len().div_ceil(PART_BALLS);
+            chunk_events.resize(nchunks, StepEvents::default());
+            contrib.size(nchunks, nparts);
+            if touch_buf.len() < np {
+                touch_buf.resize(np, 0);
+            }
             let c = PAIR_CHUNK;
             let (hs, ts) = (Parts::new(&mut ps.hist, c), Parts::new(&mut ps.touching, c));
-            let (fs, tis) = (
-                Parts::new(&mut ps.force, c),
-                Parts::new(&mut ps.torque_i, c),
+            let (ovs, fns) = (Parts::new(&mut ps.overlap, c), Parts::new(&mut ps.fn_n, c));
+            let (tds, ce) = (Parts::new(&mut touch_buf, c), Contributions::PER_CHUNK);
+            let (ces, ends) = (
+                Parts::new(&mut contrib.entries, ce),
+                Parts::new(&mut contrib.ends, nparts),
             );
-            let (tjs, ovs) = (
-                Parts::new(&mut ps.torque_j, c),
-                Parts::new(&mut ps.overlap, c),
-            );
-            let (fns, tds) = (Parts::new(&mut ps.fn_n, c), Parts::new(&mut ps.touched, c));
             let outs = Parts::new(&mut chunk_events, 1);
             let chunk = |k: usize| {
                 // SAFETY: task k takes part k of each array, once.
-                let (h, t, f, ti, tj, ov, fnn, touch, out) = unsafe {
+                let (h, t, ov, fnn, touch, out) = unsafe {
                     (
                         hs.get(k),
                         ts.get(k),
-                        fs.get(k),
-                        tis.get(k),
-                        tjs.get(k),
                         ovs.get(k),
                         fns.get(k),
                         tds.get(k),
                         &mut outs.get(k)[0],
                     )
+                };
+                // SAFETY: as above.
+                let mut buckets = unsafe {
+                    ChunkBuckets {
+                        entries: ces.get(k),
+                        next: ends.get(k),
+                    }
                 };
                 let r = k * c..(k * c + c).min(np);
                 let (pi, pj) = (&nl.pair_i[r.clone()], &nl.pair_j[r]);
@@ -152,6 +154,7 @@ impl World {
                         }
                     }
                 }
+                buckets.lay_out(pi, pj, &touch[..m]);
                 if let Some(u) = uniform {
                     let c = u.lane_const(law, u.ball, dt);
                     contacts::chunk_one_size(
@@ -162,13 +165,13 @@ impl World {
                         &touch[..m],
                         h,
                         t,
-                        (f, ti, tj),
+                        &mut buckets,
                         ov,
                         fnn,
                         &mut e,
                     );
                 } else {
-                    for (e_out, &k) in touch[..m].iter().enumerate() {
+                    for &k in &touch[..m] {
                         let k = k as usize;
                         let (i, j) = (pi[k] as usize, pj[k] as usize);
                         let d = p.pos[i] - p.pos[j];
@@ -177,29 +180,17 @@ impl World {
                             t[k] = true;
                             onset(&mut e, i, j, o.vn.abs());
                         }
-                        f[e_out] = o.f;
-                        ti[e_out] = o.ti;
-                        tj[e_out] = o.tj;
+                        buckets.pair(i, j, o.f, o.ti, o.tj);
                         ov[k] = o.overlap;
                         fnn[k] = o.fn_n;
                     }
                 }
-                // The chunk's ball range (pairs are sorted by i): the assembly skips chunks
-                // that touch none of its balls.
-                let (first_i, max_j) = touch[..m].iter().fold((u32::MAX, 0), |(a, b), &k| {
-                    (a.min(pi[k as usize]), b.max(pj[k as usize]))
-                });
-                *out = ChunkOut {
-                    events: e,
-                    touching: m as u32,
-                    first_i,
-                    max_j,
-                };
+                *out = e;
             };
             exec.for_each(nchunks, chunk);
             for c in &chunk_events {
-                ev.ball_ball_onsets += c.events.ball_ball_onsets;
-                ev.ball_ball_onset_ke_j += c.events.ball_ball_onset_ke_j;
+                ev.ball_ball_onsets += c.ball_ball_onsets;
+                ev.ball_ball_onset_ke_j += c.ball_ball_onset_ke_j;
             }
         } else {
             // Serial path (chosen by ball count only, never by thread count): accumulate
@@ -287,7 +278,6 @@ impl World {
         let walls = &self.walls;
         let wlaw = &self.wall_law;
         let acc = self.body_acceleration(self.time_s);
-        let ps = &self.pairs;
         let (wall_start, wall_of) = (&self.wall_start, &self.wall_of);
         // One ball–wall candidate: updates the contact state, returns force and torque.
         let wall_contact = |i: usize,
@@ -374,44 +364,37 @@ impl World {
                 *f += acc * m;
             }
         } else {
-            // Parallel: by parts of the balls (their number does not change the bits). A part sums, for each of its balls, the touching pairs'
-            // forces in list order (the chunks' compact results, chunk by chunk), then the
-            // ball's walls in wall order, then the body force: the serial path's order of
-            // additions, so both paths give the same bits (tests/engine.rs).
-            let chunk_events = &chunk_events;
-            let assemble = |lo: usize,
+            // Parallel: by parts of the balls (their number does not change the bits). A
+            // part sums, for each of its balls, its pair contributions in list order (its
+            // bucket of each chunk, chunk by chunk), then the ball's walls in wall order,
+            // then the body force: the serial path's order of additions, so both paths give
+            // the same bits (tests/engine.rs).
+            let nchunks = chunk_events.len();
+            let nparts = n.div_ceil(PART_BALLS);
+            let contrib = &contrib;
+            let assemble = |q: usize,
                             fo: &mut [Vec3],
                             to: &mut [Vec3],
                             wh: &mut [Vec3],
                             wo: &mut [f64],
                             wf: &mut [f64],
                             wv: &mut [f64]| {
+                let lo = q * PART_BALLS;
                 let hi = lo + fo.len();
                 fo.fill(Vec3::zeros());
                 to.fill(Vec3::zeros());
-                for (c, out) in chunk_events.iter().enumerate() {
-                    if out.touching == 0 {
-                        continue;
-                    }
-                    if out.first_i as usize >= hi {
-                        // Sorted by i: no later chunk has a pair of this part either.
+                for c in 0..nchunks {
+                    if nl.pair_i[c * PAIR_CHUNK] as usize >= hi {
+                        // Sorted by i (and i < j): no later chunk has a pair of this part.
                         break;
                     }
-                    if (out.max_j as usize) < lo {
-                        continue;
-                    }
-                    let base = c * PAIR_CHUNK;
-                    for e in base..base + out.touching as usize {
-                        let k = base + ps.touched[e] as usize;
-                        let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
-                        if (lo..hi).contains(&i) {
-                            fo[i - lo] += ps.force[e];
-                            to[i - lo] += ps.torque_i[e];
-                        }
-                        if (lo..hi).contains(&j) {
-                            fo[j - lo] -= ps.force[e];
-                            to[j - lo] += ps.torque_j[e];
-                        }
+                    let ends = &contrib.ends[c * nparts..(c + 1) * nparts];
+                    let start = if q == 0 { 0 } else { ends[q - 1] as usize };
+                    let base = c * Contributions::PER_CHUNK;
+                    for e in &contrib.entries[base + start..base + ends[q] as usize] {
+                        let b = e.ball as usize - lo;
+                        fo[b] += e.force;
+                        to[b] += e.torque;
                     }
                 }
                 for i in lo..hi {
@@ -469,7 +452,7 @@ impl World {
                     )
                 };
                 let lo = c * cb;
-                assemble(lo, fo, to, wh, wo, wf, wv);
+                assemble(c, fo, to, wh, wo, wf, wv);
                 if let Some((cv, c_spin)) = kick {
                     // SAFETY: as above.
                     let (vo, om) = unsafe { (vos.get(c), oms.get(c)) };
@@ -506,6 +489,7 @@ impl World {
         self.omega_next = omega_next;
         self.touch_buf = touch_buf;
         self.chunk_events = chunk_events;
+        self.contrib = contrib;
         self.wall_buf = wall_buf;
         kicked
     }

@@ -50,9 +50,6 @@ impl World {
     /// Size the per-pair arrays for the current list and carry the old history over.
     pub(super) fn restore_pairs(&mut self) {
         let np = self.neighbors.len();
-        // Per-pair force buffers of the parallel path: read only for pairs touching in
-        // the same step (which writes them first), so stale values need no zeroing.
-        let np_par = if self.parallel() { np } else { 0 };
         let ps = &mut self.pairs;
         ps.hist.clear();
         ps.hist.resize(np, Vec3::zeros());
@@ -73,9 +70,6 @@ impl World {
                     b += 1;
                 }
             }
-        }
-        for v in [&mut ps.force, &mut ps.torque_i, &mut ps.torque_j] {
-            v.resize(np_par, Vec3::zeros());
         }
         for v in [&mut ps.overlap, &mut ps.fn_n] {
             v.clear();
