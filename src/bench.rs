@@ -40,6 +40,11 @@ pub struct BenchWindow {
     /// With `thread_counts`: time each count above 1 a second time on rayon's shared pool
     /// (work stealing, as a sweep runs a large row) besides the team of dedicated threads.
     pub compare_shared: bool,
+    /// Start from this run directory's checkpoint (a `bic simulate` / `bic sweep` row,
+    /// interrupted while vibrating) instead of settling a new bed: its balls, law, dt and
+    /// state, e.g. a bed deep in the vibration, in flight and mixed, where the start of
+    /// the vibration (a resting bed) is not representative.
+    pub from_run: Option<std::path::PathBuf>,
 }
 
 impl BenchWindow {
@@ -62,6 +67,7 @@ impl BenchWindow {
             serial_path: false,
             copies: 0,
             compare_shared: false,
+            from_run: None,
         }
     }
 }
@@ -77,6 +83,9 @@ pub struct BenchResult {
     pub settle_dt_s: f64,
     /// Untimed vibration steps before the first timed block (one block).
     pub warmup_steps: u64,
+    /// Simulated time at the first timed block (s); with `from_run`, settling ended at
+    /// `settle_s` in that run.
+    pub timed_from_s: f64,
     pub steps_per_repeat: u64,
     pub block_cycles: f64,
     pub repeats: usize,
@@ -218,35 +227,61 @@ pub fn throughput(
             win.block_cycles
         ));
     }
-    let c = Condition::paper(d_m, Amount::Balls(balls)).map_err(|e| e.to_string())?;
-    let f_hz = c.vibration.frequency_hz;
-    let mut p = Protocol::new(LawConfig::new(law));
-    p.vibration_s = 1e9;
-    p.window_s = 1.0;
-    p.dt_s = win.dt_s;
-    if let Some(m) = win.settle_max_s {
-        if !(m.is_finite() && m > 0.0) {
-            return Err(format!("settle-max-s = {m}: allowed range is > 0"));
-        }
-        p.settle_max_s = m;
-    }
-    let mut run = ProcessRun::new(c, p)?;
-    if win.serial_path {
-        run.world.config.parallel_min_balls = usize::MAX;
-    }
-    let dt = run.world.config.dt_s;
-    let settle_dt = dt * win.settle_dt_factor;
-    run.world.set_dt(settle_dt)?;
     let stop = AtomicBool::new(false);
-    while run.phase == Phase::Settle {
-        run.advance(10_000, &stop)?;
-    }
-    let settle_s = run.world.time_s;
-    run.world.set_dt(dt)?;
+    let (mut run, settle_s, settle_dt, dt, d_m, balls, law) = match &win.from_run {
+        Some(dir) => {
+            let mut run = crate::process::sweep::read_checkpoint(dir)?;
+            let Phase::Vibrate { start_s } = run.phase else {
+                return Err(format!(
+                    "--from {}: that run is not vibrating (phase {:?}); bench it from a checkpoint written during the vibration",
+                    dir.display(),
+                    run.phase
+                ));
+            };
+            // Vibrate on without end and outside any statistics window, as a new bench.
+            run.protocol.vibration_s = 1e9;
+            run.protocol.window_s = 1.0;
+            if win.serial_path {
+                run.world.config.parallel_min_balls = usize::MAX;
+            }
+            let dt = run.world.config.dt_s;
+            let (d, n) = (run.condition.diameter_m, run.world.particles.len());
+            let law = run.protocol.law.kind;
+            (run, start_s, dt, dt, d, n, law)
+        }
+        None => {
+            let c = Condition::paper(d_m, Amount::Balls(balls)).map_err(|e| e.to_string())?;
+            let mut p = Protocol::new(LawConfig::new(law));
+            p.vibration_s = 1e9;
+            p.window_s = 1.0;
+            p.dt_s = win.dt_s;
+            if let Some(m) = win.settle_max_s {
+                if !(m.is_finite() && m > 0.0) {
+                    return Err(format!("settle-max-s = {m}: allowed range is > 0"));
+                }
+                p.settle_max_s = m;
+            }
+            let mut run = ProcessRun::new(c, p)?;
+            if win.serial_path {
+                run.world.config.parallel_min_balls = usize::MAX;
+            }
+            let dt = run.world.config.dt_s;
+            let settle_dt = dt * win.settle_dt_factor;
+            run.world.set_dt(settle_dt)?;
+            while run.phase == Phase::Settle {
+                run.advance(10_000, &stop)?;
+            }
+            let settle_s = run.world.time_s;
+            run.world.set_dt(dt)?;
+            (run, settle_s, settle_dt, dt, d_m, balls, law)
+        }
+    };
+    let f_hz = run.condition.vibration.frequency_hz;
     let steps = win
         .steps
         .unwrap_or_else(|| (win.block_cycles / (f_hz * dt)).round().max(1.0) as u64);
     run.advance(steps, &stop)?;
+    let timed_from_s = run.world.time_s;
     let mut rates = Vec::with_capacity(win.repeats);
     let mut copies: Vec<CopiesBlock> = Vec::new();
     let mut by_threads: Vec<ThreadBlocks> = win
@@ -365,6 +400,7 @@ pub fn throughput(
         settle_s,
         settle_dt_s: settle_dt,
         warmup_steps: steps,
+        timed_from_s,
         steps_per_repeat: steps,
         block_cycles: steps as f64 * dt * f_hz,
         repeats: rates.len(),
@@ -426,5 +462,39 @@ mod tests {
         assert!(r
             .copies_throughput_factor
             .is_some_and(|f| f.is_finite() && f > 0.0));
+    }
+
+    /// `from_run`: the bench continues a saved run that vibrates (its balls, dt, time),
+    /// and refuses one that is still settling, naming why.
+    #[test]
+    fn bench_from_a_saved_run() {
+        use crate::process::sweep::write_checkpoint;
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().to_path_buf();
+        let c = Condition::paper(0.005, Amount::Balls(30)).unwrap();
+        let mut p = Protocol::new(LawConfig::new(LawKind::Hertz));
+        p.settle_max_s = 0.01;
+        let mut run = ProcessRun::new(c, p).unwrap();
+        let stop = AtomicBool::new(false);
+        write_checkpoint(&run, &dir).unwrap();
+        let mut win = BenchWindow::default_for(LawKind::Hertz);
+        win.steps = Some(30);
+        win.repeats = 1;
+        win.from_run = Some(dir.clone());
+        let e = throughput(0.001, 1, LawKind::Linear, win.clone()).unwrap_err();
+        assert!(e.contains("not vibrating"), "{e}");
+        while run.phase == Phase::Settle {
+            run.advance(1000, &stop).unwrap();
+        }
+        run.advance(10, &stop).unwrap();
+        let (t0, dt) = (run.world.time_s, run.world.config.dt_s);
+        write_checkpoint(&run, &dir).unwrap();
+        // --d, --balls and --law are the saved run's, whatever is passed.
+        let r = throughput(0.001, 1, LawKind::Linear, win).unwrap();
+        assert_eq!((r.balls, r.d_mm, r.law.as_str()), (30, 5.0, "hertz"));
+        assert_eq!(r.dt_s, dt);
+        // One untimed block of 30 steps after the saved time.
+        assert!((r.timed_from_s - (t0 + 30.0 * dt)).abs() < 1e-12);
+        assert!(r.median_particle_steps_per_s > 0.0);
     }
 }

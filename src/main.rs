@@ -78,6 +78,12 @@ enum Cmd {
         /// (work stealing, as `bic sweep` runs a large row) besides the dedicated team.
         #[arg(long)]
         compare_shared: bool,
+        /// Start from the checkpoint of this run directory (a `simulate` or `sweep` row
+        /// interrupted while vibrating, e.g. data/dem-sweep-run/hertz/d1_n15921): its balls,
+        /// law, dt and state instead of a newly settled bed (--d, --balls, --law, --dt and
+        /// the settle options are then not used).
+        #[arg(long)]
+        from: Option<std::path::PathBuf>,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -190,13 +196,14 @@ fn bench(
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         println!(
-            "{} balls of {} mm, {} law, dt = {:.3e} s, {} threads, settled {:.3} s: median {:.3e} particle-steps/s over {} x {} steps ({:.3} cycles each; {:.2e} simulated s per wall s); engine alone {:.3e}; peak memory {} MB; all: {:?}",
+            "{} balls of {} mm, {} law, dt = {:.3e} s, {} threads, settled {:.3} s, timed from t = {:.4} s: median {:.3e} particle-steps/s over {} x {} steps ({:.3} cycles each; {:.2e} simulated s per wall s); engine alone {:.3e}; peak memory {} MB; all: {:?}",
             r.balls,
             r.d_mm,
             r.law,
             r.dt_s,
             r.threads,
             r.settle_s,
+            r.timed_from_s,
             r.median_particle_steps_per_s,
             r.repeats,
             r.steps_per_repeat,
@@ -833,6 +840,7 @@ fn main() {
             serial_path,
             copies,
             compare_shared,
+            from,
             threads,
             json,
         } => {
@@ -848,6 +856,7 @@ fn main() {
                 serial_path,
                 copies,
                 compare_shared,
+                from_run: from,
             };
             bench(d, balls, law, win, threads, json)
         }
