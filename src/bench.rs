@@ -228,7 +228,8 @@ pub fn throughput(
         ));
     }
     let stop = AtomicBool::new(false);
-    let (mut run, settle_s, settle_dt, dt, d_m, balls, law) = match &win.from_run {
+    // A saved vibrating run (its start of vibration), or a new bed still to settle.
+    let (mut run, vibrating_since) = match &win.from_run {
         Some(dir) => {
             let mut run = crate::process::sweep::read_checkpoint(dir)?;
             let Phase::Vibrate { start_s } = run.phase else {
@@ -241,13 +242,7 @@ pub fn throughput(
             // Vibrate on without end and outside any statistics window, as a new bench.
             run.protocol.vibration_s = 1e9;
             run.protocol.window_s = 1.0;
-            if win.serial_path {
-                run.world.config.parallel_min_balls = usize::MAX;
-            }
-            let dt = run.world.config.dt_s;
-            let (d, n) = (run.condition.diameter_m, run.world.particles.len());
-            let law = run.protocol.law.kind;
-            (run, start_s, dt, dt, d, n, law)
+            (run, Some(start_s))
         }
         None => {
             let c = Condition::paper(d_m, Amount::Balls(balls)).map_err(|e| e.to_string())?;
@@ -261,21 +256,31 @@ pub fn throughput(
                 }
                 p.settle_max_s = m;
             }
-            let mut run = ProcessRun::new(c, p)?;
-            if win.serial_path {
-                run.world.config.parallel_min_balls = usize::MAX;
-            }
-            let dt = run.world.config.dt_s;
+            (ProcessRun::new(c, p)?, None)
+        }
+    };
+    if win.serial_path {
+        run.world.config.parallel_min_balls = usize::MAX;
+    }
+    let dt = run.world.config.dt_s;
+    let (settle_s, settle_dt) = match vibrating_since {
+        Some(start_s) => (start_s, dt),
+        None => {
             let settle_dt = dt * win.settle_dt_factor;
             run.world.set_dt(settle_dt)?;
             while run.phase == Phase::Settle {
                 run.advance(10_000, &stop)?;
             }
-            let settle_s = run.world.time_s;
             run.world.set_dt(dt)?;
-            (run, settle_s, settle_dt, dt, d_m, balls, law)
+            (run.world.time_s, settle_dt)
         }
     };
+    // The run's own size and law (a saved run's, whatever was passed).
+    let (d_m, balls, law) = (
+        run.condition.diameter_m,
+        run.world.particles.len(),
+        run.protocol.law.kind,
+    );
     let f_hz = run.condition.vibration.frequency_hz;
     let steps = win
         .steps

@@ -66,6 +66,8 @@ pub(super) struct Contributions {
     /// `ends[c * parts + q]`: end (offset in chunk c's entries) of its bucket for part q;
     /// the bucket starts at the previous part's end (0 for part 0).
     pub ends: Vec<u32>,
+    /// Parts of the balls (`ends` has this many per chunk), set by [`Self::size`].
+    pub parts: usize,
 }
 
 /// One pair's contribution to one ball: one record, so that writing and reading it
@@ -81,12 +83,22 @@ impl Contributions {
     /// Entries per chunk: two per listed pair.
     pub const PER_CHUNK: usize = 2 * PAIR_CHUNK;
 
-    /// Sizes the buffers for `chunks` chunks and `parts` parts (grows only: no allocation
-    /// from step to step).
-    pub fn size(&mut self, chunks: usize, parts: usize) {
+    /// Sizes the buffers for `chunks` chunks of pairs and `balls` balls (allocates only when
+    /// the list outgrows its largest size, at a list build: not from step to step).
+    pub fn size(&mut self, chunks: usize, balls: usize) {
+        self.parts = balls.div_ceil(PART_BALLS);
         self.entries
             .resize(chunks * Self::PER_CHUNK, Contribution::default());
-        self.ends.resize(chunks * parts, 0);
+        self.ends.resize(chunks * self.parts, 0);
+    }
+
+    /// Chunk c's bucket for part q (after the chunk has filled it).
+    #[inline]
+    pub fn bucket(&self, c: usize, q: usize) -> &[Contribution] {
+        let ends = &self.ends[c * self.parts..(c + 1) * self.parts];
+        let start = if q == 0 { 0 } else { ends[q - 1] as usize };
+        let base = c * Self::PER_CHUNK;
+        &self.entries[base + start..base + ends[q] as usize]
     }
 }
 
@@ -96,9 +108,9 @@ pub(super) trait PairSink {
 }
 
 /// The serial path's sink: straight into the balls' sums.
-struct BallSums<'a> {
-    force: &'a mut [Vec3],
-    torque: &'a mut [Vec3],
+pub(super) struct BallSums<'a> {
+    pub force: &'a mut [Vec3],
+    pub torque: &'a mut [Vec3],
 }
 
 impl PairSink for BallSums<'_> {

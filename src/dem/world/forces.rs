@@ -4,7 +4,7 @@
 
 use super::{StepEvents, World};
 use crate::dem::contacts::{
-    self, ChunkBuckets, Contributions, PairOut, PairSink, PAIR_CHUNK, PART_BALLS,
+    self, BallSums, ChunkBuckets, Contributions, PairOut, PairSink, PAIR_CHUNK, PART_BALLS,
 };
 use crate::dem::integrate;
 use crate::dem::material::harmonic;
@@ -91,9 +91,8 @@ impl World {
             // (`Contributions`), one per part of the receiving balls, for the assembly.
             let np = nl.pair_i.len();
             let nchunks = np.div_ceil(PAIR_CHUNK);
-            let nparts = p.len().div_ceil(PART_BALLS);
             chunk_events.resize(nchunks, StepEvents::default());
-            contrib.size(nchunks, nparts);
+            contrib.size(nchunks, p.len());
             if touch_buf.len() < np {
                 touch_buf.resize(np, 0);
             }
@@ -103,7 +102,7 @@ impl World {
             let (tds, ce) = (Parts::new(&mut touch_buf, c), Contributions::PER_CHUNK);
             let (ces, ends) = (
                 Parts::new(&mut contrib.entries, ce),
-                Parts::new(&mut contrib.ends, nparts),
+                Parts::new(&mut contrib.ends, contrib.parts),
             );
             let outs = Parts::new(&mut chunk_events, 1);
             let chunk = |k: usize| {
@@ -253,6 +252,10 @@ impl World {
                     &mut ev,
                 );
             } else {
+                let mut sums = BallSums {
+                    force: &mut force,
+                    torque: &mut torque,
+                };
                 for &k in &touch_buf[..m] {
                     let k = k as usize;
                     let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
@@ -264,10 +267,7 @@ impl World {
                     }
                     ps.overlap[k] = o.overlap;
                     ps.fn_n[k] = o.fn_n;
-                    force[i] += o.f;
-                    force[j] -= o.f;
-                    torque[i] += o.ti;
-                    torque[j] += o.tj;
+                    sums.pair(i, j, o.f, o.ti, o.tj);
                 }
             }
         }
@@ -370,7 +370,6 @@ impl World {
             // then the body force: the serial path's order of additions, so both paths give
             // the same bits (tests/engine.rs).
             let nchunks = chunk_events.len();
-            let nparts = n.div_ceil(PART_BALLS);
             let contrib = &contrib;
             let assemble = |q: usize,
                             fo: &mut [Vec3],
@@ -388,10 +387,7 @@ impl World {
                         // Sorted by i (and i < j): no later chunk has a pair of this part.
                         break;
                     }
-                    let ends = &contrib.ends[c * nparts..(c + 1) * nparts];
-                    let start = if q == 0 { 0 } else { ends[q - 1] as usize };
-                    let base = c * Contributions::PER_CHUNK;
-                    for e in &contrib.entries[base + start..base + ends[q] as usize] {
+                    for e in contrib.bucket(c, q) {
                         let b = e.ball as usize - lo;
                         fo[b] += e.force;
                         to[b] += e.torque;
