@@ -45,6 +45,10 @@ pub struct BenchWindow {
     /// state, e.g. a bed deep in the vibration, in flight and mixed, where the start of
     /// the vibration (a resting bed) is not representative.
     pub from_run: Option<std::path::PathBuf>,
+    /// Write the state the timed blocks start from as a run directory (its checkpoint),
+    /// for later benches to start from with `from_run`: the same state again, without
+    /// settling a new bed.
+    pub save_state: Option<std::path::PathBuf>,
 }
 
 impl BenchWindow {
@@ -68,6 +72,7 @@ impl BenchWindow {
             copies: 0,
             compare_shared: false,
             from_run: None,
+            save_state: None,
         }
     }
 }
@@ -287,6 +292,10 @@ pub fn throughput(
         .unwrap_or_else(|| (win.block_cycles / (f_hz * dt)).round().max(1.0) as u64);
     run.advance(steps, &stop)?;
     let timed_from_s = run.world.time_s;
+    if let Some(dir) = &win.save_state {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        crate::process::sweep::write_checkpoint(&run, dir)?;
+    }
     let mut rates = Vec::with_capacity(win.repeats);
     let mut copies: Vec<CopiesBlock> = Vec::new();
     let mut by_threads: Vec<ThreadBlocks> = win
@@ -495,11 +504,23 @@ mod tests {
         let (t0, dt) = (run.world.time_s, run.world.config.dt_s);
         write_checkpoint(&run, &dir).unwrap();
         // --d, --balls and --law are the saved run's, whatever is passed.
-        let r = throughput(0.001, 1, LawKind::Linear, win).unwrap();
+        let r = throughput(0.001, 1, LawKind::Linear, win.clone()).unwrap();
         assert_eq!((r.balls, r.d_mm, r.law.as_str()), (30, 5.0, "hertz"));
         assert_eq!(r.dt_s, dt);
         // One untimed block of 30 steps after the saved time.
         assert!((r.timed_from_s - (t0 + 30.0 * dt)).abs() < 1e-12);
         assert!(r.median_particle_steps_per_s > 0.0);
+        // `save_state`: the timed blocks' start, saved; a bench from it starts there
+        // (one more untimed block later).
+        let saved = tmp.path().join("saved");
+        win.save_state = Some(saved.clone());
+        let r = throughput(0.001, 1, LawKind::Linear, win.clone()).unwrap();
+        let s = crate::process::sweep::read_checkpoint(&saved).unwrap();
+        assert_eq!(s.world.time_s, r.timed_from_s);
+        assert_eq!(s.world.particles.len(), 30);
+        win.save_state = None;
+        win.from_run = Some(saved);
+        let again = throughput(0.001, 1, LawKind::Linear, win).unwrap();
+        assert!((again.timed_from_s - (r.timed_from_s + 30.0 * dt)).abs() < 1e-12);
     }
 }

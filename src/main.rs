@@ -84,6 +84,10 @@ enum Cmd {
         /// the settle options are then not used).
         #[arg(long)]
         from: Option<std::path::PathBuf>,
+        /// Save the state the timed blocks start from as a run directory (for a later
+        /// `--from`: the same state again without settling a new bed).
+        #[arg(long)]
+        save_state: Option<std::path::PathBuf>,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -841,6 +845,7 @@ fn main() {
             copies,
             compare_shared,
             from,
+            save_state,
             threads,
             json,
         } => {
@@ -857,6 +862,7 @@ fn main() {
                 copies,
                 compare_shared,
                 from_run: from,
+                save_state,
             };
             bench(d, balls, law, win, threads, json)
         }
