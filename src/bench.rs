@@ -236,7 +236,7 @@ pub fn throughput(
     // A saved vibrating run (its start of vibration), or a new bed still to settle.
     let (mut run, vibrating_since) = match &win.from_run {
         Some(dir) => {
-            let mut run = crate::process::sweep::read_checkpoint(dir)?;
+            let run = crate::process::sweep::read_checkpoint(dir)?;
             let Phase::Vibrate { start_s } = run.phase else {
                 return Err(format!(
                     "--from {}: that run is not vibrating (phase {:?}); bench it from a checkpoint written during the vibration",
@@ -244,16 +244,11 @@ pub fn throughput(
                     run.phase
                 ));
             };
-            // Vibrate on without end and outside any statistics window, as a new bench.
-            run.protocol.vibration_s = 1e9;
-            run.protocol.window_s = 1.0;
             (run, Some(start_s))
         }
         None => {
             let c = Condition::paper(d_m, Amount::Balls(balls)).map_err(|e| e.to_string())?;
             let mut p = Protocol::new(LawConfig::new(law));
-            p.vibration_s = 1e9;
-            p.window_s = 1.0;
             p.dt_s = win.dt_s;
             if let Some(m) = win.settle_max_s {
                 if !(m.is_finite() && m > 0.0) {
@@ -264,6 +259,9 @@ pub fn throughput(
             (ProcessRun::new(c, p)?, None)
         }
     };
+    // Vibrate on without end and outside any statistics window (new or saved run alike).
+    run.protocol.vibration_s = 1e9;
+    run.protocol.window_s = 1.0;
     if win.serial_path {
         run.world.config.parallel_min_balls = usize::MAX;
     }
@@ -293,7 +291,7 @@ pub fn throughput(
     run.advance(steps, &stop)?;
     let timed_from_s = run.world.time_s;
     if let Some(dir) = &win.save_state {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        // Creates the directory too (`io::atomic_write`).
         crate::process::sweep::write_checkpoint(&run, dir)?;
     }
     let mut rates = Vec::with_capacity(win.repeats);
@@ -482,7 +480,7 @@ mod tests {
     /// and refuses one that is still settling, naming why.
     #[test]
     fn bench_from_a_saved_run() {
-        use crate::process::sweep::write_checkpoint;
+        use crate::process::sweep::{read_checkpoint, write_checkpoint};
         let tmp = tempfile::tempdir().unwrap();
         let dir = tmp.path().to_path_buf();
         let c = Condition::paper(0.005, Amount::Balls(30)).unwrap();
@@ -515,7 +513,7 @@ mod tests {
         let saved = tmp.path().join("saved");
         win.save_state = Some(saved.clone());
         let r = throughput(0.001, 1, LawKind::Linear, win.clone()).unwrap();
-        let s = crate::process::sweep::read_checkpoint(&saved).unwrap();
+        let s = read_checkpoint(&saved).unwrap();
         assert_eq!(s.world.time_s, r.timed_from_s);
         assert_eq!(s.world.particles.len(), 30);
         win.save_state = None;

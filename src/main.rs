@@ -79,9 +79,9 @@ enum Cmd {
         #[arg(long)]
         compare_shared: bool,
         /// Start from the checkpoint of this run directory (a `simulate` or `sweep` row
-        /// interrupted while vibrating, e.g. data/dem-sweep-run/hertz/d1_n15921): its balls,
-        /// law, dt and state instead of a newly settled bed (--d, --balls, --law, --dt and
-        /// the settle options are then not used).
+        /// interrupted while vibrating, or a `--save-state` directory; a finished row keeps
+        /// no checkpoint): its balls, law, dt and state instead of a newly settled bed
+        /// (--d, --balls, --law, --dt and the settle options are then not used).
         #[arg(long)]
         from: Option<std::path::PathBuf>,
         /// Save the state the timed blocks start from as a run directory (for a later
