@@ -605,6 +605,15 @@ fn simulate(a: SimulateArgs) -> Result<()> {
                     "  {} steps, {:.1} s wall, {:.3e} particle-steps/s",
                     s.run.steps, s.run.wall_time_s, s.run.particle_steps_per_s
                 );
+                if let Some(st) = &s.run.stage_wall_s {
+                    for (name, t) in [("settle", &st.settle), ("vibration", &st.vibration)] {
+                        println!(
+                            "  {name}: {} steps; wall s: integrate {:.1}, lists {:.1} ({} builds), pairs {:.1}, walls+assembly {:.1}",
+                            t.steps, t.integrate_s, t.lists_s, t.list_builds, t.pairs_s, t.assembly_s
+                        );
+                    }
+                    println!("  recorder: {:.1} s wall", st.record_s);
+                }
             }
         }
     }

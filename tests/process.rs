@@ -90,6 +90,7 @@ fn summary_json(run: &ProcessRun) -> serde_json::Value {
     let r = v["run"].as_object_mut().unwrap();
     r.remove("wall_time_s");
     r.remove("particle_steps_per_s");
+    r.remove("stage_wall_s");
     v
 }
 

@@ -62,6 +62,33 @@ impl fmt::Display for StepError {
 
 impl std::error::Error for StepError {}
 
+/// Wall-clock seconds spent in each stage of the step (LAMMPS' loop-time breakdown):
+/// where a run's time goes, and which stage scales how with threads. Not part of the
+/// state: a restored world starts from zero. Timing costs a few `Instant::now` per step
+/// (~0.1 µs against steps of 10–1,000 µs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageTimes {
+    pub steps: u64,
+    /// Kicks, drift and the step's velocity checks.
+    pub integrate_s: f64,
+    /// Neighbour-list builds: broad phase, history carried over, wall candidates.
+    pub lists_s: f64,
+    pub list_builds: u64,
+    /// Narrow phase and ball–ball contact laws.
+    pub pairs_s: f64,
+    /// Ball–wall contacts, force assembly and body force (the parallel path's second half
+    /// kick too).
+    pub assembly_s: f64,
+}
+
+/// Seconds since `*t`, and restart the clock there.
+pub(crate) fn lap(t: &mut std::time::Instant) -> f64 {
+    let now = std::time::Instant::now();
+    let s = now.duration_since(*t).as_secs_f64();
+    *t = now;
+    s
+}
+
 /// Serializable snapshot of the full dynamic state, for checkpoints.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct WorldSnapshot {
@@ -124,6 +151,8 @@ pub struct World {
     /// The step's threads are shared with other work (a sweep): rayon work stealing
     /// instead of a team.
     shared_threads: bool,
+    /// Wall-clock time per stage since the world was made or restored.
+    pub stage_times: StageTimes,
 }
 
 fn check_dt(dt_s: f64) -> Result<(), String> {
@@ -222,6 +251,7 @@ impl World {
             omega_next: Vec::new(),
             team: None,
             shared_threads: false,
+            stage_times: StageTimes::default(),
         };
         let warnings = w.dt_warnings(10.0);
         Ok((w, warnings))
@@ -383,6 +413,7 @@ impl World {
             self.compute_forces(exec, None);
             self.initialised = true;
         }
+        let mut clock = std::time::Instant::now();
         let dt = self.config.dt_s;
         let h = 0.5 * dt;
         // Kick + drift (dem/integrate.rs), tracking the largest displacement since the
@@ -397,7 +428,10 @@ impl World {
         self.displacement2_since_build = max_d2;
         self.time_s += dt;
         self.step += 1;
+        self.stage_times.steps += 1;
+        self.stage_times.integrate_s += lap(&mut clock);
         let fused = self.compute_forces(exec, Some(h));
+        clock = std::time::Instant::now();
         let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
         let inverse = self.uniform.and_then(|u| u.inverse);
         // `worst` may be an upper bound: it only gates the exact check below.
@@ -429,6 +463,7 @@ impl World {
                 }
             }
         }
+        self.stage_times.integrate_s += lap(&mut clock);
         if let Some((ball, what)) = bad {
             return Err(StepError {
                 step: self.step,

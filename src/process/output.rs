@@ -5,6 +5,7 @@ use super::protocol::{Phase, ProcessRun};
 use super::record::{Impact, WallRecorder};
 use super::stats::Quantiles;
 use crate::dem::stress::AreaDefinition;
+use crate::dem::world::StageTimes;
 use crate::io::atomic_write;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -47,6 +48,19 @@ pub struct RunOut {
     pub seed: u64,
     pub version: String,
     pub warnings: Vec<String>,
+    /// Where the wall-clock time went, stage by stage (this process only: a resumed run
+    /// counts from its resume).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stage_wall_s: Option<StagesOut>,
+}
+
+/// Wall-clock seconds per stage of the step, settling and vibration apart, and in the
+/// recorder (vibration only).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StagesOut {
+    pub settle: StageTimes,
+    pub vibration: StageTimes,
+    pub record_s: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -242,6 +256,18 @@ impl ProcessRun {
                 seed: pr.seed,
                 version: env!("CARGO_PKG_VERSION").to_string(),
                 warnings: self.warnings.clone(),
+                stage_wall_s: Some(match self.phase {
+                    Phase::Settle => StagesOut {
+                        settle: self.world.stage_times,
+                        vibration: StageTimes::default(),
+                        record_s: 0.0,
+                    },
+                    _ => StagesOut {
+                        settle: self.settle_stages,
+                        vibration: self.world.stage_times,
+                        record_s: self.record_s,
+                    },
+                }),
             },
             top: wall_out(&self.recorder.top, t0, w, pr.area, true),
             bottom: wall_out(&self.recorder.bottom, t0, w, pr.area, false),

@@ -9,7 +9,7 @@ use crate::consts::GRAVITY_M_PER_S2;
 use crate::dem::contact::LawConfig;
 use crate::dem::stress::AreaDefinition;
 use crate::dem::walls::{closed_cylinder, WallShape};
-use crate::dem::world::WorldSnapshot;
+use crate::dem::world::{StageTimes, WorldSnapshot};
 use crate::dem::{timestep, FrameMotion, Particles, SimConfig, Vec3, World};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -132,6 +132,10 @@ pub struct ProcessRun {
     vibration_dt_s: f64,
     /// Step of the settling phase (= `vibration_dt_s` unless `settle_steps_per_contact`).
     pub settle_dt_s: f64,
+    /// This process's wall-clock time per stage of the settling steps (the vibration's are
+    /// in `world.stage_times`) and in the recorder; not carried over checkpoints.
+    pub settle_stages: StageTimes,
+    pub record_s: f64,
 }
 
 #[derive(Clone, Serialize, Deserialize)]
@@ -282,6 +286,8 @@ impl ProcessRun {
             lid_z_m: column_top,
             vibration_dt_s,
             settle_dt_s,
+            settle_stages: StageTimes::default(),
+            record_s: 0.0,
         })
     }
 
@@ -323,6 +329,8 @@ impl ProcessRun {
             lid_z_m: c.lid_z_m,
             vibration_dt_s: c.vibration_dt_s,
             settle_dt_s: c.settle_dt_s,
+            settle_stages: StageTimes::default(),
+            record_s: 0.0,
         })
     }
 
@@ -410,6 +418,7 @@ impl ProcessRun {
                         }
                         let start_s = self.world.time_s;
                         self.settle_end_s = start_s;
+                        self.settle_stages = std::mem::take(&mut self.world.stage_times);
                         self.world.config.frame = FrameMotion::VerticalSine {
                             amplitude_m: self.condition.vibration.amplitude_m,
                             frequency_hz: f,
@@ -426,6 +435,7 @@ impl ProcessRun {
                     let end = start_s + self.protocol.vibration_s;
                     let in_window = t > end - self.protocol.window_s;
                     let frame = self.world.config.frame;
+                    let clock = std::time::Instant::now();
                     self.recorder
                         .update(&self.world, frame.velocity(t), in_window);
                     // Snapshots over the last full cycle before the end (schedule computed
@@ -442,6 +452,7 @@ impl ProcessRun {
                             );
                         }
                     }
+                    self.record_s += clock.elapsed().as_secs_f64();
                     if t >= end {
                         self.phase = Phase::Done { start_s };
                     }

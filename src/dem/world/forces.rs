@@ -2,7 +2,7 @@
 //! (serial, or fixed chunks in parallel), then the deterministic assembly of pair, wall
 //! and body forces per ball (the parallel path also takes the second half kick there).
 
-use super::{StepEvents, World};
+use super::{lap, StepEvents, World};
 use crate::dem::contacts::{
     self, BallSums, ChunkBuckets, Contributions, PairOut, PairSink, PAIR_CHUNK, PART_BALLS,
 };
@@ -24,12 +24,15 @@ impl World {
         exec: Exec,
         kick_h: Option<f64>,
     ) -> Option<(f64, bool)> {
+        let mut clock = std::time::Instant::now();
         let lim = 0.5 * self.config.skin_m;
         if self.displacement2_since_build > lim * lim
             || self.neighbors.ref_positions().len() != self.particles.len()
         {
             self.rebuild(exec);
             self.uniform = self.uniform_coefs();
+            self.stage_times.list_builds += 1;
+            self.stage_times.lists_s += lap(&mut clock);
         }
         let dt = self.config.dt_s;
         let par = self.parallel();
@@ -272,6 +275,7 @@ impl World {
             }
         }
         self.events = ev;
+        let pairs_s = lap(&mut clock);
 
         // Assembly: pair forces in list order (above, or per part below), walls, body force.
         let nw = self.walls.len();
@@ -487,6 +491,8 @@ impl World {
         self.chunk_events = chunk_events;
         self.contrib = contrib;
         self.wall_buf = wall_buf;
+        self.stage_times.pairs_s += pairs_s;
+        self.stage_times.assembly_s += lap(&mut clock);
         kicked
     }
 }
