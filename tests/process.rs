@@ -95,12 +95,13 @@ fn summary_json(run: &ProcessRun) -> serde_json::Value {
 }
 
 /// Interrupting (checkpoint to bytes, restore) and resuming gives the same summary as an
-/// uninterrupted run, in the settle and in the vibration phase.
+/// uninterrupted run: before the first step, in the settle and in the vibration phase.
 #[test]
 fn checkpoint_resume_equals_uninterrupted() {
     let mut a = small_run(12, 0.08);
     finish(&mut a);
-    for cut in [300_000u64, 1_900_000] {
+    // Cut 0: a checkpoint of a run never stepped (its forces not yet computed).
+    for cut in [0u64, 300_000, 1_900_000] {
         let mut b = small_run(12, 0.08);
         let stop = AtomicBool::new(false);
         b.advance(cut, &stop).unwrap();

@@ -81,6 +81,18 @@ pub struct StageTimes {
     pub assembly_s: f64,
 }
 
+impl StageTimes {
+    /// Add another run's (or block's) times to these.
+    pub fn add(&mut self, o: &StageTimes) {
+        self.steps += o.steps;
+        self.integrate_s += o.integrate_s;
+        self.lists_s += o.lists_s;
+        self.list_builds += o.list_builds;
+        self.pairs_s += o.pairs_s;
+        self.assembly_s += o.assembly_s;
+    }
+}
+
 /// Seconds since `*t`, and restart the clock there.
 pub(crate) fn lap(t: &mut std::time::Instant) -> f64 {
     let now = std::time::Instant::now();
@@ -286,7 +298,9 @@ impl World {
         w.old_touching = s.pair_touching;
         w.restore_pairs();
         w.after_list_build();
-        w.initialised = true;
+        // A world is initialised (its forces computed) by its first step, just before the
+        // step count moves on: a snapshot of a world never stepped has no forces yet.
+        w.initialised = s.step > 0;
         Ok(w)
     }
 
