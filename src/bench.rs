@@ -7,11 +7,13 @@
 //! cycles are timed. bench/liggghts/run.sh gives LIGGGHTS the same settling time, warm-up
 //! and blocks.
 
+use crate::dem::world::StageTimes;
 use crate::dem::{LawConfig, LawKind};
 use crate::process::condition::{Amount, Condition};
 use crate::process::protocol::{Checkpoint, Phase, ProcessRun, Protocol};
+use crate::process::sweep::{self, Outcome};
 use serde::Serialize;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// What is timed.
@@ -436,6 +438,184 @@ pub fn throughput(
     })
 }
 
+/// One thread count's share of a [`paired_run`].
+#[derive(Clone, Debug, Serialize)]
+pub struct PairedThreads {
+    pub threads: usize,
+    /// Wall seconds summed over the blocks, settling and vibration apart.
+    pub settle_wall_s: f64,
+    pub vibration_wall_s: f64,
+    pub total_wall_s: f64,
+    /// The same sums stage by stage (World::stage_times of every block).
+    pub settle_stages: StageTimes,
+    pub vibration_stages: StageTimes,
+    /// The first thread count's total over this one's: the whole run's speed-up.
+    pub speedup_vs_first: f64,
+    /// Median over blocks of the same ratio block by block.
+    pub median_block_speedup_vs_first: f64,
+}
+
+/// A whole run (settling and vibration, the protocol as `bic simulate` runs it) timed
+/// under several thread counts at once, paired: every block of `block_steps` steps runs
+/// from the same state under each count in turn (the states after it must agree bit for
+/// bit), and the run goes on from there. On a shared, noisy machine two whole runs one
+/// after the other see different machines; paired blocks see the same one, and their sums
+/// are the whole runs' times.
+#[derive(Clone, Debug, Serialize)]
+pub struct PairedRun {
+    pub balls: usize,
+    pub block_steps: u64,
+    pub blocks: usize,
+    pub steps: u64,
+    pub by_threads: Vec<PairedThreads>,
+}
+
+/// See [`PairedRun`]. Stops early (with the sums so far) when `stop` is set; `progress`
+/// gets the fraction done and the simulated time after each block.
+pub fn paired_run(
+    run: &mut ProcessRun,
+    thread_counts: &[usize],
+    block_steps: u64,
+    stop: &AtomicBool,
+    progress: &mut dyn FnMut(f64, f64),
+) -> Result<PairedRun, String> {
+    if thread_counts.is_empty() || thread_counts.contains(&0) {
+        return Err(format!(
+            "compare-threads = {thread_counts:?}: give one or more thread counts >= 1"
+        ));
+    }
+    if block_steps == 0 {
+        return Err("block-steps = 0: allowed range is >= 1".into());
+    }
+    let pools = thread_counts
+        .iter()
+        .map(|&t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(|e| e.to_string())
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let balls = run.world.particles.len();
+    let mut out: Vec<PairedThreads> = thread_counts
+        .iter()
+        .map(|&threads| PairedThreads {
+            threads,
+            settle_wall_s: 0.0,
+            vibration_wall_s: 0.0,
+            total_wall_s: 0.0,
+            settle_stages: StageTimes::default(),
+            vibration_stages: StageTimes::default(),
+            speedup_vs_first: 0.0,
+            median_block_speedup_vs_first: 0.0,
+        })
+        .collect();
+    let mut block_ratios: Vec<Vec<f64>> = vec![Vec::new(); thread_counts.len()];
+    let (mut blocks, steps0) = (0usize, run.world.step);
+    while !run.is_done() && !stop.load(Ordering::Relaxed) {
+        let start = run.checkpoint();
+        let settling = run.phase == Phase::Settle;
+        let mut first_bits: Option<Vec<u64>> = None;
+        let mut first_s = 0.0;
+        for (k, pool) in pools.iter().enumerate() {
+            let mut r = ProcessRun::from_checkpoint(start.clone())?;
+            let t = Instant::now();
+            pool.install(|| r.advance(block_steps, stop))?;
+            let s = t.elapsed().as_secs_f64();
+            let bits = state_bits(&r);
+            match &first_bits {
+                None => {
+                    first_bits = Some(bits);
+                    first_s = s;
+                }
+                Some(b) if *b != bits => {
+                    return Err(format!(
+                        "{} threads gave a different state than {} (a bug: results must not depend on the thread count)",
+                        thread_counts[k], thread_counts[0]
+                    ))
+                }
+                Some(_) => {}
+            }
+            block_ratios[k].push(first_s / s);
+            // A block that crosses the end of the settling counts as settling; its
+            // stages are split where the run splits them.
+            let o = &mut out[k];
+            if settling {
+                o.settle_wall_s += s;
+            } else {
+                o.vibration_wall_s += s;
+            }
+            let (settle, vib) = if r.phase == Phase::Settle {
+                (r.world.stage_times, StageTimes::default())
+            } else if settling {
+                (r.settle_stages, r.world.stage_times)
+            } else {
+                (StageTimes::default(), r.world.stage_times)
+            };
+            o.settle_stages.add(&settle);
+            o.vibration_stages.add(&vib);
+            if k + 1 == pools.len() {
+                *run = r;
+            }
+        }
+        blocks += 1;
+        progress(
+            (run.world.time_s / run.planned_end_s()).min(1.0),
+            run.world.time_s,
+        );
+    }
+    // The run's own timing = the last thread count's sums (the count it went on with).
+    if let Some(o) = out.last() {
+        run.settle_stages = o.settle_stages;
+        run.world.stage_times = o.vibration_stages;
+    }
+    let first_total = out[0].settle_wall_s + out[0].vibration_wall_s;
+    for (o, r) in out.iter_mut().zip(&block_ratios) {
+        o.total_wall_s = o.settle_wall_s + o.vibration_wall_s;
+        o.speedup_vs_first = first_total / o.total_wall_s;
+        o.median_block_speedup_vs_first = if r.is_empty() { 0.0 } else { median(r) };
+    }
+    Ok(PairedRun {
+        balls,
+        block_steps,
+        blocks,
+        steps: run.world.step - steps0,
+        by_threads: out,
+    })
+}
+
+/// [`paired_run`] as `bic simulate --compare-threads` runs it: the outputs (the same as
+/// any run's) and paired_threads.json in `dir` once done; a checkpoint when stopped (a
+/// later `--resume` goes on unpaired).
+pub fn paired_run_to_dir(
+    run: &mut ProcessRun,
+    dir: &std::path::Path,
+    thread_counts: &[usize],
+    block_steps: u64,
+    stop: &AtomicBool,
+    progress: &mut dyn FnMut(f64, f64),
+) -> Result<(Outcome, PairedRun), String> {
+    let p = paired_run(run, thread_counts, block_steps, stop, progress)?;
+    if !run.is_done() {
+        let checkpoint = sweep::write_checkpoint(run, dir)?;
+        let simulated_s = run.world.time_s;
+        return Ok((
+            Outcome::Interrupted {
+                checkpoint,
+                simulated_s,
+            },
+            p,
+        ));
+    }
+    crate::io::write_json(&dir.join("paired_threads.json"), &p)
+        .map_err(|e| format!("{}: {e}", dir.display()))?;
+    let s = run
+        .write_outputs(dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?;
+    let _ = std::fs::remove_file(dir.join(sweep::CHECKPOINT_FILE));
+    Ok((Outcome::Completed(Box::new(s)), p))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -520,5 +700,53 @@ mod tests {
         win.from_run = Some(saved);
         let again = throughput(0.001, 1, LawKind::Linear, win).unwrap();
         assert!((again.timed_from_s - (r.timed_from_s + 30.0 * dt)).abs() < 1e-12);
+    }
+
+    /// `paired_run`: a short whole run (settling, then vibration) under 1 and 2 threads on
+    /// the parallel path, block by block from the same state, ends in the state and
+    /// records of the same run done at once; every block is timed once per count, in its
+    /// phase, and the stage sums cover every step.
+    #[test]
+    fn paired_run_equals_a_plain_run() {
+        let mk = || {
+            let c = Condition::paper(0.005, Amount::Balls(30)).unwrap();
+            let mut p = Protocol::new(LawConfig::new(LawKind::Hertz));
+            p.settle_max_s = 0.004;
+            p.vibration_s = 0.001;
+            p.window_s = 0.0005;
+            let mut r = ProcessRun::new(c, p).unwrap();
+            r.world.config.parallel_min_balls = 0;
+            r
+        };
+        let stop = AtomicBool::new(false);
+        let mut plain = mk();
+        while !plain.is_done() {
+            plain.advance(100_000, &stop).unwrap();
+        }
+        let mut run = mk();
+        let mut calls = 0;
+        let p = paired_run(&mut run, &[1, 2], 4_000, &stop, &mut |f, _| {
+            assert!((0.0..=1.0).contains(&f));
+            calls += 1;
+        })
+        .unwrap();
+        assert!(run.is_done());
+        assert_eq!(state_bits(&run), state_bits(&plain));
+        assert_eq!(run.recorder, plain.recorder);
+        assert_eq!(p.steps, plain.world.step);
+        assert_eq!(p.blocks as u64, plain.world.step.div_ceil(4_000));
+        assert_eq!(calls, p.blocks);
+        assert_eq!(p.by_threads.len(), 2);
+        for t in &p.by_threads {
+            let (s, v) = (&t.settle_stages, &t.vibration_stages);
+            assert_eq!(s.steps + v.steps, plain.world.step);
+            assert_eq!(v.steps, plain.vibration_steps);
+            assert!(s.pairs_s > 0.0 && v.pairs_s > 0.0 && t.settle_wall_s > 0.0);
+            assert!(t.vibration_wall_s > 0.0);
+            assert!(t.speedup_vs_first.is_finite() && t.speedup_vs_first > 0.0);
+        }
+        assert_eq!(p.by_threads[0].speedup_vs_first, 1.0);
+        let e = paired_run(&mut mk(), &[1, 0], 10, &stop, &mut |_, _| {}).unwrap_err();
+        assert!(e.contains("compare-threads"), "{e}");
     }
 }

@@ -470,6 +470,14 @@ struct SimulateArgs {
     /// Print summary.json to stdout.
     #[arg(long)]
     json: bool,
+    /// Time the whole run under each of these thread counts, paired: every block runs from
+    /// the same state under each count in turn (e.g. 1,2: the run's parallel speed-up on
+    /// a noisy machine); writes paired_threads.json; no periodic checkpoints.
+    #[arg(long, value_delimiter = ',')]
+    compare_threads: Vec<usize>,
+    /// Steps per block of --compare-threads.
+    #[arg(long, default_value_t = 20_000)]
+    block_steps: u64,
 }
 
 #[derive(clap::Args)]
@@ -561,10 +569,26 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         )
         .expect("valid template"),
     );
-    let outcome = run_to_dir(&mut run, &dir, &stop, 60.0, &mut |f, t| {
+    let mut show = |f: f64, t: f64| {
         bar.set_position((f * 1000.0) as u64);
         bar.set_message(format!("{t:.3} s"));
-    })
+    };
+    let outcome = if a.compare_threads.is_empty() {
+        run_to_dir(&mut run, &dir, &stop, 60.0, &mut show)
+    } else {
+        bic::bench::paired_run_to_dir(
+            &mut run,
+            &dir,
+            &a.compare_threads,
+            a.block_steps,
+            &stop,
+            &mut show,
+        )
+        .map(|(o, p)| {
+            print_paired(&p);
+            o
+        })
+    }
     .map_err(anyhow::Error::msg)?;
     bar.finish_and_clear();
     match outcome {
@@ -618,6 +642,33 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+fn print_paired(p: &bic::bench::PairedRun) {
+    eprintln!(
+        "paired timing: {} blocks of {} steps ({} steps, {} balls), each block under every thread count from the same state",
+        p.blocks, p.block_steps, p.steps, p.balls
+    );
+    for t in &p.by_threads {
+        eprintln!(
+            "  {} threads: {:.1} s wall (settle {:.1}, vibration {:.1}); speed-up {:.3} (block median {:.3})",
+            t.threads,
+            t.total_wall_s,
+            t.settle_wall_s,
+            t.vibration_wall_s,
+            t.speedup_vs_first,
+            t.median_block_speedup_vs_first
+        );
+        for (name, s) in [
+            ("settle", &t.settle_stages),
+            ("vibration", &t.vibration_stages),
+        ] {
+            eprintln!(
+                "    {name} stages (s): integrate {:.1}, lists {:.1} ({} builds), pairs {:.1}, walls+assembly {:.1}",
+                s.integrate_s, s.lists_s, s.list_builds, s.pairs_s, s.assembly_s
+            );
+        }
+    }
 }
 
 fn status(dir: &std::path::Path) -> Result<()> {
