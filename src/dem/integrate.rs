@@ -168,33 +168,20 @@ pub fn kick_uniform(p: &mut Particles, h: f64, u: UniformInverse) -> (f64, bool)
     kick_flat_dispatch(v, w, x, f, t, cv, cw)
 }
 
-/// The second half kick of one part of a one-size system, written to `v_out`, `w_out`
-/// (from `v`, `w`): the flat loop of [`kick_uniform`], so the same bits and the same
-/// speed bound; for the parallel force assembly, which kicks each part once its forces
-/// are complete. `cv`, `cw` = h / m, h / I as [`kick_uniform`] forms them.
-#[allow(clippy::too_many_arguments)]
+/// The second half kick of one part of a one-size system, in place: the flat loop of
+/// [`kick_uniform`], so the same bits and the same speed bound; for the parallel force
+/// assembly, which kicks each part once its forces are complete. `cv`, `cw` = h / m,
+/// h / I as [`kick_uniform`] forms them.
 pub fn kick_part(
-    v: &[Vec3],
-    w: &[Vec3],
-    v_out: &mut [Vec3],
-    w_out: &mut [Vec3],
+    v: &mut [Vec3],
+    w: &mut [Vec3],
     x: &[Vec3],
     f: &[Vec3],
     t: &[Vec3],
     cv: f64,
     cw: f64,
 ) -> (f64, bool) {
-    v_out.copy_from_slice(v);
-    w_out.copy_from_slice(w);
-    kick_flat_dispatch(
-        flat_mut(v_out),
-        flat_mut(w_out),
-        flat(x),
-        flat(f),
-        flat(t),
-        cv,
-        cw,
-    )
+    kick_flat_dispatch(flat_mut(v), flat_mut(w), flat(x), flat(f), flat(t), cv, cw)
 }
 
 /// Combines the (speed bound, any non-finite) of two parts: exact in any order.

@@ -153,10 +153,6 @@ pub struct World {
     wall_buf: Vec<(u32, u32, WallProbe)>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
-    /// Scratch: velocities and spins after the second half kick when the parallel
-    /// assembly does it (swapped with the particles' after the assembly).
-    vel_next: Vec<Vec3>,
-    omega_next: Vec<Vec3>,
     /// Dedicated threads of the parallel path (created at the first parallel step, sized
     /// by the current rayon pool; see dem/team.rs).
     team: Option<Team>,
@@ -259,8 +255,6 @@ impl World {
             contrib: Contributions::default(),
             wall_buf: Vec::new(),
             displacement2_since_build: f64::INFINITY,
-            vel_next: Vec::new(),
-            omega_next: Vec::new(),
             team: None,
             shared_threads: false,
             stage_times: StageTimes::default(),

@@ -43,8 +43,6 @@ impl World {
         let mut chunk_events = std::mem::take(&mut self.chunk_events);
         let mut contrib = std::mem::take(&mut self.contrib);
         let mut wall_buf = std::mem::take(&mut self.wall_buf);
-        let mut vel_next = std::mem::take(&mut self.vel_next);
-        let mut omega_next = std::mem::take(&mut self.omega_next);
         let mut kicked: Option<(f64, bool)> = None;
         let p = &self.particles;
         let law = &self.ball_law;
@@ -277,6 +275,24 @@ impl World {
         self.events = ev;
         let pairs_s = lap(&mut clock);
 
+        // With the second half kick (parallel path, one size): each part, once assembled,
+        // takes it in place (its wall contacts, which read its balls' velocities, come
+        // first). h / m and h / I, formed as `integrate::kick_uniform` forms them.
+        let kick = kick_h
+            .zip(uniform.and_then(|u| u.inverse))
+            .filter(|_| par)
+            .map(|(h, u)| (h * u.inv_mass, h * u.inv_inertia));
+        // The parts' velocities and spins, taken out to be kicked in place (the particles
+        // are only read from here on).
+        let (mut vel, mut omega) = match kick {
+            Some(_) => (
+                std::mem::take(&mut self.particles.vel),
+                std::mem::take(&mut self.particles.omega),
+            ),
+            None => (Vec::new(), Vec::new()),
+        };
+        let p = &self.particles;
+
         // Assembly: pair forces in list order (above, or per part below), walls, body force.
         let nw = self.walls.len();
         let walls = &self.walls;
@@ -284,7 +300,10 @@ impl World {
         let acc = self.body_acceleration(self.time_s);
         let (wall_start, wall_of) = (&self.wall_start, &self.wall_of);
         // One ball–wall candidate: updates the contact state, returns force and torque.
+        // `vi`, `wi`: the ball's velocity and spin.
         let wall_contact = |i: usize,
+                            vi: &Vec3,
+                            wi: &Vec3,
                             w: usize,
                             h: &mut Vec3,
                             o: &mut f64,
@@ -305,7 +324,7 @@ impl World {
                 }
                 Some(pr) => {
                     let lever = r - pr.delta;
-                    let vc = p.vel[i] - p.omega[i].cross(&pr.n) * lever;
+                    let vc = vi - wi.cross(&pr.n) * lever;
                     let vn = vc.dot(&pr.n);
                     let vt = vc - pr.n * vn;
                     let k = match uniform {
@@ -353,6 +372,8 @@ impl World {
                     let k = i * nw + w;
                     if let Some((fc, tc)) = wall_contact(
                         i,
+                        &p.vel[i],
+                        &p.omega[i],
                         w,
                         &mut ws.hist[k],
                         &mut ws.overlap[k],
@@ -375,13 +396,17 @@ impl World {
             // the same bits (tests/engine.rs).
             let nchunks = chunk_events.len();
             let contrib = &contrib;
+            // `vq`, `wq`: the part's velocities and spins.
+            #[allow(clippy::too_many_arguments)]
             let assemble = |q: usize,
                             fo: &mut [Vec3],
                             to: &mut [Vec3],
                             wh: &mut [Vec3],
                             wo: &mut [f64],
                             wf: &mut [f64],
-                            wv: &mut [f64]| {
+                            wv: &mut [f64],
+                            vq: &[Vec3],
+                            wq: &[Vec3]| {
                 let lo = q * PART_BALLS;
                 let hi = lo + fo.len();
                 fo.fill(Vec3::zeros());
@@ -402,9 +427,16 @@ impl World {
                     for &w in &wall_of[cs..ce] {
                         let w = w as usize;
                         let s = (i - lo) * nw + w;
-                        if let Some((fc, tc)) =
-                            wall_contact(i, w, &mut wh[s], &mut wo[s], &mut wf[s], &mut wv[s])
-                        {
+                        if let Some((fc, tc)) = wall_contact(
+                            i,
+                            &vq[i - lo],
+                            &wq[i - lo],
+                            w,
+                            &mut wh[s],
+                            &mut wo[s],
+                            &mut wf[s],
+                            &mut wv[s],
+                        ) {
                             fo[i - lo] += fc;
                             to[i - lo] += tc;
                         }
@@ -416,16 +448,6 @@ impl World {
             // more contacts than its top, and small parts let the threads even out.
             let cb = PART_BALLS;
             let cw = cb * nw;
-            // With the second half kick: each part, once assembled, takes it (into the
-            // scratch arrays: the wall contacts above read the old velocities).
-            // h / m and h / I of the kick, formed as `integrate::kick_uniform` forms them.
-            let kick = kick_h
-                .zip(uniform.and_then(|u| u.inverse))
-                .map(|(h, u)| (h * u.inv_mass, h * u.inv_inertia));
-            if kick.is_some() {
-                vel_next.resize(n, Vec3::zeros());
-                omega_next.resize(n, Vec3::zeros());
-            }
             let (fs, ts) = (Parts::new(&mut force, cb), Parts::new(&mut torque, cb));
             // Wall arrays of a part: `cw` slots (empty arrays without walls).
             let cw1 = cw.max(1);
@@ -434,10 +456,8 @@ impl World {
                 Parts::new(&mut ws.overlap, cw1),
             );
             let (wfs, wvs) = (Parts::new(&mut ws.fn_n, cw1), Parts::new(&mut ws.vn, cw1));
-            let (vos, oms) = (
-                Parts::new(&mut vel_next, cb),
-                Parts::new(&mut omega_next, cb),
-            );
+            // Empty (unused) without the kick.
+            let (vos, oms) = (Parts::new(&mut vel, cb), Parts::new(&mut omega, cb));
             let (worst, bad) = (MaxF64::new(), AtomicBool::new(false));
             exec.for_each(n.div_ceil(cb), |c| {
                 // SAFETY: task c takes part c of each array, once.
@@ -451,27 +471,19 @@ impl World {
                         wvs.get(c),
                     )
                 };
-                let lo = c * cb;
-                assemble(c, fo, to, wh, wo, wf, wv);
+                let r = c * cb..c * cb + fo.len();
                 if let Some((cv, c_spin)) = kick {
                     // SAFETY: as above.
-                    let (vo, om) = unsafe { (vos.get(c), oms.get(c)) };
-                    let r = lo..lo + fo.len();
-                    let (m, z) = integrate::kick_part(
-                        &p.vel[r.clone()],
-                        &p.omega[r.clone()],
-                        vo,
-                        om,
-                        &p.pos[r],
-                        fo,
-                        to,
-                        cv,
-                        c_spin,
-                    );
+                    let (vq, wq) = unsafe { (vos.get(c), oms.get(c)) };
+                    assemble(c, fo, to, wh, wo, wf, wv, vq, wq);
+                    let (m, z) = integrate::kick_part(vq, wq, &p.pos[r], fo, to, cv, c_spin);
                     worst.add(m);
                     if z {
                         bad.store(true, Ordering::Relaxed);
                     }
+                } else {
+                    let (vq, wq) = (&p.vel[r.clone()], &p.omega[r]);
+                    assemble(c, fo, to, wh, wo, wf, wv, vq, wq);
                 }
             });
             if kick.is_some() {
@@ -481,12 +493,10 @@ impl World {
         debug_assert_eq!(force.len(), n);
         self.particles.force = force;
         self.particles.torque = torque;
-        if kicked.is_some() {
-            std::mem::swap(&mut self.particles.vel, &mut vel_next);
-            std::mem::swap(&mut self.particles.omega, &mut omega_next);
+        if kick.is_some() {
+            self.particles.vel = vel;
+            self.particles.omega = omega;
         }
-        self.vel_next = vel_next;
-        self.omega_next = omega_next;
         self.touch_buf = touch_buf;
         self.chunk_events = chunk_events;
         self.contrib = contrib;
