@@ -516,18 +516,22 @@ pub fn paired_run(
         let start = run.checkpoint();
         let settling = run.phase == Phase::Settle;
         let mut first_bits: Option<Vec<u64>> = None;
-        let mut first_s = 0.0;
+        // This block under each count: (wall s, settling stages, vibration stages).
+        let mut times: Vec<(f64, StageTimes, StageTimes)> = Vec::with_capacity(pools.len());
         for (k, pool) in pools.iter().enumerate() {
             let mut r = ProcessRun::from_checkpoint(start.clone())?;
             let t = Instant::now();
             pool.install(|| r.advance(block_steps, stop))?;
             let s = t.elapsed().as_secs_f64();
+            if stop.load(Ordering::Relaxed) {
+                // Interrupted inside the block: go on from where this count stopped (a
+                // valid state for the checkpoint); the partial block is not counted.
+                *run = r;
+                break;
+            }
             let bits = state_bits(&r);
             match &first_bits {
-                None => {
-                    first_bits = Some(bits);
-                    first_s = s;
-                }
+                None => first_bits = Some(bits),
                 Some(b) if *b != bits => {
                     return Err(format!(
                         "{} threads gave a different state than {} (a bug: results must not depend on the thread count)",
@@ -536,27 +540,32 @@ pub fn paired_run(
                 }
                 Some(_) => {}
             }
-            block_ratios[k].push(first_s / s);
-            // A block that crosses the end of the settling counts as settling; its
-            // stages are split where the run splits them.
+            // The block's stages, split where the run splits them.
+            times.push(if r.phase == Phase::Settle {
+                (s, r.world.stage_times, StageTimes::default())
+            } else if settling {
+                (s, r.settle_stages, r.world.stage_times)
+            } else {
+                (s, StageTimes::default(), r.world.stage_times)
+            });
+            if k + 1 == pools.len() {
+                *run = r;
+            }
+        }
+        if times.len() < pools.len() {
+            break;
+        }
+        for (k, (s, settle, vib)) in times.iter().enumerate() {
+            block_ratios[k].push(times[0].0 / s);
+            // A block that crosses the end of the settling counts as settling.
             let o = &mut out[k];
             if settling {
                 o.settle_wall_s += s;
             } else {
                 o.vibration_wall_s += s;
             }
-            let (settle, vib) = if r.phase == Phase::Settle {
-                (r.world.stage_times, StageTimes::default())
-            } else if settling {
-                (r.settle_stages, r.world.stage_times)
-            } else {
-                (StageTimes::default(), r.world.stage_times)
-            };
-            o.settle_stages.add(&settle);
-            o.vibration_stages.add(&vib);
-            if k + 1 == pools.len() {
-                *run = r;
-            }
+            o.settle_stages.add(settle);
+            o.vibration_stages.add(vib);
         }
         blocks += 1;
         progress(
@@ -572,7 +581,12 @@ pub fn paired_run(
     let first_total = out[0].settle_wall_s + out[0].vibration_wall_s;
     for (o, r) in out.iter_mut().zip(&block_ratios) {
         o.total_wall_s = o.settle_wall_s + o.vibration_wall_s;
-        o.speedup_vs_first = first_total / o.total_wall_s;
+        // No block finished (stopped at once): no ratio.
+        o.speedup_vs_first = if o.total_wall_s > 0.0 {
+            first_total / o.total_wall_s
+        } else {
+            0.0
+        };
         o.median_block_speedup_vs_first = if r.is_empty() { 0.0 } else { median(r) };
     }
     Ok(PairedRun {
@@ -748,5 +762,21 @@ mod tests {
         assert_eq!(p.by_threads[0].speedup_vs_first, 1.0);
         let e = paired_run(&mut mk(), &[1, 0], 10, &stop, &mut |_, _| {}).unwrap_err();
         assert!(e.contains("compare-threads"), "{e}");
+        // Interrupted (inside a block or between blocks): no false "different state",
+        // only whole blocks counted, under every count alike.
+        let early = AtomicBool::new(false);
+        let mut r = mk();
+        let p = std::thread::scope(|sc| {
+            sc.spawn(|| {
+                std::thread::sleep(std::time::Duration::from_millis(300));
+                early.store(true, Ordering::Relaxed);
+            });
+            paired_run(&mut r, &[1, 2], 4_000, &early, &mut |_, _| {}).unwrap()
+        });
+        assert!(!r.is_done());
+        let steps = |t: &PairedThreads| t.settle_stages.steps + t.vibration_stages.steps;
+        assert_eq!(steps(&p.by_threads[0]), steps(&p.by_threads[1]));
+        assert_eq!(steps(&p.by_threads[0]), p.blocks as u64 * 4_000);
+        assert!(p.by_threads.iter().all(|t| t.speedup_vs_first.is_finite()));
     }
 }
