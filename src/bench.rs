@@ -161,6 +161,40 @@ fn state_bits(r: &ProcessRun) -> Vec<u64> {
     .collect()
 }
 
+/// One rayon pool per thread count.
+fn thread_pools(counts: &[usize]) -> Result<Vec<rayon::ThreadPool>, String> {
+    counts
+        .iter()
+        .map(|&t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(|e| e.to_string())
+        })
+        .collect()
+}
+
+/// Keeps the first thread count's state bits (`first`, `None` before it) and checks every
+/// later count's against them: results must not depend on the thread count.
+fn same_state_as_first(
+    first: &mut Option<Vec<u64>>,
+    r: &ProcessRun,
+    threads: usize,
+    first_threads: usize,
+) -> Result<(), String> {
+    let bits = state_bits(r);
+    match first {
+        None => *first = Some(bits),
+        Some(b) if *b != bits => {
+            return Err(format!(
+                "{threads} threads gave a different state than {first_threads} (a bug: results must not depend on the thread count)"
+            ))
+        }
+        Some(_) => {}
+    }
+    Ok(())
+}
+
 /// See [`CopiesBlock`]: `n` copies from a checkpoint of `run`, each in its own
 /// one-thread pool on its own OS thread, started together.
 fn copies_block(
@@ -313,15 +347,8 @@ pub fn throughput(
             median_speedup_vs_first: 0.0,
         })
         .collect();
-    let pools = by_threads
-        .iter()
-        .map(|tb| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(tb.threads)
-                .build()
-                .map_err(|e| e.to_string())
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let counts: Vec<usize> = by_threads.iter().map(|tb| tb.threads).collect();
+    let pools = thread_pools(&counts)?;
     for _ in 0..win.repeats.max(1) {
         if pools.is_empty() {
             let t = Instant::now();
@@ -341,17 +368,7 @@ pub fn throughput(
             let rate = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
             tb.particle_steps_per_s.push(rate);
             rates.push(rate);
-            let bits = state_bits(&r);
-            match &first_bits {
-                None => first_bits = Some(bits),
-                Some(b) if *b != bits => {
-                    return Err(format!(
-                        "{} threads gave a different state than {} (a bug: results must not depend on the thread count)",
-                        tb.threads, win.thread_counts[0]
-                    ))
-                }
-                Some(_) => {}
-            }
+            same_state_as_first(&mut first_bits, &r, tb.threads, win.thread_counts[0])?;
             run = r;
         }
         if win.copies > 1 {
@@ -487,15 +504,7 @@ pub fn paired_run(
     if block_steps == 0 {
         return Err("block-steps = 0: allowed range is >= 1".into());
     }
-    let pools = thread_counts
-        .iter()
-        .map(|&t| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .map_err(|e| e.to_string())
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let pools = thread_pools(thread_counts)?;
     let balls = run.world.particles.len();
     let mut out: Vec<PairedThreads> = thread_counts
         .iter()
@@ -529,25 +538,10 @@ pub fn paired_run(
                 *run = r;
                 break;
             }
-            let bits = state_bits(&r);
-            match &first_bits {
-                None => first_bits = Some(bits),
-                Some(b) if *b != bits => {
-                    return Err(format!(
-                        "{} threads gave a different state than {} (a bug: results must not depend on the thread count)",
-                        thread_counts[k], thread_counts[0]
-                    ))
-                }
-                Some(_) => {}
-            }
+            same_state_as_first(&mut first_bits, &r, thread_counts[k], thread_counts[0])?;
             // The block's stages, split where the run splits them.
-            times.push(if r.phase == Phase::Settle {
-                (s, r.world.stage_times, StageTimes::default())
-            } else if settling {
-                (s, r.settle_stages, r.world.stage_times)
-            } else {
-                (s, StageTimes::default(), r.world.stage_times)
-            });
+            let (settle, vib) = r.stage_times();
+            times.push((s, settle, vib));
             if k + 1 == pools.len() {
                 *run = r;
             }

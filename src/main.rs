@@ -631,10 +631,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
                 );
                 if let Some(st) = &s.run.stage_wall_s {
                     for (name, t) in [("settle", &st.settle), ("vibration", &st.vibration)] {
-                        println!(
-                            "  {name}: {} steps; wall s: integrate {:.1}, lists {:.1} ({} builds), pairs {:.1}, walls+assembly {:.1}",
-                            t.steps, t.integrate_s, t.lists_s, t.list_builds, t.pairs_s, t.assembly_s
-                        );
+                        println!("  {name}: {}", stage_line(t));
                     }
                     println!("  recorder: {:.1} s wall", st.record_s);
                 }
@@ -663,12 +660,17 @@ fn print_paired(p: &bic::bench::PairedRun) {
             ("settle", &t.settle_stages),
             ("vibration", &t.vibration_stages),
         ] {
-            eprintln!(
-                "    {name} stages (s): integrate {:.1}, lists {:.1} ({} builds), pairs {:.1}, walls+assembly {:.1}",
-                s.integrate_s, s.lists_s, s.list_builds, s.pairs_s, s.assembly_s
-            );
+            eprintln!("    {name}: {}", stage_line(s));
         }
     }
+}
+
+/// One phase's stage times, as `simulate` prints them.
+fn stage_line(t: &bic::dem::world::StageTimes) -> String {
+    format!(
+        "{} steps; wall s: integrate {:.1}, lists {:.1} ({} builds), pairs {:.1}, walls+assembly {:.1}",
+        t.steps, t.integrate_s, t.lists_s, t.list_builds, t.pairs_s, t.assembly_s
+    )
 }
 
 fn status(dir: &std::path::Path) -> Result<()> {

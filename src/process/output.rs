@@ -256,17 +256,13 @@ impl ProcessRun {
                 seed: pr.seed,
                 version: env!("CARGO_PKG_VERSION").to_string(),
                 warnings: self.warnings.clone(),
-                stage_wall_s: Some(match self.phase {
-                    Phase::Settle => StagesOut {
-                        settle: self.world.stage_times,
-                        vibration: StageTimes::default(),
-                        record_s: 0.0,
-                    },
-                    _ => StagesOut {
-                        settle: self.settle_stages,
-                        vibration: self.world.stage_times,
+                stage_wall_s: Some({
+                    let (settle, vibration) = self.stage_times();
+                    StagesOut {
+                        settle,
+                        vibration,
                         record_s: self.record_s,
-                    },
+                    }
                 }),
             },
             top: wall_out(&self.recorder.top, t0, w, pr.area, true),

@@ -345,6 +345,15 @@ impl ProcessRun {
         }
     }
 
+    /// This process's stage times of the settling and of the vibration steps (the world
+    /// holds the current phase's; the settling's move aside when the vibration starts).
+    pub fn stage_times(&self) -> (StageTimes, StageTimes) {
+        match self.phase {
+            Phase::Settle => (self.world.stage_times, StageTimes::default()),
+            _ => (self.settle_stages, self.world.stage_times),
+        }
+    }
+
     pub fn is_done(&self) -> bool {
         matches!(self.phase, Phase::Done { .. })
     }

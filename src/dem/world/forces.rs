@@ -29,8 +29,8 @@ impl World {
         if self.displacement2_since_build > lim * lim
             || self.neighbors.ref_positions().len() != self.particles.len()
         {
+            // (`after_list_build` refreshes the one-size coefficients.)
             self.rebuild(exec);
-            self.uniform = self.uniform_coefs();
             self.stage_times.list_builds += 1;
             self.stage_times.lists_s += lap(&mut clock);
         }
