@@ -54,7 +54,10 @@ pub(super) const PART_BALLS: usize = 1024;
 /// The parallel path's pair results on their way to the assembly: per fixed chunk of
 /// listed pairs, each touching pair's contributions to its two balls (ball i: force f and
 /// torque t_i; ball j: -f and t_j), bucketed by the part (`PART_BALLS`) of the receiving
-/// ball, stable, so that within a bucket each ball's contributions are in pair order. The
+/// ball, stable, so that within a bucket each ball's contributions are in pair order. In a
+/// one-size system t_i = t_j bit for bit (equal lever arms), so a pair whose two balls lie
+/// in the same part takes one record for both (half the bytes written by the pair phase and
+/// read by the assembly for those pairs; docs/performance.md, tenth round). The
 /// assembly of part q then reads chunk after chunk only its own bucket: every ball gets
 /// its pair forces in list order (the serial path's additions, `a - f` being `a + (-f)`
 /// exactly), with no scan over other parts' pairs (that scan and its range tests took
@@ -70,13 +73,47 @@ pub(super) struct Contributions {
     pub parts: usize,
 }
 
-/// One pair's contribution to one ball: one record, so that writing and reading it
-/// touches one or two cache lines rather than one per array.
-#[derive(Clone, Copy, Debug, Default)]
+/// One pair's contribution to one ball (`other` = [`Contribution::ALONE`]), or to both of
+/// its balls (ball: +force, other: -force, each + torque): one record, so that writing and
+/// reading it touches one or two cache lines rather than one per array. 56 bytes either
+/// way (the second index fills what was padding).
+#[derive(Clone, Copy, Debug)]
 pub(super) struct Contribution {
     pub force: Vec3,
     pub torque: Vec3,
     pub ball: u32,
+    pub other: u32,
+}
+
+impl Default for Contribution {
+    fn default() -> Self {
+        Contribution {
+            force: Vec3::zeros(),
+            torque: Vec3::zeros(),
+            ball: 0,
+            other: Self::ALONE,
+        }
+    }
+}
+
+impl Contribution {
+    /// `other` of a record for one ball only.
+    pub const ALONE: u32 = u32::MAX;
+
+    /// Adds the record to the sums of the part whose first ball is `lo`: ball's then
+    /// other's, the order of the pair's two additions in the serial path (`a - f` is
+    /// `a + (-f)` exactly).
+    #[inline(always)]
+    pub fn add_to(&self, lo: usize, force: &mut [Vec3], torque: &mut [Vec3]) {
+        let b = self.ball as usize - lo;
+        force[b] += self.force;
+        torque[b] += self.torque;
+        if self.other != Self::ALONE {
+            let o = self.other as usize - lo;
+            force[o] += -self.force;
+            torque[o] += self.torque;
+        }
+    }
 }
 
 impl Contributions {
@@ -128,6 +165,9 @@ impl PairSink for BallSums<'_> {
 pub(super) struct ChunkBuckets<'a> {
     pub entries: &'a mut [Contribution],
     pub next: &'a mut [u32],
+    /// One record for a pair whose balls share a part: only where the law gives t_i = t_j
+    /// bit for bit (the one-size lane kernel).
+    pub combine: bool,
 }
 
 impl ChunkBuckets<'_> {
@@ -137,8 +177,14 @@ impl ChunkBuckets<'_> {
         self.next.fill(0);
         for &k in touch {
             let k = k as usize;
-            self.next[pair_i[k] as usize / PART_BALLS] += 1;
-            self.next[pair_j[k] as usize / PART_BALLS] += 1;
+            let (qi, qj) = (
+                pair_i[k] as usize / PART_BALLS,
+                pair_j[k] as usize / PART_BALLS,
+            );
+            self.next[qi] += 1;
+            if !(self.combine && qi == qj) {
+                self.next[qj] += 1;
+            }
         }
         let mut start = 0;
         for n in self.next.iter_mut() {
@@ -149,7 +195,7 @@ impl ChunkBuckets<'_> {
     }
 
     #[inline(always)]
-    fn put(&mut self, b: usize, force: Vec3, torque: Vec3) {
+    fn put(&mut self, b: usize, other: u32, force: Vec3, torque: Vec3) {
         let e = &mut self.next[b / PART_BALLS];
         let x = *e as usize;
         *e += 1;
@@ -157,16 +203,26 @@ impl ChunkBuckets<'_> {
             force,
             torque,
             ball: b as u32,
+            other,
         };
     }
 }
 
 impl PairSink for ChunkBuckets<'_> {
-    /// Pair (i, j)'s two entries (after [`ChunkBuckets::lay_out`]).
+    /// Pair (i, j)'s entries (after [`ChunkBuckets::lay_out`]): one for both balls when
+    /// they share a part and `combine` is on, else one each.
     #[inline(always)]
     fn pair(&mut self, i: usize, j: usize, f: Vec3, ti: Vec3, tj: Vec3) {
-        self.put(i, f, ti);
-        self.put(j, -f, tj);
+        if self.combine && i / PART_BALLS == j / PART_BALLS {
+            debug_assert!(ti
+                .iter()
+                .zip(tj.iter())
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+            self.put(i, j as u32, f, ti);
+        } else {
+            self.put(i, Contribution::ALONE, f, ti);
+            self.put(j, Contribution::ALONE, -f, tj);
+        }
     }
 }
 
@@ -386,7 +442,9 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     /// Every bucket holds exactly its part's contributions, each ball's in pair order, with
-    /// +f on i and -f on j: what the assembly's order of additions relies on.
+    /// +f on i and -f on j: what the assembly's order of additions relies on. With
+    /// `combine` (t_i = t_j) a pair inside one part is one record, read as the same two
+    /// additions in the same place; and the parts' sums are the serial sink's, bit for bit.
     #[test]
     fn buckets_keep_each_balls_contributions_in_pair_order() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
@@ -405,43 +463,87 @@ mod tests {
         let touch: Vec<u32> = (0..PAIR_CHUNK as u32)
             .filter(|_| rng.gen_bool(0.4))
             .collect();
-        let mut entries = vec![Contribution::default(); Contributions::PER_CHUNK];
-        let mut next = vec![0u32; parts];
-        let mut b = ChunkBuckets {
-            entries: &mut entries,
-            next: &mut next,
+        let f = |k: u32| {
+            Vec3::new(
+                (k as f64 + 0.5) * 1.1e-3,
+                -(k as f64) * 0.7,
+                1.0 / (k as f64 + 3.0),
+            )
         };
-        b.lay_out(&pi, &pj, &touch);
-        let f = |k: u32| Vec3::new(k as f64 + 0.5, -(k as f64), 1.0);
-        for &k in &touch {
-            let (i, j) = (pi[k as usize] as usize, pj[k as usize] as usize);
-            b.pair(
-                i,
-                j,
-                f(k),
-                Vec3::repeat(k as f64),
-                Vec3::repeat(-(k as f64)),
-            );
-        }
-        assert_eq!(next[parts - 1] as usize, 2 * touch.len());
-        for q in 0..parts {
-            let start = if q == 0 { 0 } else { next[q - 1] as usize };
-            let got: Vec<(u32, Vec3, Vec3)> = entries[start..next[q] as usize]
-                .iter()
-                .map(|e| (e.ball, e.force, e.torque))
-                .collect();
-            let mut want = Vec::new();
+        for combine in [false, true] {
+            let t = |k: u32, on_j: bool| {
+                let s = if on_j && !combine { -1.0 } else { 1.0 };
+                Vec3::new(s * k as f64 / 7.0, 0.3 + k as f64, -1e-4 * k as f64)
+            };
+            let mut entries = vec![Contribution::default(); Contributions::PER_CHUNK];
+            let mut next = vec![0u32; parts];
+            let mut b = ChunkBuckets {
+                entries: &mut entries,
+                next: &mut next,
+                combine,
+            };
+            b.lay_out(&pi, &pj, &touch);
+            let mut serial = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n]);
+            let mut sums = BallSums {
+                force: &mut serial.0,
+                torque: &mut serial.1,
+            };
             for &k in &touch {
-                let (i, j) = (pi[k as usize], pj[k as usize]);
-                let kf = k as f64;
-                if i as usize / PART_BALLS == q {
-                    want.push((i, f(k), Vec3::repeat(kf)));
+                let (i, j) = (pi[k as usize] as usize, pj[k as usize] as usize);
+                b.pair(i, j, f(k), t(k, false), t(k, true));
+                sums.pair(i, j, f(k), t(k, false), t(k, true));
+            }
+            let (mut force, mut torque) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n]);
+            let mut records = 0;
+            for q in 0..parts {
+                let start = if q == 0 { 0 } else { next[q - 1] as usize };
+                let bucket = &entries[start..next[q] as usize];
+                records += bucket.len();
+                let mut got: Vec<(u32, Vec3, Vec3)> = Vec::new();
+                for e in bucket {
+                    got.push((e.ball, e.force, e.torque));
+                    if e.other != Contribution::ALONE {
+                        assert!(combine, "a combined record without combine");
+                        got.push((e.other, -e.force, e.torque));
+                    }
                 }
-                if j as usize / PART_BALLS == q {
-                    want.push((j, -f(k), Vec3::repeat(-kf)));
+                let mut want = Vec::new();
+                for &k in &touch {
+                    let (i, j) = (pi[k as usize], pj[k as usize]);
+                    if i as usize / PART_BALLS == q {
+                        want.push((i, f(k), t(k, false)));
+                    }
+                    if j as usize / PART_BALLS == q {
+                        want.push((j, -f(k), t(k, true)));
+                    }
+                }
+                assert_eq!(got, want, "part {q}, combine {combine}");
+                let lo = q * PART_BALLS;
+                let hi = (lo + PART_BALLS).min(n);
+                for e in bucket {
+                    e.add_to(lo, &mut force[lo..hi], &mut torque[lo..hi]);
                 }
             }
-            assert_eq!(got, want, "part {q}");
+            let same = |a: &[Vec3], b: &[Vec3]| {
+                a.iter().zip(b).all(|(x, y)| {
+                    x.iter()
+                        .zip(y.iter())
+                        .all(|(p, q)| p.to_bits() == q.to_bits())
+                })
+            };
+            assert!(same(&force, &serial.0) && same(&torque, &serial.1));
+            let inside = touch
+                .iter()
+                .filter(|&&k| {
+                    pi[k as usize] as usize / PART_BALLS == pj[k as usize] as usize / PART_BALLS
+                })
+                .count();
+            assert!(
+                inside > 0 && inside < touch.len(),
+                "the test needs both kinds of pair"
+            );
+            let want_records = 2 * touch.len() - if combine { inside } else { 0 };
+            assert_eq!(records, want_records, "combine {combine}");
         }
     }
 }

@@ -123,6 +123,8 @@ impl World {
                     ChunkBuckets {
                         entries: ces.get(k),
                         next: ends.get(k),
+                        // The one-size lane kernel's torques on i and j are one value.
+                        combine: uniform.is_some(),
                     }
                 };
                 let r = k * c..(k * c + c).min(np);
@@ -417,9 +419,7 @@ impl World {
                         break;
                     }
                     for e in contrib.bucket(c, q) {
-                        let b = e.ball as usize - lo;
-                        fo[b] += e.force;
-                        to[b] += e.torque;
+                        e.add_to(lo, fo, to);
                     }
                 }
                 for i in lo..hi {
