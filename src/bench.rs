@@ -136,6 +136,9 @@ pub struct ThreadBlocks {
     /// Median over blocks of this rate / the first thread count's rate on the same block
     /// (paired: the same state and steps, so a drift of the machine's speed cancels).
     pub median_speedup_vs_first: f64,
+    /// Per block: the team's median phase hand-off latency, ns (0 without a team): how
+    /// far apart the host had placed the cores (`dem::team::Handoffs`).
+    pub handoff_median_ns: Vec<f64>,
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -345,6 +348,7 @@ pub fn throughput(
             particle_steps_per_s: Vec::new(),
             median_particle_steps_per_s: 0.0,
             median_speedup_vs_first: 0.0,
+            handoff_median_ns: Vec::new(),
         })
         .collect();
     let counts: Vec<usize> = by_threads.iter().map(|tb| tb.threads).collect();
@@ -367,6 +371,10 @@ pub fn throughput(
             pool.install(|| r.advance(steps, &stop))?;
             let rate = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
             tb.particle_steps_per_s.push(rate);
+            let (settle, mut h) = r.stage_times();
+            h.handoffs.add(&settle.handoffs);
+            tb.handoff_median_ns
+                .push(h.handoffs.median_ns().unwrap_or(0.0));
             rates.push(rate);
             same_state_as_first(&mut first_bits, &r, tb.threads, win.thread_counts[0])?;
             run = r;
@@ -470,6 +478,11 @@ pub struct PairedThreads {
     pub speedup_vs_first: f64,
     /// Median over blocks of the same ratio block by block.
     pub median_block_speedup_vs_first: f64,
+    /// Block by block: wall seconds, and the median phase hand-off latency of the team
+    /// (ns; 0 without one), which tells how far apart the host had placed the cores
+    /// (`dem::team::Handoffs`).
+    pub block_wall_s: Vec<f64>,
+    pub block_handoff_median_ns: Vec<f64>,
 }
 
 /// A whole run (settling and vibration, the protocol as `bic simulate` runs it) timed
@@ -517,6 +530,8 @@ pub fn paired_run(
             vibration_stages: StageTimes::default(),
             speedup_vs_first: 0.0,
             median_block_speedup_vs_first: 0.0,
+            block_wall_s: Vec::new(),
+            block_handoff_median_ns: Vec::new(),
         })
         .collect();
     let mut block_ratios: Vec<Vec<f64>> = vec![Vec::new(); thread_counts.len()];
@@ -560,6 +575,10 @@ pub fn paired_run(
             }
             o.settle_stages.add(settle);
             o.vibration_stages.add(vib);
+            let mut h = settle.handoffs;
+            h.add(&vib.handoffs);
+            o.block_wall_s.push(*s);
+            o.block_handoff_median_ns.push(h.median_ns().unwrap_or(0.0));
         }
         blocks += 1;
         progress(
@@ -652,6 +671,15 @@ mod tests {
                 .iter()
                 .all(|&x| x.is_finite() && x > 0.0));
             assert!(tb.median_speedup_vs_first.is_finite() && tb.median_speedup_vs_first > 0.0);
+            // Hand-offs only where a team ran (not on one thread, not on rayon's pool; a
+            // helper kept off the cores by other work may see none: the team's own test
+            // covers the counting).
+            let team = tb.threads > 1 && !tb.shared;
+            assert_eq!(tb.handoff_median_ns.len(), 2);
+            assert!(
+                team || tb.handoff_median_ns.iter().all(|&ns| ns == 0.0),
+                "{tb:?}"
+            );
         }
         assert_eq!(r.by_threads[0].median_speedup_vs_first, 1.0);
         assert_eq!(r.copies.len(), 2);
@@ -752,8 +780,18 @@ mod tests {
             assert!(s.pairs_s > 0.0 && v.pairs_s > 0.0 && t.settle_wall_s > 0.0);
             assert!(t.vibration_wall_s > 0.0);
             assert!(t.speedup_vs_first.is_finite() && t.speedup_vs_first > 0.0);
+            assert_eq!(t.block_wall_s.len(), p.blocks);
+            let sum: f64 = t.block_wall_s.iter().sum();
+            assert!((sum - t.total_wall_s).abs() <= 1e-9 * t.total_wall_s);
+            assert_eq!(t.block_handoff_median_ns.len(), p.blocks);
         }
         assert_eq!(p.by_threads[0].speedup_vs_first, 1.0);
+        // One thread has no team, so no hand-offs (30 balls make single-task phases,
+        // which a team runs in place: the team's own test covers the counting).
+        assert!(p.by_threads[0]
+            .block_handoff_median_ns
+            .iter()
+            .all(|&ns| ns == 0.0));
         let e = paired_run(&mut mk(), &[1, 0], 10, &stop, &mut |_, _| {}).unwrap_err();
         assert!(e.contains("compare-threads"), "{e}");
         // Interrupted (inside a block or between blocks): no false "different state",

@@ -240,6 +240,15 @@ fn bench(
                     .map(|x| format!("{x:.3e}"))
                     .collect::<Vec<_>>()
             );
+            if tb.handoff_median_ns.iter().any(|&ns| ns > 0.0) {
+                println!(
+                    "    phase hand-off medians (ns; ~200-400 cores close, ~1,400 far apart): {:?}",
+                    tb.handoff_median_ns
+                        .iter()
+                        .map(|x| format!("{x:.0}"))
+                        .collect::<Vec<_>>()
+                );
+            }
         }
     }
     Ok(())
@@ -665,10 +674,16 @@ fn print_paired(p: &bic::bench::PairedRun) {
     }
 }
 
-/// One phase's stage times, as `simulate` prints them.
+/// One phase's stage times, as `simulate` prints them (with the team's median phase
+/// hand-off when one ran: how far apart the host placed the cores).
 fn stage_line(t: &bic::dem::world::StageTimes) -> String {
+    let handoff = t
+        .handoffs
+        .median_ns()
+        .map(|ns| format!("; phase hand-off median ~{ns:.0} ns"))
+        .unwrap_or_default();
     format!(
-        "{} steps; wall s: integrate {:.1}, lists {:.1} ({} builds), pairs {:.1}, walls+assembly {:.1}",
+        "{} steps; wall s: integrate {:.1}, lists {:.1} ({} builds), pairs {:.1}, walls+assembly {:.1}{handoff}",
         t.steps, t.integrate_s, t.lists_s, t.list_builds, t.pairs_s, t.assembly_s
     )
 }

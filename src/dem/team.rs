@@ -13,6 +13,7 @@
 //! rayon's work stealing instead ([`Exec::Rayon`]).
 
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::cell::UnsafeCell;
 use std::marker::PhantomData;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -127,6 +128,61 @@ impl Default for MaxF64 {
     }
 }
 
+/// Phase hand-offs (the team's owner publishes a phase, a helper sees it) counted by
+/// latency in powers of two of nanoseconds: `counts[k]` holds latencies in
+/// [2^(k-1), 2^k) ns (k = 0: under 1 ns; the last bucket: everything longer).
+///
+/// Why: it is the cross-core latency as the run itself meets it, phase by phase. On the
+/// shared 2-core test host the two virtual CPUs are sometimes placed close together
+/// (a 60–90 ns round trip between them) and sometimes far apart (330–400 ns), and this
+/// changes every few seconds; in the far placement every stage of a 2-thread step is
+/// slower (docs/performance.md, tenth round). The median hand-off tells the two apart:
+/// ~180–360 ns close, ~1,400 ns far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Handoffs {
+    pub counts: [u64; HANDOFF_BUCKETS],
+}
+
+/// Buckets of [`Handoffs`]: up to ~4 ms.
+pub const HANDOFF_BUCKETS: usize = 23;
+
+impl Handoffs {
+    /// Add other counts to these.
+    pub fn add(&mut self, o: &Handoffs) {
+        for (a, b) in self.counts.iter_mut().zip(&o.counts) {
+            *a += b;
+        }
+    }
+
+    /// Hand-offs counted.
+    pub fn total(&self) -> u64 {
+        self.counts.iter().sum()
+    }
+
+    /// The median latency, ns: the geometric middle of the bucket that holds it (bucket
+    /// resolution, a factor of 2); `None` without hand-offs (one thread, serial path).
+    pub fn median_ns(&self) -> Option<f64> {
+        let n = self.total();
+        let mut seen = 0;
+        for (k, &c) in self.counts.iter().enumerate() {
+            seen += c;
+            if c > 0 && 2 * seen >= n {
+                return Some(if k == 0 {
+                    0.5
+                } else {
+                    (1u64 << (k - 1)) as f64 * std::f64::consts::SQRT_2
+                });
+            }
+        }
+        None
+    }
+}
+
+/// Bucket of a latency of `ns` nanoseconds.
+fn handoff_bucket(ns: u64) -> usize {
+    ((u64::BITS - ns.leading_zeros()) as usize).min(HANDOFF_BUCKETS - 1)
+}
+
 /// The task of the current phase, lifetime erased: valid while the phase runs.
 type Job = *const (dyn Fn(usize) + Sync);
 
@@ -169,6 +225,11 @@ struct Shared {
     /// Tasks of the current phase finished.
     finished: Line<AtomicUsize>,
     panicked: AtomicBool,
+    /// When the current phase was published, ns since `epoch` (written by the owner).
+    published_ns: Line<AtomicU64>,
+    epoch: Instant,
+    /// Hand-off latencies seen by the helpers since the last [`Team::take_handoffs`].
+    handoffs: Line<[AtomicU64; HANDOFF_BUCKETS]>,
     quit: AtomicBool,
     sleepers: AtomicUsize,
     lock: Mutex<()>,
@@ -255,6 +316,9 @@ impl Team {
             job: UnsafeCell::new(noop as Job),
             finished: Line(AtomicUsize::new(0)),
             panicked: AtomicBool::new(false),
+            published_ns: Line(AtomicU64::new(0)),
+            epoch: Instant::now(),
+            handoffs: Line([const { AtomicU64::new(0) }; HANDOFF_BUCKETS]),
             quit: AtomicBool::new(false),
             sleepers: AtomicUsize::new(0),
             lock: Mutex::new(()),
@@ -281,6 +345,15 @@ impl Team {
         self.helpers.len() + 1
     }
 
+    /// Add the hand-off latencies counted since the last call to `into`, and restart.
+    pub fn take_handoffs(&self, into: &mut Handoffs) {
+        for (a, c) in into.counts.iter_mut().zip(self.shared.handoffs.0.iter()) {
+            if c.load(Ordering::Relaxed) > 0 {
+                *a += c.swap(0, Ordering::Relaxed);
+            }
+        }
+    }
+
     fn run(&self, n: usize, f: &(dyn Fn(usize) + Sync)) {
         if self.helpers.is_empty() || n <= 1 {
             (0..n).for_each(f);
@@ -304,6 +377,9 @@ impl Team {
             *s.job.get() = std::mem::transmute::<&(dyn Fn(usize) + Sync), Job>(f);
         }
         s.finished.store(0, Ordering::Relaxed);
+        // Published before the slots (their SeqCst stores order it for the helpers).
+        s.published_ns
+            .store(s.epoch.elapsed().as_nanos() as u64, Ordering::Relaxed);
         let t = self.threads();
         for (k, slot) in s.slots.iter().enumerate() {
             slot.store(pack(phase, k * n / t, (k + 1) * n / t), Ordering::SeqCst);
@@ -369,6 +445,9 @@ fn helper(s: &Shared, me: usize) {
             }
         };
         seen = phase;
+        let now = s.epoch.elapsed().as_nanos() as u64;
+        let lag = now.saturating_sub(s.published_ns.load(Ordering::Relaxed));
+        s.handoffs.0[handoff_bucket(lag)].fetch_add(1, Ordering::Relaxed);
         s.work(me, phase);
     }
 }
@@ -444,6 +523,38 @@ mod tests {
             others.load(Ordering::Relaxed) > 0,
             "the helper never ran a task"
         );
+        // The helper saw phases, and each hand-off it saw is counted once.
+        let mut h = Handoffs::default();
+        team.take_handoffs(&mut h);
+        assert!(h.total() > 0 && h.total() <= 200, "{h:?}");
+        assert!(h.median_ns().is_some());
+        let mut again = Handoffs::default();
+        team.take_handoffs(&mut again);
+        assert_eq!(again.total(), 0, "taken twice");
+    }
+
+    /// Bucket k holds [2^(k-1), 2^k) ns; the median is its bucket's geometric middle.
+    #[test]
+    fn handoff_buckets_and_median() {
+        assert_eq!(handoff_bucket(0), 0);
+        assert_eq!(handoff_bucket(1), 1);
+        assert_eq!(handoff_bucket(255), 8);
+        assert_eq!(handoff_bucket(256), 9);
+        assert_eq!(handoff_bucket(u64::MAX), HANDOFF_BUCKETS - 1);
+        let mut h = Handoffs::default();
+        assert_eq!(h.median_ns(), None);
+        // 3 hand-offs of ~200 ns (bucket 8: 128..256), 2 of ~1,400 ns (bucket 11).
+        h.counts[8] = 3;
+        h.counts[11] = 2;
+        let m = h.median_ns().unwrap();
+        assert!((m - 128.0 * std::f64::consts::SQRT_2).abs() < 1e-9, "{m}");
+        h.counts[11] = 4;
+        let m = h.median_ns().unwrap();
+        assert!((m - 1024.0 * std::f64::consts::SQRT_2).abs() < 1e-9, "{m}");
+        let mut sum = Handoffs::default();
+        sum.add(&h);
+        sum.add(&h);
+        assert_eq!(sum.total(), 14);
     }
 
     #[test]

@@ -11,7 +11,7 @@ use super::lanes;
 use super::material::Material;
 use super::neighbors::VerletList;
 use super::state::{Particles, Vec3};
-use super::team::{Exec, Team};
+use super::team::{Exec, Handoffs, Team};
 use super::timestep;
 use super::walls::{Wall, WallProbe};
 use serde::{Deserialize, Serialize};
@@ -79,6 +79,10 @@ pub struct StageTimes {
     /// Ball–wall contacts, force assembly and body force (the parallel path's second half
     /// kick too).
     pub assembly_s: f64,
+    /// The team's phase hand-off latencies (none on one thread): how far apart the host
+    /// has placed the cores ([`Handoffs`]).
+    #[serde(default)]
+    pub handoffs: Handoffs,
 }
 
 impl StageTimes {
@@ -90,6 +94,7 @@ impl StageTimes {
         self.list_builds += o.list_builds;
         self.pairs_s += o.pairs_s;
         self.assembly_s += o.assembly_s;
+        self.handoffs.add(&o.handoffs);
     }
 }
 
@@ -403,6 +408,14 @@ impl World {
         }
     }
 
+    /// Bring `stage_times` up to date with the team's hand-off counts (otherwise taken
+    /// every 64 steps): for a caller about to read them.
+    pub fn flush_stage_times(&mut self) {
+        if let Some(t) = &self.team {
+            t.take_handoffs(&mut self.stage_times.handoffs);
+        }
+    }
+
     /// Advance one time step.
     pub fn step(&mut self) -> Result<(), StepError> {
         let team = self.take_team();
@@ -412,6 +425,12 @@ impl World {
             None => Exec::Serial,
         };
         let r = self.step_on(exec);
+        if let Some(t) = &team {
+            // Every 64 steps: a few atomics, not a cost per step.
+            if self.step.is_multiple_of(64) || r.is_err() {
+                t.take_handoffs(&mut self.stage_times.handoffs);
+            }
+        }
         self.team = team;
         r
     }

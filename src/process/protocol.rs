@@ -395,6 +395,7 @@ impl ProcessRun {
     pub fn advance(&mut self, max_steps: u64, stop: &AtomicBool) -> Result<(), String> {
         let t_wall = std::time::Instant::now();
         let res = self.advance_inner(max_steps, stop);
+        self.world.flush_stage_times();
         self.wall_time_s += t_wall.elapsed().as_secs_f64();
         res
     }
@@ -427,6 +428,7 @@ impl ProcessRun {
                         }
                         let start_s = self.world.time_s;
                         self.settle_end_s = start_s;
+                        self.world.flush_stage_times();
                         self.settle_stages = std::mem::take(&mut self.world.stage_times);
                         self.world.config.frame = FrameMotion::VerticalSine {
                             amplitude_m: self.condition.vibration.amplitude_m,
