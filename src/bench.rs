@@ -164,6 +164,13 @@ fn state_bits(r: &ProcessRun) -> Vec<u64> {
     .collect()
 }
 
+/// A block's median phase hand-off over both of its phases, ns (0 without a team).
+fn block_handoff_median_ns(settle: &StageTimes, vib: &StageTimes) -> f64 {
+    let mut h = settle.handoffs;
+    h.add(&vib.handoffs);
+    h.median_ns().unwrap_or(0.0)
+}
+
 /// One rayon pool per thread count.
 fn thread_pools(counts: &[usize]) -> Result<Vec<rayon::ThreadPool>, String> {
     counts
@@ -371,10 +378,9 @@ pub fn throughput(
             pool.install(|| r.advance(steps, &stop))?;
             let rate = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
             tb.particle_steps_per_s.push(rate);
-            let (settle, mut h) = r.stage_times();
-            h.handoffs.add(&settle.handoffs);
+            let (settle, vib) = r.stage_times();
             tb.handoff_median_ns
-                .push(h.handoffs.median_ns().unwrap_or(0.0));
+                .push(block_handoff_median_ns(&settle, &vib));
             rates.push(rate);
             same_state_as_first(&mut first_bits, &r, tb.threads, win.thread_counts[0])?;
             run = r;
@@ -575,10 +581,9 @@ pub fn paired_run(
             }
             o.settle_stages.add(settle);
             o.vibration_stages.add(vib);
-            let mut h = settle.handoffs;
-            h.add(&vib.handoffs);
             o.block_wall_s.push(*s);
-            o.block_handoff_median_ns.push(h.median_ns().unwrap_or(0.0));
+            o.block_handoff_median_ns
+                .push(block_handoff_median_ns(settle, vib));
         }
         blocks += 1;
         progress(

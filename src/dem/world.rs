@@ -425,13 +425,11 @@ impl World {
             None => Exec::Serial,
         };
         let r = self.step_on(exec);
-        if let Some(t) = &team {
-            // Every 64 steps: a few atomics, not a cost per step.
-            if self.step.is_multiple_of(64) || r.is_err() {
-                t.take_handoffs(&mut self.stage_times.handoffs);
-            }
-        }
         self.team = team;
+        // Every 64 steps: a few atomics, not a cost per step.
+        if self.step.is_multiple_of(64) || r.is_err() {
+            self.flush_stage_times();
+        }
         r
     }
 
