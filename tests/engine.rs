@@ -29,7 +29,11 @@ fn random_packing(n: usize, r_lo: f64, r_hi: f64, seed: u64) -> Particles {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut p = Particles::with_capacity(n);
     while p.len() < n {
-        let r = rng.gen_range(r_lo..r_hi);
+        let r = if r_lo < r_hi {
+            rng.gen_range(r_lo..r_hi)
+        } else {
+            r_lo
+        };
         // Overlaps of at most 0.1 % of the radius, so that contacts exist but forces stay sane.
         let inset = r * (1.0 - 1e-3);
         let mut rho = rng.gen_range(0.0..(0.02 - inset));
@@ -283,6 +287,67 @@ fn deterministic_across_thread_counts() {
     assert_eq!(onsets(&par.1), onsets(&ser.1), "onset counts");
 }
 
+/// Stepping ahead (each step takes the next one's kick and drift inside its force
+/// assembly) gives plain stepping's bits: one size, parallel path, on 1 and 2 threads.
+/// While ahead, the walls' contact state, the events and the time are the plain world's,
+/// and `step_velocity` is its velocity for every ball touching a wall; the world refuses
+/// a new dt and takes the drift it did ahead at the next step.
+#[test]
+fn step_ahead_gives_plain_stepping_bits() {
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let world = || {
+                let p = random_packing(1500, 1.0e-3, 1.0e-3, 11);
+                let mut cfg = config(LawKind::Hertz, 5e-8);
+                cfg.parallel_min_balls = 0;
+                // A thin skin: list builds every few hundred steps, also ahead.
+                cfg.skin_m = 0.03e-3;
+                cfg.frame = FrameMotion::VerticalSine {
+                    amplitude_m: 0.04,
+                    frequency_hz: 20.0,
+                    start_s: 0.0,
+                };
+                World::new(cfg, closed_cylinder(0.02, 0.04), p).unwrap().0
+            };
+            let (mut a, mut b) = (world(), world());
+            let (steps, nw) = (3000, a.n_walls());
+            let (mut ahead, mut on_walls) = (0, 0);
+            for k in 0..steps {
+                a.step().unwrap();
+                b.step_ahead(k + 1 < steps).unwrap();
+                ahead += b.is_ahead() as usize;
+                assert_eq!(a.time_s.to_bits(), b.time_s.to_bits());
+                assert_eq!(a.walls_state.overlap, b.walls_state.overlap, "step {k}");
+                assert_eq!(a.walls_state.fn_n, b.walls_state.fn_n, "step {k}");
+                assert_eq!(a.events.ball_ball_onsets, b.events.ball_ball_onsets);
+                for i in 0..a.particles.len() {
+                    if (0..nw).any(|w| a.walls_state.overlap[i * nw + w] > 0.0) {
+                        on_walls += 1;
+                        let (va, vb) = (a.particles.vel[i], b.step_velocity(i));
+                        assert_eq!(va.map(f64::to_bits), vb.map(f64::to_bits), "step {k}");
+                    }
+                }
+                if k == steps / 2 {
+                    assert!(b.set_dt(4e-8).is_err(), "dt changed while ahead");
+                }
+            }
+            assert_eq!(ahead, steps - 1, "{threads} threads: steps taken ahead");
+            assert!(on_walls > 10_000, "{on_walls} ball-steps on walls");
+            assert!(a.neighbors.builds > 2, "{} list builds", a.neighbors.builds);
+            assert!(!b.is_ahead());
+            assert_eq!(
+                state_bits(&a),
+                state_bits(&b),
+                "{threads} threads: state bits"
+            );
+        });
+    }
+}
+
 /// Checkpoint: snapshot -> bytes -> restore -> continue equals never stopping, bit for bit.
 #[test]
 fn checkpoint_round_trip_is_exact() {
@@ -317,6 +382,7 @@ fn unstable_dt_warns_and_blow_up_is_reported() {
         0.0025,
         6000.0,
     );
+    let p0 = p.clone();
     let m = bic::dem::material::sphere_mass(0.005, 6000.0);
     let kn = 5.48e9;
     let dt = bic::dem::timestep::paper_dt(m, kn) * 1.5;
@@ -338,4 +404,16 @@ fn unstable_dt_warns_and_blow_up_is_reported() {
     let msg = e.to_string();
     assert!(msg.contains("step") && msg.contains("ball"), "{msg}");
     assert!(e.ball < 2);
+    // The parallel path stepping ahead checks in its assembly: the same error (step,
+    // ball, speed) as the plain step's check.
+    let mut cfg = w.config.clone();
+    cfg.parallel_min_balls = 0;
+    let ahead_err = |ahead: bool| {
+        let (mut w, _) = World::new(cfg.clone(), closed_cylinder(0.02, 0.04), p0.clone()).unwrap();
+        (0..10_000)
+            .find_map(|_| w.step_ahead(ahead).err())
+            .expect("must blow up")
+            .to_string()
+    };
+    assert_eq!(ahead_err(false), ahead_err(true));
 }

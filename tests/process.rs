@@ -300,3 +300,32 @@ fn status_reports_checkpoint_progress() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("nothing to resume"), "{err}");
 }
+
+/// Stepping ahead (the default: each step takes the next one's kick and drift where only
+/// the recorder looks in between) changes no result: the same summary and recorder as
+/// plain steps on the parallel path, also when the run is cut into odd-sized advances
+/// (the last step of each is never taken ahead).
+#[test]
+fn step_ahead_changes_no_result() {
+    let run = |ahead: bool, cut: u64| {
+        let mut r = small_run(20, 0.1);
+        r.world.config.parallel_min_balls = 0;
+        r.step_ahead = ahead;
+        let stop = AtomicBool::new(false);
+        while !r.is_done() {
+            r.advance(cut, &stop).unwrap();
+            assert!(!r.world.is_ahead(), "an advance ended ahead");
+        }
+        r
+    };
+    let a = run(false, 100_000);
+    assert!(
+        !a.recorder.top.impacts.is_empty() && !a.recorder.bottom.impacts.is_empty(),
+        "no impacts to compare"
+    );
+    for cut in [100_000, 777] {
+        let b = run(true, cut);
+        assert_eq!(summary_json(&a), summary_json(&b), "cut {cut}");
+        assert_eq!(a.recorder, b.recorder, "cut {cut}");
+    }
+}

@@ -184,6 +184,26 @@ pub fn kick_part(
     kick_flat_dispatch(flat_mut(v), flat_mut(w), flat(x), flat(f), flat(t), cv, cw)
 }
 
+/// The first half kick and drift of one part of a one-size system, in place: the flat
+/// loop of [`kick_drift_uniform`] (the same bits and the same largest displacement from
+/// `refs`, the part's reference positions; infinity without them). For the force assembly,
+/// which takes the next step's kick and drift part by part while the part is in cache.
+#[allow(clippy::too_many_arguments)]
+pub fn kick_drift_part(
+    x: &mut [Vec3],
+    v: &mut [Vec3],
+    w: &mut [Vec3],
+    f: &[Vec3],
+    t: &[Vec3],
+    refs: Option<&[Vec3]>,
+    cv: f64,
+    cw: f64,
+    dt: f64,
+) -> f64 {
+    let (x, v, w) = (flat_mut(x), flat_mut(v), flat_mut(w));
+    kick_drift_flat_dispatch(x, v, w, flat(f), flat(t), refs, cv, cw, dt)
+}
+
 /// Combines the (speed bound, any non-finite) of two parts: exact in any order.
 pub fn merge_kick(a: (f64, bool), b: (f64, bool)) -> (f64, bool) {
     (if b.0 > a.0 { b.0 } else { a.0 }, a.1 | b.1)

@@ -98,6 +98,26 @@ impl StageTimes {
     }
 }
 
+/// Whether ball `i`'s velocity or position is non-finite or its speed exceeds the limit
+/// (squared, `vlim2`): the step's exact velocity check.
+pub(crate) fn bad_ball(pos: &[Vec3], vel: &[Vec3], i: usize, vlim2: f64) -> bool {
+    let v2 = vel[i].norm_squared();
+    !v2.is_finite() || !pos[i].norm_squared().is_finite() || v2 > vlim2
+}
+
+/// What the force pass did about the second half kick.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Kicked {
+    /// Not done: the caller kicks.
+    No,
+    /// Done; an upper bound of the largest squared speed and whether anything is
+    /// non-finite (they gate the caller's exact check).
+    Bound(f64, bool),
+    /// Done, the exact check too, and the next step's kick and drift: the first
+    /// offending ball, if any.
+    Checked(Option<usize>),
+}
+
 /// Seconds since `*t`, and restart the clock there.
 pub(crate) fn lap(t: &mut std::time::Instant) -> f64 {
     let now = std::time::Instant::now();
@@ -158,6 +178,12 @@ pub struct World {
     wall_buf: Vec<(u32, u32, WallProbe)>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
+    /// The next step's first half kick and drift are done already, inside the last
+    /// step's force assembly ([`World::step_ahead`]).
+    ahead: bool,
+    /// While `ahead`: the full-step velocity of each ball that touched a wall in the last
+    /// step (the others' slots are stale), for [`World::step_velocity`].
+    step_vel: Vec<Vec3>,
     /// Dedicated threads of the parallel path (created at the first parallel step, sized
     /// by the current rayon pool; see dem/team.rs).
     team: Option<Team>,
@@ -260,6 +286,8 @@ impl World {
             contrib: Contributions::default(),
             wall_buf: Vec::new(),
             displacement2_since_build: f64::INFINITY,
+            ahead: false,
+            step_vel: Vec::new(),
             team: None,
             shared_threads: false,
             stage_times: StageTimes::default(),
@@ -272,6 +300,9 @@ impl World {
     /// returns the same warnings as [`World::new`].
     pub fn set_dt(&mut self, dt_s: f64) -> Result<Vec<String>, String> {
         check_dt(dt_s)?;
+        if self.ahead {
+            return Err("dt cannot change between a step taken ahead and the next one".into());
+        }
         self.config.dt_s = dt_s;
         Ok(self.dt_warnings(10.0))
     }
@@ -304,6 +335,8 @@ impl World {
     }
 
     pub fn snapshot(&self) -> WorldSnapshot {
+        // Positions and velocities are the next step's, half done: not a state to keep.
+        assert!(!self.ahead, "snapshot of a world stepped ahead");
         WorldSnapshot {
             config: self.config.clone(),
             walls: self.walls.clone(),
@@ -418,13 +451,28 @@ impl World {
 
     /// Advance one time step.
     pub fn step(&mut self) -> Result<(), StepError> {
+        self.step_ahead(false)
+    }
+
+    /// Advance one time step; with `next_follows`, also take the next step's first half
+    /// kick and drift, part by part inside this step's force assembly while each part's
+    /// data are in cache (parallel path, one size; elsewhere the hint is ignored). The
+    /// same operations on the same values: the same bits as [`World::step`]. Why: as a
+    /// pass of its own, kick + drift is memory traffic and one more hand-off between the
+    /// threads per step, and a second thread does not make it faster (docs/performance.md).
+    ///
+    /// The caller promises that the next call is a step and that in between it reads only
+    /// the walls' contact state, the step's events, `time_s` and [`World::step_velocity`]:
+    /// until then `particles.pos` and `vel` hold the next step's drifted values
+    /// ([`World::is_ahead`]).
+    pub fn step_ahead(&mut self, next_follows: bool) -> Result<(), StepError> {
         let team = self.take_team();
         let exec = match &team {
             Some(t) => Exec::Team(t),
             None if self.parallel() && self.shared_threads => Exec::Rayon,
             None => Exec::Serial,
         };
-        let r = self.step_on(exec);
+        let r = self.step_on(exec, next_follows);
         self.team = team;
         // Every 64 steps: a few atomics, not a cost per step.
         if self.step.is_multiple_of(64) || r.is_err() {
@@ -433,63 +481,72 @@ impl World {
         r
     }
 
-    fn step_on(&mut self, exec: Exec) -> Result<(), StepError> {
+    fn step_on(&mut self, exec: Exec, next_follows: bool) -> Result<(), StepError> {
         if !self.initialised {
-            self.compute_forces(exec, None);
+            self.compute_forces(exec, None, false);
             self.initialised = true;
         }
         let mut clock = std::time::Instant::now();
         let dt = self.config.dt_s;
         let h = 0.5 * dt;
-        // Kick + drift (dem/integrate.rs), tracking the largest displacement since the
-        // last list build.
-        // One size (shared 1/m, 1/I; cached at list builds): flat loops, the same bits.
-        let inverse = self.uniform.and_then(|u| u.inverse);
-        let refs = self.neighbors.ref_positions();
-        let max_d2 = match inverse {
-            Some(u) => integrate::kick_drift_uniform(&mut self.particles, refs, dt, exec, u),
-            None => integrate::kick_drift(&mut self.particles, refs, dt, exec),
-        };
-        self.displacement2_since_build = max_d2;
+        if self.ahead {
+            // Kick + drift done in the last step's assembly (with the displacement).
+            self.ahead = false;
+        } else {
+            // Kick + drift (dem/integrate.rs), tracking the largest displacement since the
+            // last list build.
+            // One size (shared 1/m, 1/I; cached at list builds): flat loops, the same bits.
+            let inverse = self.uniform.and_then(|u| u.inverse);
+            let refs = self.neighbors.ref_positions();
+            let max_d2 = match inverse {
+                Some(u) => integrate::kick_drift_uniform(&mut self.particles, refs, dt, exec, u),
+                None => integrate::kick_drift(&mut self.particles, refs, dt, exec),
+            };
+            self.displacement2_since_build = max_d2;
+        }
         self.time_s += dt;
         self.step += 1;
         self.stage_times.steps += 1;
         self.stage_times.integrate_s += lap(&mut clock);
-        let fused = self.compute_forces(exec, Some(h));
+        let kicked = self.compute_forces(exec, Some(h), next_follows);
         clock = std::time::Instant::now();
         let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
         let inverse = self.uniform.and_then(|u| u.inverse);
-        // `worst` may be an upper bound: it only gates the exact check below.
-        let (worst, any_bad) = match (fused, inverse) {
-            (Some(k), _) => k,
-            (None, Some(u)) => integrate::kick_uniform(&mut self.particles, h, u),
-            (None, None) => integrate::kick(&mut self.particles, h, exec),
-        };
         let p = &mut self.particles;
-        let mut bad: Option<(usize, String)> = None;
-        if any_bad || worst > vlim2 {
-            // Rare path: find the first offending ball.
-            for i in 0..p.len() {
-                let v2 = p.vel[i].norm_squared();
-                if !v2.is_finite() || !p.pos[i].norm_squared().is_finite() || v2 > vlim2 {
-                    bad = Some((
-                        i,
-                        if v2.is_finite() {
-                            format!(
-                                "speed {:.3e} m/s exceeds the limit {} m/s (kinetic energy blow-up)",
-                                v2.sqrt(),
-                                self.config.v_limit_m_per_s
-                            )
-                        } else {
-                            "position or velocity is NaN/infinite".to_string()
-                        },
-                    ));
-                    break;
-                }
+        // `worst` may be an upper bound: it only gates the exact check.
+        let (worst, any_bad) = match (kicked, inverse) {
+            (Kicked::Bound(w, b), _) => (w, b),
+            // Checked by the assembly, which stepped ahead (the offending ball's part was
+            // left at the full step).
+            (Kicked::Checked(_), _) => (0.0, false),
+            (Kicked::No, Some(u)) => integrate::kick_uniform(p, h, u),
+            (Kicked::No, None) => integrate::kick(p, h, exec),
+        };
+        let first_bad = match kicked {
+            Kicked::Checked(first) => first,
+            _ if any_bad || worst > vlim2 => {
+                (0..p.len()).find(|&i| bad_ball(&p.pos, &p.vel, i, vlim2))
             }
-        }
+            _ => None,
+        };
+        let bad = first_bad.map(|i| {
+            let v2 = p.vel[i].norm_squared();
+            let what = if v2.is_finite() {
+                format!(
+                    "speed {:.3e} m/s exceeds the limit {} m/s (kinetic energy blow-up)",
+                    v2.sqrt(),
+                    self.config.v_limit_m_per_s
+                )
+            } else {
+                "position or velocity is NaN/infinite".to_string()
+            };
+            (i, what)
+        });
         self.stage_times.integrate_s += lap(&mut clock);
         if let Some((ball, what)) = bad {
+            // The blown-up state stays (stepped ahead: all parts but the offending ball's
+            // drifted); not one to step on.
+            self.ahead = false;
             return Err(StepError {
                 step: self.step,
                 time_s: self.time_s,
@@ -498,6 +555,33 @@ impl World {
             });
         }
         Ok(())
+    }
+
+    /// Whether the last step was taken ahead ([`World::step_ahead`]): positions and
+    /// velocities are the next step's, half done, until that step.
+    pub fn is_ahead(&self) -> bool {
+        self.ahead
+    }
+
+    /// The time after the next step (what `time_s` will be), s: for a caller deciding
+    /// whether to step ahead.
+    pub fn next_time_s(&self) -> f64 {
+        self.time_s + self.config.dt_s
+    }
+
+    /// Ball `i`'s velocity at the end of the last step, for a ball touching a wall in it
+    /// (a recorder's impact energy); also while the world is ahead.
+    pub fn step_velocity(&self, i: usize) -> Vec3 {
+        if self.ahead {
+            debug_assert!(
+                (0..self.walls.len())
+                    .any(|w| self.walls_state.overlap[i * self.walls.len() + w] > 0.0),
+                "step_velocity({i}) ahead: the ball touches no wall"
+            );
+            self.step_vel[i]
+        } else {
+            self.particles.vel[i]
+        }
     }
 
     /// Balls that may touch wall `w` until the next neighbour-list build (every ball

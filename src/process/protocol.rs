@@ -136,6 +136,10 @@ pub struct ProcessRun {
     /// in `world.stage_times`) and in the recorder; not carried over checkpoints.
     pub settle_stages: StageTimes,
     pub record_s: f64,
+    /// Let each step take the next one's kick and drift where nothing but the recorder
+    /// looks at the state in between ([`World::step_ahead`]; the same bits either way).
+    /// On by default; off for the tests that check it changes nothing.
+    pub step_ahead: bool,
 }
 
 #[derive(Clone, Serialize, Deserialize)]
@@ -288,6 +292,7 @@ impl ProcessRun {
             settle_dt_s,
             settle_stages: StageTimes::default(),
             record_s: 0.0,
+            step_ahead: true,
         })
     }
 
@@ -331,6 +336,7 @@ impl ProcessRun {
             settle_dt_s: c.settle_dt_s,
             settle_stages: StageTimes::default(),
             record_s: 0.0,
+            step_ahead: true,
         })
     }
 
@@ -404,14 +410,22 @@ impl ProcessRun {
         let check_every = 200u64;
         let f = self.condition.vibration.frequency_hz;
         let mut snap_times: Option<Vec<f64>> = None;
-        for _ in 0..max_steps {
-            if stop.load(Ordering::Relaxed) {
+        for s in 0..max_steps {
+            // A world stepped ahead takes its next step before anything else.
+            if !self.world.is_ahead() && stop.load(Ordering::Relaxed) {
                 return Ok(());
             }
+            // Another step follows this one in this call (the phase may still say no).
+            let more = self.step_ahead && s + 1 < max_steps && !stop.load(Ordering::Relaxed);
+            let t_next = self.world.next_time_s();
             match self.phase {
                 Phase::Done { .. } => return Ok(()),
                 Phase::Settle => {
-                    self.world.step().map_err(|e| e.to_string())?;
+                    // Not before a settle check or the time-out: they read every ball.
+                    let follows = more
+                        && t_next < self.protocol.settle_max_s
+                        && !(self.world.step + 1).is_multiple_of(check_every);
+                    self.world.step_ahead(follows).map_err(|e| e.to_string())?;
                     let t = self.world.time_s;
                     let timed_out = t >= self.protocol.settle_max_s;
                     // Not before the top layer could have fallen to the floor twice over.
@@ -440,19 +454,23 @@ impl ProcessRun {
                 }
                 Phase::Vibrate { start_s } => {
                     let t_prev = self.world.time_s;
-                    self.world.step().map_err(|e| e.to_string())?;
+                    let end = start_s + self.protocol.vibration_s;
+                    // Snapshots over the last full cycle before the end (schedule computed
+                    // once per call, not per step).
+                    let times = snap_times
+                        .get_or_insert_with(|| snapshot_times(&self.protocol, f, start_s));
+                    // Not before a snapshot (it reads every ball) or the end.
+                    let follows = more
+                        && t_next < end
+                        && !times.iter().any(|&ts| t_prev < ts && t_next >= ts);
+                    self.world.step_ahead(follows).map_err(|e| e.to_string())?;
                     self.vibration_steps += 1;
                     let t = self.world.time_s;
-                    let end = start_s + self.protocol.vibration_s;
                     let in_window = t > end - self.protocol.window_s;
                     let frame = self.world.config.frame;
                     let clock = std::time::Instant::now();
                     self.recorder
                         .update(&self.world, frame.velocity(t), in_window);
-                    // Snapshots over the last full cycle before the end (schedule computed
-                    // once per call, not per step).
-                    let times = snap_times
-                        .get_or_insert_with(|| snapshot_times(&self.protocol, f, start_s));
                     let k = times.len();
                     for (j, &ts) in times.iter().enumerate() {
                         if t_prev < ts && t >= ts {

@@ -111,7 +111,7 @@ impl WallRecorder {
             let r = p.radius[i];
             let (r_eff, _) = law.radii(r, f64::INFINITY);
             if !a.on {
-                let v = p.vel[i];
+                let v = w.step_velocity(i);
                 let mut vl = v;
                 vl.z += frame_vz;
                 *a = Active {

@@ -2,7 +2,7 @@
 //! (serial, or fixed chunks in parallel), then the deterministic assembly of pair, wall
 //! and body forces per ball (the parallel path also takes the second half kick there).
 
-use super::{lap, StepEvents, World};
+use super::{bad_ball, lap, Kicked, StepEvents, World};
 use crate::dem::contacts::{
     self, BallSums, ChunkBuckets, Contributions, PairOut, PairSink, PAIR_CHUNK, PART_BALLS,
 };
@@ -11,19 +11,21 @@ use crate::dem::material::harmonic;
 use crate::dem::narrow;
 use crate::dem::state::Vec3;
 use crate::dem::team::{Exec, MaxF64, Parts};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 impl World {
     /// Forces and torques of the current positions. With `kick_h` (the half step), the
     /// parallel path of a one-size system also does the second half kick part by part
     /// inside its assembly (one pass over the balls and one fork–join fewer per step) and
-    /// returns what [`integrate::kick_uniform`] would have; `None`: not done, the caller
-    /// kicks.
+    /// returns what [`integrate::kick_uniform`] would have; with `drift_next` too, each
+    /// part then takes the exact velocity check and the next step's first half kick and
+    /// drift (`World::step_ahead`). [`Kicked::No`]: not done, the caller kicks.
     pub(super) fn compute_forces(
         &mut self,
         exec: Exec,
         kick_h: Option<f64>,
-    ) -> Option<(f64, bool)> {
+        drift_next: bool,
+    ) -> Kicked {
         let mut clock = std::time::Instant::now();
         let lim = 0.5 * self.config.skin_m;
         if self.displacement2_since_build > lim * lim
@@ -43,7 +45,8 @@ impl World {
         let mut chunk_events = std::mem::take(&mut self.chunk_events);
         let mut contrib = std::mem::take(&mut self.contrib);
         let mut wall_buf = std::mem::take(&mut self.wall_buf);
-        let mut kicked: Option<(f64, bool)> = None;
+        let mut kicked = Kicked::No;
+        let mut moved_d2 = f64::INFINITY;
         let p = &self.particles;
         let law = &self.ball_law;
         let nl = &self.neighbors;
@@ -284,14 +287,25 @@ impl World {
             .zip(uniform.and_then(|u| u.inverse))
             .filter(|_| par)
             .map(|(h, u)| (h * u.inv_mass, h * u.inv_inertia));
+        let n = self.particles.len();
         // The parts' velocities and spins, taken out to be kicked in place (the particles
-        // are only read from here on).
+        // are only read from here on); with the next step's drift, the positions too.
         let (mut vel, mut omega) = match kick {
             Some(_) => (
                 std::mem::take(&mut self.particles.vel),
                 std::mem::take(&mut self.particles.omega),
             ),
             None => (Vec::new(), Vec::new()),
+        };
+        let drift = drift_next && kick.is_some();
+        let (mut pos, mut step_vel) = if drift {
+            self.step_vel.resize(n, Vec3::zeros());
+            (
+                std::mem::take(&mut self.particles.pos),
+                std::mem::take(&mut self.step_vel),
+            )
+        } else {
+            (Vec::new(), Vec::new())
         };
         let p = &self.particles;
 
@@ -302,8 +316,9 @@ impl World {
         let acc = self.body_acceleration(self.time_s);
         let (wall_start, wall_of) = (&self.wall_start, &self.wall_of);
         // One ball–wall candidate: updates the contact state, returns force and torque.
-        // `vi`, `wi`: the ball's velocity and spin.
+        // `xi`, `vi`, `wi`: the ball's position, velocity and spin.
         let wall_contact = |i: usize,
+                            xi: &Vec3,
                             vi: &Vec3,
                             wi: &Vec3,
                             w: usize,
@@ -313,7 +328,7 @@ impl World {
                             v: &mut f64|
          -> Option<(Vec3, Vec3)> {
             let r = p.radius[i];
-            match walls[w].probe(&p.pos[i], r) {
+            match walls[w].probe(xi, r) {
                 None => {
                     // Reset only on separation (most candidates touch no wall).
                     if *o != 0.0 {
@@ -346,7 +361,6 @@ impl World {
             }
         };
         let ws = &mut self.walls_state;
-        let n = p.len();
         if let (false, Some(u)) = (par, uniform) {
             // Serial, one size: probe the candidates (resetting separated ones), then the
             // law on LANES touching candidates at once (dem/lanes.rs, same bits); then the
@@ -374,6 +388,7 @@ impl World {
                     let k = i * nw + w;
                     if let Some((fc, tc)) = wall_contact(
                         i,
+                        &p.pos[i],
                         &p.vel[i],
                         &p.omega[i],
                         w,
@@ -398,7 +413,8 @@ impl World {
             // the same bits (tests/engine.rs).
             let nchunks = chunk_events.len();
             let contrib = &contrib;
-            // `vq`, `wq`: the part's velocities and spins.
+            // `xq`, `vq`, `wq`: the part's positions, velocities and spins. Returns how
+            // many of its balls touched a wall, their offsets in `touched`.
             #[allow(clippy::too_many_arguments)]
             let assemble = |q: usize,
                             fo: &mut [Vec3],
@@ -407,8 +423,11 @@ impl World {
                             wo: &mut [f64],
                             wf: &mut [f64],
                             wv: &mut [f64],
+                            xq: &[Vec3],
                             vq: &[Vec3],
-                            wq: &[Vec3]| {
+                            wq: &[Vec3],
+                            touched: &mut [u16; PART_BALLS]|
+             -> usize {
                 let lo = q * PART_BALLS;
                 let hi = lo + fo.len();
                 fo.fill(Vec3::zeros());
@@ -422,13 +441,16 @@ impl World {
                         e.add_to(lo, fo, to);
                     }
                 }
+                let mut m = 0usize;
                 for i in lo..hi {
                     let (cs, ce) = (wall_start[i] as usize, wall_start[i + 1] as usize);
+                    let mut any = false;
                     for &w in &wall_of[cs..ce] {
                         let w = w as usize;
                         let s = (i - lo) * nw + w;
                         if let Some((fc, tc)) = wall_contact(
                             i,
+                            &xq[i - lo],
                             &vq[i - lo],
                             &wq[i - lo],
                             w,
@@ -439,10 +461,14 @@ impl World {
                         ) {
                             fo[i - lo] += fc;
                             to[i - lo] += tc;
+                            any = true;
                         }
                     }
+                    touched[m] = (i - lo) as u16;
+                    m += any as usize;
                     fo[i - lo] += acc * p.mass[i];
                 }
+                m
             };
             // Parts of PART_BALLS balls (not one per thread): the bottom of a bed holds
             // more contacts than its top, and small parts let the threads even out.
@@ -456,9 +482,16 @@ impl World {
                 Parts::new(&mut ws.overlap, cw1),
             );
             let (wfs, wvs) = (Parts::new(&mut ws.fn_n, cw1), Parts::new(&mut ws.vn, cw1));
-            // Empty (unused) without the kick.
+            // Empty (unused) without the kick, or without the drift.
             let (vos, oms) = (Parts::new(&mut vel, cb), Parts::new(&mut omega, cb));
+            let (xs, svs) = (Parts::new(&mut pos, cb), Parts::new(&mut step_vel, cb));
             let (worst, bad) = (MaxF64::new(), AtomicBool::new(false));
+            // The drift's largest displacement; the first offending ball (`usize::MAX`:
+            // none).
+            let (moved, first_bad) = (MaxF64::new(), AtomicUsize::new(usize::MAX));
+            let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
+            let refs = nl.ref_positions();
+            let same = refs.len() == n;
             exec.for_each(n.div_ceil(cb), |c| {
                 // SAFETY: task c takes part c of each array, once.
                 let (fo, to, wh, wo, wf, wv) = unsafe {
@@ -472,23 +505,53 @@ impl World {
                     )
                 };
                 let r = c * cb..c * cb + fo.len();
-                if let Some((cv, c_spin)) = kick {
-                    // SAFETY: as above.
-                    let (vq, wq) = unsafe { (vos.get(c), oms.get(c)) };
-                    assemble(c, fo, to, wh, wo, wf, wv, vq, wq);
-                    let (m, z) = integrate::kick_part(vq, wq, &p.pos[r], fo, to, cv, c_spin);
+                let mut touched = [0u16; PART_BALLS];
+                let Some((cv, c_spin)) = kick else {
+                    let (xq, vq, wq) = (&p.pos[r.clone()], &p.vel[r.clone()], &p.omega[r]);
+                    assemble(c, fo, to, wh, wo, wf, wv, xq, vq, wq, &mut touched);
+                    return;
+                };
+                // SAFETY: as above.
+                let (vq, wq) = unsafe { (vos.get(c), oms.get(c)) };
+                if !drift {
+                    let xq = &p.pos[r];
+                    assemble(c, fo, to, wh, wo, wf, wv, xq, vq, wq, &mut touched);
+                    let (m, z) = integrate::kick_part(vq, wq, xq, fo, to, cv, c_spin);
                     worst.add(m);
                     if z {
                         bad.store(true, Ordering::Relaxed);
                     }
-                } else {
-                    let (vq, wq) = (&p.vel[r.clone()], &p.omega[r]);
-                    assemble(c, fo, to, wh, wo, wf, wv, vq, wq);
+                    return;
                 }
+                // SAFETY: as above.
+                let (xq, sv) = unsafe { (xs.get(c), svs.get(c)) };
+                let m = assemble(c, fo, to, wh, wo, wf, wv, xq, vq, wq, &mut touched);
+                let (v2, z) = integrate::kick_part(vq, wq, xq, fo, to, cv, c_spin);
+                if z || v2 > vlim2 {
+                    // Rare: the exact check (World::step's), on the full step's values.
+                    if let Some(o) = (0..xq.len()).find(|&o| bad_ball(xq, vq, o, vlim2)) {
+                        // Left at the full step for the error message.
+                        first_bad.fetch_min(r.start + o, Ordering::Relaxed);
+                        return;
+                    }
+                }
+                // The full-step velocity of the balls on walls (their impact energy).
+                for &o in &touched[..m] {
+                    sv[o as usize] = vq[o as usize];
+                }
+                let rq = same.then(|| &refs[r]);
+                let d2 = integrate::kick_drift_part(xq, vq, wq, fo, to, rq, cv, c_spin, dt);
+                moved.add(d2);
             });
-            if kick.is_some() {
-                kicked = Some((worst.get(), bad.into_inner()));
-            }
+            kicked = if drift {
+                let first = first_bad.into_inner();
+                moved_d2 = moved.get();
+                Kicked::Checked((first != usize::MAX).then_some(first))
+            } else if kick.is_some() {
+                Kicked::Bound(worst.get(), bad.into_inner())
+            } else {
+                Kicked::No
+            };
         }
         debug_assert_eq!(force.len(), n);
         self.particles.force = force;
@@ -496,6 +559,12 @@ impl World {
         if kick.is_some() {
             self.particles.vel = vel;
             self.particles.omega = omega;
+        }
+        if drift {
+            self.particles.pos = pos;
+            self.step_vel = step_vel;
+            self.displacement2_since_build = moved_d2;
+            self.ahead = true;
         }
         self.touch_buf = touch_buf;
         self.chunk_events = chunk_events;
