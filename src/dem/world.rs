@@ -513,21 +513,21 @@ impl World {
         let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
         let inverse = self.uniform.and_then(|u| u.inverse);
         let p = &mut self.particles;
-        // `worst` may be an upper bound: it only gates the exact check.
-        let (worst, any_bad) = match (kicked, inverse) {
-            (Kicked::Bound(w, b), _) => (w, b),
+        let first_bad = match kicked {
             // Checked by the assembly, which stepped ahead (the offending ball's part was
             // left at the full step).
-            (Kicked::Checked(_), _) => (0.0, false),
-            (Kicked::No, Some(u)) => integrate::kick_uniform(p, h, u),
-            (Kicked::No, None) => integrate::kick(p, h, exec),
-        };
-        let first_bad = match kicked {
             Kicked::Checked(first) => first,
-            _ if any_bad || worst > vlim2 => {
-                (0..p.len()).find(|&i| bad_ball(&p.pos, &p.vel, i, vlim2))
+            k => {
+                let (worst, any_bad) = match (k, inverse) {
+                    (Kicked::Bound(w, b), _) => (w, b),
+                    (_, Some(u)) => integrate::kick_uniform(p, h, u),
+                    (_, None) => integrate::kick(p, h, exec),
+                };
+                // `worst` may be an upper bound: it only gates the exact check.
+                let scan = any_bad || worst > vlim2;
+                scan.then(|| (0..p.len()).find(|&i| bad_ball(&p.pos, &p.vel, i, vlim2)))
+                    .flatten()
             }
-            _ => None,
         };
         let bad = first_bad.map(|i| {
             let v2 = p.vel[i].norm_squared();

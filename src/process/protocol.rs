@@ -459,10 +459,9 @@ impl ProcessRun {
                     // once per call, not per step).
                     let times = snap_times
                         .get_or_insert_with(|| snapshot_times(&self.protocol, f, start_s));
-                    // Not before a snapshot (it reads every ball) or the end.
-                    let follows = more
-                        && t_next < end
-                        && !times.iter().any(|&ts| t_prev < ts && t_next >= ts);
+                    // A snapshot after this step (it reads every ball): not stepped ahead.
+                    let snap_due = times.iter().any(|&ts| t_prev < ts && t_next >= ts);
+                    let follows = more && t_next < end && !snap_due;
                     self.world.step_ahead(follows).map_err(|e| e.to_string())?;
                     self.vibration_steps += 1;
                     let t = self.world.time_s;
@@ -471,14 +470,17 @@ impl ProcessRun {
                     let clock = std::time::Instant::now();
                     self.recorder
                         .update(&self.world, frame.velocity(t), in_window);
-                    let k = times.len();
-                    for (j, &ts) in times.iter().enumerate() {
-                        if t_prev < ts && t >= ts {
-                            self.recorder.snapshot(
-                                &self.world,
-                                j as f64 / k as f64,
-                                frame.displacement(t),
-                            );
+                    if snap_due {
+                        // (`t` is `t_next`, bit for bit.)
+                        let k = times.len();
+                        for (j, &ts) in times.iter().enumerate() {
+                            if t_prev < ts && t >= ts {
+                                self.recorder.snapshot(
+                                    &self.world,
+                                    j as f64 / k as f64,
+                                    frame.displacement(t),
+                                );
+                            }
                         }
                     }
                     self.record_s += clock.elapsed().as_secs_f64();
