@@ -208,8 +208,8 @@ fn grid_positions(c: &Condition, rng: &mut ChaCha8Rng, jitter: f64) -> (Vec<Vec3
     (out, top.max(c.chamber.height_m))
 }
 
-/// Times of the snapshots across the last full vibration cycle (empty when the vibration
-/// is shorter than one cycle).
+/// Times of the snapshots across the last full vibration cycle, increasing (empty when the
+/// vibration is shorter than one cycle).
 fn snapshot_times(p: &Protocol, f: f64, start_s: f64) -> Vec<f64> {
     let cycles = (p.vibration_s * f).floor();
     if cycles < 1.0 || p.snapshots_per_cycle == 0 {
@@ -410,6 +410,10 @@ impl ProcessRun {
         let check_every = 200u64;
         let f = self.condition.vibration.frequency_hz;
         let mut snap_times: Option<Vec<f64>> = None;
+        // Settled: not before the top layer could have fallen to the floor twice over
+        // (the lid height changes only when settling ends).
+        let settle_min_s =
+            (2.0 * (2.0 * self.lid_z_m / GRAVITY_M_PER_S2).sqrt()).min(self.protocol.settle_max_s);
         for s in 0..max_steps {
             // A world stepped ahead takes its next step before anything else.
             if !self.world.is_ahead() && stop.load(Ordering::Relaxed) {
@@ -428,11 +432,8 @@ impl ProcessRun {
                     self.world.step_ahead(follows).map_err(|e| e.to_string())?;
                     let t = self.world.time_s;
                     let timed_out = t >= self.protocol.settle_max_s;
-                    // Not before the top layer could have fallen to the floor twice over.
-                    let min_s = (2.0 * (2.0 * self.lid_z_m / GRAVITY_M_PER_S2).sqrt())
-                        .min(self.protocol.settle_max_s);
                     if timed_out
-                        || (t >= min_s
+                        || (t >= settle_min_s
                             && self.world.step.is_multiple_of(check_every)
                             && self.settled())
                     {
@@ -459,9 +460,11 @@ impl ProcessRun {
                     // once per call, not per step).
                     let times = snap_times
                         .get_or_insert_with(|| snapshot_times(&self.protocol, f, start_s));
-                    // A snapshot after this step (it reads every ball): not stepped ahead.
-                    let snap_due = times.iter().any(|&ts| t_prev < ts && t_next >= ts);
-                    let follows = more && t_next < end && !snap_due;
+                    // The snapshots in (t_prev, t_next] (increasing times) come after this
+                    // step; they read every ball, so it is not stepped ahead.
+                    let due = times.partition_point(|&ts| ts <= t_prev)
+                        ..times.partition_point(|&ts| ts <= t_next);
+                    let follows = more && t_next < end && due.is_empty();
                     self.world.step_ahead(follows).map_err(|e| e.to_string())?;
                     self.vibration_steps += 1;
                     let t = self.world.time_s;
@@ -470,18 +473,14 @@ impl ProcessRun {
                     let clock = std::time::Instant::now();
                     self.recorder
                         .update(&self.world, frame.velocity(t), in_window);
-                    if snap_due {
-                        // (`t` is `t_next`, bit for bit.)
-                        let k = times.len();
-                        for (j, &ts) in times.iter().enumerate() {
-                            if t_prev < ts && t >= ts {
-                                self.recorder.snapshot(
-                                    &self.world,
-                                    j as f64 / k as f64,
-                                    frame.displacement(t),
-                                );
-                            }
-                        }
+                    // (`t` is `t_next`, bit for bit.)
+                    let k = times.len();
+                    for j in due {
+                        self.recorder.snapshot(
+                            &self.world,
+                            j as f64 / k as f64,
+                            frame.displacement(t),
+                        );
                     }
                     self.record_s += clock.elapsed().as_secs_f64();
                     if t >= end {
