@@ -384,7 +384,29 @@ pub fn linear_duration(zeta: f64, tensile: TensilePolicy) -> f64 {
 /// Outcome of the dimensionless Hertz–Tsuji contact X'' = -X^1.5 - sqrt(5) beta X^0.25 X'
 /// (X'(0) = 1; the scaling makes restitution independent of speed and size).
 /// Returns (restitution, duration, max overlap) in dimensionless units.
+///
+/// One integration is ~5,000 RK4 steps; it depends on (beta, tensile) alone, and a run
+/// asks for the same few values many times (the damping calibration's bisection, the
+/// contact scales of every dt and skin choice, every row of a sweep), so results are
+/// kept for the process.
 pub fn hertz_dimensionless(beta: f64, tensile: TensilePolicy) -> (f64, f64, f64) {
+    use std::sync::{Mutex, OnceLock};
+    type Memo = Mutex<Vec<((u64, bool), (f64, f64, f64))>>;
+    static MEMO: OnceLock<Memo> = OnceLock::new();
+    let key = (beta.to_bits(), tensile == TensilePolicy::Clip);
+    let memo = MEMO.get_or_init(|| Mutex::new(Vec::new()));
+    if let Some(&(_, r)) = memo.lock().expect("memo").iter().find(|(k, _)| *k == key) {
+        return r;
+    }
+    let r = integrate_hertz_dimensionless(beta, tensile);
+    let mut m = memo.lock().expect("memo");
+    if m.len() < 4096 {
+        m.push((key, r));
+    }
+    r
+}
+
+fn integrate_hertz_dimensionless(beta: f64, tensile: TensilePolicy) -> (f64, f64, f64) {
     let c = 5.0f64.sqrt() * beta;
     let acc = |x: f64, v: f64| {
         let xp = x.max(0.0);

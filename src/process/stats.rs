@@ -14,6 +14,22 @@ pub struct LogHistogram {
     /// Values below / above the range (counted in n, sum, max).
     pub under: u64,
     pub over: u64,
+    /// The values at which the bin changes, found once from the log10 rule itself.
+    #[serde(skip)]
+    thresholds: Thresholds,
+}
+
+/// `.0[j]` = the smallest positive f64 whose [`LogHistogram::code`] is >= j + 1 (j = 0 is
+/// the lowest bin's start, j = bins the overflow's); `.1` = bins per unit of log10, for
+/// the guess. A transient cache: equal whatever it
+/// holds, not serialized.
+#[derive(Clone, Debug, Default)]
+struct Thresholds(Vec<f64>, f64);
+
+impl PartialEq for Thresholds {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl LogHistogram {
@@ -27,7 +43,70 @@ impl LogHistogram {
             max: 0.0,
             under: 0,
             over: 0,
+            thresholds: Thresholds::default(),
         }
+    }
+
+    /// Where the log10 rule puts x > 0: 0 under the range, 1 + k for bin k, bins + 1
+    /// over it. Non-decreasing in x (log10 and the rounding of - / * are monotone).
+    fn code(&self, x: f64) -> usize {
+        let nb = self.counts.len();
+        let f = (x.log10() - self.log10_min) / (self.log10_max - self.log10_min);
+        if f < 0.0 {
+            0
+        } else if f >= 1.0 {
+            nb + 1
+        } else {
+            1 + ((f * nb as f64) as usize).min(nb - 1)
+        }
+    }
+
+    /// The thresholds of [`Thresholds`], by bisection over the bit patterns of the
+    /// positive floats (ordered as integers): 62 log10 per threshold, once per histogram.
+    fn find_thresholds(&self) -> Vec<f64> {
+        let (lo0, hi0) = (f64::MIN_POSITIVE.to_bits(), f64::MAX.to_bits());
+        (1..=self.counts.len() + 1)
+            .map(|j| {
+                let (mut lo, mut hi) = (lo0, hi0);
+                if self.code(f64::from_bits(lo)) >= j {
+                    return f64::from_bits(lo);
+                }
+                while hi - lo > 1 {
+                    let mid = lo + (hi - lo) / 2;
+                    if self.code(f64::from_bits(mid)) >= j {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                f64::from_bits(hi)
+            })
+            .collect()
+    }
+
+    /// [`LogHistogram::code`] without a log10: a guess from the float's exponent and a
+    /// quadratic log2 of its mantissa (within ~0.1 bin), corrected against the thresholds.
+    #[inline]
+    fn code_fast(&mut self, x: f64) -> usize {
+        let nb = self.counts.len();
+        if self.thresholds.0.is_empty() {
+            let per_log10 = nb as f64 / (self.log10_max - self.log10_min);
+            self.thresholds = Thresholds(self.find_thresholds(), per_log10);
+        }
+        let bits = x.to_bits();
+        let e = ((bits >> 52) & 0x7ff) as f64 - 1023.0;
+        let m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52)) - 1.0;
+        let log10 = (e + m * (1.3465 - 0.3465 * m)) * std::f64::consts::LOG10_2;
+        let f = (log10 - self.log10_min) * self.thresholds.1;
+        let mut c = (f.max(-1.0).min(nb as f64) + 1.0) as usize;
+        let t = &self.thresholds.0;
+        while c > 0 && x < t[c - 1] {
+            c -= 1;
+        }
+        while c <= nb && x >= t[c] {
+            c += 1;
+        }
+        c
     }
 
     #[inline]
@@ -40,15 +119,11 @@ impl LogHistogram {
         if x > self.max {
             self.max = x;
         }
-        let l = x.log10();
         let nb = self.counts.len();
-        let f = (l - self.log10_min) / (self.log10_max - self.log10_min);
-        if f < 0.0 {
-            self.under += 1;
-        } else if f >= 1.0 {
-            self.over += 1;
-        } else {
-            self.counts[((f * nb as f64) as usize).min(nb - 1)] += 1;
+        match self.code_fast(x) {
+            0 => self.under += 1,
+            c if c > nb => self.over += 1,
+            c => self.counts[c - 1] += 1,
         }
     }
 
@@ -161,6 +236,32 @@ mod tests {
         assert!((q.mean - e.mean).abs() < 1e-9);
         for (a, b) in [(q.p50, e.p50), (q.p90, e.p90), (q.p99, e.p99)] {
             assert!((a - b).abs() / b < 0.025, "{a} {b}");
+        }
+    }
+
+    /// The threshold lookup bins every value exactly as the log10 rule does: at each
+    /// threshold and one ulp below it, and over 200,000 values spread log-uniformly across
+    /// and beyond the recorder's range (1e3 .. 1e16 Pa), subnormals and extremes included.
+    #[test]
+    fn threshold_binning_equals_the_log10_rule() {
+        let mut h = LogHistogram::new(6.0, 13.0, 490);
+        let t = h.find_thresholds();
+        assert_eq!(t.len(), 491);
+        assert!(t.windows(2).all(|w| w[0] < w[1]));
+        let mut xs: Vec<f64> = t
+            .iter()
+            .flat_map(|&x| [x, f64::from_bits(x.to_bits() - 1)])
+            .collect();
+        let mut u = 0x9e3779b97f4a7c15u64;
+        for _ in 0..200_000 {
+            u ^= u << 13;
+            u ^= u >> 7;
+            u ^= u << 17;
+            xs.push(10f64.powf(3.0 + 13.0 * (u >> 11) as f64 / (1u64 << 53) as f64));
+        }
+        xs.extend([f64::MIN_POSITIVE, 1e-310, f64::MAX, 1e6, 1e13]);
+        for &x in &xs {
+            assert_eq!(h.code_fast(x), h.code(x), "x = {x:e}");
         }
     }
 }
