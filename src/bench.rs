@@ -21,12 +21,19 @@ use std::time::Instant;
 pub struct BenchWindow {
     /// Time step (s); `None`: the law's default.
     pub dt_s: Option<f64>,
+    /// Steps per contact (sets dt from the contact duration, as `simulate`); `None`: the
+    /// law's default. Not with `dt_s`.
+    pub steps_per_contact: Option<f64>,
+    /// Verlet skin of the timed blocks as a fraction of d; `None`: the protocol's
+    /// (`neighbors::skin_for`).
+    pub skin_d: Option<f64>,
     /// Steps per block; `None`: `block_cycles` vibration cycles.
     pub steps: Option<u64>,
     pub block_cycles: f64,
     pub repeats: usize,
-    /// Settling runs at dt x this factor (untimed; 1 = the timed dt).
-    pub settle_dt_factor: f64,
+    /// Settling runs at dt x this factor (untimed; 1 = the timed dt); `None`: at the
+    /// protocol's settling step (`settle_steps_per_contact`).
+    pub settle_dt_factor: Option<f64>,
     /// Cap on the settling time (s); `None`: the protocol's (1 s).
     pub settle_max_s: Option<f64>,
     /// Instead of one rayon pool: time each block under each of these thread counts, from
@@ -54,20 +61,21 @@ pub struct BenchWindow {
 }
 
 impl BenchWindow {
-    /// Hertz: blocks of one whole cycle (0.05 s, 273,871 steps at 5 mm), settling at the
-    /// run's dt. Linear (dt 16x smaller): blocks of 1/20 cycle, settling at 10 dt (still 9x
-    /// below its stability bound).
+    /// Hertz: blocks of one whole cycle (0.05 s, 109,548 steps at 5 mm). Linear (dt 40x
+    /// smaller): blocks of 1/20 cycle. Both settle as the protocol does.
     pub fn default_for(law: LawKind) -> Self {
-        let (block_cycles, settle_dt_factor) = match law {
-            LawKind::Hertz => (1.0, 1.0),
-            LawKind::Linear => (0.05, 10.0),
+        let block_cycles = match law {
+            LawKind::Hertz => 1.0,
+            LawKind::Linear => 0.05,
         };
         BenchWindow {
             dt_s: None,
+            steps_per_contact: None,
+            skin_d: None,
             steps: None,
             block_cycles,
             repeats: 5,
-            settle_dt_factor,
+            settle_dt_factor: None,
             settle_max_s: None,
             thread_counts: Vec::new(),
             serial_path: false,
@@ -85,9 +93,16 @@ pub struct BenchResult {
     pub d_mm: f64,
     pub balls: usize,
     pub dt_s: f64,
+    /// Verlet skin of the timed blocks (m) and their list builds per simulated second.
+    pub skin_m: f64,
+    pub list_builds_per_simulated_s: f64,
     /// Settling: simulated time (protocol's criterion) and its time step.
     pub settle_s: f64,
     pub settle_dt_s: f64,
+    /// Settling's wall time and particle-steps per second (0 with `from_run`): the
+    /// protocol's settling, timed whole (one run, not a median).
+    pub settle_wall_s: f64,
+    pub settle_particle_steps_per_s: f64,
     /// Untimed vibration steps before the first timed block (one block).
     pub warmup_steps: u64,
     /// Simulated time at the first timed block (s); with `from_run`, settling ended at
@@ -266,11 +281,10 @@ pub fn throughput(
     law: LawKind,
     win: BenchWindow,
 ) -> Result<BenchResult, String> {
-    if !(win.settle_dt_factor.is_finite() && win.settle_dt_factor >= 1.0) {
-        return Err(format!(
-            "settle-dt-factor = {}: allowed range is >= 1",
-            win.settle_dt_factor
-        ));
+    if let Some(f) = win.settle_dt_factor {
+        if !(f.is_finite() && f >= 1.0) {
+            return Err(format!("settle-dt-factor = {f}: allowed range is >= 1"));
+        }
     }
     if !(win.block_cycles.is_finite() && win.block_cycles > 0.0) {
         return Err(format!(
@@ -296,6 +310,12 @@ pub fn throughput(
             let c = Condition::paper(d_m, Amount::Balls(balls)).map_err(|e| e.to_string())?;
             let mut p = Protocol::new(LawConfig::new(law));
             p.dt_s = win.dt_s;
+            if let Some(spc) = win.steps_per_contact {
+                if win.dt_s.is_some() {
+                    return Err("steps-per-contact: not with --dt (one sets the other)".into());
+                }
+                p.steps_per_contact = spc;
+            }
             if let Some(m) = win.settle_max_s {
                 if !(m.is_finite() && m > 0.0) {
                     return Err(format!("settle-max-s = {m}: allowed range is > 0"));
@@ -311,16 +331,21 @@ pub fn throughput(
     if win.serial_path {
         run.world.config.parallel_min_balls = usize::MAX;
     }
-    let dt = run.world.config.dt_s;
+    let dt = run.vibration_dt_s();
+    let (mut settle_wall_s, mut settle_steps) = (0.0, 0u64);
     let (settle_s, settle_dt) = match vibrating_since {
         Some(start_s) => (start_s, dt),
         None => {
-            let settle_dt = dt * win.settle_dt_factor;
-            run.world.set_dt(settle_dt)?;
+            if let Some(f) = win.settle_dt_factor {
+                run.world.set_dt(dt * f)?;
+            }
+            let settle_dt = run.world.config.dt_s;
+            let t = Instant::now();
             while run.phase == Phase::Settle {
                 run.advance(10_000, &stop)?;
             }
-            run.world.set_dt(dt)?;
+            settle_wall_s = t.elapsed().as_secs_f64();
+            settle_steps = run.world.step;
             (run.world.time_s, settle_dt)
         }
     };
@@ -334,8 +359,17 @@ pub fn throughput(
     let steps = win
         .steps
         .unwrap_or_else(|| (win.block_cycles / (f_hz * dt)).round().max(1.0) as u64);
+    if let Some(k) = win.skin_d {
+        if !(k.is_finite() && k > 0.0 && k <= 1.0) {
+            return Err(format!(
+                "skin-d = {k}: allowed range is (0, 1] (a fraction of d)"
+            ));
+        }
+        run.world.set_skin(k * run.condition.diameter_m)?;
+    }
     run.advance(steps, &stop)?;
     let timed_from_s = run.world.time_s;
+    let builds_before = run.world.neighbors.builds;
     if let Some(dir) = &win.save_state {
         // Creates the directory too (`io::atomic_write`).
         crate::process::sweep::write_checkpoint(&run, dir)?;
@@ -430,6 +464,9 @@ pub fn throughput(
             q(1.0)
         );
     }
+    let timed_steps = (run.world.time_s - timed_from_s) / dt;
+    let list_builds_per_simulated_s =
+        (run.world.neighbors.builds - builds_before) as f64 / (timed_steps * dt);
     // The engine alone (no recording, no protocol bookkeeping), same state.
     let t = Instant::now();
     for _ in 0..steps {
@@ -442,8 +479,16 @@ pub fn throughput(
         d_mm: d_m * 1e3,
         balls,
         dt_s: dt,
+        skin_m: run.world.config.skin_m,
+        list_builds_per_simulated_s,
         settle_s,
         settle_dt_s: settle_dt,
+        settle_wall_s,
+        settle_particle_steps_per_s: if settle_wall_s > 0.0 {
+            settle_steps as f64 * balls as f64 / settle_wall_s
+        } else {
+            0.0
+        },
         warmup_steps: steps,
         timed_from_s,
         steps_per_repeat: steps,
@@ -661,7 +706,7 @@ mod tests {
         win.steps = Some(20);
         win.repeats = 2;
         win.settle_max_s = Some(0.002);
-        win.settle_dt_factor = 5.0;
+        win.settle_dt_factor = Some(5.0);
         win.thread_counts = vec![1, 2];
         win.copies = 2;
         win.compare_shared = true;
@@ -803,6 +848,8 @@ mod tests {
         // only whole blocks counted, under every count alike.
         let early = AtomicBool::new(false);
         let mut r = mk();
+        // Long enough not to finish before the stop.
+        r.protocol.vibration_s = 10.0;
         let p = std::thread::scope(|sc| {
             sc.spawn(|| {
                 std::thread::sleep(std::time::Duration::from_millis(300));

@@ -49,13 +49,20 @@ enum Cmd {
         /// Time step (s); default: the law's default.
         #[arg(long)]
         dt: Option<f64>,
+        /// Steps per contact (instead of --dt; default: the law's)
+        #[arg(long)]
+        steps_per_contact: Option<f64>,
+        /// Verlet skin of the timed blocks as a fraction of d (default: the protocol's,
+        /// from dt and the reference speed)
+        #[arg(long)]
+        skin_d: Option<f64>,
         /// Steps per timed block (default: --block-cycles of vibration).
         #[arg(long)]
         steps: Option<u64>,
         /// Vibration cycles per timed block (default: hertz 1, linear 0.05).
         #[arg(long)]
         block_cycles: Option<f64>,
-        /// Settle (untimed) at dt x this factor (default: hertz 1, linear 10).
+        /// Settle (untimed) at dt x this factor (default: the protocol's settling step).
         #[arg(long)]
         settle_dt_factor: Option<f64>,
         /// Cap on the (untimed) settling time, s (default: the protocol's 1 s).
@@ -224,13 +231,17 @@ fn bench(
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         println!(
-            "{} balls of {} mm, {} law, dt = {:.3e} s, {} threads, settled {:.3} s, timed from t = {:.4} s: median {:.3e} particle-steps/s over {} x {} steps ({:.3} cycles each; {:.2e} simulated s per wall s); engine alone {:.3e}; peak memory {} MB; all: {:?}",
+            "{} balls of {} mm, {} law, dt = {:.3e} s, skin {:.4} d ({:.0} list builds per simulated s), {} threads, settled {:.3} s ({:.3e} particle-steps/s at dt {:.3e} s), timed from t = {:.4} s: median {:.3e} particle-steps/s over {} x {} steps ({:.3} cycles each; {:.2e} simulated s per wall s); engine alone {:.3e}; peak memory {} MB; all: {:?}",
             r.balls,
             r.d_mm,
             r.law,
             r.dt_s,
+            r.skin_m / (r.d_mm * 1e-3),
+            r.list_builds_per_simulated_s,
             r.threads,
             r.settle_s,
+            r.settle_particle_steps_per_s,
+            r.settle_dt_s,
             r.timed_from_s,
             r.median_particle_steps_per_s,
             r.repeats,
@@ -408,13 +419,16 @@ struct ProtocolArgs {
     /// Time step (s); default: shortest contact / steps-per-contact.
     #[arg(long)]
     dt: Option<f64>,
-    /// Steps across the shortest contact (default: 50 hertz, 200 linear).
+    /// Steps across the shortest contact (default: 20 hertz, 200 linear; docs/accuracy.md).
     #[arg(long)]
     steps_per_contact: Option<f64>,
-    /// Steps across the fastest settling contact (free fall over the column); default:
-    /// settle at the vibration step.
+    /// Steps across the fastest settling contact (free fall over the column; default 10).
     #[arg(long)]
     settle_steps_per_contact: Option<f64>,
+    /// Settle at the vibration step instead (e.g. to time settling against another code
+    /// at one dt).
+    #[arg(long, conflicts_with = "settle_steps_per_contact")]
+    settle_at_vibration_dt: bool,
     /// Area definition of the headline stress: force_hertz | hertz_overlap | geometric_cap.
     #[arg(long, default_value = "force_hertz")]
     area: bic::dem::stress::AreaDefinition,
@@ -448,7 +462,12 @@ impl ProtocolArgs {
         if let Some(n) = self.steps_per_contact {
             p.steps_per_contact = n;
         }
-        p.settle_steps_per_contact = self.settle_steps_per_contact;
+        if let Some(n) = self.settle_steps_per_contact {
+            p.settle_steps_per_contact = Some(n);
+        }
+        if self.settle_at_vibration_dt {
+            p.settle_steps_per_contact = None;
+        }
         p.area = self.area;
         p.seed = self.seed;
         p.map = bic::process::substrate::MapOptions {
@@ -603,14 +622,15 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     }
     let c = &run.condition;
     eprintln!(
-        "condition: d = {} mm, {} balls, {:.2} g, ff = {:.4} ({}); law {}, dt = {:.3e} s, area {}",
+        "condition: d = {} mm, {} balls, {:.2} g, ff = {:.4} ({}); law {}, dt = {:.3e} s (settling {:.3e} s), area {}",
         c.diameter_m * 1e3,
         c.balls,
         c.mass_kg * 1e3,
         c.ff,
         bic::process::condition::FF_CONVENTION,
         run.protocol.law.kind.name(),
-        run.world.config.dt_s,
+        run.vibration_dt_s(),
+        run.settle_dt_s,
         run.protocol.area.name()
     );
     for w in &run.warnings {
@@ -838,7 +858,7 @@ struct ImpactArgs {
     /// Use the paper's time step rule dt = 2 sqrt(m / Kn) (linear stiffness).
     #[arg(long)]
     paper_dt: bool,
-    /// Steps across the contact (default: 50 hertz, 100 linear).
+    /// Steps across the contact (default: the impact resolution, 50 hertz, 200 linear).
     #[arg(long)]
     steps_per_contact: Option<f64>,
     /// Print one JSON object.
@@ -958,6 +978,8 @@ fn main() {
             balls,
             law,
             dt,
+            steps_per_contact,
+            skin_d,
             steps,
             block_cycles,
             settle_dt_factor,
@@ -975,10 +997,12 @@ fn main() {
             let def = bic::bench::BenchWindow::default_for(law);
             let win = bic::bench::BenchWindow {
                 dt_s: dt,
+                steps_per_contact,
+                skin_d,
                 steps,
                 block_cycles: block_cycles.unwrap_or(def.block_cycles),
                 repeats,
-                settle_dt_factor: settle_dt_factor.unwrap_or(def.settle_dt_factor),
+                settle_dt_factor,
                 settle_max_s,
                 thread_counts: compare_threads,
                 serial_path,

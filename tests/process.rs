@@ -134,12 +134,13 @@ fn coarse_settling_step() {
     let mut a = mk(Some(10.0)).unwrap();
     let vib_dt = fine.world.config.dt_s;
     assert_eq!(a.settle_dt_s, a.world.config.dt_s);
-    // 50 -> 10 steps, and the free-fall speed (~0.9 m/s) instead of 10.9 m/s lengthens the
-    // Hertz contact by (10.9 / 0.9)^(1/5) ~ 1.65: about 8x.
+    // spc -> 10 steps, and the free-fall speed (~0.9 m/s) instead of 10.9 m/s lengthens the
+    // Hertz contact by (10.9 / 0.9)^(1/5) ~ 1.65 (within 20 %).
     let ratio = a.settle_dt_s / vib_dt;
+    let expect = a.protocol.steps_per_contact / 10.0 * 1.65;
     assert!(
-        (6.0..11.0).contains(&ratio),
-        "settle/vibration step {ratio}"
+        (ratio / expect - 1.0).abs() < 0.2,
+        "settle/vibration step {ratio}, expected ~{expect}"
     );
     let stop = AtomicBool::new(false);
     while a.phase == Phase::Settle {
@@ -633,4 +634,20 @@ fn checkpoint_of_another_format_is_refused() {
         e.contains("format 1") && e.contains(&format!("format {CHECKPOINT_FORMAT}")),
         "{e}"
     );
+}
+
+/// Every row of the decision design (`data/conditions/design.csv`) is feasible and starts
+/// under the default protocol: the settling step (10 steps per settling contact) is within
+/// its stability bound and the vibration step is the converged default, for every size.
+#[test]
+fn design_rows_start_under_the_default_protocol() {
+    use bic::process::sweep::{read_conditions, row_condition};
+    let rows = read_conditions(std::path::Path::new("data/conditions/design.csv")).unwrap();
+    assert_eq!(rows.len(), 105); // 35 conditions, 3 seeds each
+    for row in &rows {
+        let c = row_condition(row).unwrap();
+        let p = Protocol::new(LawConfig::new(LawKind::Hertz));
+        let run = ProcessRun::new(c, p).unwrap_or_else(|e| panic!("{}: {e}", row.name));
+        assert!(run.settle_dt_s > run.vibration_dt_s(), "{}", row.name);
+    }
 }

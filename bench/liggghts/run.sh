@@ -29,6 +29,13 @@
 #   SEED      seed of the grid jitter on the LIGGGHTS side (default 1)
 #   PIN       CPU number to pin both codes to with taskset (default: no pinning)
 #   OUT       folder for logs and JSON (default: a new /tmp/bic-liggghts.XXXXXX)
+#   MODE      steps (default): particle-steps per second at one dt, per law, as above;
+#             time: hertz time to solution, VIB_S (default 0.25) s of vibration after
+#             settling, bic at its defaults against LIGGGHTS at the paper's dt (DT_PAPER,
+#             default 5.3e-7 s) and at 20 % of the Rayleigh time; also both codes at the
+#             paper's dt, settling and vibration timed apart (section 4 below)
+#   SETTLE_DT_FACTOR  (MODE=steps) bic bench settles at dt x this (default: its protocol's
+#             settling step); LIGGGHTS settles at the step bic reports
 # Run it under `nice` on a shared machine: `nice -n 10 bash bench/liggghts/run.sh`.
 set -euo pipefail
 
@@ -43,6 +50,9 @@ SEED=${SEED:-1}
 SKIN=${SKIN:-0.0005}
 PIN=${PIN:-}
 OUT=${OUT:-$(mktemp -d /tmp/bic-liggghts.XXXXXX)}
+MODE=${MODE:-steps}
+VIB_S=${VIB_S:-0.25}
+SETTLE_DT_FACTOR=${SETTLE_DT_FACTOR:-}
 mkdir -p "$OUT"
 
 # Scenario (must match bic's Condition::paper(5 mm, 125 balls) and consts.rs).
@@ -63,6 +73,7 @@ export OMPI_MCA_rmaps_base_oversubscribe=1
 die() { echo "run.sh: $*" >&2; exit 1; }
 
 case "$REPEATS" in '' | *[!0-9]* | 0) die "REPEATS=$REPEATS must be a positive integer" ;; esac
+case "$MODE" in steps | time) ;; *) die "MODE=$MODE: allowed values are steps, time" ;; esac
 case "$ROUNDS" in '' | *[!0-9]* | 0) die "ROUNDS=$ROUNDS must be a positive integer" ;; esac
 [ -z "$STEPS" ] || case "$STEPS" in *[!0-9]* | 0) die "STEPS=$STEPS must be a positive integer" ;; esac
 [ -x "$BIC" ] || die "no bic executable at $BIC (cargo build --release, or set BIC=...)"
@@ -154,11 +165,78 @@ declare -A RATIO
 TABLE=$OUT/table.txt
 : >"$TABLE"
 
+# ---- 4. MODE=time: wall time per simulated second (hertz) ----
+# Each round runs, alternately: bic `simulate` at its defaults; LIGGGHTS at the paper's
+# dt and at 20 % of the Rayleigh time, each settling for bic's settling time at its own
+# dt and then vibrating VIB_S; bic `simulate` with settling and vibration at the paper's
+# dt (--settle-at-vibration-dt), for particle-steps per second per phase at one dt.
+lmp_whole() { # tag dt settle_s -> "settle_rate vib_rate settle_wall vib_wall" (from the log)
+    local tag=$1 dt=$2 settle=$3 steps
+    steps=$(awk -v t="$VIB_S" -v dt="$dt" 'BEGIN {printf "%d", t / dt + 0.999999}')
+    (cd "$OUT" && "${pin[@]}" "$LMP" -in "$HERE/in.vibrating_cylinder" -log "$OUT/log.$tag" -screen "$OUT/screen.$tag" -nocite \
+        -var law hertz -var dt "$dt" -var dtsettle "$dt" -var settle "$settle" -var steps "$steps" -var warmup 0 \
+        -var repeats 1 -var grid "$GRID" -var skin "$SKIN" -var kn 0 -var kt 0) >/dev/null ||
+        { tail -20 "$OUT/screen.$tag" >&2; die "LIGGGHTS failed ($tag), see $OUT/log.$tag"; }
+    awk '/^Loop time of/ {n++; r = $9 * $12 / $4; if (n == 1) {sr = r; sw = $4} else {vr = r; vw = $4}}
+        END {if (n != 2) exit 3; printf "%.6e %.6e %.4f %.4f\n", sr, vr, sw, vw}' "$OUT/log.$tag" ||
+        die "expected 2 runs (settle, vibration) in $OUT/log.$tag"
+}
+bic_whole() { # tag args... -> "settle_s settle_rate vib_rate settle_wall vib_wall steps_per_contact dt"
+    local tag=$1
+    shift
+    "${pin[@]}" "$BIC" simulate --d "$D_MM" --balls "$BALLS" --law hertz --time "$VIB_S" --window "$VIB_S" \
+        --seed "$SEED" --out "$OUT/$tag" "$@" >"$OUT/$tag.log" 2>&1 || { tail "$OUT/$tag.log" >&2; die "bic simulate failed ($tag)"; }
+    python3 - "$OUT/$tag/summary.json" "$BALLS" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))["run"]
+n = int(sys.argv[2])
+st = r["stage_wall_s"]
+s = st["settle"]
+settle_wall = s["integrate_s"] + s["lists_s"] + s["pairs_s"] + s["assembly_s"]
+vib_wall = r["wall_time_s"] - settle_wall
+vib_steps = st["vibration"]["steps"]
+print(r["settle_s"], s["steps"] * n / settle_wall, vib_steps * n / vib_wall, settle_wall, vib_wall,
+      r["steps_per_contact"], r["dt_s"])
+PY
+}
+if [ "$MODE" = time ]; then
+    DT_PAPER=${DT_PAPER:-5.3e-7}
+    # Rayleigh time pi R sqrt(rho / G) / (0.1631 nu + 0.8766), G = E / (2 (1 + nu))
+    DT_RAYLEIGH=$(awk -v dmm="$D_MM" -v rho="$RHO" -v E="$YOUNG" -v nu="$POISSON" 'BEGIN {
+        pi = atan2(0, -1); G = E / (2 * (1 + nu))
+        printf "%.4e", 0.2 * pi * dmm * 5e-4 * sqrt(rho / G) / (0.1631 * nu + 0.8766) }')
+    r_paper="" r_ray="" r_whole="" r_settle="" r_vib=""
+    for round in $(seq 1 "$ROUNDS"); do
+        read -r b_settle _ b_vrate b_sw b_vw b_spc b_dt < <(bic_whole "bic_default.r$round")
+        read -r lp_sr lp_vr lp_sw lp_vw < <(lmp_whole "paper.r$round" "$DT_PAPER" "$b_settle")
+        read -r lr_sr lr_vr lr_sw lr_vw < <(lmp_whole "rayleigh.r$round" "$DT_RAYLEIGH" "$b_settle")
+        read -r bp_settle bp_srate bp_vrate bp_sw bp_vw _ _ < <(bic_whole "bic_paperdt.r$round" --dt "$DT_PAPER" --settle-at-vibration-dt)
+        # LIGGGHTS settles for bic's settling time at the paper's dt ($bp_settle at that dt).
+        read -r lq_sr lq_vr _ _ < <(lmp_whole "paper_settle.r$round" "$DT_PAPER" "$bp_settle")
+        q=$(awk -v a="$lp_vw" -v b="$b_vw" 'BEGIN {printf "%.3f", a / b}')
+        qr=$(awk -v a="$lr_vw" -v b="$b_vw" 'BEGIN {printf "%.3f", a / b}')
+        qw=$(awk -v a="$lp_vw" -v c="$lp_sw" -v b="$b_vw" -v d="$b_sw" 'BEGIN {printf "%.3f", (a + c) / (b + d)}')
+        qs=$(awk -v a="$bp_srate" -v b="$lq_sr" 'BEGIN {printf "%.3f", a / b}')
+        qv=$(awk -v a="$bp_vrate" -v b="$lq_vr" 'BEGIN {printf "%.3f", a / b}')
+        echo "  round $round: vibration wall s per simulated s: bic $(fmt "$(awk -v w="$b_vw" -v t="$VIB_S" 'BEGIN {print w / t}')") ($b_spc steps per contact, dt $b_dt s), LIGGGHTS paper dt $(fmt "$(awk -v w="$lp_vw" -v t="$VIB_S" 'BEGIN {print w / t}')"), LIGGGHTS 0.2 T_R $(fmt "$(awk -v w="$lr_vw" -v t="$VIB_S" 'BEGIN {print w / t}')"); ratios $q, $qr, whole run $qw; at the paper dt bic/LIGGGHTS particle-steps/s settling $qs, vibration $qv" | tee -a "$TABLE"
+        r_paper+="$q " r_ray+="$qr " r_whole+="$qw " r_settle+="$qs " r_vib+="$qv "
+    done
+    {
+        echo "time to solution, hertz, $BALLS balls of $D_MM mm, $VIB_S s of vibration after settling, 1 core, $ROUNDS rounds (medians):"
+        echo "  LIGGGHTS (paper dt $DT_PAPER s) / bic (default) wall time per simulated second of vibration: $(echo "$r_paper" | median)  (rounds: ${r_paper% })"
+        echo "  LIGGGHTS (0.2 T_R = $DT_RAYLEIGH s) / bic (default), same: $(echo "$r_ray" | median)  (rounds: ${r_ray% })"
+        echo "  LIGGGHTS (paper dt) / bic (default), whole run incl. settling: $(echo "$r_whole" | median)  (rounds: ${r_whole% })"
+        echo "  bic / LIGGGHTS particle-steps per second, both at the paper dt: settling $(echo "$r_settle" | median) (rounds: ${r_settle% }), vibration $(echo "$r_vib" | median) (rounds: ${r_vib% })"
+    } | tee -a "$TABLE"
+    echo "time_ratio_paper=$(echo "$r_paper" | median) time_ratio_rayleigh=$(echo "$r_ray" | median) steps_ratio_settle=$(echo "$r_settle" | median) steps_ratio_vibration=$(echo "$r_vib" | median)" | tee "$OUT/ratios.txt"
+    exit 0
+fi
+
 for law in $LAWS; do
     case "$law" in hertz | linear) ;; *) die "law $law: allowed values are hertz, linear" ;; esac
     dt_var=DT_${law^^}
     dt_user=${!dt_var:-}
-    all_bic="" all_lmp="" round_ratios=""
+    all_bic="" all_lmp="" round_ratios="" settle_ratios=""
     for round in $(seq 1 "$ROUNDS"); do
         sfx=""
         [ "$ROUNDS" -eq 1 ] || sfx=".r$round"
@@ -167,6 +245,7 @@ for law in $LAWS; do
         bic_args=(bench --d "$D_MM" --balls "$BALLS" --law "$law" --repeats "$REPEATS" --threads 1 --json)
         [ -z "$STEPS" ] || bic_args+=(--steps "$STEPS")
         [ -z "$dt_user" ] || bic_args+=(--dt "$dt_user")
+        [ -z "$SETTLE_DT_FACTOR" ] || bic_args+=(--settle-dt-factor "$SETTLE_DT_FACTOR")
         echo "# bic: ${bic_args[*]}" >&2
         BIC_BENCH_DEBUG=1 "${pin[@]}" "$BIC" "${bic_args[@]}" >"$OUT/bic_$law$sfx.json" 2>"$OUT/bic_$law$sfx.err" ||
             { cat "$OUT/bic_$law$sfx.err" >&2; die "bic bench failed ($law)"; }
@@ -199,6 +278,10 @@ for law in $LAWS; do
         n_lmp=$(echo "$lmp_rates" | wc -w)
         [ "$n_lmp" -eq "$REPEATS" ] || die "found $n_lmp timed LIGGGHTS blocks in $OUT/log.$law, expected $REPEATS"
         lmp_med=$(echo "$lmp_rates" | median)
+        # settling: the first run of the log; bic's from its JSON (one whole run each)
+        lmp_settle=$(awk '/^Loop time of/ {printf "%.6e", $9 * $12 / $4; exit}' "$OUT/log.$law$sfx")
+        bic_settle=$(jnum settle_particle_steps_per_s)
+        settle_ratios+="$(awk -v a="$bic_settle" -v b="$lmp_settle" 'BEGIN {printf "%.2f", a / b}') "
         # thermo line at the end of the last block: step time atoms ke ncsum nwall
         lmp_state=$(awk '/^@@timed/ {t = 1} t && /^ *[0-9]+ +[0-9.e+-]+ +[0-9]+ / {last = $0} END {print last}' "$OUT/log.$law$sfx" |
             awk '{printf "%d %d", $5 / 2, $6}')
@@ -224,6 +307,7 @@ for law in $LAWS; do
         for r in $lmp_rates; do printf " %s" "$(fmt "$r")"; done
         printf "  (end: %s touching pairs, %s wall contacts)\n" ${lmp_state:-- -}
         echo "  ratio bic/LIGGGHTS = $ratio (median over all blocks; per round: ${round_ratios% })"
+        echo "  settling ($settle_s s at $dtsettle s, timed whole): ratio bic/LIGGGHTS median $(echo "$settle_ratios" | median) (per round: ${settle_ratios% })"
     } | tee -a "$TABLE"
 done
 

@@ -53,7 +53,7 @@ impl ImpactSpec {
             material: Material::zro2(),
             angle_deg: 0.0,
             dt_s: None,
-            steps_per_contact: timestep::default_steps_per_contact(law),
+            steps_per_contact: timestep::impact_steps_per_contact(law),
         }
     }
 }

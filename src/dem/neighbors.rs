@@ -7,6 +7,22 @@
 use super::state::Vec3;
 use super::team::{Exec, Parts};
 
+/// Verlet skin for a step of `dt_s` at a fastest ball speed `v_max_m_per_s` among balls of
+/// smallest diameter `d_min_m`: skin = K sqrt(v dt d), clamped to [0.005, 0.25] d.
+///
+/// Why this form: per step the pair pass costs ~ (1 + a s/d) (the candidate shell grows
+/// with the skin s) and list builds, one per s / (2 v dt) steps, cost ~ b 2 v dt / s;
+/// the sum is least at s = sqrt(2 b v dt d / a). K = [`SKIN_K`] is b/a measured with
+/// `bic bench --skin-d` (docs/performance.md, "Skin").
+pub fn skin_for(dt_s: f64, v_max_m_per_s: f64, d_min_m: f64) -> f64 {
+    let s = SKIN_K * (v_max_m_per_s * dt_s * d_min_m).sqrt();
+    s.clamp(0.005 * d_min_m, 0.25 * d_min_m)
+}
+
+/// The constant of [`skin_for`] (dimensionless), from `bic bench --skin-d` at 10, 20 and
+/// 50 steps per contact (docs/performance.md, "Skin").
+pub const SKIN_K: f64 = 1.25;
+
 /// Candidate pairs (i < j, sorted by (i, j)): both force paths add a ball's pair forces
 /// in this order (deterministic whatever the thread count).
 #[derive(Clone, Debug, Default)]

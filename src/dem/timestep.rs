@@ -70,7 +70,8 @@ pub fn paper_dt(mass: f64, kn: f64) -> f64 {
     2.0 * (mass / kn).sqrt()
 }
 
-/// Default number of time steps across the shortest contact, per law.
+/// Steps across the shortest contact that resolve one impact, per law (`bic impact` and the
+/// verification tests).
 ///
 /// Hertz: 50 steps give duration, peak force and restitution within 0.3 % for e >= 0.4 (the
 /// force starts from zero; very strong damping, e = 0.2, needs ~400 steps for 0.5 %).
@@ -78,12 +79,29 @@ pub fn paper_dt(mass: f64, kn: f64) -> f64 {
 /// the step-sampled impulse carries an O(dt) error; 200 steps keep duration and restitution
 /// within 0.35 % for ball–ball, the harder case (100 steps: 0.7 %). Measured in
 /// tests/verification.rs.
-pub fn default_steps_per_contact(kind: LawKind) -> f64 {
+pub fn impact_steps_per_contact(kind: LawKind) -> f64 {
     match kind {
         LawKind::Hertz => 50.0,
         LawKind::Linear => 200.0,
     }
 }
 
-/// The Hertz default, kept for callers that print "default" in messages.
-pub const DEFAULT_STEPS_PER_CONTACT: f64 = 50.0;
+/// Default steps across the shortest contact of a process run, per law: the cheapest
+/// setting whose process statistics (peak-stress mean, p90, p99, max, fast-impact mean,
+/// impacts per second, KE at collision) agree with 200 steps within 1 % or the seed
+/// spread (docs/accuracy.md, `bench/convergence/`). Hertz: 20 (10 and 15 miss on the KE
+/// at collision at 5 mm). Linear: the impact resolution until its study is complete.
+pub fn default_steps_per_contact(kind: LawKind) -> f64 {
+    match kind {
+        LawKind::Hertz => DEFAULT_STEPS_PER_CONTACT,
+        LawKind::Linear => impact_steps_per_contact(kind),
+    }
+}
+
+/// The Hertz process default (docs/accuracy.md), also printed in messages.
+pub const DEFAULT_STEPS_PER_CONTACT: f64 = 20.0;
+
+/// Default steps across the fastest settling contact (free fall over the column): the
+/// setting every run of the convergence study settled at (docs/accuracy.md); the settled
+/// packing is erased by the first vibration cycles.
+pub const DEFAULT_SETTLE_STEPS_PER_CONTACT: f64 = 10.0;

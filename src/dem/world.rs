@@ -310,6 +310,23 @@ impl World {
         Ok(self.dt_warnings(10.0))
     }
 
+    /// Change the Verlet skin (e.g. with the step: [`skin_for`](super::neighbors::skin_for)); the lists are
+    /// rebuilt before the next force computation, so they are valid for the new skin.
+    pub fn set_skin(&mut self, skin_m: f64) -> Result<(), String> {
+        if !skin_m.is_finite() || skin_m <= 0.0 {
+            return Err(format!("skin = {skin_m} m must be > 0"));
+        }
+        if self.ahead {
+            return Err(
+                "the skin cannot change between a step taken ahead and the next one".into(),
+            );
+        }
+        self.config.skin_m = skin_m;
+        self.neighbors.skin_m = skin_m;
+        self.displacement2_since_build = f64::INFINITY;
+        Ok(())
+    }
+
     /// Restore from a checkpoint snapshot; continuing gives the same bits as never stopping.
     pub fn from_snapshot(s: WorldSnapshot) -> Result<World, String> {
         let (mut w, _) = World::new(s.config, s.walls, s.particles)?;

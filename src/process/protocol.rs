@@ -9,6 +9,7 @@ use super::substrate::MapOptions;
 use super::vtk::VtkSeries;
 use crate::consts::GRAVITY_M_PER_S2;
 use crate::dem::contact::LawConfig;
+use crate::dem::neighbors::skin_for;
 use crate::dem::stress::AreaDefinition;
 use crate::dem::walls::{closed_cylinder, WallShape};
 use crate::dem::world::{StageTimes, WorldSnapshot};
@@ -32,8 +33,8 @@ pub struct Protocol {
     pub settle_speed_m_per_s: f64,
     /// Steps across the fastest settling contact (a ball falling the column height onto
     /// the floor or onto a resting ball); `None`: settle at the vibration step. The
-    /// settling packing is erased by the first vibration cycle, so a large system can
-    /// settle at a coarser, still resolved and stable, step (docs/performance.md).
+    /// settling packing is erased by the first vibration cycles, so the bed settles at a
+    /// coarser, still resolved and stable, step (default 10, docs/accuracy.md).
     pub settle_steps_per_contact: Option<f64>,
     /// Vibration time (paper: 5 s) and the statistics window at its end.
     pub vibration_s: f64,
@@ -57,7 +58,7 @@ impl Protocol {
             seed: 1,
             settle_max_s: 1.0,
             settle_speed_m_per_s: 1e-3,
-            settle_steps_per_contact: None,
+            settle_steps_per_contact: Some(timestep::DEFAULT_SETTLE_STEPS_PER_CONTACT),
             vibration_s: 1.0,
             window_s: 0.5,
             area: AreaDefinition::ForceHertz,
@@ -239,6 +240,20 @@ fn snapshot_times(p: &Protocol, f: f64, start_s: f64) -> Vec<f64> {
 }
 
 impl ProcessRun {
+    /// The step of the vibration phase.
+    pub fn vibration_dt_s(&self) -> f64 {
+        self.vibration_dt_s
+    }
+
+    /// The Verlet skin of the vibration: for its step and the reference speed.
+    pub fn vibration_skin_m(&self) -> f64 {
+        skin_for(
+            self.vibration_dt_s,
+            reference_speed(&self.condition),
+            self.condition.diameter_m,
+        )
+    }
+
     pub fn new(condition: Condition, protocol: Protocol) -> Result<ProcessRun, String> {
         protocol.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(protocol.seed);
@@ -260,8 +275,7 @@ impl ProcessRun {
             gravity: Vec3::new(0.0, 0.0, -GRAVITY_M_PER_S2),
             frame: FrameMotion::Static,
             dt_s: 1.0,
-            // Verlet skin 0.025 d: the fastest of 0.1, 0.05, 0.025, 0.01 d in `bic bench`
-            // (docs/performance.md); results do not depend on it.
+            // Placeholder; set with the step below (`neighbors::skin_for`).
             skin_m: 0.025 * condition.diameter_m,
             parallel_min_balls: 2000,
             v_limit_m_per_s: 100.0,
@@ -293,6 +307,12 @@ impl ProcessRun {
             }
             world.set_dt(settle_dt)?;
         }
+        let settle_skin_m = skin_for(
+            world.config.dt_s,
+            settle_speed_limit(column_top),
+            condition.diameter_m,
+        );
+        world.set_skin(settle_skin_m)?;
         let settle_dt_s = world.config.dt_s;
         let n = condition.balls;
         Ok(ProcessRun {
@@ -460,6 +480,10 @@ impl ProcessRun {
                         self.close_lid()?;
                         if self.world.config.dt_s != self.vibration_dt_s {
                             self.world.set_dt(self.vibration_dt_s)?;
+                        }
+                        let skin_m = self.vibration_skin_m();
+                        if self.world.config.skin_m != skin_m {
+                            self.world.set_skin(skin_m)?;
                         }
                         let start_s = self.world.time_s;
                         self.settle_end_s = start_s;

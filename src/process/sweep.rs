@@ -230,8 +230,10 @@ pub fn sweep(
             report(
                 &row.name,
                 &format!(
-                    "running: {} balls, dt = {:.3e} s",
-                    run.condition.balls, run.world.config.dt_s
+                    "running: {} balls, dt = {:.3e} s (settling {:.3e} s)",
+                    run.condition.balls,
+                    run.vibration_dt_s(),
+                    run.settle_dt_s
                 ),
             );
             // Progress of long rows, about once a minute of wall time.
