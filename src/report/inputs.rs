@@ -23,6 +23,11 @@ pub const SUBSTRATE_RUN: &str = "data/dem/substrate/hertz/d5_n125";
 /// The command that writes [`SUBSTRATE_RUN`].
 pub const SUBSTRATE_CMD: &str =
     "bic simulate --d 5 --balls 125 --out data/dem/substrate/hertz/d5_n125";
+/// Where the report reads the step-size convergence study:
+/// `<law>/<condition>_spc<N>_seed<S>/summary.json`.
+pub const CONVERGENCE_DIR: &str = "data/dem/convergence";
+/// The script that writes [`CONVERGENCE_DIR`].
+pub const CONVERGENCE_CMD: &str = "bench/convergence/run.sh";
 /// Contact laws the sweep is expected to cover.
 pub const EXPECTED_LAWS: [&str; 2] = ["hertz", "linear"];
 

@@ -11,6 +11,7 @@
 
 pub mod adhesion_fit;
 pub mod adhesion_map;
+pub mod convergence;
 pub mod inputs;
 pub mod ke_at_collision;
 pub mod motion_cycle;
@@ -131,7 +132,7 @@ impl Ctx {
 type ChartFn = fn(&Ctx, &Path) -> Result<Rendered>;
 
 /// Every chart: output file name and the function drawing it.
-pub const CHARTS: [(&str, ChartFn); 9] = [
+pub const CHARTS: [(&str, ChartFn); 10] = [
     (motion_cycle::FILE, motion_cycle::render),
     (ke_at_collision::FILE, ke_at_collision::render),
     (stress_distribution::FILE_FF, stress_distribution::render_ff),
@@ -141,6 +142,7 @@ pub const CHARTS: [(&str, ChartFn); 9] = [
     (adhesion_fit::FILE, adhesion_fit::render),
     (adhesion_map::FILE, adhesion_map::render),
     (substrate_map::FILE, substrate_map::render),
+    (convergence::FILE, convergence::render),
 ];
 
 /// Draw every chart whose inputs exist into `out` (created if needed) and write
@@ -196,7 +198,7 @@ pub fn render_all(root: &Path, out: &Path) -> Result<Vec<PathBuf>> {
 
 fn readme_text(rendered: &[Rendered], skipped: &[Skipped]) -> String {
     let mut s = String::from(
-        "# bic report\n\nCharts drawn by `bic report` from `data/dem` (DEM sweep) and `models/` \
+        "# bic report\n\nCharts drawn by `bic report` from `data/dem` (DEM sweep, step-size study) and `models/` \
          (adhesion fit). Each chart's footer names its input files, contact law, stress area \
          definition and the bic version. Charts marked ILLUSTRATIVE use generated, not measured, \
          adhesion data.\n",
@@ -234,6 +236,7 @@ mod tests {
     fn renders_every_chart_deterministically_with_labels() {
         let dir = tempfile::tempdir().unwrap();
         fixtures::full_tree(dir.path());
+        convergence::fixture::tree(dir.path());
         let (a, b) = (dir.path().join("a"), dir.path().join("b"));
         let files = render_all(dir.path(), &a).unwrap();
         assert_eq!(files.len(), CHARTS.len() + 1);
@@ -286,6 +289,8 @@ mod tests {
         assert!(e.contains("models/adhesion.json"), "{e}");
         assert!(e.contains("`bic fit`"), "{e}");
         assert!(e.contains(inputs::SUBSTRATE_CMD), "{e}");
+        assert!(e.contains(inputs::CONVERGENCE_DIR), "{e}");
+        assert!(e.contains(inputs::CONVERGENCE_CMD), "{e}");
         // The README still lists what was not drawn.
         let readme = std::fs::read_to_string(dir.path().join("r/README.md")).unwrap();
         assert!(readme.contains("Not drawn") && readme.contains(inputs::SWEEP_CMD));
@@ -295,6 +300,7 @@ mod tests {
     fn missing_models_name_fit_command_and_dem_charts_still_drawn() {
         let dir = tempfile::tempdir().unwrap();
         fixtures::dem_tree(dir.path());
+        convergence::fixture::tree(dir.path());
         let r = render_available(dir.path(), &dir.path().join("r")).unwrap();
         let skipped: Vec<&str> = r.skipped.iter().map(|s| s.file.as_str()).collect();
         assert_eq!(skipped, [adhesion_fit::FILE, adhesion_map::FILE]);
