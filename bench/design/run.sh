@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# The decision design (data/conditions/design.csv, issue 20): one sweep under the
+# converged defaults, run once in the background across sessions. Resumable: a finished
+# row is skipped, an interrupted one resumes from its checkpoint, so rerun this script
+# after any stop. The binary is pinned to one commit (COMMIT below) so that every row,
+# resumed or not, comes from the same code; it is rebuilt in a worktree when missing.
+#   usage: nohup bench/design/run.sh [ROWS] &      ROWS: all (default) | no1mm
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+COMMIT=cc0283bb
+rows=${1:-all}
+bin=target/sweep/bic
+if ! [ -x "$bin" ] || [ "$(cat target/sweep/COMMIT 2>/dev/null | cut -c1-8)" != "$COMMIT" ]; then
+  wt=target/sweep/src
+  [ -d "$wt" ] || git worktree add --detach "$wt" "$COMMIT"
+  (cd "$wt" && cargo build --release)
+  mkdir -p target/sweep
+  cp "$wt/target/release/bic" "$bin"
+  git rev-parse "$COMMIT" >target/sweep/COMMIT
+fi
+csv=data/conditions/design.csv
+if [ "$rows" = no1mm ]; then
+  # Everything but the three 1 mm rows (15,921 balls, ~2/3 of the cost), so that the
+  # surface's 34 nodes fill first; the full file then adds only the 1 mm rows.
+  grep -v '^d1_' "$csv" >target/sweep/design_no1mm.csv
+  csv=target/sweep/design_no1mm.csv
+fi
+export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
+exec nice -n 10 "$bin" sweep "$csv" --out data/dem/design >>target/sweep/sweep.log 2>&1
