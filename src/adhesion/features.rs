@@ -5,7 +5,7 @@
 //! from (`stress_peak_mean_mpa` is `top.stress_peak_mpa.mean`); inside, values are SI
 //! ([`Feature::si_unit`]): stresses in Pa.
 
-use super::summary::{LoadedSummary, SummaryRef};
+use super::summary::{CoverageDef, LoadedSummary, SummaryRef};
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -25,6 +25,10 @@ pub enum Feature {
     KeLabJPerS,
     /// Fraction of top impacts whose peak stress exceeds the threshold (MPa).
     FractionAbove(u32),
+    /// Coefficient of variation of the impact density over the substrate map's bins.
+    UniformityCv,
+    /// Time until the summary's share of the reachable disc has k impacts above sigma*.
+    CoverageTimeS,
 }
 
 /// Values of features, SI.
@@ -42,6 +46,8 @@ impl Feature {
         Feature::KeRelJPerS,
         Feature::KeLabJPerS,
     ];
+    /// The substrate-map statistics (summaries written since the substrate map).
+    pub const SUBSTRATE: [Feature; 2] = [Feature::UniformityCv, Feature::CoverageTimeS];
     /// Default regression candidates (plus `fraction_above_X` for every threshold that
     /// all matched summaries list).
     pub const DEFAULT_CANDIDATES: [Feature; 6] = [
@@ -64,6 +70,8 @@ impl Feature {
             Feature::KeRelJPerS => "ke_rel_j_per_s".into(),
             Feature::KeLabJPerS => "ke_lab_j_per_s".into(),
             Feature::FractionAbove(t) => format!("fraction_above_{t}"),
+            Feature::UniformityCv => "uniformity_cv".into(),
+            Feature::CoverageTimeS => "coverage_time_s".into(),
         }
     }
 
@@ -71,7 +79,10 @@ impl Feature {
         if let Some(t) = name.strip_prefix("fraction_above_") {
             return t.parse().ok().map(Feature::FractionAbove);
         }
-        Feature::BASE.into_iter().find(|f| f.name() == name)
+        Feature::BASE
+            .into_iter()
+            .chain(Feature::SUBSTRATE)
+            .find(|f| f.name() == name)
     }
 
     /// SI unit of the value used inside.
@@ -79,7 +90,8 @@ impl Feature {
         match self {
             Feature::TopImpactsPerS => "1/s",
             Feature::KeRelJPerS | Feature::KeLabJPerS => "J/s",
-            Feature::FractionAbove(_) => "1",
+            Feature::FractionAbove(_) | Feature::UniformityCv => "1",
+            Feature::CoverageTimeS => "s",
             _ => "Pa",
         }
     }
@@ -89,7 +101,8 @@ impl Feature {
         match self {
             Feature::TopImpactsPerS => ("1/s", 1.0),
             Feature::KeRelJPerS | Feature::KeLabJPerS => ("J/s", 1.0),
-            Feature::FractionAbove(_) => ("1", 1.0),
+            Feature::FractionAbove(_) | Feature::UniformityCv => ("1", 1.0),
+            Feature::CoverageTimeS => ("s", 1.0),
             _ => ("MPa", 1e6),
         }
     }
@@ -105,6 +118,8 @@ impl Feature {
             Feature::KeRelJPerS => "kinetic energy at collision with the top surface, relative velocity, per second (top.ke_at_collision_rel_j_per_s)".into(),
             Feature::KeLabJPerS => "kinetic energy at collision with the top surface, lab frame, per second (top.ke_at_collision_lab_j_per_s)".into(),
             Feature::FractionAbove(t) => format!("fraction of top impacts with peak stress above {t} MPa (top.fraction_peak_above_mpa[\"{t}\"])"),
+            Feature::UniformityCv => "coefficient of variation of the impact density over the substrate map's bins (substrate.uniformity_cv)".into(),
+            Feature::CoverageTimeS => "time until the area share has k impacts above the stress threshold (substrate.coverage_time_s.value)".into(),
         }
     }
 
@@ -120,6 +135,7 @@ impl Feature {
             Feature::TopImpactsPerS => top.impacts_per_s,
             Feature::KeRelJPerS => top.ke_at_collision_rel_j_per_s,
             Feature::KeLabJPerS => top.ke_at_collision_lab_j_per_s,
+            Feature::UniformityCv | Feature::CoverageTimeS => substrate_value(self, s)?,
             Feature::FractionAbove(t) => match top.fraction_peak_above_mpa.get(&t.to_string()) {
                 Some(v) => *v,
                 None => bail!(
@@ -144,6 +160,44 @@ impl Feature {
     pub fn si_to_key(self, v: f64) -> f64 {
         v / self.key_unit().1
     }
+}
+
+/// A substrate statistic of one summary, or why it is missing.
+fn substrate_value(f: Feature, s: &LoadedSummary) -> Result<f64> {
+    let Some(sub) = &s.summary.substrate else {
+        bail!(
+            "{}: no substrate block; feature {f} needs a summary written since the substrate map",
+            s.path.display()
+        );
+    };
+    match f {
+        Feature::UniformityCv => Ok(sub.uniformity_cv),
+        _ => match sub.coverage_time_s.as_ref().and_then(|c| c.value) {
+            Some(v) => Ok(v),
+            None => bail!(
+                "{}: substrate.coverage_time_s has no value (the share is not covered)",
+                s.path.display()
+            ),
+        },
+    }
+}
+
+/// The coverage definition all summaries share, if each has a coverage time under it.
+pub fn common_coverage(summaries: &[LoadedSummary]) -> Option<CoverageDef> {
+    let defs: Vec<CoverageDef> = summaries
+        .iter()
+        .map(|s| {
+            let c = s.summary.substrate.as_ref()?.coverage_time_s.as_ref()?;
+            c.value.filter(|v| v.is_finite())?;
+            Some(CoverageDef {
+                k_impacts: c.k_impacts,
+                stress_threshold_mpa: c.stress_threshold_mpa,
+                area_share: c.area_share,
+            })
+        })
+        .collect::<Option<_>>()?;
+    let first = *defs.first()?;
+    defs.iter().all(|d| *d == first).then_some(first)
 }
 
 impl fmt::Display for Feature {
@@ -171,8 +225,9 @@ impl TryFrom<String> for Feature {
     }
 }
 
-/// Features every summary in `summaries` can give: [`Feature::BASE`] plus
-/// `fraction_above_X` for the thresholds all of them list.
+/// Features every summary in `summaries` can give: [`Feature::BASE`], `fraction_above_X`
+/// for the thresholds all of them list, and the substrate statistics when all carry them
+/// (the coverage time only under one common definition).
 pub fn available_features(summaries: &[LoadedSummary]) -> Vec<Feature> {
     let mut out = Feature::BASE.to_vec();
     if let Some(first) = summaries.first() {
@@ -186,6 +241,12 @@ pub fn available_features(summaries: &[LoadedSummary]) -> Vec<Feature> {
                 }
             }
         }
+    }
+    if !summaries.is_empty() && summaries.iter().all(|s| s.summary.substrate.is_some()) {
+        out.push(Feature::UniformityCv);
+    }
+    if common_coverage(summaries).is_some() {
+        out.push(Feature::CoverageTimeS);
     }
     out.sort();
     out

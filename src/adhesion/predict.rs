@@ -17,7 +17,7 @@
 use super::data::AdhesionUnit;
 use super::features::{Feature, FeatureValues};
 use super::model::{AdhesionModel, MODEL_SCHEMA};
-use super::summary::{DemSummary, SummaryRef};
+use super::summary::{CoverageDef, DemSummary, SummaryRef};
 use super::surface::{DemSurface, SurfaceIndex, SURFACE_SCHEMA};
 use super::ILLUSTRATIVE_BANNER;
 use crate::consts::{FF_REFERENCE_VOLUME_M3, ISO_13779_ADHESION_PA};
@@ -60,6 +60,46 @@ pub struct DemUsed {
     pub summary: Option<SummaryRef>,
     /// Values in the unit each key names (MPa for `_mpa`).
     pub stats: BTreeMap<String, f64>,
+    /// Uniformity and coverage time of the substrate, when the DEM carries them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub substrate: Option<SubstrateOut>,
+}
+
+/// Where and how long the substrate is hammered at this condition (issue 21's statistics).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SubstrateOut {
+    pub uniformity_cv: Option<ValueSd>,
+    pub coverage_time_s: Option<ValueSd>,
+    /// The thresholds of `coverage_time_s`.
+    pub coverage: Option<CoverageDef>,
+}
+
+/// A value with its one-sigma uncertainty from the DEM (seed standard error and
+/// interpolation error in quadrature; None from a single fresh run).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ValueSd {
+    pub value: f64,
+    pub sd: Option<f64>,
+}
+
+/// The substrate block from surface values (SI), or None when they are absent.
+fn substrate_out(
+    values: &FeatureValues,
+    sd: impl Fn(Feature) -> Option<f64>,
+    coverage: Option<CoverageDef>,
+) -> Option<SubstrateOut> {
+    let get = |f: Feature| {
+        values.get(&f).map(|&v| ValueSd {
+            value: v,
+            sd: sd(f),
+        })
+    };
+    let out = SubstrateOut {
+        uniformity_cv: get(Feature::UniformityCv),
+        coverage_time_s: get(Feature::CoverageTimeS),
+        coverage: coverage.filter(|_| values.contains_key(&Feature::CoverageTimeS)),
+    };
+    (out.uniformity_cv.is_some() || out.coverage_time_s.is_some()).then_some(out)
 }
 
 /// One node behind a surface value.
@@ -359,6 +399,15 @@ fn predict_with_id(
         nodes,
         summary: None,
         stats: stats_out(&sv.values_si),
+        substrate: substrate_out(
+            &sv.values_si,
+            |f| {
+                let se = sv.seed_se_si.get(&f)?;
+                let ip = sv.interpolation_sd_si.get(&f)?;
+                Some(se.hypot(*ip))
+            },
+            s.coverage,
+        ),
     };
     finish(
         model,
@@ -420,6 +469,11 @@ pub fn predict_from_summary(
         nodes: vec![],
         summary: summary_ref,
         stats: stats_out(&values),
+        substrate: substrate_out(
+            &values,
+            |_| None,
+            super::features::common_coverage(std::slice::from_ref(&loaded)),
+        ),
     };
     finish(
         model,
@@ -483,6 +537,29 @@ impl fmt::Display for Prediction {
         ] {
             if let Some(v) = self.dem.stats.get(key) {
                 writeln!(f, "  {key} = {v:.4}")?;
+            }
+        }
+        if let Some(sub) = &self.dem.substrate {
+            writeln!(f, "substrate (top inner surface):")?;
+            let sd = |v: &ValueSd| v.sd.map_or(String::new(), |s| format!(" +- {s:.3} (1 sd)"));
+            if let Some(v) = &sub.uniformity_cv {
+                writeln!(
+                    f,
+                    "  uniformity_cv = {:.3}{} (impact density over the map's bins)",
+                    v.value,
+                    sd(v)
+                )?;
+            }
+            if let (Some(v), Some(c)) = (&sub.coverage_time_s, &sub.coverage) {
+                writeln!(
+                    f,
+                    "  coverage_time_s = {:.1}{} ({:.0} % of the reachable disc with >= {} impacts above {} MPa)",
+                    v.value,
+                    sd(v),
+                    100.0 * c.area_share,
+                    c.k_impacts,
+                    c.stress_threshold_mpa
+                )?;
             }
         }
         let u = &self.interval_parts.unit;

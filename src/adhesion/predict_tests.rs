@@ -310,3 +310,64 @@ fn loaders_name_the_file_and_the_command() {
     let (bm, bs, from) = load_models(None).unwrap();
     assert!(bm.data_is_illustrative && !bs.nodes.is_empty() && from.contains("built-in"));
 }
+
+/// Summaries with a substrate block carry uniformity and coverage time onto the surface:
+/// at a node `predict` returns the node's values, between nodes a convex combination with
+/// an uncertainty, with the coverage thresholds beside them; a mixed coverage definition
+/// drops the coverage time (uniformity stays), and summaries without the block give none.
+#[test]
+fn substrate_statistics_reach_predict_when_the_surface_carries_them() {
+    use crate::adhesion::summary::{CoverageStat, SubstrateStats};
+    let (m, plain) = setup(true);
+    let with = |k: u32| -> Vec<_> {
+        let mut sums = grid_summaries();
+        for (i, s) in sums.iter_mut().enumerate() {
+            s.summary.substrate = Some(SubstrateStats {
+                uniformity_cv: 0.3 + 0.02 * i as f64,
+                coverage_time_s: Some(CoverageStat {
+                    value: Some(10.0 + i as f64),
+                    k_impacts: if i == 0 { k } else { 1 },
+                    stress_threshold_mpa: 1000.0,
+                    area_share: 0.95,
+                }),
+            });
+        }
+        sums
+    };
+    let sums = with(1);
+    let s = build_surface(&sums).unwrap();
+    let def = s.coverage.expect("common coverage definition");
+    assert_eq!((def.k_impacts, def.stress_threshold_mpa), (1, 1000.0));
+    let ix = s.index().unwrap();
+    let at = predict(&cond(7.0, Amount::Balls(GRID[4].1)), &m, &ix).unwrap();
+    let sub = at.dem.substrate.clone().expect("substrate block");
+    assert_eq!(sub.coverage_time_s.unwrap().value, 14.0);
+    assert!((sub.uniformity_cv.unwrap().value - 0.38).abs() < 1e-12);
+    let text = at.to_string();
+    assert!(text.contains("coverage_time_s = 14.0"), "{text}");
+    assert!(text.contains("95 % of the reachable disc with >= 1 impacts above 1000 MPa"));
+    let between = predict(&cond(6.0, Amount::FillFraction(0.25)), &m, &ix).unwrap();
+    let t = between.dem.substrate.unwrap().coverage_time_s.unwrap();
+    let (lo, hi) = (10.0, 10.0 + (sums.len() - 1) as f64);
+    assert!(t.value > lo && t.value < hi && t.sd.unwrap() > 0.0, "{t:?}");
+    // One node under another k: no common definition, no coverage time.
+    let mixed = build_surface(&with(2)).unwrap();
+    assert!(mixed.coverage.is_none());
+    let p = predict(
+        &cond(7.0, Amount::Balls(GRID[4].1)),
+        &m,
+        &mixed.index().unwrap(),
+    )
+    .unwrap();
+    let sub = p.dem.substrate.unwrap();
+    assert!(sub.coverage_time_s.is_none() && sub.uniformity_cv.is_some());
+    // Without substrate blocks: nothing, and no key in the JSON.
+    let p = predict(
+        &cond(7.0, Amount::Balls(GRID[4].1)),
+        &m,
+        &plain.index().unwrap(),
+    )
+    .unwrap();
+    assert!(p.dem.substrate.is_none());
+    assert!(!serde_json::to_string(&p).unwrap().contains("substrate"));
+}

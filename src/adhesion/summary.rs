@@ -85,6 +85,33 @@ pub struct BallBallStats {
     pub impacts_per_s: f64,
 }
 
+/// The `substrate` block's uniformity and coverage time (absent before the substrate map).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SubstrateStats {
+    pub uniformity_cv: f64,
+    #[serde(default)]
+    pub coverage_time_s: Option<CoverageStat>,
+}
+
+/// The thresholds a coverage time is defined by: k impacts above sigma* on a share of the
+/// reachable disc.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CoverageDef {
+    pub k_impacts: u32,
+    pub stress_threshold_mpa: f64,
+    pub area_share: f64,
+}
+
+/// `substrate.coverage_time_s`: the time and the thresholds it was computed with.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CoverageStat {
+    /// None when the share cannot be covered (no qualifying impacts in some bins).
+    pub value: Option<f64>,
+    pub k_impacts: u32,
+    pub stress_threshold_mpa: f64,
+    pub area_share: f64,
+}
+
 /// One `summary.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DemSummary {
@@ -96,6 +123,8 @@ pub struct DemSummary {
     pub bottom: Option<WallStats>,
     #[serde(default)]
     pub ball_ball: Option<BallBallStats>,
+    #[serde(default)]
+    pub substrate: Option<SubstrateStats>,
 }
 
 /// A summary with where it came from.

@@ -12,9 +12,11 @@
 //! The interpolation error is measured by leaving each node out in turn (only nodes
 //! inside the hull of the others can be predicted) and kept per statistic (`loo`).
 
-use super::features::{available_features, dem_points, DemPoint, Feature, FeatureValues};
+use super::features::{
+    available_features, common_coverage, dem_points, DemPoint, Feature, FeatureValues,
+};
 use super::stats::mean;
-use super::summary::{common_law, load_summaries, LoadedSummary, SummaryRef};
+use super::summary::{common_law, load_summaries, CoverageDef, LoadedSummary, SummaryRef};
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 use spade::{DelaunayTriangulation, Point2, Triangulation};
@@ -104,6 +106,9 @@ pub struct DemSurface {
     /// Nodes with >= 2 seeds behind `pooled_seed_sd`.
     pub multi_seed_nodes: usize,
     pub summaries: Vec<SummaryRef>,
+    /// The thresholds of the nodes' `coverage_time_s` (absent when the nodes carry none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coverage: Option<CoverageDef>,
 }
 
 /// A query outside the simulated design.
@@ -393,6 +398,7 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
         loo,
         pooled_seed_sd,
         summaries: summaries.iter().map(|s| s.reference()).collect(),
+        coverage: common_coverage(summaries),
     })
 }
 

@@ -46,6 +46,8 @@ pub fn feature_axis(f: Feature) -> String {
         Feature::FractionAbove(t) => {
             format!("fraction of top impacts with peak stress above {t} MPa")
         }
+        Feature::UniformityCv => "coefficient of variation of the impact density".into(),
+        Feature::CoverageTimeS => "coverage time of the substrate".into(),
     };
     if unit == "1" {
         format!("{what} ({})", f.name())
