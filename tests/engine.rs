@@ -109,7 +109,7 @@ fn neighbour_search_equals_brute_force() {
             let mut wall_contacts = 0;
             for i in 0..w.particles.len() {
                 for k in 0..nw {
-                    let probe = w.walls[k].probe(&w.particles.pos[i], w.particles.radius[i]);
+                    let probe = w.walls()[k].probe(&w.particles.pos[i], w.particles.radius[i]);
                     assert_eq!(
                         probe.is_some(),
                         w.walls_state.overlap[i * nw + k] > 0.0,
@@ -419,4 +419,75 @@ fn unstable_dt_warns_and_blow_up_is_reported() {
             .to_string()
     };
     assert_eq!(ahead_err(false), ahead_err(true));
+}
+
+/// A wall moved with `World::set_wall_shape` (the lid closing after settling) is seen at
+/// once: a ball rising towards a lid moved to within a quarter skin of it touches the lid
+/// in the first step its overlap is positive, although it moves less than skin / 2 (so no
+/// list build would otherwise refresh its wall candidates; before the method, editing
+/// the wall directly let the ball pass into the lid unseen until the next build).
+#[test]
+fn moved_lid_is_seen_at_once() {
+    let mut cfg = config(LawKind::Hertz, 1e-7);
+    cfg.gravity = Vec3::zeros();
+    let r = 2.5e-3;
+    let mut p = Particles::with_capacity(1);
+    p.push(Vec3::new(0.0, 0.0, 0.010), Vec3::zeros(), r, 6000.0);
+    let mut w = World::new(cfg, closed_cylinder(0.020, 0.040), p).unwrap().0;
+    w.step().unwrap();
+    let lid = (0..w.walls().len())
+        .find(|&k| w.walls()[k].role == WallRole::Top)
+        .unwrap();
+    let lid_z = 0.010 + r + 0.25 * w.config.skin_m;
+    w.set_wall_shape(
+        lid,
+        WallShape::HorizontalPlane {
+            z_m: lid_z,
+            facing_up: false,
+        },
+    )
+    .unwrap();
+    w.particles.vel[0] = Vec3::new(0.0, 0.0, 1.0);
+    for _ in 0..2_000 {
+        w.step().unwrap();
+        let gap = lid_z - (w.particles.pos[0].z + r);
+        if gap < 0.0 {
+            assert!(
+                w.walls_state.overlap[lid] > 0.0, // ball 0: column `lid` of the wall state
+                "the ball overlaps the moved lid by {:.3e} m and no contact is seen",
+                -gap
+            );
+            // Seen in the first overlapping step: the overlap is at most one step's travel.
+            assert!(
+                -gap <= 1.0 * w.config.dt_s * 1.001,
+                "first overlap {:.3e} m",
+                -gap
+            );
+            return;
+        }
+    }
+    panic!("the ball never reached the lid");
+}
+
+/// `World::set_skin` rebuilds the lists before the next force computation (the skin
+/// grows from settling to vibration, and a list built with the smaller skin would miss
+/// pairs the larger displacement allowance lets close), and only then.
+#[test]
+fn set_skin_rebuilds_the_lists_at_once() {
+    let mut w = World::new(
+        config(LawKind::Hertz, 1e-7),
+        closed_cylinder(0.020, 0.040),
+        random_packing(40, 1e-3, 1e-3, 3),
+    )
+    .unwrap()
+    .0;
+    w.step().unwrap();
+    let b = w.neighbors.builds;
+    w.step().unwrap();
+    assert_eq!(w.neighbors.builds, b, "no displacement, no build");
+    w.set_skin(2.0 * w.config.skin_m).unwrap();
+    w.step().unwrap();
+    assert_eq!(w.neighbors.builds, b + 1);
+    w.step().unwrap();
+    assert_eq!(w.neighbors.builds, b + 1);
 }

@@ -13,7 +13,7 @@ use super::neighbors::VerletList;
 use super::state::{Particles, Vec3};
 use super::team::{Exec, Handoffs, Team};
 use super::timestep;
-use super::walls::{Wall, WallProbe};
+use super::walls::{Wall, WallProbe, WallShape};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -144,7 +144,8 @@ pub struct WorldSnapshot {
 
 pub struct World {
     pub config: SimConfig,
-    pub walls: Vec<Wall>,
+    /// Changed only through [`World::set_wall_shape`], which refreshes the wall candidates.
+    walls: Vec<Wall>,
     pub particles: Particles,
     pub time_s: f64,
     pub step: u64,
@@ -178,6 +179,9 @@ pub struct World {
     wall_buf: Vec<(u32, u32, WallProbe)>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
+    /// The lists no longer match the skin or the walls: rebuild before the next forces
+    /// (a flag of its own: the drift overwrites `displacement2_since_build`).
+    lists_stale: bool,
     /// The next step's first half kick and drift are done already, inside the last
     /// step's force assembly ([`World::step_ahead`]).
     ahead: bool,
@@ -288,6 +292,7 @@ impl World {
             contrib: Contributions::default(),
             wall_buf: Vec::new(),
             displacement2_since_build: f64::INFINITY,
+            lists_stale: false,
             ahead: false,
             step_vel: Vec::new(),
             step_pos: Vec::new(),
@@ -310,6 +315,29 @@ impl World {
         Ok(self.dt_warnings(10.0))
     }
 
+    /// The walls, in the order of the wall state's columns.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// Replace wall `k`'s shape (e.g. the lid closing after settling). The ball–wall
+    /// candidates are chosen at list builds from the walls as they were, so the lists
+    /// are rebuilt before the next force computation: a ball already within the skin of
+    /// the new shape is a candidate at once (test: `moved_lid_is_seen_at_once`).
+    pub fn set_wall_shape(&mut self, k: usize, shape: WallShape) -> Result<(), String> {
+        if self.ahead {
+            return Err("a wall cannot change between a step taken ahead and the next one".into());
+        }
+        let n = self.walls.len();
+        let w = self
+            .walls
+            .get_mut(k)
+            .ok_or_else(|| format!("wall {k}: the world has {n} walls (0..{n})"))?;
+        w.shape = shape;
+        self.lists_stale = true;
+        Ok(())
+    }
+
     /// Change the Verlet skin (e.g. with the step: [`skin_for`](super::neighbors::skin_for)); the lists are
     /// rebuilt before the next force computation, so they are valid for the new skin.
     pub fn set_skin(&mut self, skin_m: f64) -> Result<(), String> {
@@ -323,7 +351,7 @@ impl World {
         }
         self.config.skin_m = skin_m;
         self.neighbors.skin_m = skin_m;
-        self.displacement2_since_build = f64::INFINITY;
+        self.lists_stale = true;
         Ok(())
     }
 

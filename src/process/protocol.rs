@@ -424,14 +424,23 @@ impl ProcessRun {
                 h * 1e3
             ));
         }
-        for w in &mut self.world.walls {
-            if let WallShape::HorizontalPlane {
-                z_m,
+        let lids: Vec<usize> = (0..self.world.walls().len())
+            .filter(|&k| {
+                matches!(
+                    self.world.walls()[k].shape,
+                    WallShape::HorizontalPlane {
+                        facing_up: false,
+                        ..
+                    }
+                )
+            })
+            .collect();
+        for k in lids {
+            let lid = WallShape::HorizontalPlane {
+                z_m: h,
                 facing_up: false,
-            } = &mut w.shape
-            {
-                *z_m = h;
-            }
+            };
+            self.world.set_wall_shape(k, lid)?;
         }
         self.lid_z_m = h;
         Ok(())

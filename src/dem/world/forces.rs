@@ -28,7 +28,8 @@ impl World {
     ) -> Kicked {
         let mut clock = std::time::Instant::now();
         let lim = 0.5 * self.config.skin_m;
-        if self.displacement2_since_build > lim * lim
+        if self.lists_stale
+            || self.displacement2_since_build > lim * lim
             || self.neighbors.ref_positions().len() != self.particles.len()
         {
             // (`after_list_build` refreshes the one-size coefficients.)

@@ -9,6 +9,7 @@ use crate::dem::team::Exec;
 
 impl World {
     pub(super) fn rebuild_keep_old(&mut self, exec: Exec) {
+        self.lists_stale = false;
         let p = &self.particles;
         self.neighbors.build_with(&p.pos, &p.radius, exec);
         self.restore_pairs();
