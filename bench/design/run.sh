@@ -7,7 +7,7 @@
 #   usage: nohup bench/design/run.sh [ROWS] &      ROWS: all (default) | no1mm
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-COMMIT=cc0283bb
+COMMIT=fc585014
 rows=${1:-all}
 bin=target/sweep/bic
 if ! [ -x "$bin" ] || [ "$(cat target/sweep/COMMIT 2>/dev/null | cut -c1-8)" != "$COMMIT" ]; then
