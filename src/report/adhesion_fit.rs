@@ -381,5 +381,6 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
             if iso { " and the ISO 13779-2 15 MPa line" } else { "" }
         ),
         texts,
+        numbers: super::Table::default(),
     })
 }

@@ -318,6 +318,7 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
             top.len()
         ),
         texts,
+        numbers: super::Table::default(),
     })
 }
 

@@ -383,9 +383,31 @@ fn draw(samples: &[Sample], out: &Path) -> Result<Rendered> {
     let cols = if shown.len() > 1 { 2 } else { 1 };
     let cells = grid.split_evenly((shown.len().div_ceil(cols), cols));
     let mut verdicts = vec![];
+    let mut header = vec!["law", "condition", "steps per contact", "seeds"];
+    header.extend(STATS.iter().map(|s| s.0));
+    header.push("agrees");
+    let mut numbers = super::Table::new(&header);
     for (cell, p) in cells.iter().zip(&shown) {
         let pts = points(p);
         verdicts.push(format!("{} {}: {}", p.law, p.cond, verdict(p, &pts)));
+        for q in &pts {
+            let mut row = vec![
+                p.law.clone(),
+                p.cond.clone(),
+                q.spc.to_string(),
+                q.seeds.to_string(),
+            ];
+            row.extend((0..NS).map(|k| match q.err[k] {
+                Some(e) => format!("{:+.1} % ± {:.1}", q.pct[k], e),
+                None => format!("{:+.1} %", q.pct[k]),
+            }));
+            row.push(if q.agrees() {
+                "yes".into()
+            } else {
+                "no".into()
+            });
+            numbers.rows.push(row);
+        }
         draw_panel(&mut fr, cell, p, &pts)?;
     }
     draw_legend(&mut fr, &strip, &entries)?;
@@ -398,6 +420,7 @@ fn draw(samples: &[Sample], out: &Path) -> Result<Rendered> {
             verdicts.join("; ")
         ),
         texts,
+        numbers,
     })
 }
 

@@ -172,5 +172,14 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
             run.label()
         ),
         texts,
+        numbers: super::Table {
+            header: vec!["quantity".into(), "value".into()],
+            rows: vec![
+                vec!["Σ KE at collision, lab frame, J/s".into(), style::fmt_num(top.ke_at_collision_lab_j_per_s)],
+                vec!["Σ KE at collision, relative, J/s".into(), style::fmt_num(top.ke_at_collision_rel_j_per_s)],
+                vec!["top impacts per s".into(), style::fmt_num(top.impacts_per_s)],
+                vec!["impacts drawn (last cycles)".into(), shown.len().to_string()],
+            ],
+        },
     })
 }

@@ -38,6 +38,38 @@ pub struct Rendered {
     pub explanation: String,
     /// Every string drawn on the chart (title, banner, axis labels, legend, footer).
     pub texts: Vec<String>,
+    /// The numbers the chart shows, as a table for the README (empty: none given).
+    pub numbers: Table,
+}
+
+/// A small table of a chart's numbers (the README prints it in Markdown).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Table {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    pub fn new(header: &[&str]) -> Table {
+        Table {
+            header: header.iter().map(|h| h.to_string()).collect(),
+            rows: Vec::new(),
+        }
+    }
+
+    /// The Markdown table, or "" when it has no rows.
+    pub fn markdown(&self) -> String {
+        if self.rows.is_empty() {
+            return String::new();
+        }
+        let line = |cells: &[String]| format!("| {} |\n", cells.join(" | "));
+        let mut s = line(&self.header);
+        s += &line(&vec!["---".to_string(); self.header.len()]);
+        for r in &self.rows {
+            s += &line(r);
+        }
+        s
+    }
 }
 
 /// A chart that could not be drawn, and why (naming the missing file and the command).
@@ -214,6 +246,10 @@ fn readme_text(rendered: &[Rendered], skipped: &[Skipped]) -> String {
             "\n## {}\n\n![{}]({name})\n\n{}\n",
             r.title, r.title, r.explanation
         );
+        let table = r.numbers.markdown();
+        if !table.is_empty() {
+            let _ = write!(s, "\n{table}");
+        }
     }
     if !skipped.is_empty() {
         s.push_str("\n## Not drawn\n\n");
@@ -234,6 +270,10 @@ mod tests {
     /// exactly when it uses the (illustrative) adhesion model.
     #[test]
     fn renders_every_chart_deterministically_with_labels() {
+        let mut t = Table::new(&["a", "b"]);
+        assert_eq!(t.markdown(), "");
+        t.rows.push(vec!["1".into(), "x".into()]);
+        assert_eq!(t.markdown(), "| a | b |\n| --- | --- |\n| 1 | x |\n");
         let dir = tempfile::tempdir().unwrap();
         fixtures::full_tree(dir.path());
         convergence::fixture::tree(dir.path());
@@ -250,6 +290,15 @@ mod tests {
             assert!(readme.contains(&format!("]({name})")), "{readme}");
         }
         assert!(!readme.contains("Not drawn"));
+        // The numbers beside the charts that give them, as Markdown tables.
+        for row in [
+            "| uniformity CV (bins) |",
+            "| Σ KE at collision, lab frame, J/s |",
+            "| law | d, mm | balls | ff | mean, MPa |",
+            "| law | condition | steps per contact | seeds |",
+        ] {
+            assert!(readme.contains(row), "no `{row}` in the README");
+        }
 
         let r = render_available(dir.path(), &b).unwrap();
         assert!(r.skipped.is_empty(), "{:?}", r.skipped);

@@ -197,5 +197,6 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
             snaps.len()
         ),
         texts,
+        numbers: super::Table::default(),
     })
 }

@@ -254,6 +254,7 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
             series_words(kind)
         ),
         texts,
+        numbers: super::Table::default(),
     })
 }
 

@@ -200,6 +200,33 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
         fr.note(l);
     }
     let texts = fr.finish()?;
+    let mut numbers = super::Table::new(&[
+        "law",
+        "d, mm",
+        "balls",
+        "ff",
+        "mean, MPa",
+        "fast mean, MPa",
+        "p99, MPa",
+        "max, MPa",
+    ]);
+    for law in &laws_used {
+        for r in dem.series(kind, law) {
+            let top = &r.loaded.summary.top;
+            let s = &top.stress_peak_mpa;
+            let fast = top.fast_impacts.as_ref().map(|f| f.stress_peak_mpa.mean);
+            numbers.rows.push(vec![
+                law.clone(),
+                style::fmt_num(r.d_mm()),
+                r.balls().to_string(),
+                format!("{:.3}", r.ff()),
+                style::fmt_num(s.mean),
+                fast.map_or("n/a".into(), style::fmt_num),
+                style::fmt_num(s.p99),
+                style::fmt_num(s.max),
+            ]);
+        }
+    }
     Ok(Rendered {
         file: out.to_path_buf(),
         title,
@@ -208,6 +235,7 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
             SeriesKind::Ff => "Mean, p99 and maximum per-impact peak stress on the substrate against filling fraction at d = 5 mm, for each contact law, against the paper's 4,300 / 14,000 MPa at 19 %.".into(),
         },
         texts,
+        numbers,
     })
 }
 

@@ -401,6 +401,16 @@ fn draw(sub: &Substrate, out: &Path) -> Result<Rendered> {
             coverage_text(s)
         ),
         texts,
+        numbers: super::Table {
+            header: vec!["quantity".into(), "value".into()],
+            rows: vec![
+                vec!["uniformity CV (bins)".into(), style::fmt_num(s.uniformity_cv)],
+                vec!["uniformity CV (rings)".into(), style::fmt_num(s.uniformity_cv_rings)],
+                vec!["centre-to-edge density ratio".into(), s.centre_to_edge_ratio.map_or("n/a".into(), style::fmt_num)],
+                vec!["rim never hit, % of the top surface".into(), format!("{:.1}", s.rim_share_never_hit * 100.0)],
+                vec!["coverage time".into(), coverage_text(s)],
+            ],
+        },
     })
 }
 
