@@ -1,11 +1,14 @@
 //! The ball impact process on top of the DEM engine: operating conditions, protocol,
-//! recording of substrate contacts, summaries, sweeps.
+//! recording of substrate contacts, summaries, sweeps (one machine or a Slurm job array).
 
 pub mod condition;
 pub mod feasibility;
+pub mod merge;
 pub mod output;
 pub mod protocol;
 pub mod record;
+pub mod rows;
+pub mod slurm;
 pub mod stats;
 pub mod substrate;
 pub mod sweep;

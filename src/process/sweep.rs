@@ -4,7 +4,11 @@
 use super::condition::{Amount, Condition};
 use super::output::Summary;
 use super::protocol::{Checkpoint, ProcessRun, Protocol};
-use crate::io::atomic_write;
+use super::rows::{
+    lock_file, protocol_diff, read_json, read_row_manifest, row_protocol, summary_mismatch,
+    RowFailure, RowManifest, SweepPlan, FAILED_FILE, ROW_FILE,
+};
+use crate::io::{atomic_write, write_json};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -105,7 +109,7 @@ pub fn run_to_dir(
 }
 
 /// One row of a conditions file.
-#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 pub struct ConditionRow {
     pub name: String,
     pub series: String,
@@ -159,12 +163,24 @@ pub fn row_condition(row: &ConditionRow) -> Result<Condition, String> {
     Ok(c)
 }
 
-/// A row's outcome: its summary, `None` when skipped (complete) or interrupted.
-pub type RowResult = Result<Option<Summary>, String>;
+/// How a row of a sweep ended.
+#[derive(Debug)]
+pub enum RowDone {
+    /// Complete before this run: its folder was there (nothing was rerun).
+    Skipped,
+    Completed(Box<Summary>),
+    /// Stopped by a signal; its checkpoint is in its `.partial` folder.
+    Interrupted,
+    /// Not started: the sweep was stopped before this row's turn.
+    NotStarted,
+}
+
+/// A row's outcome.
+pub type RowResult = Result<RowDone, String>;
 
 /// Rough relative cost of a row (particle-steps): balls x simulated time / dt, with
 /// dt proportional to d / steps-per-contact and ~0.3 s of settling. Used only to start
-/// the most expensive rows first.
+/// the most expensive rows first (`process::slurm` has the cost model in particle-steps).
 fn row_cost(row: &ConditionRow, base: &Protocol) -> f64 {
     let balls = row
         .balls
@@ -178,115 +194,310 @@ fn row_cost(row: &ConditionRow, base: &Protocol) -> f64 {
     balls * (vib * spc + 0.3 * settle_spc) / row.d_mm.max(1e-3)
 }
 
-/// Run every row not yet complete under `out/<law>/<name>/`, in parallel across rows:
-/// one worker per thread takes the most expensive remaining row (largest first, so that
-/// the large systems do not start last); a large system's step uses the threads that
-/// have run out of rows. Returns (name, result) per row in file order.
+fn is_empty_dir(p: &Path) -> bool {
+    std::fs::read_dir(p).is_ok_and(|mut d| d.next().is_none())
+}
+
+fn io_err(p: &Path) -> impl Fn(std::io::Error) -> String + '_ {
+    move |e| format!("{}: {e}", p.display())
+}
+
+/// Take the row's lock (a few tries: `bic sweep status` probes it for an instant).
+fn lock_row(plan: &SweepPlan, k: usize) -> Result<std::fs::File, String> {
+    let p = lock_file(&plan.law_dir, &plan.rows[k].name);
+    if let Some(d) = p.parent() {
+        std::fs::create_dir_all(d).map_err(io_err(d))?;
+    }
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&p)
+        .map_err(io_err(&p))?;
+    for _ in 0..20 {
+        match f.try_lock() {
+            Ok(()) => return Ok(f),
+            Err(std::fs::TryLockError::WouldBlock) => {
+                std::thread::sleep(std::time::Duration::from_millis(100))
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(format!("{}: {e}", p.display())),
+        }
+    }
+    Err(format!(
+        "row {} ({}) is being run by another process (its lock {} is held): nothing was changed",
+        k,
+        plan.rows[k].name,
+        p.display()
+    ))
+}
+
+/// A finished run folder from before row ids: how its summary.json differs from row `k`.
+fn legacy_summary_mismatch(plan: &SweepPlan, k: usize, dir: &Path) -> Result<Vec<String>, String> {
+    let s: serde_json::Value = read_json(&dir.join("summary.json"))?;
+    let p = row_protocol(&plan.rows[k], &plan.base);
+    Ok(summary_mismatch(&s, &plan.condition(k)?, &p))
+}
+
+/// Move a complete row from its `.partial` folder into place (one rename). Refuses when
+/// the final folder has appeared meanwhile: both stay.
+fn publish(stg: &Path, fin: &Path) -> Result<(), String> {
+    if fin.exists() {
+        if !is_empty_dir(fin) {
+            return Err(format!(
+                "{} appeared while this row ran (another process finished it?): this run's complete results stay in {}; compare the two and remove one",
+                fin.display(),
+                stg.display()
+            ));
+        }
+        std::fs::remove_dir(fin).map_err(io_err(fin))?;
+    }
+    std::fs::rename(stg, fin).map_err(|e| format!("{} -> {}: {e}", stg.display(), fin.display()))
+}
+
+/// Whether row `k`'s final folder holds it complete (`Ok(true)`); refuses a folder of
+/// another row; adopts a finished folder from before row ids whose summary matches; moves
+/// an interrupted one from before row ids to the `.partial` folder to resume.
+fn check_final(
+    plan: &SweepPlan,
+    k: usize,
+    report: &(dyn Fn(&str, &str) + Sync),
+) -> Result<bool, String> {
+    let (fin, stg) = plan.dirs(k);
+    let name = &plan.rows[k].name;
+    if !fin.exists() {
+        return Ok(false);
+    }
+    if let Some(m) = read_row_manifest(&fin)? {
+        if m.id != plan.ids[k] {
+            return Err(plan.other_row_error(&fin, k, &m));
+        }
+        if fin.join("summary.json").exists() {
+            return Ok(true);
+        }
+        return Err(format!(
+            "{}: has {ROW_FILE} but no summary.json: not a complete run folder; nothing was changed: move it away",
+            fin.display()
+        ));
+    }
+    if fin.join("summary.json").exists() {
+        let diff = legacy_summary_mismatch(plan, k, &fin)?;
+        if !diff.is_empty() {
+            return Err(format!(
+                "{}: this run folder belongs to another row: its summary.json differs from row {k} {name:?} (id {}) in {}. Nothing was changed: move it away or choose another --out",
+                fin.display(),
+                plan.ids[k],
+                diff.join(", ")
+            ));
+        }
+        let m = RowManifest {
+            adopted: true,
+            ..plan.row_manifest(k)
+        };
+        write_json(&fin.join(ROW_FILE), &m).map_err(io_err(&fin))?;
+        report(
+            name,
+            "already complete (a run folder from before row ids; its summary matches this row: adopted)",
+        );
+        return Ok(true);
+    }
+    if fin.join(CHECKPOINT_FILE).exists() {
+        let run = read_checkpoint(&fin)?;
+        let p = row_protocol(&plan.rows[k], &plan.base);
+        let c = plan.condition(k)?;
+        let mut diff = protocol_diff(&run.protocol, &p);
+        if run.condition != c {
+            diff.push("condition".to_string());
+        }
+        if !diff.is_empty() {
+            return Err(format!(
+                "{}: this interrupted run belongs to another row: its checkpoint differs from row {k} {name:?} in {}. Nothing was changed",
+                fin.display(),
+                diff.join(", ")
+            ));
+        }
+        if stg.exists() {
+            return Err(format!(
+                "both {} (an interrupted run from before row ids) and {} exist for row {k} {name:?}: keep one",
+                fin.display(),
+                stg.display()
+            ));
+        }
+        std::fs::rename(&fin, &stg)
+            .map_err(|e| format!("{} -> {}: {e}", fin.display(), stg.display()))?;
+        report(
+            name,
+            &format!(
+                "moved the interrupted run to {} to resume it",
+                stg.display()
+            ),
+        );
+        return Ok(false);
+    }
+    if is_empty_dir(&fin) {
+        std::fs::remove_dir(&fin).map_err(io_err(&fin))?;
+        return Ok(false);
+    }
+    Err(format!(
+        "{}: exists but is not a run folder of row {k} {name:?} (no {ROW_FILE}, summary.json or {CHECKPOINT_FILE}); nothing was changed: move it away or choose another --out",
+        fin.display()
+    ))
+}
+
+/// Run row `k` of `plan` in its `.partial` folder and move it into place when complete.
+fn run_row(
+    plan: &SweepPlan,
+    k: usize,
+    stop: &AtomicBool,
+    report: &(dyn Fn(&str, &str) + Sync),
+) -> RowResult {
+    let row = &plan.rows[k];
+    let (fin, stg) = plan.dirs(k);
+    // The common case of a rerun: complete, nothing to lock.
+    if fin.join(ROW_FILE).exists() && check_final(plan, k, report)? {
+        report(&row.name, "already complete, skipped");
+        return Ok(RowDone::Skipped);
+    }
+    if stop.load(Ordering::Relaxed) {
+        return Ok(RowDone::NotStarted);
+    }
+    let _lock = lock_row(plan, k)?;
+    if check_final(plan, k, report)? {
+        report(&row.name, "already complete, skipped");
+        return Ok(RowDone::Skipped);
+    }
+    if let Some(m) = read_row_manifest(&stg)? {
+        if m.id != plan.ids[k] {
+            return Err(plan.other_row_error(&stg, k, &m));
+        }
+    }
+    let has_checkpoint = stg.join(CHECKPOINT_FILE).exists();
+    if stg.join("summary.json").exists() && !has_checkpoint {
+        publish(&stg, &fin)?;
+        report(&row.name, "complete from an earlier run: moved into place");
+        return Ok(RowDone::Skipped);
+    }
+    std::fs::create_dir_all(&stg).map_err(io_err(&stg))?;
+    write_json(&stg.join(ROW_FILE), &plan.row_manifest(k)).map_err(io_err(&stg))?;
+    let failed = stg.join(FAILED_FILE);
+    if failed.exists() {
+        std::fs::remove_file(&failed).map_err(io_err(&failed))?;
+    }
+    let res = (|| {
+        let p = row_protocol(row, &plan.base);
+        let mut run = if has_checkpoint {
+            report(&row.name, "resuming from checkpoint");
+            let run = read_checkpoint(&stg)?;
+            let diff = protocol_diff(&run.protocol, &p);
+            if !diff.is_empty() {
+                return Err(format!(
+                    "{}: the checkpoint was written under other settings ({}): nothing was changed",
+                    stg.display(),
+                    diff.join(", ")
+                ));
+            }
+            run
+        } else {
+            ProcessRun::new(row_condition(row)?, p)?
+        };
+        // Several rows run at once: a large row's step shares the threads (work
+        // stealing) instead of holding a team of its own.
+        run.world.share_threads(true);
+        report(
+            &row.name,
+            &format!(
+                "running: {} balls, dt = {:.3e} s (settling {:.3e} s), row {k}, id {}",
+                run.condition.balls,
+                run.vibration_dt_s(),
+                run.settle_dt_s,
+                plan.ids[k]
+            ),
+        );
+        // Progress of long rows, about once a minute of wall time.
+        let mut last = Instant::now();
+        let mut progress = |frac: f64, t_s: f64| {
+            if last.elapsed().as_secs_f64() >= 60.0 {
+                last = Instant::now();
+                report(
+                    &row.name,
+                    &format!("{:.0} % ({t_s:.4} s simulated)", 100.0 * frac),
+                );
+            }
+        };
+        match run_to_dir(&mut run, &stg, stop, 120.0, &mut progress)? {
+            Outcome::Completed(s) => {
+                publish(&stg, &fin)?;
+                report(
+                    &row.name,
+                    &format!(
+                        "done in {:.0} s: mean peak stress {:.0} MPa, {:.0} top impacts/s",
+                        s.run.wall_time_s,
+                        s.top.stress_peak_mpa.mean,
+                        s.top.top_impacts_per_s.unwrap_or(0.0)
+                    ),
+                );
+                Ok(RowDone::Completed(s))
+            }
+            Outcome::Interrupted { simulated_s, .. } => {
+                report(
+                    &row.name,
+                    &format!("interrupted at {simulated_s:.4} s, checkpoint written"),
+                );
+                Ok(RowDone::Interrupted)
+            }
+        }
+    })();
+    if let Err(e) = &res {
+        let f = RowFailure {
+            id: plan.ids[k].clone(),
+            name: row.name.clone(),
+            bic_version: env!("CARGO_PKG_VERSION").to_string(),
+            error: e.clone(),
+        };
+        if stg.exists() {
+            let _ = write_json(&failed, &f);
+        }
+    }
+    res
+}
+
+/// Run the rows `selected` of `plan` (positions in its file) that are not yet complete,
+/// each in `OUT/<law>/.partial/<name>/`, moved to `OUT/<law>/<name>/` when complete; in
+/// parallel across rows: one worker per thread takes the most expensive remaining row
+/// (largest first, so that the large systems do not start last); a large system's step
+/// uses the threads that have run out of rows. Call `plan.register()` first. Returns
+/// (name, result) per selected row, in the order of `selected`.
 pub fn sweep(
-    rows: &[ConditionRow],
-    base: &Protocol,
-    out: &Path,
+    plan: &SweepPlan,
+    selected: &[usize],
     stop: &AtomicBool,
     report: &(dyn Fn(&str, &str) + Sync),
 ) -> Vec<(String, RowResult)> {
-    let mut order: Vec<usize> = (0..rows.len()).collect();
-    let cost: Vec<f64> = rows.iter().map(|r| row_cost(r, base)).collect();
+    let mut order: Vec<usize> = (0..selected.len()).collect();
+    let cost: Vec<f64> = selected
+        .iter()
+        .map(|&k| row_cost(&plan.rows[k], &plan.base))
+        .collect();
     order.sort_by(|&a, &b| cost[b].total_cmp(&cost[a]).then(a.cmp(&b)));
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<RowResult>>> =
-        Mutex::new((0..rows.len()).map(|_| None).collect());
-    let run_row = |row: &ConditionRow| -> RowResult {
-        let dir = out.join(base.law.kind.name()).join(&row.name);
-        let res = (|| {
-            if dir.join("summary.json").exists() {
-                report(&row.name, "already complete, skipped");
-                return Ok(None);
-            }
-            let mut run = if dir.join(CHECKPOINT_FILE).exists() {
-                report(&row.name, "resuming from checkpoint");
-                read_checkpoint(&dir)?
-            } else {
-                let mut p = base.clone();
-                if let Some(v) = row.vibration_s {
-                    p.vibration_s = v;
-                }
-                if let Some(v) = row.window_s {
-                    p.window_s = v;
-                }
-                if let Some(v) = row.steps_per_contact {
-                    p.steps_per_contact = v;
-                }
-                if let Some(v) = row.settle_steps_per_contact {
-                    p.settle_steps_per_contact = Some(v);
-                }
-                if let Some(v) = row.seed {
-                    p.seed = v;
-                }
-                ProcessRun::new(row_condition(row)?, p)?
-            };
-            // Several rows run at once: a large row's step shares the threads (work
-            // stealing) instead of holding a team of its own.
-            run.world.share_threads(true);
-            report(
-                &row.name,
-                &format!(
-                    "running: {} balls, dt = {:.3e} s (settling {:.3e} s)",
-                    run.condition.balls,
-                    run.vibration_dt_s(),
-                    run.settle_dt_s
-                ),
-            );
-            // Progress of long rows, about once a minute of wall time.
-            let mut last = Instant::now();
-            let mut progress = |frac: f64, t_s: f64| {
-                if last.elapsed().as_secs_f64() >= 60.0 {
-                    last = Instant::now();
-                    report(
-                        &row.name,
-                        &format!("{:.0} % ({t_s:.4} s simulated)", 100.0 * frac),
-                    );
-                }
-            };
-            match run_to_dir(&mut run, &dir, stop, 120.0, &mut progress)? {
-                Outcome::Completed(s) => {
-                    report(
-                        &row.name,
-                        &format!(
-                            "done in {:.0} s: mean peak stress {:.0} MPa, {:.0} top impacts/s",
-                            s.run.wall_time_s,
-                            s.top.stress_peak_mpa.mean,
-                            s.top.top_impacts_per_s.unwrap_or(0.0)
-                        ),
-                    );
-                    Ok(Some(*s))
-                }
-                Outcome::Interrupted { simulated_s, .. } => {
-                    report(
-                        &row.name,
-                        &format!("interrupted at {simulated_s:.4} s, checkpoint written"),
-                    );
-                    Ok(None)
-                }
-            }
-        })();
-        res
-    };
+        Mutex::new((0..selected.len()).map(|_| None).collect());
     rayon::scope(|s| {
         for _ in 0..rayon::current_num_threads().max(1) {
             s.spawn(|_| loop {
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                let Some(&r) = order.get(k) else { break };
-                let res = run_row(&rows[r]);
+                let j = next.fetch_add(1, Ordering::SeqCst);
+                let Some(&r) = order.get(j) else { break };
+                let res = run_row(plan, selected[r], stop, report);
                 results.lock().unwrap()[r] = Some(res);
             });
         }
     });
     let results = results.into_inner().unwrap();
-    rows.iter()
+    selected
+        .iter()
         .zip(results)
-        .map(|(row, r)| {
+        .map(|(&k, r)| {
             (
-                row.name.clone(),
+                plan.rows[k].name.clone(),
                 r.unwrap_or_else(|| Err("not run".to_string())),
             )
         })

@@ -1,0 +1,372 @@
+//! `bic sweep slurm`: a ready sbatch script for a job array over the rows of a conditions
+//! file, with a cost model in particle-steps for each row's time (docs/scale-out.md).
+//!
+//! Each array task runs `bic sweep CONDITIONS --out OUT` for the row of its
+//! `SLURM_ARRAY_TASK_ID`. `--signal=USR1@120` has Slurm tell the task 120 s before its
+//! time limit: bic checkpoints and exits with [`EXIT_RESUME`]; the script then requeues
+//! the task (`scontrol requeue`), which resumes from the checkpoint. `--requeue` lets
+//! Slurm requeue a preempted task (SIGTERM: bic checkpoints the same way).
+
+use super::protocol::ProcessRun;
+use super::rows::{row_protocol, short, SweepPlan, EXIT_RESUME};
+use crate::io::atomic_write;
+use std::path::{Path, PathBuf};
+
+/// Settling time assumed by the cost model (s of simulated time): a little above the
+/// median 0.35 s of the shipped runs (0.18-0.58 s, data/dem); settling ends by a kinetic
+/// energy criterion, so it is not known in advance (at most the protocol's settle-max).
+pub const SETTLE_ESTIMATE_S: f64 = 0.4;
+/// Particle-steps per core-second assumed by default: hertz at 20 steps per contact on one
+/// core of the 2-core development machine, recorder included (docs/scale-out.md).
+pub const DEFAULT_RATE: f64 = 1.2e7;
+/// Balls from which a row's step runs on several threads (`SimConfig::parallel_min_balls`).
+pub const PARALLEL_MIN_BALLS: usize = 2000;
+/// Seconds before the time limit at which Slurm sends SIGUSR1.
+pub const SIGNAL_LEAD_S: u64 = 120;
+/// Shortest time limit accepted (the checkpoint signal comes 120 s before it).
+pub const MIN_TIME_S: u64 = 240;
+
+/// One row's cost under the model.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct RowCost {
+    pub index: usize,
+    pub id: String,
+    pub name: String,
+    pub balls: usize,
+    pub settle_dt_s: f64,
+    pub vibration_dt_s: f64,
+    /// balls x (settling estimate / settling dt + vibration / vibration dt).
+    pub particle_steps: f64,
+    /// particle_steps / rate: the row's work in hours of one core.
+    pub core_hours: f64,
+    /// Wall time at the task's cpus (core_hours / [`speedup`]; the allocation holds
+    /// cpus x wall_hours).
+    pub wall_hours: f64,
+}
+
+/// Speed-up of one row on `cpus` threads assumed by the model: none below
+/// [`PARALLEL_MIN_BALLS`] (the serial path), else 0.9 per thread (1.72-1.84x measured on 2
+/// threads at 15,921 balls, docs/performance.md), at most one thread per 1,024 balls.
+pub fn speedup(cpus: usize, balls: usize) -> f64 {
+    if cpus <= 1 || balls < PARALLEL_MIN_BALLS {
+        return 1.0;
+    }
+    (0.9 * cpus as f64).min(balls as f64 / 1024.0).max(1.0)
+}
+
+/// The cost of every row of `plan` at `rate` particle-steps per core-second on `cpus`
+/// threads a task. Builds each row's initial state (feasibility and the settling step are
+/// checked as a run would), so an infeasible row is refused before submission.
+pub fn row_costs(plan: &SweepPlan, rate: f64, cpus: usize) -> Result<Vec<RowCost>, String> {
+    (0..plan.rows.len())
+        .map(|k| {
+            let row = &plan.rows[k];
+            let p = row_protocol(row, &plan.base);
+            let c = plan.condition(k).map_err(|e| format!("row {k}: {e}"))?;
+            let run =
+                ProcessRun::new(c, p.clone()).map_err(|e| format!("row {k}: {}: {e}", row.name))?;
+            let balls = run.condition.balls;
+            let steps = SETTLE_ESTIMATE_S.min(p.settle_max_s) / run.settle_dt_s
+                + p.vibration_s / run.vibration_dt_s();
+            let particle_steps = steps * balls as f64;
+            let core_hours = particle_steps / rate / 3600.0;
+            Ok(RowCost {
+                index: k,
+                id: plan.ids[k].clone(),
+                name: row.name.clone(),
+                balls,
+                settle_dt_s: run.settle_dt_s,
+                vibration_dt_s: run.vibration_dt_s(),
+                particle_steps,
+                core_hours,
+                wall_hours: core_hours / speedup(cpus, balls),
+            })
+        })
+        .collect()
+}
+
+/// Parse a Slurm time limit given as `HH:MM:SS` or `D-HH:MM:SS` (seconds).
+pub fn parse_time(s: &str) -> Result<u64, String> {
+    let bad = || {
+        format!(
+            "--time = {s:?}: give HH:MM:SS or D-HH:MM:SS (e.g. 04:00:00 or 1-12:00:00), at least 00:04:00"
+        )
+    };
+    let (days, hms) = match s.split_once('-') {
+        Some((d, rest)) => (d.parse::<u64>().map_err(|_| bad())?, rest),
+        None => (0, s),
+    };
+    let parts: Vec<&str> = hms.split(':').collect();
+    if parts.len() != 3
+        || parts
+            .iter()
+            .any(|p| p.is_empty() || p.len() > 2 && p != &parts[0])
+    {
+        return Err(bad());
+    }
+    let num = |p: &str| p.parse::<u64>().map_err(|_| bad());
+    let (h, m, sec) = (num(parts[0])?, num(parts[1])?, num(parts[2])?);
+    if m >= 60 || sec >= 60 || (days > 0 && h >= 24) {
+        return Err(bad());
+    }
+    let t = days * 86400 + h * 3600 + m * 60 + sec;
+    if t < MIN_TIME_S {
+        return Err(format!(
+            "--time = {s}: at least 00:04:00 (Slurm asks the task to checkpoint {SIGNAL_LEAD_S} s before the limit)"
+        ));
+    }
+    Ok(t)
+}
+
+/// A time limit in Slurm's form.
+pub fn format_time(t: u64) -> String {
+    let (d, r) = (t / 86400, t % 86400);
+    let hms = format!("{:02}:{:02}:{:02}", r / 3600, r % 3600 / 60, r % 60);
+    if d > 0 {
+        format!("{d}-{hms}")
+    } else {
+        hms
+    }
+}
+
+/// The time limit the model suggests for tasks whose longest row takes `wall_hours`:
+/// x 1.5 plus 5 minutes (start-up, the checkpoint margin), rounded up to 5 minutes, at
+/// least 10 minutes. A row longer than its limit is not lost: it checkpoints at the
+/// signal and continues after its requeue.
+pub fn suggested_time_s(wall_hours: f64) -> u64 {
+    let s = wall_hours * 3600.0 * 1.5 + 300.0;
+    ((s / 300.0).ceil() as u64 * 300).max(600)
+}
+
+/// Options of `bic sweep slurm`.
+#[derive(Clone, Debug)]
+pub struct SlurmOptions {
+    pub partition: Option<String>,
+    /// `HH:MM:SS` or `D-HH:MM:SS`; `None`: from the cost model.
+    pub time: Option<String>,
+    pub cpus_per_task: usize,
+    pub max_parallel: Option<usize>,
+    /// Particle-steps per core-second of the cost model.
+    pub rate: f64,
+    /// The bic binary the tasks run (absolute; on a file system the nodes share).
+    pub bic: PathBuf,
+    /// The sweep's protocol as `bic sweep` flags (they must give `plan.base` again).
+    pub protocol_flags: Vec<String>,
+}
+
+/// What `bic sweep slurm` wrote.
+#[derive(Clone, Debug)]
+pub struct SlurmJob {
+    pub script: PathBuf,
+    pub costs: Vec<RowCost>,
+    pub time_limit_s: u64,
+    /// Whether the limit came from the cost model (not `--time`).
+    pub time_from_model: bool,
+    pub total_core_hours: f64,
+    pub array: String,
+}
+
+/// Quote for a POSIX shell.
+pub fn sh_quote(s: &str) -> String {
+    if !s.is_empty()
+        && s.bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"/._-+=:,@%".contains(&b))
+    {
+        return s.to_string();
+    }
+    format!("'{}'", s.replace('\'', r"'\''"))
+}
+
+fn absolute(p: &Path) -> Result<PathBuf, String> {
+    std::path::absolute(p).map_err(|e| format!("{}: {e}", p.display()))
+}
+
+/// Check the options and every row, record the sweep (`OUT/<law>/sweep.json`, see
+/// [`SweepPlan::register`]) and write `OUT/<law>/sweep.sbatch` (and `OUT/<law>/logs/`)
+/// for `plan`. `out` is the sweep's --out.
+pub fn write_sbatch(plan: &SweepPlan, out: &Path, o: &SlurmOptions) -> Result<SlurmJob, String> {
+    if o.cpus_per_task == 0 || o.cpus_per_task > 4096 {
+        return Err(format!(
+            "--cpus-per-task = {}: must be in 1..=4096",
+            o.cpus_per_task
+        ));
+    }
+    if o.max_parallel == Some(0) {
+        return Err("--max-parallel = 0: must be >= 1 (tasks of the array at once)".to_string());
+    }
+    if !(o.rate.is_finite() && o.rate > 0.0) {
+        return Err(format!(
+            "--rate = {}: must be > 0 (particle-steps per core-second)",
+            o.rate
+        ));
+    }
+    if let Some(p) = &o.partition {
+        if p.is_empty()
+            || !p
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b"_-.,".contains(&b))
+        {
+            return Err(format!(
+                "--partition = {p:?}: a Slurm partition name (letters, digits, '_', '-', '.', comma-separated)"
+            ));
+        }
+    }
+    let given = o.time.as_deref().map(parse_time).transpose()?;
+    let costs = row_costs(plan, o.rate, o.cpus_per_task)?;
+    let longest = costs.iter().map(|c| c.wall_hours).fold(0.0, f64::max);
+    let time_limit_s = given.unwrap_or_else(|| suggested_time_s(longest));
+    let total_core_hours: f64 = costs.iter().map(|c| c.core_hours).sum();
+    let n = plan.rows.len();
+    let array = match o.max_parallel {
+        Some(k) => format!("0-{}%{k}", n - 1),
+        None => format!("0-{}", n - 1),
+    };
+    let law_dir = absolute(&plan.law_dir)?;
+    if law_dir.to_string_lossy().contains(char::is_whitespace) {
+        return Err(format!(
+            "--out = {}: a path with white space cannot go into the script's #SBATCH --output line; choose another",
+            out.display()
+        ));
+    }
+    // Everything checked (options, every row's feasibility): record the sweep, or check
+    // it against the one recorded (a changed conditions file is refused).
+    plan.register()?;
+    let logs = law_dir.join("logs");
+    std::fs::create_dir_all(&logs).map_err(|e| format!("{}: {e}", logs.display()))?;
+    let conditions = absolute(&plan.conditions)?;
+    let out = absolute(out)?;
+    let stem = plan
+        .conditions
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "sweep".to_string());
+    let job_name: String = format!("bic-{stem}")
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let q = |p: &Path| sh_quote(&p.display().to_string());
+    let mut cmd = vec![
+        q(&o.bic),
+        "sweep".to_string(),
+        q(&conditions),
+        "--out".to_string(),
+        q(&out),
+    ];
+    cmd.extend(o.protocol_flags.iter().map(|f| sh_quote(f)));
+    cmd.push("--conditions-sha256".to_string());
+    cmd.push(plan.sha256.clone());
+    let mut s = String::new();
+    s.push_str("#!/bin/bash\n");
+    s.push_str(&format!(
+        "# Written by `bic sweep slurm` (bic {}): a job array over the {n} rows of\n# {} (sha256 {}), law {}, results in {}.\n",
+        env!("CARGO_PKG_VERSION"),
+        conditions.display(),
+        plan.sha256,
+        plan.base.law.kind.name(),
+        law_dir.display()
+    ));
+    s.push_str(&format!(
+        "# Submit: sbatch {}\n# Progress: bic sweep status {}    Results: bic sweep merge {}\n",
+        q(&law_dir.join("sweep.sbatch")),
+        q(&out),
+        q(&out)
+    ));
+    s.push_str(&format!("#SBATCH --job-name={job_name}\n"));
+    s.push_str(&format!("#SBATCH --array={array}\n"));
+    s.push_str(&format!("#SBATCH --time={}\n", format_time(time_limit_s)));
+    s.push_str("#SBATCH --ntasks=1\n");
+    s.push_str(&format!("#SBATCH --cpus-per-task={}\n", o.cpus_per_task));
+    if let Some(p) = &o.partition {
+        s.push_str(&format!("#SBATCH --partition={p}\n"));
+    }
+    s.push_str(&format!("#SBATCH --signal=USR1@{SIGNAL_LEAD_S}\n"));
+    s.push_str("#SBATCH --requeue\n");
+    s.push_str("#SBATCH --open-mode=append\n");
+    s.push_str(&format!(
+        "#SBATCH --output={}\n",
+        logs.join("%A_%a.out").display()
+    ));
+    s.push_str(&format!(
+        "#\n# Cost model (docs/scale-out.md): particle-steps = balls x ({SETTLE_ESTIMATE_S} s / settling dt +\n# vibration / dt), at {:.3e} particle-steps per core-second; wall at {} cpus a task.\n# Total {:.3} core-hours; the time limit {} ({}).\n",
+        o.rate,
+        o.cpus_per_task,
+        total_core_hours,
+        format_time(time_limit_s),
+        if given.is_some() {
+            "--time".to_string()
+        } else {
+            format!(
+                "the longest row's {:.3} h x 1.5 + 5 min, rounded up to 5 min",
+                longest
+            )
+        }
+    ));
+    s.push_str(
+        "# row  id                name                       balls  particle-steps   core-h   wall-h\n",
+    );
+    for c in &costs {
+        s.push_str(&format!(
+            "# {:>3}  {}  {:<24}  {:>6}  {:>14.4e}  {:>7.4}  {:>7.4}\n",
+            c.index, c.id, c.name, c.balls, c.particle_steps, c.core_hours, c.wall_hours
+        ));
+    }
+    s.push_str(&format!(
+        r#"
+set -u
+# One thread per allocated cpu (rayon, the pool bic's parallel step uses).
+export RAYON_NUM_THREADS=${{SLURM_CPUS_PER_TASK:-1}}
+echo "[slurm] array task ${{SLURM_ARRAY_TASK_ID}} (job ${{SLURM_JOB_ID}}, restart ${{SLURM_RESTART_COUNT:-0}}) on $(hostname) at $(date -u +%FT%TZ)"
+# SIGTERM (preemption, scancel, the time limit) reaches this shell as well as bic: keep
+# waiting for bic, which writes its checkpoint and exits {EXIT_RESUME}.
+trap 'echo "[slurm] SIGTERM: waiting for bic to checkpoint"' TERM
+# The row comes from SLURM_ARRAY_TASK_ID; bic refuses a conditions file changed since
+# submission (--conditions-sha256) and a run folder of another row.
+srun --ntasks=1 --cpus-per-task="${{SLURM_CPUS_PER_TASK:-1}}" {cmd} &
+pid=$!
+rc=0; wait "$pid" || rc=$?
+while [ "$rc" -gt 128 ] && kill -0 "$pid" 2>/dev/null; do rc=0; wait "$pid" || rc=$?; done
+echo "[slurm] bic exited with status $rc at $(date -u +%FT%TZ)"
+if [ "$rc" -eq {EXIT_RESUME} ]; then
+  # Checkpointed (SIGUSR1 {SIGNAL_LEAD_S} s before the time limit, or SIGTERM): run again.
+  echo "[slurm] requeueing task ${{SLURM_ARRAY_TASK_ID}} to resume from its checkpoint"
+  scontrol requeue "$SLURM_JOB_ID" && exit 0
+  echo "[slurm] scontrol requeue failed: resubmit with sbatch --array=${{SLURM_ARRAY_TASK_ID}} {script}" >&2
+fi
+exit "$rc"
+"#,
+        cmd = cmd.join(" "),
+        script = q(&law_dir.join("sweep.sbatch"))
+    ));
+    let script = law_dir.join("sweep.sbatch");
+    atomic_write(&script, s.as_bytes()).map_err(|e| format!("{}: {e}", script.display()))?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755));
+    }
+    Ok(SlurmJob {
+        script,
+        costs,
+        time_limit_s,
+        time_from_model: given.is_none(),
+        total_core_hours,
+        array,
+    })
+}
+
+/// A one-line account of the conditions file for messages.
+pub fn describe(plan: &SweepPlan) -> String {
+    format!(
+        "{} rows of {} (sha256 {}), law {}",
+        plan.rows.len(),
+        plan.conditions.display(),
+        short(&plan.sha256),
+        plan.base.law.kind.name()
+    )
+}
