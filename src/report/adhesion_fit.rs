@@ -74,6 +74,27 @@ struct Row {
     balls: usize,
 }
 
+/// The training rows as drawn (labelled illustrative when the data are).
+fn fit_table(rows: &[Row], feature: &str, unit: &str, illustrative: bool) -> super::Table {
+    let y = if illustrative {
+        format!("adhesion, {unit} (ILLUSTRATIVE, NOT MEASURED)")
+    } else {
+        format!("adhesion, {unit} (measured)")
+    };
+    let sd = format!("sd, {unit}");
+    let mut t = super::Table::new(&["d, mm", "balls", feature, &y, &sd]);
+    for r in rows {
+        t.rows.push(vec![
+            style::fmt_num(r.d_mm),
+            r.balls.to_string(),
+            format!("{:.4}", r.x),
+            format!("{:.2}", r.y),
+            r.sd.map_or("n/a".into(), |s| format!("{s:.2}")),
+        ]);
+    }
+    t
+}
+
 pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
     let model = ctx.model()?;
     let root = &ctx.root;
@@ -381,6 +402,6 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
             if iso { " and the ISO 13779-2 15 MPa line" } else { "" }
         ),
         texts,
-        numbers: super::Table::default(),
+        numbers: fit_table(&rows, &f.name(), &unit.to_string(), illustrative),
     })
 }

@@ -296,6 +296,7 @@ mod tests {
             "| Σ KE at collision, lab frame, J/s |",
             "| law | d, mm | balls | ff | mean, MPa |",
             "| law | condition | steps per contact | seeds |",
+            "(ILLUSTRATIVE, NOT MEASURED) | sd,",
         ] {
             assert!(readme.contains(row), "no `{row}` in the README");
         }
