@@ -184,7 +184,8 @@ fn absolute(p: &Path) -> Result<PathBuf, String> {
 /// Check the options and every row, record the sweep (`OUT/<law>/sweep.json`, see
 /// [`SweepPlan::register`]) and write `OUT/<law>/sweep.sbatch` (and `OUT/<law>/logs/`)
 /// for `plan`. `out` is the sweep's --out.
-pub fn write_sbatch(plan: &SweepPlan, out: &Path, o: &SlurmOptions) -> Result<SlurmJob, String> {
+/// The options `write_sbatch` cannot work with, named with their allowed range.
+fn check_options(o: &SlurmOptions) -> Result<(), String> {
     if o.cpus_per_task == 0 || o.cpus_per_task > 4096 {
         return Err(format!(
             "--cpus-per-task = {}: must be in 1..=4096",
@@ -211,6 +212,62 @@ pub fn write_sbatch(plan: &SweepPlan, out: &Path, o: &SlurmOptions) -> Result<Sl
             ));
         }
     }
+    Ok(())
+}
+
+/// `bic-<conditions file stem>`, with characters Slurm's job names do not take as `_`.
+fn job_name(plan: &SweepPlan) -> String {
+    let stem = plan
+        .conditions
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "sweep".to_string());
+    format!("bic-{stem}")
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// The script's shell part: run the row under srun, wait through SIGTERM, requeue on
+/// the resume status.
+fn run_section(cmd: &str, script: &str) -> String {
+    format!(
+        r#"
+set -u
+# One thread per allocated cpu (rayon, the pool bic's parallel step uses).
+export RAYON_NUM_THREADS=${{SLURM_CPUS_PER_TASK:-1}}
+echo "[slurm] array task ${{SLURM_ARRAY_TASK_ID}} (job ${{SLURM_JOB_ID}}, restart ${{SLURM_RESTART_COUNT:-0}}) on $(hostname) at $(date -u +%FT%TZ)"
+# SIGTERM (preemption, scancel, the time limit) reaches this shell as well as bic: keep
+# waiting for bic, which writes its checkpoint and exits {EXIT_RESUME}.
+trap 'echo "[slurm] SIGTERM: waiting for bic to checkpoint"' TERM
+# The row comes from SLURM_ARRAY_TASK_ID; bic refuses a conditions file changed since
+# submission (--conditions-sha256) and a run folder of another row.
+srun --ntasks=1 --cpus-per-task="${{SLURM_CPUS_PER_TASK:-1}}" {cmd} &
+pid=$!
+rc=0; wait "$pid" || rc=$?
+while [ "$rc" -gt 128 ] && kill -0 "$pid" 2>/dev/null; do rc=0; wait "$pid" || rc=$?; done
+echo "[slurm] bic exited with status $rc at $(date -u +%FT%TZ)"
+if [ "$rc" -eq {EXIT_RESUME} ]; then
+  # Checkpointed (SIGUSR1 {SIGNAL_LEAD_S} s before the time limit, or SIGTERM): run again.
+  echo "[slurm] requeueing task ${{SLURM_ARRAY_TASK_ID}} to resume from its checkpoint"
+  scontrol requeue "$SLURM_JOB_ID" && exit 0
+  echo "[slurm] scontrol requeue failed: resubmit with sbatch --array=${{SLURM_ARRAY_TASK_ID}} {script}" >&2
+fi
+exit "$rc"
+"#,
+        cmd = cmd,
+        script = script
+    )
+}
+
+pub fn write_sbatch(plan: &SweepPlan, out: &Path, o: &SlurmOptions) -> Result<SlurmJob, String> {
+    check_options(o)?;
     let given = o.time.as_deref().map(parse_time).transpose()?;
     let costs = row_costs(plan, o.rate, o.cpus_per_task)?;
     let longest = costs.iter().map(|c| c.wall_hours).fold(0.0, f64::max);
@@ -235,21 +292,7 @@ pub fn write_sbatch(plan: &SweepPlan, out: &Path, o: &SlurmOptions) -> Result<Sl
     std::fs::create_dir_all(&logs).map_err(|e| format!("{}: {e}", logs.display()))?;
     let conditions = absolute(&plan.conditions)?;
     let out = absolute(out)?;
-    let stem = plan
-        .conditions
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "sweep".to_string());
-    let job_name: String = format!("bic-{stem}")
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let job_name = job_name(plan);
     let q = |p: &Path| sh_quote(&p.display().to_string());
     let mut cmd = vec![
         q(&o.bic),
@@ -316,32 +359,9 @@ pub fn write_sbatch(plan: &SweepPlan, out: &Path, o: &SlurmOptions) -> Result<Sl
             c.index, c.id, c.name, c.balls, c.particle_steps, c.core_hours, c.wall_hours
         ));
     }
-    s.push_str(&format!(
-        r#"
-set -u
-# One thread per allocated cpu (rayon, the pool bic's parallel step uses).
-export RAYON_NUM_THREADS=${{SLURM_CPUS_PER_TASK:-1}}
-echo "[slurm] array task ${{SLURM_ARRAY_TASK_ID}} (job ${{SLURM_JOB_ID}}, restart ${{SLURM_RESTART_COUNT:-0}}) on $(hostname) at $(date -u +%FT%TZ)"
-# SIGTERM (preemption, scancel, the time limit) reaches this shell as well as bic: keep
-# waiting for bic, which writes its checkpoint and exits {EXIT_RESUME}.
-trap 'echo "[slurm] SIGTERM: waiting for bic to checkpoint"' TERM
-# The row comes from SLURM_ARRAY_TASK_ID; bic refuses a conditions file changed since
-# submission (--conditions-sha256) and a run folder of another row.
-srun --ntasks=1 --cpus-per-task="${{SLURM_CPUS_PER_TASK:-1}}" {cmd} &
-pid=$!
-rc=0; wait "$pid" || rc=$?
-while [ "$rc" -gt 128 ] && kill -0 "$pid" 2>/dev/null; do rc=0; wait "$pid" || rc=$?; done
-echo "[slurm] bic exited with status $rc at $(date -u +%FT%TZ)"
-if [ "$rc" -eq {EXIT_RESUME} ]; then
-  # Checkpointed (SIGUSR1 {SIGNAL_LEAD_S} s before the time limit, or SIGTERM): run again.
-  echo "[slurm] requeueing task ${{SLURM_ARRAY_TASK_ID}} to resume from its checkpoint"
-  scontrol requeue "$SLURM_JOB_ID" && exit 0
-  echo "[slurm] scontrol requeue failed: resubmit with sbatch --array=${{SLURM_ARRAY_TASK_ID}} {script}" >&2
-fi
-exit "$rc"
-"#,
-        cmd = cmd.join(" "),
-        script = q(&law_dir.join("sweep.sbatch"))
+    s.push_str(&run_section(
+        &cmd.join(" "),
+        &q(&law_dir.join("sweep.sbatch")),
     ));
     let script = law_dir.join("sweep.sbatch");
     atomic_write(&script, s.as_bytes()).map_err(|e| format!("{}: {e}", script.display()))?;
