@@ -211,25 +211,10 @@ fn absent_problem(law_dirs: &[PathBuf], e: &RowEntry) -> String {
     )
 }
 
-/// Merge the sweep output folders `dirs` (each the --out of a sweep or its `<law>/`
-/// folder; all of one conditions file, settings and bic version): check every row of the
-/// sweep (missing, failed, duplicated, run with mixed versions or settings) and, when all
-/// are sound, write [`MERGED_CSV`] and [`MERGED_JSON`] into `to` (default: the first
-/// folder's `<law>/`). Writes nothing when a row has a problem; the error lists them all.
-pub fn merge(dirs: &[PathBuf], to: Option<&Path>) -> Result<MergeOutcome, String> {
-    if dirs.is_empty() {
-        return Err("merge: give at least one sweep output folder".to_string());
-    }
-    let law_dirs: Vec<PathBuf> = dirs
-        .iter()
-        .map(|d| resolve_sweep_dir(d))
-        .collect::<Result<_, _>>()?;
-    let manifests: Vec<SweepManifest> = law_dirs
-        .iter()
-        .map(|d| read_json(&d.join(SWEEP_FILE)))
-        .collect::<Result<_, _>>()?;
+/// The folders share one conditions file, one set of settings and one bic version.
+fn check_manifests(law_dirs: &[PathBuf], manifests: &[SweepManifest]) -> Result<(), String> {
     let m0 = &manifests[0];
-    for (d, m) in law_dirs.iter().zip(&manifests).skip(1) {
+    for (d, m) in law_dirs.iter().zip(manifests).skip(1) {
         if m.conditions_sha256 != m0.conditions_sha256 {
             return Err(format!(
                 "merge: the folders come from different conditions files: {} holds a sweep of {} (sha256 {}), {} one of {} (sha256 {})",
@@ -260,6 +245,14 @@ pub fn merge(dirs: &[PathBuf], to: Option<&Path>) -> Result<MergeOutcome, String
             ));
         }
     }
+    Ok(())
+}
+
+/// Every row of the sweep, found once and sound, or every problem found.
+fn check_rows<'a>(
+    m0: &'a SweepManifest,
+    law_dirs: &[PathBuf],
+) -> Result<Vec<MergedRow<'a>>, String> {
     let mut problems = Vec::new();
     let mut rows = Vec::new();
     for (j, e) in m0.rows.iter().enumerate() {
@@ -277,7 +270,7 @@ pub fn merge(dirs: &[PathBuf], to: Option<&Path>) -> Result<MergeOutcome, String
             .filter(|p| p.join("summary.json").exists() || p.join(ROW_FILE).exists())
             .collect();
         match found.as_slice() {
-            [] => problems.push(absent_problem(&law_dirs, e)),
+            [] => problems.push(absent_problem(law_dirs, e)),
             [dir] => match check_row(m0, e, dir) {
                 Ok(summary) => rows.push(MergedRow {
                     index: e.index,
@@ -309,13 +302,14 @@ pub fn merge(dirs: &[PathBuf], to: Option<&Path>) -> Result<MergeOutcome, String
             problems.join("\n  ")
         ));
     }
-    let to = to
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| law_dirs[0].clone());
-    // The table: index, id, name, series, then every summary field (dot paths).
+    Ok(rows)
+}
+
+/// The merged table: index, id, name, series, then every summary field (dot paths).
+fn merged_csv(rows: &[MergedRow]) -> Result<Vec<u8>, String> {
     let mut cols: Vec<String> = Vec::new();
     let mut lines: Vec<Vec<(String, String)>> = Vec::new();
-    for r in &rows {
+    for r in rows {
         let mut cells = Vec::new();
         flatten("", &r.summary, &mut cells);
         for (k, _) in &cells {
@@ -349,7 +343,33 @@ pub fn merge(dirs: &[PathBuf], to: Option<&Path>) -> Result<MergeOutcome, String
         }
         w.write_record(&rec).map_err(|e| e.to_string())?;
     }
-    let bytes = w.into_inner().map_err(|e| e.to_string())?;
+    w.into_inner().map_err(|e| e.to_string())
+}
+
+/// Merge the sweep output folders `dirs` (each the --out of a sweep or its `<law>/`
+/// folder; all of one conditions file, settings and bic version): check every row of the
+/// sweep (missing, failed, duplicated, run with mixed versions or settings) and, when all
+/// are sound, write [`MERGED_CSV`] and [`MERGED_JSON`] into `to` (default: the first
+/// folder's `<law>/`). Writes nothing when a row has a problem; the error lists them all.
+pub fn merge(dirs: &[PathBuf], to: Option<&Path>) -> Result<MergeOutcome, String> {
+    if dirs.is_empty() {
+        return Err("merge: give at least one sweep output folder".to_string());
+    }
+    let law_dirs: Vec<PathBuf> = dirs
+        .iter()
+        .map(|d| resolve_sweep_dir(d))
+        .collect::<Result<_, _>>()?;
+    let manifests: Vec<SweepManifest> = law_dirs
+        .iter()
+        .map(|d| read_json(&d.join(SWEEP_FILE)))
+        .collect::<Result<_, _>>()?;
+    check_manifests(&law_dirs, &manifests)?;
+    let m0 = &manifests[0];
+    let rows = check_rows(m0, &law_dirs)?;
+    let to = to
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| law_dirs[0].clone());
+    let bytes = merged_csv(&rows)?;
     let csv_path = to.join(MERGED_CSV);
     atomic_write(&csv_path, &bytes).map_err(|e| format!("{}: {e}", csv_path.display()))?;
     let n = rows.len();
