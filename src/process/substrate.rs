@@ -713,6 +713,66 @@ fn coverage_time(
     }
 }
 
+/// The radial profile: each ring's impacts, rates, stresses, energy and coverage rate,
+/// and how evenly its sectors are hit (CV and a chi-squared test of equal counts).
+fn ring_profiles(
+    bins: &[MapBin],
+    groups: &[Group],
+    opts: &MapOptions,
+    disc_radius_m: f64,
+    window_s: f64,
+    cut: f64,
+) -> Vec<RingProfile> {
+    let (nr, ns) = (opts.rings, opts.sectors);
+    let ring_area = PI * disc_radius_m * disc_radius_m / nr as f64;
+    let sigma = opts.coverage_stress_pa;
+    let mut radial_profile = Vec::with_capacity(nr);
+    for k in 0..nr {
+        let ring_bins = &bins[k * ns..(k + 1) * ns];
+        let ring = Group {
+            members: (0..ns)
+                .flat_map(|j| groups[k * ns + j].members.iter().copied())
+                .collect(),
+        };
+        let n = ring.members.len();
+        let q = ring.stress();
+        let (_, fsum) = ring.qualifying(sigma);
+        let dens: Vec<f64> = ring_bins.iter().map(|b| b.onsets_per_m2_per_s).collect();
+        let expected = n as f64 / ns as f64;
+        let (chi2, p) = if n == 0 || ns == 1 {
+            (0.0, 1.0)
+        } else {
+            let chi2: f64 = ring_bins
+                .iter()
+                .map(|b| (b.impacts as f64 - expected).powi(2) / expected)
+                .sum();
+            let p = ChiSquared::new((ns - 1) as f64)
+                .map(|d| d.sf(chi2))
+                .unwrap_or(1.0);
+            (chi2, p)
+        };
+        radial_profile.push(RingProfile {
+            ring: k,
+            r_inner_m: ring_edge_m(disc_radius_m, nr, k),
+            r_outer_m: ring_edge_m(disc_radius_m, nr, k + 1),
+            area_m2: ring_area,
+            impacts: n,
+            impacts_per_s: n as f64 / window_s,
+            impacts_per_s_per_m2: n as f64 / window_s / ring_area,
+            fast_impacts_per_s_per_m2: ring.fast(cut) as f64 / window_s / ring_area,
+            stress_peak_mean_mpa: q.mean,
+            stress_peak_p90_mpa: q.p90,
+            stress_peak_max_mpa: q.max,
+            energy_j_per_m2_per_s: ring.ke() / ring_area / window_s,
+            coverage_rate_per_s: fsum / window_s / ring_area,
+            sector_cv: cv(&dens),
+            sector_chi2: chi2,
+            sector_chi2_p_value: p,
+        });
+    }
+    radial_profile
+}
+
 /// The substrate map of the impacts of one statistics window (already restricted to the
 /// window by the caller) on the top disc of radius `disc_radius_m` (the chamber radius),
 /// window length `window_s`, fast impacts at approach >= `fast_min_speed_m_per_s`
@@ -750,7 +810,6 @@ pub fn substrate_map(
     let nb = nr * ns;
     let disc_area = PI * disc_radius_m * disc_radius_m;
     let bin_area = disc_area / nb as f64;
-    let ring_area = disc_area / nr as f64;
     let sigma = opts.coverage_stress_pa;
     let cut = fast_min_speed_m_per_s;
 
@@ -808,51 +867,7 @@ pub fn substrate_map(
         }
     }
 
-    // Radial profile.
-    let mut radial_profile = Vec::with_capacity(nr);
-    for k in 0..nr {
-        let ring_bins = &bins[k * ns..(k + 1) * ns];
-        let ring = Group {
-            members: (0..ns)
-                .flat_map(|j| groups[k * ns + j].members.iter().copied())
-                .collect(),
-        };
-        let n = ring.members.len();
-        let q = ring.stress();
-        let (_, fsum) = ring.qualifying(sigma);
-        let dens: Vec<f64> = ring_bins.iter().map(|b| b.onsets_per_m2_per_s).collect();
-        let expected = n as f64 / ns as f64;
-        let (chi2, p) = if n == 0 || ns == 1 {
-            (0.0, 1.0)
-        } else {
-            let chi2: f64 = ring_bins
-                .iter()
-                .map(|b| (b.impacts as f64 - expected).powi(2) / expected)
-                .sum();
-            let p = ChiSquared::new((ns - 1) as f64)
-                .map(|d| d.sf(chi2))
-                .unwrap_or(1.0);
-            (chi2, p)
-        };
-        radial_profile.push(RingProfile {
-            ring: k,
-            r_inner_m: ring_edge_m(disc_radius_m, nr, k),
-            r_outer_m: ring_edge_m(disc_radius_m, nr, k + 1),
-            area_m2: ring_area,
-            impacts: n,
-            impacts_per_s: n as f64 / window_s,
-            impacts_per_s_per_m2: n as f64 / window_s / ring_area,
-            fast_impacts_per_s_per_m2: ring.fast(cut) as f64 / window_s / ring_area,
-            stress_peak_mean_mpa: q.mean,
-            stress_peak_p90_mpa: q.p90,
-            stress_peak_max_mpa: q.max,
-            energy_j_per_m2_per_s: ring.ke() / ring_area / window_s,
-            coverage_rate_per_s: fsum / window_s / ring_area,
-            sector_cv: cv(&dens),
-            sector_chi2: chi2,
-            sector_chi2_p_value: p,
-        });
-    }
+    let radial_profile = ring_profiles(&bins, &groups, opts, disc_radius_m, window_s, cut);
 
     let coverage_time_s = coverage_time(
         &bins,
