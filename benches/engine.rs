@@ -2,7 +2,7 @@
 //! case (125 balls of 5 mm in the vibrating cylinder), and the decision layer (`predict`
 //! and `recommend` on the shipped models, target < 50 ms each, model loading included).
 
-use bic::dem::contact::{ContactInput, ContactLaw, LawConfig, LawKind};
+use bic::dem::law::{ContactInput, ContactLaw, LawConfig, LawKind};
 use bic::dem::material::Material;
 use bic::dem::Vec3;
 use bic::process::condition::{Amount, Condition};

@@ -1,8 +1,8 @@
 //! `bic` command line: parsing and printing only; the work is in the library.
 
 use anyhow::{bail, Result};
-use bic::dem::contact::{DampingRule, LawKind, TensilePolicy};
 use bic::dem::impact::{run_impact, ImpactSpec, Target};
+use bic::dem::law::{DampingRule, LawKind, TensilePolicy};
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]

@@ -1,7 +1,7 @@
 //! Engine properties: energy conservation, neighbour search = brute force, determinism
 //! across thread counts, checkpoint round trip, blow-up detection.
 
-use bic::dem::contact::{LawConfig, LawKind};
+use bic::dem::law::{LawConfig, LawKind};
 use bic::dem::material::Material;
 use bic::dem::neighbors::brute_force_contacts;
 use bic::dem::walls::{closed_cylinder, Wall, WallRole, WallShape};
@@ -225,8 +225,8 @@ fn state_bits(w: &World) -> Vec<u64> {
     out
 }
 
-fn vibrating_world(parallel_min: usize) -> World {
-    let p = random_packing(1500, 0.8e-3, 1.2e-3, 7);
+fn vibrating_world(parallel_min: usize, (r_lo, r_hi): (f64, f64)) -> World {
+    let p = random_packing(1500, r_lo, r_hi, 7);
     let mut cfg = config(LawKind::Hertz, 5e-8);
     cfg.parallel_min_balls = parallel_min;
     cfg.frame = FrameMotion::VerticalSine {
@@ -242,15 +242,23 @@ fn vibrating_world(parallel_min: usize) -> World {
 /// rayon's shared pool, as a sweep runs it) and on the serial one; and the two
 /// paths give the same state bits (they add the forces on a ball in the same order; only
 /// the onset energy sums are associated differently, per chunk of pairs in parallel).
+/// Mixed sizes and one size (where the parallel assembly also takes the second half
+/// kick, and the pair buckets take one record for both balls of a pair).
 #[test]
 fn deterministic_across_thread_counts() {
+    for sizes in [(0.8e-3, 1.2e-3), (1.0e-3, 1.0e-3)] {
+        deterministic_across_thread_counts_for(sizes);
+    }
+}
+
+fn deterministic_across_thread_counts_for(sizes: (f64, f64)) {
     let run_on = |threads: usize, parallel_min: usize, shared: bool| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap();
         pool.install(|| {
-            let mut w = vibrating_world(parallel_min);
+            let mut w = vibrating_world(parallel_min, sizes);
             w.share_threads(shared);
             // Contact events of every step too (summed per fixed pair chunk in parallel).
             let mut events = Vec::new();
@@ -281,7 +289,7 @@ fn deterministic_across_thread_counts() {
     assert_eq!(ser, run(2, usize::MAX), "serial path, 1 vs 2 threads");
     assert!(
         par.0 == ser.0,
-        "parallel and serial paths: state bits differ"
+        "{sizes:?}: parallel and serial paths: state bits differ"
     );
     let onsets = |e: &[u64]| e.iter().step_by(2).copied().collect::<Vec<_>>();
     assert_eq!(onsets(&par.1), onsets(&ser.1), "onset counts");
@@ -354,7 +362,7 @@ fn step_ahead_gives_plain_stepping_bits() {
 /// Checkpoint: snapshot -> bytes -> restore -> continue equals never stopping, bit for bit.
 #[test]
 fn checkpoint_round_trip_is_exact() {
-    let mut a = vibrating_world(usize::MAX);
+    let mut a = vibrating_world(usize::MAX, (0.8e-3, 1.2e-3));
     for _ in 0..1500 {
         a.step().unwrap();
     }

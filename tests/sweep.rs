@@ -3,7 +3,7 @@
 //! script, `bic sweep merge` and `bic sweep status`, and the bad input they refuse.
 //! tests/slurm/run.sh runs the same against a real Slurm (from .ci/run).
 
-use bic::dem::contact::{LawConfig, LawKind};
+use bic::dem::law::{LawConfig, LawKind};
 use bic::process::protocol::Protocol;
 use bic::process::rows::{row_id, SweepPlan, EXIT_RESUME};
 use bic::process::sweep::read_conditions;

@@ -1,10 +1,8 @@
 //! Verification of the DEM engine against closed-form results (Chung & Ooi 2011 tests 1–4,
 //! damped linear oscillator, energy conservation) with the tolerances stated per test.
 
-use bic::dem::contact::{
-    calibrate_linear, linear_restitution, DampingRule, LawKind, TensilePolicy,
-};
 use bic::dem::impact::{run_impact, ImpactSpec, Target};
+use bic::dem::law::{calibrate_linear, linear_restitution, DampingRule, LawKind, TensilePolicy};
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()

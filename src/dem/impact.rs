@@ -1,11 +1,11 @@
 //! Single-impact calculator: one ball against the flat top wall or an identical ball at
 //! rest. It is both a quick tool (`bic impact`) and the verification driver of the tests.
 
-use super::contact::{LawConfig, LawKind, TensilePolicy};
+use super::law::{LawConfig, LawKind, TensilePolicy};
 use super::material::{harmonic, Material};
 use super::state::{Particles, Vec3};
 use super::stress::AreaDefinition;
-use super::timestep::{self, hertz_elastic_impact};
+use super::timestep;
 use super::walls::{Wall, WallRole, WallShape};
 use super::world::{FrameMotion, SimConfig, World};
 use serde::{Deserialize, Serialize};
@@ -291,22 +291,8 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
     };
     let mut theory = ImpactTheory::default();
     let e_in = spec.material.restitution;
-    match spec.law.kind {
-        LawKind::Hertz => {
-            let (a, b, c) = hertz_elastic_impact(m_eff, r_eff, law.e_star_pa, vn_in);
-            theory.hertz_max_overlap_m = Some(a);
-            theory.hertz_max_force_n = Some(b);
-            theory.hertz_contact_time_s = Some(c);
-        }
-        LawKind::Linear => {
-            let kn = law.linear_kn(r_lin);
-            let w0 = (kn / m_eff).sqrt();
-            theory.linear_contact_time_s =
-                Some(super::contact::linear_duration(law.zeta, law.tensile) / w0);
-            theory.linear_restitution =
-                Some(super::contact::linear_restitution(law.zeta, law.tensile));
-        }
-    }
+    law.model()
+        .theory(&law, r_eff, r_lin, m_eff, vn_in, &mut theory);
     if spec.target == Target::Wall && th > 0.0 {
         let mu = law.friction;
         theory.sliding_restitution_tangential = Some(1.0 - mu * (1.0 + e_in) / th.tan());

@@ -3,7 +3,7 @@
 //! largest speed, any non-finite value) are exact in any order, so the parallel loops give
 //! the serial loops' bits.
 
-use super::lanes::avx2_dispatch;
+use super::lane::avx2_dispatch;
 use super::state::{Particles, Vec3};
 use super::team::{Exec, MaxF64, Parts};
 use std::sync::atomic::{AtomicBool, Ordering};

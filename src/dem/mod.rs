@@ -1,12 +1,13 @@
 //! Discrete element method engine: spheres, contact laws, walls, neighbour search,
 //! integration. Knows nothing about coating, recording or adhesion.
 
-pub mod contact;
-pub mod contacts;
+pub mod contact_state;
 pub mod frame;
 pub mod impact;
 pub mod integrate;
-pub mod lanes;
+pub mod kernel;
+pub mod lane;
+pub mod law;
 pub mod material;
 pub mod narrow;
 pub mod neighbors;
@@ -17,7 +18,7 @@ pub mod timestep;
 pub mod walls;
 pub mod world;
 
-pub use contact::{DampingRule, LawConfig, LawKind, TensilePolicy};
+pub use law::{DampingRule, LawConfig, LawKind, TensilePolicy};
 pub use material::Material;
 pub use state::{Particles, Vec3};
 pub use walls::{Wall, WallRole, WallShape};

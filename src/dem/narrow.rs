@@ -1,13 +1,11 @@
 //! Narrow phase of a one-size system: which listed pairs touch this step.
 //!
-//! Why its own kernel: after the contact law went into lanes (`lanes.rs`), this scan over
-//! every listed pair (~270 pairs for 125 balls, 2 per ball; ~8 % of them touch) was a
-//! quarter of the step (perf, third round: ~45 instructions per pair, the Vec pointers
-//! reloaded every pair and a branch on the outcome). With AVX2 four pairs share one
-//! compare: each position is one masked 3-lane load, the squared distance is summed as
-//! (x^2 + y^2) + z^2, the order of nalgebra's `norm_squared`, so the decision is the same
-//! bit for bit as the scalar test `d.norm_squared() < rsum^2` (tested below), and the
-//! touching indices are written without branches.
+//! Why its own kernel: the scan over every listed pair (about 2 per ball, most of them
+//! apart) costs as much as the law on the few that touch, so four pairs share one AVX2
+//! compare. Each position is one masked 3-lane load and the squared distance is summed
+//! as (x^2 + y^2) + z^2, nalgebra's order, so the decision is the scalar test
+//! `d.norm_squared() < rsum^2` bit for bit (tested below); the touching indices are
+//! written without branches.
 
 use super::state::Vec3;
 

@@ -30,7 +30,7 @@ pub struct Wall {
 }
 
 /// Geometry of a ball–wall contact.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct WallProbe {
     /// Unit normal from the wall into the ball.
     pub n: Vec3,

@@ -5,24 +5,27 @@
 //! Integration is velocity Verlet (kick-drift-kick) for translation and rotation; velocity
 //! dependent forces use the half-step velocity, as LIGGGHTS does.
 
-use super::contact::{ContactLaw, LawCoefs, LawConfig};
 use super::integrate;
-use super::lanes;
+use super::law::{ContactLaw, LawCoefs, LawConfig};
 use super::material::Material;
 use super::neighbors::VerletList;
 use super::state::{Particles, Vec3};
 use super::team::{Exec, Handoffs, Team};
 use super::timestep;
-use super::walls::{Wall, WallProbe, WallShape};
+use super::walls::{Wall, WallShape};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-use super::contacts::Contributions;
-pub use super::contacts::{PairState, StepEvents, WallState};
+pub use super::contact_state::{PairState, StepEvents, WallState};
 pub use super::frame::FrameMotion;
+use pair_pass::PairScratch;
 
+mod assembly;
 mod forces;
 mod lists;
+mod pair_pass;
+mod sizes;
+mod wall_pass;
 
 /// Everything that defines the dynamics, apart from the particles.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -167,16 +170,9 @@ pub struct World {
     wall_of: Vec<u32>,
     /// The same candidates by wall: balls (increasing) that may touch wall w.
     wall_balls: Vec<Vec<u32>>,
-    /// Scratch: indices of this step's touching pairs (serial path).
-    touch_buf: Vec<u32>,
-    /// Scratch: contact events per fixed chunk of listed pairs (parallel path).
-    chunk_events: Vec<StepEvents>,
-    /// Scratch: the chunks' pair forces and torques, bucketed for the assembly (parallel
-    /// path).
-    contrib: Contributions,
-    /// Scratch: this step's touching ball–wall candidates (ball, slot `ball * n_walls +
-    /// wall`, probe), wall by wall (serial path, one size).
-    wall_buf: Vec<(u32, u32, WallProbe)>,
+    /// Scratch of the pair pass (touching pairs, the parallel chunks' events and
+    /// buckets).
+    pair_scratch: PairScratch,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
     /// The lists no longer match the skin or the walls: rebuild before the next forces
@@ -220,20 +216,6 @@ struct Uniform {
     laws: (ContactLaw, ContactLaw),
     /// 1 / m and 1 / I of every ball, when they are shared too (the flat integration loops).
     inverse: Option<integrate::UniformInverse>,
-}
-
-impl Uniform {
-    /// The lane kernels' constants for the law `law` with coefficients `k` (ball–ball or
-    /// ball–wall) of this one-size system.
-    fn lane_const<'a>(&self, law: &'a ContactLaw, k: LawCoefs, dt: f64) -> lanes::PairConst<'a> {
-        lanes::PairConst {
-            law,
-            k,
-            radius: self.radius,
-            rsum: self.rsum,
-            dt,
-        }
-    }
 }
 
 impl World {
@@ -287,10 +269,7 @@ impl World {
             wall_start: Vec::new(),
             wall_of: Vec::new(),
             wall_balls: Vec::new(),
-            touch_buf: Vec::new(),
-            chunk_events: Vec::new(),
-            contrib: Contributions::default(),
-            wall_buf: Vec::new(),
+            pair_scratch: PairScratch::default(),
             displacement2_since_build: f64::INFINITY,
             lists_stale: false,
             ahead: false,

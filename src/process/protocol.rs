@@ -8,7 +8,7 @@ use super::record::Recorder;
 use super::substrate::MapOptions;
 use super::vtk::VtkSeries;
 use crate::consts::GRAVITY_M_PER_S2;
-use crate::dem::contact::LawConfig;
+use crate::dem::law::LawConfig;
 use crate::dem::neighbors::skin_for;
 use crate::dem::stress::AreaDefinition;
 use crate::dem::walls::{closed_cylinder, WallShape};

@@ -7,7 +7,7 @@
 use super::inputs::{self, rel_path};
 use super::style::{self, font, frame, Footer, Frame, Heading, HouseMesh, PlotResult};
 use super::{Ctx, Rendered};
-use crate::dem::contact::LawKind;
+use crate::dem::law::LawKind;
 use anyhow::{bail, Context, Result};
 use plotters::coord::combinators::{LogCoord, WithKeyPoints};
 use plotters::coord::types::RangedCoordf64;

@@ -1,51 +1,16 @@
-//! Contact state kept between steps (per listed pair, per ball–wall candidate), the
-//! step's event counters, and what the force passes of `World::compute_forces` hand to
-//! each other: the lane gather of touching pairs, the parallel path's chunk results and
-//! its task sizes.
+//! Pair pass of a step: the narrow phase and the contact law over the listed pairs, in
+//! blocks of `LANES` touching pairs, into a sink: the balls' sums (serial) or a fixed
+//! chunk's buckets for the assembly (parallel). One function, [`pair_range`], serves
+//! both; [`World::pair_pass`] splits the list by the executor.
 
-use super::lanes::{self, V3};
-use super::material::harmonic;
-use super::state::{Particles, Vec3};
-use super::walls::{Wall, WallProbe};
-use serde::{Deserialize, Serialize};
-
-/// Per-pair state, parallel to the Verlet list.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct PairState {
-    pub hist: Vec<Vec3>,
-    pub touching: Vec<bool>,
-    #[serde(skip)]
-    pub overlap: Vec<f64>,
-    #[serde(skip)]
-    pub fn_n: Vec<f64>,
-}
-
-/// Per ball–wall state, index `ball * n_walls + wall`.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct WallState {
-    pub hist: Vec<Vec3>,
-    pub overlap: Vec<f64>,
-    pub fn_n: Vec<f64>,
-    /// Normal velocity of the ball's contact point relative to the wall (m/s, negative = approaching).
-    pub vn: Vec<f64>,
-}
-
-/// Counters of this step's events.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StepEvents {
-    pub ball_ball_onsets: u32,
-    /// Sum over new ball–ball contacts of 0.5 m* vn^2 (J).
-    pub ball_ball_onset_ke_j: f64,
-}
-
-impl StepEvents {
-    /// A new ball–ball contact of balls of masses `mi`, `mj` at normal speed `vn`.
-    #[inline(always)]
-    pub fn onset(&mut self, mi: f64, mj: f64, vn: f64) {
-        self.ball_ball_onsets += 1;
-        self.ball_ball_onset_ke_j += 0.5 * harmonic(mi, mj) * vn * vn;
-    }
-}
+use super::sizes::Sizes;
+use super::World;
+use crate::dem::contact_state::{PairState, StepEvents};
+use crate::dem::kernel::{self, PairIn};
+use crate::dem::lane::{avx2_dispatch, F4, LANES, V3};
+use crate::dem::law::ContactModel;
+use crate::dem::state::{Particles, Vec3};
+use crate::dem::team::{Exec, Parts};
 
 /// Balls per part of the parallel force assembly (also the parts the chunks' contributions
 /// are bucketed by).
@@ -141,6 +106,8 @@ impl Contributions {
 
 /// Where the lane loop puts each touching pair's force (on i) and torques, in pair order.
 pub(super) trait PairSink {
+    /// Called with this step's touching pairs (list offsets) before any [`Self::pair`].
+    fn prepare(&mut self, _pair_i: &[u32], _pair_j: &[u32], _touch: &[u32]) {}
     fn pair(&mut self, i: usize, j: usize, f: Vec3, ti: Vec3, tj: Vec3);
 }
 
@@ -209,6 +176,10 @@ impl ChunkBuckets<'_> {
 }
 
 impl PairSink for ChunkBuckets<'_> {
+    fn prepare(&mut self, pair_i: &[u32], pair_j: &[u32], touch: &[u32]) {
+        self.lay_out(pair_i, pair_j, touch);
+    }
+
     /// Pair (i, j)'s entries (after [`ChunkBuckets::lay_out`]): one for both balls when
     /// they share a part and `combine` is on, else one each.
     #[inline(always)]
@@ -230,215 +201,170 @@ impl PairSink for ChunkBuckets<'_> {
 /// not depend on the thread count).
 pub(super) const PAIR_CHUNK: usize = 256;
 
-/// Inputs of the lane kernel for one block of at most `LANES` touching pairs (indices
-/// into `pair_i`, `pair_j`, `hist`); a short last block repeats its last pair (the copies
-/// are computed, not applied).
-#[inline(always)]
-pub(super) fn gather_pairs(
-    p: &Particles,
-    pair_i: &[u32],
-    pair_j: &[u32],
-    hist: &[Vec3],
-    block: &[u32],
-) -> lanes::PairIn {
-    let (mut k, mut i, mut j) = (
-        [0usize; lanes::LANES],
-        [0usize; lanes::LANES],
-        [0usize; lanes::LANES],
-    );
-    for l in 0..lanes::LANES {
-        k[l] = block[l.min(block.len() - 1)] as usize;
-        (i[l], j[l]) = (pair_i[k[l]] as usize, pair_j[k[l]] as usize);
-    }
-    lanes::PairIn {
-        d: V3::from_lanes(|l| p.pos[i[l]] - p.pos[j[l]]),
-        dv: V3::from_lanes(|l| p.vel[i[l]] - p.vel[j[l]]),
-        wi: V3::from_lanes(|l| p.omega[i[l]]),
-        wj: V3::from_lanes(|l| p.omega[j[l]]),
-        hist: V3::from_lanes(|l| hist[k[l]]),
-    }
+/// One range of the list's pair state.
+pub(super) struct PairSlices<'a> {
+    pub hist: &'a mut [Vec3],
+    pub touching: &'a mut [bool],
+    pub overlap: &'a mut [f64],
+    pub fn_n: &'a mut [f64],
 }
 
-#[derive(Clone, Copy)]
-/// Result of the scalar pair kernel.
-pub(super) struct PairOut {
-    pub f: Vec3,
-    pub ti: Vec3,
-    pub tj: Vec3,
-    pub vn: f64,
-    pub overlap: f64,
-    pub fn_n: f64,
-}
-
-lanes::avx2_dispatch! {
-    /// Serial ball–wall pass of a one-size system: probes every wall's candidates (resetting
-    /// the state of those that separated), then runs the law (`c`, wall coefficients) on
-    /// `LANES` touching candidates at once and adds the results to `force` and `torque`.
-    /// The touching candidates of all walls go into one buffer, wall by wall: a lane block
-    /// may mix walls (same coefficients; the normal is per lane), so few contacts fill fewer
-    /// blocks, and applied in buffer order each ball still gets its walls in wall order.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn walls_one_size(
-        c: &lanes::PairConst,
-        walls: &[Wall],
-        wall_balls: &[Vec<u32>],
+avx2_dispatch! {
+    /// The pair pass over one range of the list (`pair_i`, `pair_j` and `st` cover the same
+    /// pairs): the narrow phase into `touch`, which resets the state of pairs that
+    /// separated, then law `M` on `LANES` touching pairs at once; in pair order, each
+    /// pair's state and onset event and its forces and torques into `sink`. Compiled as one
+    /// AVX2 unit so that the gathers, the kernel and the scatters share registers (perf:
+    /// the glue around the kernel was ~25 % of a 125-ball step when it went through memory).
+    pub(super) fn pair_range<M: ContactModel, Z: Sizes, S: PairSink>(
+        z: &Z,
         p: &Particles,
-        ws: &mut WallState,
-        wall_buf: &mut Vec<(u32, u32, WallProbe)>,
-        force: &mut [Vec3],
-        torque: &mut [Vec3],
+        pairs: (&[u32], &[u32]),
+        st: PairSlices,
+        touch: &mut [u32],
+        ev: &mut StepEvents,
+        sink: &mut S,
     ) {
-        let nw = walls.len();
-        wall_buf.clear();
-        for (w, balls) in wall_balls.iter().enumerate() {
-            for &i in balls {
-                let iu = i as usize;
-                let k = iu * nw + w;
-                match walls[w].probe(&p.pos[iu], c.radius) {
-                    Some(pr) => wall_buf.push((i, k as u32, pr)),
-                    None => {
-                        if ws.overlap[k] != 0.0 {
-                            ws.hist[k] = Vec3::zeros();
-                            ws.overlap[k] = 0.0;
-                            ws.fn_n[k] = 0.0;
-                            ws.vn[k] = 0.0;
-                        }
-                    }
-                }
+        let (pair_i, pair_j) = pairs;
+        let PairSlices { hist, touching, overlap, fn_n } = st;
+        // A pair that was not touching already has zero history and overlap.
+        let m = z.touching(p, pair_i, pair_j, touching, touch, |k| {
+            hist[k] = Vec3::zeros();
+            overlap[k] = 0.0;
+            fn_n[k] = 0.0;
+        });
+        let touch = &touch[..m];
+        sink.prepare(pair_i, pair_j, touch);
+        for block in touch.chunks(LANES) {
+            // A short last block repeats its last pair (computed, not applied).
+            let (mut k, mut i, mut j) = ([0usize; LANES], [0usize; LANES], [0usize; LANES]);
+            for l in 0..LANES {
+                k[l] = block[l.min(block.len() - 1)] as usize;
+                (i[l], j[l]) = (pair_i[k[l]] as usize, pair_j[k[l]] as usize);
             }
-        }
-        for block in wall_buf.chunks(lanes::LANES) {
-            let e = |l: usize| &block[l.min(block.len() - 1)];
-            let mut delta = [0.0; lanes::LANES];
-            for (l, d) in delta.iter_mut().enumerate() {
-                *d = e(l).2.delta;
-            }
-            let inp = lanes::WallIn {
-                n: V3::from_lanes(|l| e(l).2.n),
-                delta,
-                v: V3::from_lanes(|l| p.vel[e(l).0 as usize]),
-                w: V3::from_lanes(|l| p.omega[e(l).0 as usize]),
-                hist: V3::from_lanes(|l| ws.hist[e(l).1 as usize]),
+            let (c, ri, rj) = z.pairs(p, &i, &j);
+            let inp = PairIn {
+                d: V3::from_lanes(|l| p.pos[i[l]] - p.pos[j[l]]),
+                dv: V3::from_lanes(|l| p.vel[i[l]] - p.vel[j[l]]),
+                wi: V3::from_lanes(|l| p.omega[i[l]]),
+                wj: V3::from_lanes(|l| p.omega[j[l]]),
+                ri,
+                rj,
+                hist: V3::from_lanes(|l| hist[k[l]]),
             };
-            let o = lanes::ball_wall(c, &inp);
-            for (l, &(i, k, pr)) in block.iter().enumerate() {
-                let (i, k) = (i as usize, k as usize);
-                ws.hist[k] = lanes::get(&o.hist, l);
-                ws.overlap[k] = pr.delta;
-                ws.fn_n[k] = o.fn_n[l];
-                ws.vn[k] = o.vn[l];
-                force[i] += lanes::get(&o.f, l);
-                torque[i] += lanes::get(&o.t, l);
+            let o = kernel::ball_ball::<M, F4>(&c, &inp);
+            for (l, &kl) in block.iter().enumerate() {
+                let kl = kl as usize;
+                hist[kl] = o.hist.lane(l);
+                if !touching[kl] {
+                    touching[kl] = true;
+                    ev.onset(p.mass[i[l]], p.mass[j[l]], o.vn.0[l].abs());
+                }
+                overlap[kl] = o.delta.0[l];
+                fn_n[kl] = o.fn_n.0[l];
+                sink.pair(i[l], j[l], o.f.lane(l), o.ti.lane(l), o.tj.lane(l));
             }
         }
     }
 }
 
-lanes::avx2_dispatch! {
-    /// Serial ball–ball pass of a one-size system over this step's touching pairs `touch`
-    /// (list offsets, increasing): the law on `LANES` pairs at once, then, in pair order,
-    /// the contact state, the onset events and the forces and torques added to the balls.
-    /// Why one function: compiled as one AVX2 unit the gathers, the kernel and the scatters
-    /// share registers instead of passing the lane structs through memory (perf: the glue
-    /// around the kernel was ~25 % of a 125-ball step).
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn pairs_one_size(
-        c: &lanes::PairConst,
-        p: &Particles,
-        pair_i: &[u32],
-        pair_j: &[u32],
-        touch: &[u32],
-        ps: &mut PairState,
+/// The pair pass's scratch, kept between steps (no allocation in the time loop).
+#[derive(Debug, Default)]
+pub(super) struct PairScratch {
+    /// Offsets of this step's touching pairs.
+    pub touch: Vec<u32>,
+    /// Onset events per fixed chunk of listed pairs (parallel).
+    pub chunk_events: Vec<StepEvents>,
+    /// The chunks' forces and torques, bucketed for the assembly (parallel).
+    pub contrib: Contributions,
+}
+
+impl World {
+    /// The pair pass over the whole list. Serial (`par` false, chosen by ball count only,
+    /// never by thread count): one range, straight into `force` and `torque` (zeroed
+    /// first), in pair order. Parallel: fixed chunks of `PAIR_CHUNK` pairs (not one per
+    /// thread), each summing its own onset events in pair order, added in chunk order, so
+    /// that nothing depends on the thread count; the forces go to the chunks' buckets in
+    /// `sc.contrib` for the assembly. Returns the step's events.
+    pub(super) fn pair_pass<M: ContactModel, Z: Sizes>(
+        &mut self,
+        exec: Exec,
+        z: &Z,
+        par: bool,
+        sc: &mut PairScratch,
         force: &mut [Vec3],
         torque: &mut [Vec3],
-        ev: &mut StepEvents,
-    ) {
-        let (hist, touching) = (&mut ps.hist, &mut ps.touching);
-        let (overlap, fn_n) = (&mut ps.overlap, &mut ps.fn_n);
-        lane_law(
-            c,
-            p,
-            (pair_i, pair_j),
-            touch,
-            (hist, touching, overlap, fn_n),
-            ev,
-            &mut BallSums { force, torque },
-        );
-    }
-}
-
-lanes::avx2_dispatch! {
-    /// The parallel path's lane loop over one chunk's touching pairs `touch` (offsets in
-    /// the chunk): contact state and onset events in pair order, and the forces and
-    /// torques into the chunk's buckets (laid out already) for the assembly.
-    /// One AVX2 unit for the same reason as [`pairs_one_size`].
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn chunk_one_size(
-        c: &lanes::PairConst,
-        p: &Particles,
-        pair_i: &[u32],
-        pair_j: &[u32],
-        touch: &[u32],
-        hist: &mut [Vec3],
-        touching: &mut [bool],
-        out: &mut ChunkBuckets,
-        overlap: &mut [f64],
-        fn_n: &mut [f64],
-        ev: &mut StepEvents,
-    ) {
-        lane_law(
-            c,
-            p,
-            (pair_i, pair_j),
-            touch,
-            (hist, touching, overlap, fn_n),
-            ev,
-            out,
-        );
-    }
-}
-
-/// The lane kernel over the touching pairs `touch` (list offsets, increasing) in blocks
-/// of `LANES`: updates each pair's state (history, touching flag with its onset event,
-/// overlap, normal force) in pair order and hands `sink` balls i and j, the force on i
-/// and the torques on i and j. Shared by the serial and the parallel pass, inlined into
-/// each one's AVX2 unit (a trait method with `inline(always)`, not a closure: a closure
-/// this size was left out of line, a call per pair).
-#[inline(always)]
-fn lane_law(
-    c: &lanes::PairConst,
-    p: &Particles,
-    (pair_i, pair_j): (&[u32], &[u32]),
-    touch: &[u32],
-    (hist, touching, overlap, fn_n): (&mut [Vec3], &mut [bool], &mut [f64], &mut [f64]),
-    ev: &mut StepEvents,
-    sink: &mut impl PairSink,
-) {
-    for block in touch.chunks(lanes::LANES) {
-        let o = lanes::kernel(c, &gather_pairs(p, pair_i, pair_j, hist, block));
-        for (l, &k) in block.iter().enumerate() {
-            let k = k as usize;
-            let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-            hist[k] = lanes::get(&o.hist, l);
-            if !touching[k] {
-                touching[k] = true;
-                ev.onset(p.mass[i], p.mass[j], o.vn[l].abs());
-            }
-            overlap[k] = o.delta[l];
-            fn_n[k] = o.fn_n[l];
-            let (f, ti, tj) = (
-                lanes::get(&o.f, l),
-                lanes::get(&o.ti, l),
-                lanes::get(&o.tj, l),
-            );
-            sink.pair(i, j, f, ti, tj);
+    ) -> StepEvents {
+        let p = &self.particles;
+        let nl = &self.neighbors;
+        let ps: &mut PairState = &mut self.pairs;
+        let np = nl.pair_i.len();
+        if sc.touch.len() < np {
+            sc.touch.resize(np, 0);
         }
+        let mut ev = StepEvents::default();
+        if !par {
+            force.fill(Vec3::zeros());
+            torque.fill(Vec3::zeros());
+            let st = PairSlices {
+                hist: &mut ps.hist,
+                touching: &mut ps.touching,
+                overlap: &mut ps.overlap,
+                fn_n: &mut ps.fn_n,
+            };
+            let mut sums = BallSums { force, torque };
+            let pairs = (&nl.pair_i[..], &nl.pair_j[..]);
+            pair_range::<M, Z, BallSums>(z, p, pairs, st, &mut sc.touch, &mut ev, &mut sums);
+            return ev;
+        }
+        let nchunks = np.div_ceil(PAIR_CHUNK);
+        sc.chunk_events.resize(nchunks, StepEvents::default());
+        sc.contrib.size(nchunks, p.len());
+        let c = PAIR_CHUNK;
+        let (hs, ts) = (Parts::new(&mut ps.hist, c), Parts::new(&mut ps.touching, c));
+        let (ovs, fns) = (Parts::new(&mut ps.overlap, c), Parts::new(&mut ps.fn_n, c));
+        let tds = Parts::new(&mut sc.touch, c);
+        let contrib = &mut sc.contrib;
+        let ces = Parts::new(&mut contrib.entries, Contributions::PER_CHUNK);
+        let ends = Parts::new(&mut contrib.ends, contrib.parts);
+        let outs = Parts::new(&mut sc.chunk_events, 1);
+        exec.for_each(nchunks, |k| {
+            // SAFETY: task k takes part k of each array, once.
+            let (st, touch, out, mut buckets) = unsafe {
+                (
+                    PairSlices {
+                        hist: hs.get(k),
+                        touching: ts.get(k),
+                        overlap: ovs.get(k),
+                        fn_n: fns.get(k),
+                    },
+                    tds.get(k),
+                    &mut outs.get(k)[0],
+                    ChunkBuckets {
+                        entries: ces.get(k),
+                        next: ends.get(k),
+                        combine: Z::ONE_SIZE,
+                    },
+                )
+            };
+            let r = k * c..(k * c + c).min(np);
+            let pairs = (&nl.pair_i[r.clone()], &nl.pair_j[r]);
+            let mut e = StepEvents::default();
+            pair_range::<M, Z, ChunkBuckets>(z, p, pairs, st, touch, &mut e, &mut buckets);
+            *out = e;
+        });
+        for c in &sc.chunk_events {
+            ev.ball_ball_onsets += c.ball_ball_onsets;
+            ev.ball_ball_onset_ke_j += c.ball_ball_onset_ke_j;
+        }
+        ev
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dem::state::Vec3;
     use rand::{Rng, SeedableRng};
 
     /// Every bucket holds exactly its part's contributions, each ball's in pair order, with

@@ -1,0 +1,271 @@
+//! The number types the contact kernels are written over: `f64` (one contact) and [`F4`]
+//! (four contacts side by side in SIMD lanes), with a 3-vector [`V3`] of either.
+//!
+//! Why: a contact is a dependent chain of square roots and divisions, so one contact at a
+//! time waits on latency; independent contacts in lanes share each instruction. The laws
+//! and the contact geometry are written once, generic over [`Lane`]. Every lane op is the
+//! scalar IEEE op (add, mul, div, sqrt; no FMA), and branches are selects, so a contact
+//! gives the same bits in a lane as alone (tested in `dem/kernel.rs`).
+
+use super::state::Vec3;
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// Contacts per SIMD block.
+pub const LANES: usize = 4;
+
+/// A number over one or more contacts.
+pub trait Lane:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// Per-lane outcome of a comparison.
+    type Mask: Copy;
+    fn splat(x: f64) -> Self;
+    fn sqrt(self) -> Self;
+    /// `f64::max` per lane.
+    fn max(self, o: Self) -> Self;
+    fn gt(self, o: Self) -> Self::Mask;
+    fn lt(self, o: Self) -> Self::Mask;
+    /// `a` where the mask is set, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+}
+
+impl Lane for f64 {
+    type Mask = bool;
+    #[inline(always)]
+    fn splat(x: f64) -> f64 {
+        x
+    }
+    #[inline(always)]
+    fn sqrt(self) -> f64 {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn max(self, o: f64) -> f64 {
+        f64::max(self, o)
+    }
+    #[inline(always)]
+    fn gt(self, o: f64) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn lt(self, o: f64) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn select(m: bool, a: f64, b: f64) -> f64 {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+}
+
+/// Four `f64` lanes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct F4(pub [f64; LANES]);
+
+impl F4 {
+    #[inline(always)]
+    fn map(f: impl Fn(usize) -> f64) -> F4 {
+        F4(std::array::from_fn(f))
+    }
+}
+
+macro_rules! f4_binop {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl $tr for F4 {
+            type Output = F4;
+            #[inline(always)]
+            fn $f(self, o: F4) -> F4 {
+                F4::map(|l| self.0[l] $op o.0[l])
+            }
+        }
+    };
+}
+f4_binop!(Add, add, +);
+f4_binop!(Sub, sub, -);
+f4_binop!(Mul, mul, *);
+f4_binop!(Div, div, /);
+
+impl Neg for F4 {
+    type Output = F4;
+    #[inline(always)]
+    fn neg(self) -> F4 {
+        F4::map(|l| -self.0[l])
+    }
+}
+
+impl Lane for F4 {
+    type Mask = [bool; LANES];
+    #[inline(always)]
+    fn splat(x: f64) -> F4 {
+        F4([x; LANES])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> F4 {
+        F4::map(|l| self.0[l].sqrt())
+    }
+    #[inline(always)]
+    fn max(self, o: F4) -> F4 {
+        F4::map(|l| self.0[l].max(o.0[l]))
+    }
+    #[inline(always)]
+    fn gt(self, o: F4) -> [bool; LANES] {
+        std::array::from_fn(|l| self.0[l] > o.0[l])
+    }
+    #[inline(always)]
+    fn lt(self, o: F4) -> [bool; LANES] {
+        std::array::from_fn(|l| self.0[l] < o.0[l])
+    }
+    #[inline(always)]
+    fn select(m: [bool; LANES], a: F4, b: F4) -> F4 {
+        F4::map(|l| if m[l] { a.0[l] } else { b.0[l] })
+    }
+}
+
+/// A 3-vector over lanes; its ops are nalgebra's, in nalgebra's order of operations.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct V3<L> {
+    pub x: L,
+    pub y: L,
+    pub z: L,
+}
+
+impl<L: Lane> V3<L> {
+    #[inline(always)]
+    pub fn scale(&self, s: L) -> V3<L> {
+        V3 {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+    /// (x x' + y y') + z z', as nalgebra's `dot` and `norm_squared`.
+    #[inline(always)]
+    pub fn dot(&self, b: &V3<L>) -> L {
+        self.x * b.x + self.y * b.y + self.z * b.z
+    }
+    #[inline(always)]
+    pub fn cross(&self, b: &V3<L>) -> V3<L> {
+        V3 {
+            x: self.y * b.z - self.z * b.y,
+            y: self.z * b.x - self.x * b.z,
+            z: self.x * b.y - self.y * b.x,
+        }
+    }
+    #[inline(always)]
+    pub fn select(m: L::Mask, a: &V3<L>, b: &V3<L>) -> V3<L> {
+        V3 {
+            x: L::select(m, a.x, b.x),
+            y: L::select(m, a.y, b.y),
+            z: L::select(m, a.z, b.z),
+        }
+    }
+}
+
+impl<L: Lane> Add for V3<L> {
+    type Output = V3<L>;
+    #[inline(always)]
+    fn add(self, b: V3<L>) -> V3<L> {
+        V3 {
+            x: self.x + b.x,
+            y: self.y + b.y,
+            z: self.z + b.z,
+        }
+    }
+}
+
+impl<L: Lane> Sub for V3<L> {
+    type Output = V3<L>;
+    #[inline(always)]
+    fn sub(self, b: V3<L>) -> V3<L> {
+        V3 {
+            x: self.x - b.x,
+            y: self.y - b.y,
+            z: self.z - b.z,
+        }
+    }
+}
+
+impl<L: Lane> Neg for V3<L> {
+    type Output = V3<L>;
+    #[inline(always)]
+    fn neg(self) -> V3<L> {
+        V3 {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
+    }
+}
+
+impl From<Vec3> for V3<f64> {
+    #[inline(always)]
+    fn from(v: Vec3) -> V3<f64> {
+        V3 {
+            x: v.x,
+            y: v.y,
+            z: v.z,
+        }
+    }
+}
+
+impl From<V3<f64>> for Vec3 {
+    #[inline(always)]
+    fn from(v: V3<f64>) -> Vec3 {
+        Vec3::new(v.x, v.y, v.z)
+    }
+}
+
+impl V3<F4> {
+    /// Lane l := `f(l)`.
+    #[inline(always)]
+    pub fn from_lanes(f: impl Fn(usize) -> Vec3) -> V3<F4> {
+        let mut v = V3::<F4>::default();
+        for l in 0..LANES {
+            let a = f(l);
+            v.x.0[l] = a.x;
+            v.y.0[l] = a.y;
+            v.z.0[l] = a.z;
+        }
+        v
+    }
+    /// Lane `l`.
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> Vec3 {
+        Vec3::new(self.x.0[l], self.y.0[l], self.z.0[l])
+    }
+}
+
+/// `$vis fn $name(args) -> R` that runs `$inner(args)` (first form) or its own body
+/// (second form: the function written once, inside the macro) compiled with AVX2 when the
+/// CPU has it (runtime check) and as plain code otherwise: the same source, so the same
+/// results (no FMA is enabled). Used for the lane passes.
+macro_rules! avx2_dispatch {
+    ($(#[$m:meta])* $vis:vis fn $name:ident $(<$($g:ident: $b:path),*>)? ($($a:ident: $t:ty),* $(,)?) $(-> $r:ty)? $body:block) => {
+        $(#[$m])*
+        $vis fn $name $(<$($g: $b),*>)? ($($a: $t),*) $(-> $r)? {
+            #[inline(always)]
+            fn body $(<$($g: $b),*>)? ($($a: $t),*) $(-> $r)? $body
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2 $(<$($g: $b),*>)? ($($a: $t),*) $(-> $r)? {
+                    body $(::<$($g),*>)? ($($a),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2 (checked just above).
+                    return unsafe { avx2 $(::<$($g),*>)? ($($a),*) };
+                }
+            }
+            body $(::<$($g),*>)? ($($a),*)
+        }
+    };
+}
+pub(crate) use avx2_dispatch;

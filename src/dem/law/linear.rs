@@ -1,0 +1,161 @@
+//! The paper's Voigt model (its eq. 1–4): linear spring and dashpot, normal and
+//! tangential (Cundall & Strack 1979). Kn = (4/3) E* sqrt(R*) used as a constant,
+//! Ks = Kn / (2 (1 + nu)), c = 2 zeta sqrt(m* K).
+
+use super::{bisect, formula_beta, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs};
+use super::{Normal, TensilePolicy};
+use crate::dem::impact::ImpactTheory;
+use crate::dem::lane::Lane;
+use crate::dem::timestep::ContactScales;
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Linear;
+
+impl ContactModel for Linear {
+    fn name(&self) -> &'static str {
+        "linear"
+    }
+
+    fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, String> {
+        match rule {
+            DampingRule::Formula => Ok(formula_beta(e)),
+            DampingRule::Calibrated => calibrate_linear(e, tensile),
+        }
+    }
+
+    fn coefs(&self, law: &ContactLaw, _r_eff: f64, r_lin: f64, m_eff: f64) -> LawCoefs {
+        let kn = law.linear_kn(r_lin);
+        let kt = kn * law.linear_shear_ratio;
+        let f = 2.0 * law.damping * m_eff.sqrt();
+        Coefs {
+            kn,
+            cn: f * kn.sqrt(),
+            kt,
+            ct: f * kt.sqrt(),
+        }
+    }
+
+    fn potential(&self, law: &ContactLaw, delta: f64, _r_eff: f64, r_lin: f64) -> f64 {
+        0.5 * law.linear_kn(r_lin) * delta * delta
+    }
+
+    fn scales(
+        &self,
+        law: &ContactLaw,
+        _r_eff: f64,
+        r_lin: f64,
+        m_eff: f64,
+        _v_ref: f64,
+    ) -> ContactScales {
+        let kn = law.linear_kn(r_lin);
+        let w0 = (kn / m_eff).sqrt();
+        // Tangential mode of a sphere: effective mass 2/7 m* (rolling coupling).
+        let wt = (kn * law.linear_shear_ratio / (2.0 / 7.0 * m_eff)).sqrt();
+        let z = law.damping;
+        ContactScales {
+            duration_s: linear_duration(z, law.tensile) / w0,
+            stable_dt_s: 2.0 / w0.max(wt) * ((1.0 + z * z).sqrt() - z),
+        }
+    }
+
+    fn theory(
+        &self,
+        law: &ContactLaw,
+        _r_eff: f64,
+        r_lin: f64,
+        m_eff: f64,
+        _v: f64,
+        t: &mut ImpactTheory,
+    ) {
+        let w0 = (law.linear_kn(r_lin) / m_eff).sqrt();
+        t.linear_contact_time_s = Some(linear_duration(law.damping, law.tensile) / w0);
+        t.linear_restitution = Some(linear_restitution(law.damping, law.tensile));
+    }
+
+    /// The dashpot force jumps to c v at first touch and back at separation, so the
+    /// step-sampled impulse carries an O(dt) error; 200 steps keep duration and
+    /// restitution within 0.35 % for ball–ball, the harder case (100 steps: 0.7 %;
+    /// tests/verification.rs).
+    fn impact_steps_per_contact(&self) -> f64 {
+        200.0
+    }
+
+    /// The impact resolution until the linear convergence study is complete
+    /// (docs/accuracy.md).
+    fn default_steps_per_contact(&self) -> f64 {
+        self.impact_steps_per_contact()
+    }
+
+    /// Fn = kn delta - cn vn; the tangential spring and dashpot are constants.
+    #[inline(always)]
+    fn normal<L: Lane>(k: &Coefs<L>, delta: L, vn: L) -> Normal<L> {
+        Normal {
+            fn_n: k.kn * delta - k.cn * vn,
+            kt: k.kt,
+            ct: k.ct,
+        }
+    }
+}
+
+/// Restitution of the linear spring–dashpot with damping ratio zeta (units: omega0 = 1).
+/// Allow: e = exp(-zeta pi / sqrt(1 - zeta^2)). Clip: the force vanishes at
+/// omega t = pi - atan2(2 zeta omega, 1 - 2 zeta^2) and the ball leaves with the velocity
+/// it has then (Schwager & Pöschel 2007).
+pub fn linear_restitution(zeta: f64, tensile: TensilePolicy) -> f64 {
+    let w = (1.0 - zeta * zeta).sqrt();
+    match tensile {
+        TensilePolicy::Allow => (-zeta * std::f64::consts::PI / w).exp(),
+        TensilePolicy::Clip => {
+            let wt = std::f64::consts::PI - (2.0 * zeta * w).atan2(1.0 - 2.0 * zeta * zeta);
+            let t = wt / w;
+            ((-zeta * t).exp() * (wt.cos() - zeta / w * wt.sin())).abs()
+        }
+    }
+}
+
+/// Contact duration of the linear law in units of 1/omega0.
+pub fn linear_duration(zeta: f64, tensile: TensilePolicy) -> f64 {
+    let w = (1.0 - zeta * zeta).sqrt();
+    match tensile {
+        TensilePolicy::Allow => std::f64::consts::PI / w,
+        TensilePolicy::Clip => {
+            (std::f64::consts::PI - (2.0 * zeta * w).atan2(1.0 - 2.0 * zeta * zeta)) / w
+        }
+    }
+}
+
+/// Damping ratio that gives restitution `e` for the linear law under `tensile`.
+pub fn calibrate_linear(e: f64, tensile: TensilePolicy) -> Result<f64, String> {
+    if e >= 1.0 {
+        return Ok(0.0);
+    }
+    match tensile {
+        TensilePolicy::Allow => Ok(formula_beta(e)),
+        TensilePolicy::Clip => bisect(
+            e,
+            0.0,
+            0.999,
+            |z| linear_restitution(z, tensile),
+            "linear (clip)",
+        ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn linear_closed_form_inverts() {
+        for &e in &[0.2, 0.5, 0.9] {
+            let z = calibrate_linear(e, TensilePolicy::Allow).unwrap();
+            assert!((linear_restitution(z, TensilePolicy::Allow) - e).abs() < 1e-12);
+            let zc = calibrate_linear(e, TensilePolicy::Clip).unwrap();
+            assert!((linear_restitution(zc, TensilePolicy::Clip) - e).abs() < 1e-9);
+            // Clipping the tensile force needs a stronger dashpot for the same e.
+            assert!(zc > z);
+        }
+        // e = 0.5: zeta = 0.2155 (reference.md).
+        assert!((formula_beta(0.5) - 0.2155).abs() < 1e-4);
+    }
+}

@@ -1,0 +1,501 @@
+//! Contact laws ("styles", as in LAMMPS/LIGGGHTS `pair_style`): one interface,
+//! [`ContactModel`], and one file per law, used for ball–ball and ball–wall contacts
+//! alike. A law gives its normal force generic over [`Lane`] (one contact or four in
+//! SIMD lanes) and its closed forms; the history rotation and the Coulomb slider are
+//! shared ([`contact_force`]). Adding a law: a new file and a line in [`laws!`] below.
+//!
+//! Sign conventions: `n` is the unit normal pointing from the other body into this ball,
+//! `delta > 0` the overlap, `vn = v_rel . n` the normal relative velocity of this ball
+//! (negative while approaching), `vt` the tangential relative velocity at the contact point.
+//! The normal force on this ball is `fn_n * n` (compressive when positive).
+
+pub mod hertz;
+pub mod linear;
+
+pub use hertz::{calibrate_hertz, hertz_dimensionless};
+pub use linear::{calibrate_linear, linear_duration, linear_restitution};
+
+use super::impact::ImpactTheory;
+use super::lane::{Lane, F4, LANES, V3};
+use super::material::{effective_shear, effective_young, harmonic, Material};
+use super::timestep::ContactScales;
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// The registry: `Variant => law type;` generates [`LawKind`] (its names are the
+/// variants in lower case: CLI values, file and JSON names) and the dispatch from a kind
+/// to its law, dynamic ([`LawKind::model`]) and static ([`LawKind::visit`], the hot path).
+macro_rules! laws {
+    ($($(#[$m:meta])* $variant:ident => $model:path;)*) => {
+        /// Which force–overlap law.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+        #[serde(rename_all = "lowercase")]
+        pub enum LawKind {
+            $($(#[$m])* $variant,)*
+        }
+
+        impl LawKind {
+            /// Every registered law.
+            pub const ALL: &'static [LawKind] = &[$(LawKind::$variant),*];
+
+            /// The law's object, for its closed forms and coefficients.
+            pub fn model(self) -> &'static dyn ContactModel {
+                match self {
+                    $(LawKind::$variant => &$model,)*
+                }
+            }
+
+            /// Runs `v` with the law's type (the force passes are compiled per law).
+            #[inline]
+            pub fn visit<V: LawVisitor>(self, v: V) -> V::Out {
+                match self {
+                    $(LawKind::$variant => v.visit::<$model>(),)*
+                }
+            }
+        }
+    };
+}
+
+laws! {
+    /// The paper's Voigt model: linear spring + dashpot, normal and tangential (Cundall & Strack 1979).
+    Linear => linear::Linear;
+    /// Hertz–Mindlin with the damping of Tsuji et al. (1992) in the form LIGGGHTS uses.
+    Hertz => hertz::Hertz;
+}
+
+impl LawKind {
+    pub fn name(self) -> &'static str {
+        self.model().name()
+    }
+}
+
+impl std::str::FromStr for LawKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        LawKind::ALL
+            .iter()
+            .copied()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = LawKind::ALL.iter().map(|k| k.name()).collect();
+                format!("law = {s:?}: allowed values are {}", names.join(", "))
+            })
+    }
+}
+
+/// Code that runs with a law's type: [`LawKind::visit`].
+pub trait LawVisitor {
+    type Out;
+    fn visit<M: ContactModel + Default>(self) -> Self::Out;
+}
+
+/// A contact law. The object-safe methods are its closed forms (per pairing of bodies:
+/// R*, the radius of the linear stiffness rule, m*); [`ContactModel::normal`] is its force,
+/// generic over the lane type.
+pub trait ContactModel: Sync + 'static {
+    /// The registered name.
+    fn name(&self) -> &'static str;
+    /// The damping parameter the law's coefficients use, for restitution `e`.
+    fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, String>;
+    /// Coefficients of one pairing, computed once per pairing (not per contact).
+    fn coefs(&self, law: &ContactLaw, r_eff: f64, r_lin: f64, m_eff: f64) -> LawCoefs;
+    /// Elastic potential energy stored in the normal spring at overlap `delta > 0` (J).
+    fn potential(&self, law: &ContactLaw, delta: f64, r_eff: f64, r_lin: f64) -> f64;
+    /// Duration and explicit stability bound of a normal impact at `v_ref`.
+    fn scales(
+        &self,
+        law: &ContactLaw,
+        r_eff: f64,
+        r_lin: f64,
+        m_eff: f64,
+        v_ref: f64,
+    ) -> ContactScales;
+    /// The law's closed-form impact results at normal speed `v`, into `t`.
+    fn theory(
+        &self,
+        law: &ContactLaw,
+        r_eff: f64,
+        r_lin: f64,
+        m_eff: f64,
+        v: f64,
+        t: &mut ImpactTheory,
+    );
+    /// Steps across a contact that resolve one impact (`bic impact`, verification).
+    fn impact_steps_per_contact(&self) -> f64;
+    /// Steps across the shortest contact of a process run (docs/accuracy.md).
+    fn default_steps_per_contact(&self) -> f64;
+    /// Normal force (signed, before any tensile clipping) and the tangential spring and
+    /// dashpot of this overlap, over the lanes.
+    fn normal<L: Lane>(k: &Coefs<L>, delta: L, vn: L) -> Normal<L>
+    where
+        Self: Sized;
+}
+
+/// What a law's normal part gives the shared tangential part.
+#[derive(Clone, Copy, Debug)]
+pub struct Normal<L> {
+    /// Normal force (N), before clipping.
+    pub fn_n: L,
+    /// Tangential stiffness (N/m) and damping (N s/m) at this overlap.
+    pub kt: L,
+    pub ct: L,
+}
+
+/// What happens when the dashpot pulls harder than the spring pushes at the end of a
+/// damped contact (the normal force turns tensile while the bodies still overlap).
+///
+/// `Allow` (default) keeps the signed force until the overlap is zero: it is the Voigt model
+/// as written, the closed-form damped oscillator holds exactly, and it is LIGGGHTS' default
+/// (`limitForce off`). `Clip` sets a tensile normal force to zero (non-adhesive bodies cannot
+/// pull), which ends the contact earlier and raises the restitution of a given dashpot
+/// (Schwager & Pöschel 2007); with [`DampingRule::Calibrated`] the dashpot is re-fitted so
+/// the restitution still equals the requested value. Tensile samples are never recorded as
+/// substrate stress (process::record keeps Fn > 0 only).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TensilePolicy {
+    Allow,
+    Clip,
+}
+
+/// How the dashpot coefficient is derived from the restitution coefficient.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingRule {
+    /// The dashpot that gives exactly the requested restitution for this law and tensile
+    /// policy (closed form for linear/allow, otherwise solved once from the dimensionless
+    /// contact equation). Default.
+    Calibrated,
+    /// beta = ln e / sqrt(ln^2 e + pi^2) used as is (LIGGGHTS, Chrono, Yade). With `Allow`
+    /// this is exact for both laws (Hertz: to 1e-5, see the tests); with `Clip` it gives a
+    /// higher restitution (e = 0.5 -> 0.550 Hertz, 0.551 linear).
+    Formula,
+}
+
+/// Contact-law settings shared by every contact of a simulation.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LawConfig {
+    pub kind: LawKind,
+    pub tensile: TensilePolicy,
+    pub damping: DampingRule,
+    /// Linear law only: a fixed normal stiffness (N/m) instead of the paper's rule.
+    pub linear_kn_override: Option<f64>,
+}
+
+impl LawConfig {
+    pub fn new(kind: LawKind) -> Self {
+        LawConfig {
+            kind,
+            tensile: TensilePolicy::Allow,
+            damping: DampingRule::Calibrated,
+            linear_kn_override: None,
+        }
+    }
+}
+
+/// The parameters of one pairing of materials (ball–ball or ball–wall) under a law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactLaw {
+    pub kind: LawKind,
+    pub tensile: TensilePolicy,
+    pub e_star_pa: f64,
+    pub g_star_pa: f64,
+    pub friction: f64,
+    pub restitution: f64,
+    /// Ks / Kn of the linear law: 1 / (2 (1 + nu)) (paper: 2.1e9 / 5.5e9).
+    pub linear_shear_ratio: f64,
+    /// The law's damping parameter for `restitution` ([`ContactModel::damping`]): the
+    /// damping ratio zeta of the linear law, |beta| of the Hertz law.
+    pub damping: f64,
+    pub linear_kn_override: Option<f64>,
+    /// True when one body is a wall: the linear stiffness then uses the paper's single
+    /// stiffness for the ball (R* of two equal balls).
+    pub is_wall: bool,
+}
+
+/// Per-pairing coefficients of a law over lanes, see [`ContactModel::coefs`]: the normal
+/// stiffness and damping and the tangential ones, in the law's own form.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coefs<L> {
+    pub kn: L,
+    pub cn: L,
+    pub kt: L,
+    pub ct: L,
+}
+
+/// The coefficients of one pairing.
+pub type LawCoefs = Coefs<f64>;
+
+impl LawCoefs {
+    /// The same coefficients in every lane.
+    #[inline(always)]
+    pub fn splat<L: Lane>(&self) -> Coefs<L> {
+        Coefs {
+            kn: L::splat(self.kn),
+            cn: L::splat(self.cn),
+            kt: L::splat(self.kt),
+            ct: L::splat(self.ct),
+        }
+    }
+}
+
+impl Coefs<F4> {
+    /// Lane l := `f(l)`.
+    #[inline(always)]
+    pub fn from_lanes(f: impl Fn(usize) -> LawCoefs) -> Coefs<F4> {
+        let mut c = Coefs {
+            kn: F4::default(),
+            cn: F4::default(),
+            kt: F4::default(),
+            ct: F4::default(),
+        };
+        for l in 0..LANES {
+            let k = f(l);
+            (c.kn.0[l], c.cn.0[l], c.kt.0[l], c.ct.0[l]) = (k.kn, k.cn, k.kt, k.ct);
+        }
+        c
+    }
+}
+
+/// Geometry and kinematics of one contact at one instant.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactInput {
+    pub delta: f64,
+    /// Effective radius R* (m) for the Hertz law and contact area.
+    pub r_eff: f64,
+    /// Radius that sets the linear law's stiffness (the paper's convention).
+    pub r_linear: f64,
+    pub m_eff: f64,
+    pub n: Vector3<f64>,
+    pub vn: f64,
+    pub vt: Vector3<f64>,
+    pub dt: f64,
+}
+
+/// The force on this ball: normal (signed scalar along n) and tangential vector.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactOutput {
+    pub fn_n: f64,
+    pub ft: Vector3<f64>,
+}
+
+impl ContactLaw {
+    pub fn new(cfg: &LawConfig, a: &Material, b: &Material, is_wall: bool) -> Result<Self, String> {
+        a.validate()?;
+        b.validate()?;
+        let e = a.restitution.min(b.restitution);
+        let nu = 0.5 * (a.poisson + b.poisson);
+        if let Some(k) = cfg.linear_kn_override {
+            if !k.is_finite() || k <= 0.0 {
+                return Err(format!("kn = {k} N/m must be > 0"));
+            }
+        }
+        Ok(ContactLaw {
+            kind: cfg.kind,
+            tensile: cfg.tensile,
+            e_star_pa: effective_young(a, b),
+            g_star_pa: effective_shear(a, b),
+            friction: a.friction.min(b.friction),
+            restitution: e,
+            linear_shear_ratio: 1.0 / (2.0 * (1.0 + nu)),
+            damping: cfg.kind.model().damping(e, cfg.damping, cfg.tensile)?,
+            linear_kn_override: cfg.linear_kn_override,
+            is_wall,
+        })
+    }
+
+    pub fn model(&self) -> &'static dyn ContactModel {
+        self.kind.model()
+    }
+
+    /// Coefficients of one pairing of bodies.
+    pub fn coefs(&self, r_eff: f64, r_lin: f64, m_eff: f64) -> LawCoefs {
+        self.model().coefs(self, r_eff, r_lin, m_eff)
+    }
+
+    /// The kernels' constants for coefficients `k`.
+    #[inline(always)]
+    pub fn constants<L>(&self, k: Coefs<L>, dt: f64) -> LawConst<L> {
+        LawConst {
+            k,
+            friction: self.friction,
+            clip: self.tensile == TensilePolicy::Clip,
+            dt,
+        }
+    }
+
+    /// Linear law normal stiffness: the paper's rule Kn = (4/3) E* sqrt(R*) used as a
+    /// constant (`linear_kn_override` if set).
+    #[inline]
+    pub fn linear_kn(&self, r_linear: f64) -> f64 {
+        match self.linear_kn_override {
+            Some(k) => k,
+            None => 4.0 / 3.0 * self.e_star_pa * r_linear.sqrt(),
+        }
+    }
+
+    /// Hertz coefficient k in F = k delta^1.5.
+    #[inline]
+    pub fn hertz_k(&self, r_eff: f64) -> f64 {
+        4.0 / 3.0 * self.e_star_pa * r_eff.sqrt()
+    }
+
+    /// Evaluate the contact force of one contact and update the tangential spring `hist`
+    /// (elastic tangential displacement, m) in place.
+    pub fn force(&self, c: &ContactInput, hist: &mut Vector3<f64>) -> ContactOutput {
+        struct One<'a>(&'a ContactLaw, &'a ContactInput, &'a mut Vector3<f64>);
+        impl LawVisitor for One<'_> {
+            type Out = ContactOutput;
+            fn visit<M: ContactModel + Default>(self) -> ContactOutput {
+                let (law, c) = (self.0, self.1);
+                let k = law.coefs(c.r_eff, c.r_linear, c.m_eff);
+                let lc = law.constants(k, c.dt);
+                let (fn_n, ft, h) = contact_force::<M, f64>(
+                    &lc,
+                    c.delta,
+                    &c.n.into(),
+                    c.vn,
+                    &c.vt.into(),
+                    &(*self.2).into(),
+                );
+                *self.2 = h.into();
+                ContactOutput {
+                    fn_n,
+                    ft: ft.into(),
+                }
+            }
+        }
+        self.kind.visit(One(self, c, hist))
+    }
+
+    /// Normal force before any tensile clipping (N) at overlap `delta` (0 when apart).
+    pub fn normal_force_raw(
+        &self,
+        delta: f64,
+        vn: f64,
+        r_eff: f64,
+        r_linear: f64,
+        m_eff: f64,
+    ) -> f64 {
+        if delta <= 0.0 {
+            return 0.0;
+        }
+        struct Raw(LawCoefs, f64, f64);
+        impl LawVisitor for Raw {
+            type Out = f64;
+            fn visit<M: ContactModel + Default>(self) -> f64 {
+                M::normal::<f64>(&self.0, self.1, self.2).fn_n
+            }
+        }
+        let k = self.coefs(r_eff, r_linear, m_eff);
+        self.kind.visit(Raw(k, delta, vn))
+    }
+
+    /// Elastic potential energy stored in the normal spring (J), for energy checks.
+    pub fn normal_potential(&self, delta: f64, r_eff: f64, r_linear: f64) -> f64 {
+        if delta <= 0.0 {
+            return 0.0;
+        }
+        self.model().potential(self, delta, r_eff, r_linear)
+    }
+
+    /// Effective radius pairs (R* for area/Hertz, radius for the linear stiffness rule).
+    pub fn radii(&self, ri: f64, rj: f64) -> (f64, f64) {
+        let r_eff = harmonic(ri, rj);
+        let r_lin = if self.is_wall { 0.5 * ri } else { r_eff };
+        (r_eff, r_lin)
+    }
+}
+
+/// A pairing's constants as the force kernels take them.
+#[derive(Clone, Copy, Debug)]
+pub struct LawConst<L> {
+    pub k: Coefs<L>,
+    pub friction: f64,
+    /// [`TensilePolicy::Clip`].
+    pub clip: bool,
+    pub dt: f64,
+}
+
+/// The contact force of law `M` over the lanes: returns (normal force, tangential force,
+/// updated tangential spring `h`).
+///
+/// The spring is kept in the current tangent plane (rotated with the contact, keeping its
+/// length), then this step's tangential displacement is added. Coulomb slider (Cundall &
+/// Strack 1979; Luding 2008): the slip test is on the spring. In slip the spring is cut
+/// back to the Coulomb force and the dashpot is off; while sticking the dashpot acts,
+/// capped so that |Ft| never exceeds mu Fn. Testing spring + dashpot instead (and storing
+/// -(Ft + ct vt)/kt) lets a large dashpot force wind the spring backwards early in a
+/// damped Hertz contact, which then pushes the ball forward and loses ~7 % of the friction
+/// impulse (seen in the oblique tests).
+#[inline(always)]
+pub fn contact_force<M: ContactModel, L: Lane>(
+    c: &LawConst<L>,
+    delta: L,
+    n: &V3<L>,
+    vn: L,
+    vt: &V3<L>,
+    h: &V3<L>,
+) -> (L, V3<L>, V3<L>) {
+    let zero = L::splat(0.0);
+    let h2 = h.dot(h);
+    let proj = *h - n.scale(h.dot(n));
+    let p2 = proj.dot(&proj);
+    let rotated = V3::select(p2.gt(zero), &proj.scale((h2 / p2).sqrt()), &proj);
+    let hist = V3::select(h2.gt(zero), &rotated, h) + vt.scale(L::splat(c.dt));
+    let nf = M::normal(&c.k, delta, vn);
+    let fn_n = if c.clip {
+        L::select(nf.fn_n.lt(zero), zero, nf.fn_n)
+    } else {
+        nf.fn_n
+    };
+    let limit = L::splat(c.friction) * fn_n.max(zero);
+    let lim2 = limit * limit;
+    let ft0 = -hist.scale(nf.kt);
+    let fs2 = ft0.dot(&ft0);
+    let sc = L::select(fs2.gt(zero), limit / fs2.sqrt(), zero);
+    let ft1 = ft0 - vt.scale(nf.ct);
+    let f2 = ft1.dot(&ft1);
+    let ft_stick = V3::select(f2.gt(lim2), &ft1.scale(limit / f2.sqrt()), &ft1);
+    let slip = fs2.gt(lim2);
+    let ft = V3::select(slip, &ft0.scale(sc), &ft_stick);
+    let hist = V3::select(slip, &hist.scale(sc), &hist);
+    (fn_n, ft, hist)
+}
+
+/// |beta| = -ln e / sqrt(ln^2 e + pi^2): the damping ratio of a linear oscillator whose
+/// restitution is e (e.g. Schäfer, Dippel & Wolf 1996); LIGGGHTS uses it for Hertz too.
+pub fn formula_beta(e: f64) -> f64 {
+    if e >= 1.0 {
+        return 0.0;
+    }
+    let l = e.ln();
+    -l / (l * l + std::f64::consts::PI.powi(2)).sqrt()
+}
+
+/// The argument in [lo, hi] where the decreasing `f` (more damping, less restitution)
+/// equals `target`, by bisection.
+pub(crate) fn bisect(
+    target: f64,
+    lo: f64,
+    hi: f64,
+    f: impl Fn(f64) -> f64,
+    what: &str,
+) -> Result<f64, String> {
+    let (mut a, mut b) = (lo, hi);
+    if f(b) > target {
+        return Err(format!(
+            "restitution = {target} is below what the {what} law can reach (min {:.3}); use a larger e",
+            f(b)
+        ));
+    }
+    for _ in 0..60 {
+        let m = 0.5 * (a + b);
+        if f(m) > target {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    Ok(0.5 * (a + b))
+}

@@ -1,0 +1,229 @@
+//! Assembly of a step's forces per ball, in a fixed order of additions: its pair
+//! forces in list order, its walls in wall order, the body force. Serial: after the pair
+//! pass has summed into the balls. Parallel: by parts of `PART_BALLS` balls, each reading
+//! its buckets of the pair chunks; a part may then take the second half kick and the next
+//! step's drift in place (`World::step_ahead`). Both orders are the same, so both paths
+//! give the same bits (tests/engine.rs).
+
+use super::pair_pass::{PairScratch, PAIR_CHUNK, PART_BALLS};
+use super::sizes::Sizes;
+use super::wall_pass::{wall_range, Bodies, Candidates, WallSlices};
+use super::{bad_ball, Kicked, World};
+use crate::dem::integrate;
+use crate::dem::law::ContactModel;
+use crate::dem::state::Vec3;
+use crate::dem::team::{Exec, MaxF64, Parts};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// What a parallel part does after its sums: nothing, the second half kick (h / m,
+/// h / I), or the kick, the exact velocity check and the next step's drift too.
+#[derive(Clone, Copy)]
+pub(super) enum PartKick {
+    None,
+    Kick(f64, f64),
+    KickDrift(f64, f64),
+}
+
+impl World {
+    /// Serial assembly: the wall pass over all balls, then the body force.
+    pub(super) fn assemble_serial<M: ContactModel, Z: Sizes>(
+        &mut self,
+        z: &Z,
+        force: &mut [Vec3],
+        torque: &mut [Vec3],
+    ) {
+        let acc = self.body_acceleration(self.time_s);
+        let p = &self.particles;
+        let cand = Candidates {
+            wall_start: &self.wall_start,
+            wall_of: &self.wall_of,
+        };
+        let bodies = Bodies {
+            lo: 0,
+            x: &p.pos,
+            v: &p.vel,
+            w: &p.omega,
+            force: &mut *force,
+            torque: &mut *torque,
+        };
+        let st = WallSlices::all(&mut self.walls_state);
+        wall_range::<M, Z>(z, &self.walls, cand, p, bodies, st, &mut |_| {});
+        for (f, &m) in force.iter_mut().zip(&p.mass) {
+            *f += acc * m;
+        }
+    }
+
+    /// Parallel assembly by parts (their number does not change the bits), with `kick`.
+    pub(super) fn assemble_parts<M: ContactModel, Z: Sizes>(
+        &mut self,
+        exec: Exec,
+        z: &Z,
+        sc: &PairScratch,
+        force: &mut [Vec3],
+        torque: &mut [Vec3],
+        kick: PartKick,
+    ) -> Kicked {
+        let n = self.particles.len();
+        let nw = self.walls.len();
+        let acc = self.body_acceleration(self.time_s);
+        let dt = self.config.dt_s;
+        let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
+        let drift = matches!(kick, PartKick::KickDrift(..));
+        // The velocities and spins, taken out to be kicked in place (the particles are
+        // only read from here on); with the drift, the positions too.
+        let kicks = !matches!(kick, PartKick::None);
+        let take = |v: &mut Vec<Vec3>, on: bool| if on { std::mem::take(v) } else { Vec::new() };
+        let mut vel = take(&mut self.particles.vel, kicks);
+        let mut omega = take(&mut self.particles.omega, kicks);
+        let mut pos = take(&mut self.particles.pos, drift);
+        if drift {
+            self.step_vel.resize(n, Vec3::zeros());
+            self.step_pos.resize(n, Vec3::zeros());
+        }
+        let mut step_vel = take(&mut self.step_vel, drift);
+        let mut step_pos = take(&mut self.step_pos, drift);
+        let p = &self.particles;
+        let nl = &self.neighbors;
+        let walls = &self.walls;
+        let cand = Candidates {
+            wall_start: &self.wall_start,
+            wall_of: &self.wall_of,
+        };
+        let contrib = &sc.contrib;
+        let nchunks = sc.chunk_events.len();
+        // Parts of PART_BALLS balls (not one per thread): the bottom of a bed holds more
+        // contacts than its top, and small parts let the threads even out.
+        let cb = PART_BALLS;
+        // Wall arrays of a part: `cb * nw` slots (at least 1: empty arrays without walls).
+        let cw = (cb * nw).max(1);
+        let ws = &mut self.walls_state;
+        let (fs, ts) = (Parts::new(force, cb), Parts::new(torque, cb));
+        let (whs, wos) = (
+            Parts::new(&mut ws.hist, cw),
+            Parts::new(&mut ws.overlap, cw),
+        );
+        let (wfs, wvs) = (Parts::new(&mut ws.fn_n, cw), Parts::new(&mut ws.vn, cw));
+        // Empty (unused) without the kick, or without the drift.
+        let (vos, oms) = (Parts::new(&mut vel, cb), Parts::new(&mut omega, cb));
+        let (xs, svs) = (Parts::new(&mut pos, cb), Parts::new(&mut step_vel, cb));
+        let sps = Parts::new(&mut step_pos, cb);
+        let (worst, bad) = (MaxF64::new(), AtomicBool::new(false));
+        // The drift's largest displacement; the first offending ball (`usize::MAX`: none).
+        let (moved, first_bad) = (MaxF64::new(), AtomicUsize::new(usize::MAX));
+        let refs = nl.ref_positions();
+        let same = refs.len() == n;
+        exec.for_each(n.div_ceil(cb), |q| {
+            // SAFETY: task q takes part q of each array, once.
+            let (fo, to, st) = unsafe {
+                (
+                    fs.get(q),
+                    ts.get(q),
+                    WallSlices {
+                        hist: whs.get(q),
+                        overlap: wos.get(q),
+                        fn_n: wfs.get(q),
+                        vn: wvs.get(q),
+                    },
+                )
+            };
+            let r = q * cb..q * cb + fo.len();
+            // The part's pair sums: its bucket of each chunk, chunk by chunk.
+            fo.fill(Vec3::zeros());
+            to.fill(Vec3::zeros());
+            for c in 0..nchunks {
+                if nl.pair_i[c * PAIR_CHUNK] as usize >= r.end {
+                    // Sorted by i (and i < j): no later chunk has a pair of this part.
+                    break;
+                }
+                for e in contrib.bucket(c, q) {
+                    e.add_to(r.start, fo, to);
+                }
+            }
+            let (cv, cw) = match kick {
+                PartKick::None => (0.0, 0.0),
+                PartKick::Kick(a, b) | PartKick::KickDrift(a, b) => (a, b),
+            };
+            // SAFETY: as above (empty parts without the kick or the drift).
+            let (vq, wq, xq) = unsafe {
+                match kick {
+                    PartKick::None => (&mut [][..], &mut [][..], &mut [][..]),
+                    PartKick::Kick(..) => (vos.get(q), oms.get(q), &mut [][..]),
+                    PartKick::KickDrift(..) => (vos.get(q), oms.get(q), xs.get(q)),
+                }
+            };
+            let (x, v, w): (&[Vec3], &[Vec3], &[Vec3]) = match kick {
+                PartKick::None => (&p.pos[r.clone()], &p.vel[r.clone()], &p.omega[r.clone()]),
+                PartKick::Kick(..) => (&p.pos[r.clone()], vq, wq),
+                PartKick::KickDrift(..) => (xq, vq, wq),
+            };
+            let mut touched = [0u16; PART_BALLS];
+            let mut m = 0usize;
+            let bodies = Bodies {
+                lo: r.start,
+                x,
+                v,
+                w,
+                force: &mut *fo,
+                torque: &mut *to,
+            };
+            wall_range::<M, Z>(z, walls, cand, p, bodies, st, &mut |o| {
+                touched[m] = o as u16;
+                m += 1;
+            });
+            for (f, &mass) in fo.iter_mut().zip(&p.mass[r.clone()]) {
+                *f += acc * mass;
+            }
+            match kick {
+                PartKick::None => {}
+                PartKick::Kick(..) => {
+                    let xq = &p.pos[r];
+                    let (v2, z) = integrate::kick_part(vq, wq, xq, fo, to, cv, cw);
+                    worst.add(v2);
+                    if z {
+                        bad.store(true, Ordering::Relaxed);
+                    }
+                }
+                PartKick::KickDrift(..) => {
+                    let (v2, z) = integrate::kick_part(vq, wq, xq, fo, to, cv, cw);
+                    if z || v2 > vlim2 {
+                        // Rare: the exact check (World::step's), on the full step's values.
+                        if let Some(o) = (0..xq.len()).find(|&o| bad_ball(xq, vq, o, vlim2)) {
+                            // Left at the full step for the error message.
+                            first_bad.fetch_min(r.start + o, Ordering::Relaxed);
+                            return;
+                        }
+                    }
+                    // SAFETY: as above.
+                    let (sv, sp) = unsafe { (svs.get(q), sps.get(q)) };
+                    // The full-step velocity and position of the balls on walls (their
+                    // impact energy and point).
+                    for &o in &touched[..m] {
+                        sv[o as usize] = vq[o as usize];
+                        sp[o as usize] = xq[o as usize];
+                    }
+                    let rq = same.then(|| &refs[r]);
+                    moved.add(integrate::kick_drift_part(
+                        xq, vq, wq, fo, to, rq, cv, cw, dt,
+                    ));
+                }
+            }
+        });
+        if kicks {
+            self.particles.vel = vel;
+            self.particles.omega = omega;
+        }
+        match kick {
+            PartKick::None => Kicked::No,
+            PartKick::Kick(..) => Kicked::Bound(worst.get(), bad.into_inner()),
+            PartKick::KickDrift(..) => {
+                self.particles.pos = pos;
+                self.step_vel = step_vel;
+                self.step_pos = step_pos;
+                self.displacement2_since_build = moved.get();
+                self.ahead = true;
+                let first = first_bad.into_inner();
+                Kicked::Checked((first != usize::MAX).then_some(first))
+            }
+        }
+    }
+}

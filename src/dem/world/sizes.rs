@@ -1,0 +1,159 @@
+//! What the pair and wall passes need to know about the balls' sizes: one size (the
+//! coefficients are constants, computed at list builds) or several (per contact, from the
+//! two bodies). Both give the kernels lanes of [`F4`]; the passes are compiled for each.
+
+use crate::dem::lane::{Lane, F4, LANES};
+use crate::dem::law::{Coefs, ContactLaw, LawConst};
+use crate::dem::material::harmonic;
+use crate::dem::narrow;
+use crate::dem::state::{Particles, Vec3};
+
+/// The balls' sizes as the passes see them.
+pub(crate) trait Sizes: Sync {
+    /// Every pair has the same lever arms, so its torques on i and j are one value (the
+    /// parallel buckets then take one record for both).
+    const ONE_SIZE: bool;
+    /// Narrow phase: writes the list offsets of the touching pairs to `touch[..count]`
+    /// (increasing), returns the count, and calls `separated(k)` for each pair that was
+    /// touching (`was[k]`) and no longer is, after clearing `was[k]`.
+    fn touching(
+        &self,
+        p: &Particles,
+        pair_i: &[u32],
+        pair_j: &[u32],
+        was: &mut [bool],
+        touch: &mut [u32],
+        separated: impl FnMut(usize),
+    ) -> usize;
+    /// Ball–ball constants and radii of the pairs (i[l], j[l]).
+    fn pairs(
+        &self,
+        p: &Particles,
+        i: &[usize; LANES],
+        j: &[usize; LANES],
+    ) -> (LawConst<F4>, F4, F4);
+    /// Ball–wall constants and radii of the balls b[l].
+    fn walls(&self, p: &Particles, b: &[usize; LANES]) -> (LawConst<F4>, F4);
+    /// Radius of ball i.
+    fn radius(&self, p: &Particles, i: usize) -> f64;
+}
+
+/// Balls of one size and mass.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct OneSize {
+    pub ball: LawConst<F4>,
+    pub wall: LawConst<F4>,
+    pub radius: f64,
+    /// r_i + r_j of every pair.
+    pub rsum: f64,
+}
+
+impl Sizes for OneSize {
+    const ONE_SIZE: bool = true;
+
+    #[inline(always)]
+    fn touching(
+        &self,
+        p: &Particles,
+        pair_i: &[u32],
+        pair_j: &[u32],
+        was: &mut [bool],
+        touch: &mut [u32],
+        separated: impl FnMut(usize),
+    ) -> usize {
+        let rsum2 = self.rsum * self.rsum;
+        narrow::touching_pairs(&p.pos, pair_i, pair_j, rsum2, was, touch, separated)
+    }
+
+    #[inline(always)]
+    fn pairs(
+        &self,
+        _: &Particles,
+        _: &[usize; LANES],
+        _: &[usize; LANES],
+    ) -> (LawConst<F4>, F4, F4) {
+        let r = F4::splat(self.radius);
+        (self.ball, r, r)
+    }
+
+    #[inline(always)]
+    fn walls(&self, _: &Particles, _: &[usize; LANES]) -> (LawConst<F4>, F4) {
+        (self.wall, F4::splat(self.radius))
+    }
+
+    #[inline(always)]
+    fn radius(&self, _: &Particles, _: usize) -> f64 {
+        self.radius
+    }
+}
+
+/// Balls of several sizes: the coefficients of each contact from its two bodies.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Mixed<'a> {
+    pub ball: &'a ContactLaw,
+    pub wall: &'a ContactLaw,
+    pub dt: f64,
+}
+
+impl Sizes for Mixed<'_> {
+    const ONE_SIZE: bool = false;
+
+    #[inline(always)]
+    fn touching(
+        &self,
+        p: &Particles,
+        pair_i: &[u32],
+        pair_j: &[u32],
+        was: &mut [bool],
+        touch: &mut [u32],
+        mut separated: impl FnMut(usize),
+    ) -> usize {
+        let mut m = 0usize;
+        for (k, (&i, &j)) in pair_i.iter().zip(pair_j).enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let d: Vec3 = p.pos[i] - p.pos[j];
+            let rsum = p.radius[i] + p.radius[j];
+            let now = d.norm_squared() < rsum * rsum;
+            touch[m] = k as u32;
+            m += now as usize;
+            if !now && was[k] {
+                was[k] = false;
+                separated(k);
+            }
+        }
+        m
+    }
+
+    #[inline(always)]
+    fn pairs(
+        &self,
+        p: &Particles,
+        i: &[usize; LANES],
+        j: &[usize; LANES],
+    ) -> (LawConst<F4>, F4, F4) {
+        let law = self.ball;
+        let k = Coefs::from_lanes(|l| {
+            let (r_eff, r_lin) = law.radii(p.radius[i[l]], p.radius[j[l]]);
+            law.coefs(r_eff, r_lin, harmonic(p.mass[i[l]], p.mass[j[l]]))
+        });
+        let ri = F4(std::array::from_fn(|l| p.radius[i[l]]));
+        let rj = F4(std::array::from_fn(|l| p.radius[j[l]]));
+        (law.constants(k, self.dt), ri, rj)
+    }
+
+    #[inline(always)]
+    fn walls(&self, p: &Particles, b: &[usize; LANES]) -> (LawConst<F4>, F4) {
+        let law = self.wall;
+        let k = Coefs::from_lanes(|l| {
+            let (r_eff, r_lin) = law.radii(p.radius[b[l]], f64::INFINITY);
+            law.coefs(r_eff, r_lin, p.mass[b[l]])
+        });
+        let r = F4(std::array::from_fn(|l| p.radius[b[l]]));
+        (law.constants(k, self.dt), r)
+    }
+
+    #[inline(always)]
+    fn radius(&self, p: &Particles, i: usize) -> f64 {
+        p.radius[i]
+    }
+}

@@ -1,0 +1,141 @@
+//! Wall pass of a step: each ball's wall candidates probed in wall order, then law `M`
+//! on `LANES` touching contacts at once. One function, [`wall_range`], serves the serial
+//! assembly (all balls) and each part of the parallel one.
+
+use super::sizes::Sizes;
+use crate::dem::contact_state::WallState;
+use crate::dem::kernel::{self, WallIn};
+use crate::dem::lane::{avx2_dispatch, F4, LANES, V3};
+use crate::dem::law::ContactModel;
+use crate::dem::state::{Particles, Vec3};
+use crate::dem::walls::{Wall, WallProbe};
+
+/// The wall state of a range of balls: slot `(i - lo) * n_walls + w`.
+pub(super) struct WallSlices<'a> {
+    pub hist: &'a mut [Vec3],
+    pub overlap: &'a mut [f64],
+    pub fn_n: &'a mut [f64],
+    pub vn: &'a mut [f64],
+}
+
+impl<'a> WallSlices<'a> {
+    pub fn all(ws: &'a mut WallState) -> WallSlices<'a> {
+        WallSlices {
+            hist: &mut ws.hist,
+            overlap: &mut ws.overlap,
+            fn_n: &mut ws.fn_n,
+            vn: &mut ws.vn,
+        }
+    }
+}
+
+/// The balls lo..lo + x.len(): positions, velocities and spins (the particles' or, in a
+/// parallel part that kicks, the part's own), and where their forces and torques add up.
+pub(super) struct Bodies<'a> {
+    pub lo: usize,
+    pub x: &'a [Vec3],
+    pub v: &'a [Vec3],
+    pub w: &'a [Vec3],
+    pub force: &'a mut [Vec3],
+    pub torque: &'a mut [Vec3],
+}
+
+/// Ball–wall candidates by ball: `wall_of[wall_start[b]..wall_start[b + 1]]`, increasing.
+#[derive(Clone, Copy)]
+pub(super) struct Candidates<'a> {
+    pub wall_start: &'a [u32],
+    pub wall_of: &'a [u32],
+}
+
+/// A touching candidate waiting for its lane block: ball offset, slot, probe.
+type Pending = (u32, u32, WallProbe);
+
+avx2_dispatch! {
+    /// Probes the wall candidates of balls `b.lo..` in ball order, each ball's walls in
+    /// wall order (resetting the state of contacts that ended), and runs law `M` on each
+    /// block of `LANES` touching contacts; each ball's wall forces are added in wall order
+    /// after whatever `b.force` holds. Calls `touched(offset)` once for each ball that
+    /// touches a wall. Returns nothing else: the state is written in place.
+    pub(super) fn wall_range<M: ContactModel, Z: Sizes>(
+        z: &Z,
+        walls: &[Wall],
+        cand: Candidates,
+        p: &Particles,
+        b: Bodies,
+        st: WallSlices,
+        touched: &mut dyn FnMut(usize),
+    ) {
+        let (mut b, mut st) = (b, st);
+        let nw = walls.len();
+        let mut pend = [(0u32, 0u32, WallProbe::default()); LANES];
+        let mut np = 0usize;
+        for o in 0..b.x.len() {
+            let i = b.lo + o;
+            let (cs, ce) = (cand.wall_start[i] as usize, cand.wall_start[i + 1] as usize);
+            let r = z.radius(p, i);
+            let mut any = false;
+            for &w in &cand.wall_of[cs..ce] {
+                let s = o * nw + w as usize;
+                match walls[w as usize].probe(&b.x[o], r) {
+                    Some(pr) => {
+                        any = true;
+                        pend[np] = (o as u32, s as u32, pr);
+                        np += 1;
+                        if np == LANES {
+                            flush::<M, Z>(z, p, &pend[..np], &mut b, &mut st);
+                            np = 0;
+                        }
+                    }
+                    None => {
+                        // Reset only on separation (most candidates touch no wall).
+                        if st.overlap[s] != 0.0 {
+                            st.hist[s] = Vec3::zeros();
+                            st.overlap[s] = 0.0;
+                            st.fn_n[s] = 0.0;
+                            st.vn[s] = 0.0;
+                        }
+                    }
+                }
+            }
+            if any {
+                touched(o);
+            }
+        }
+        if np > 0 {
+            flush::<M, Z>(z, p, &pend[..np], &mut b, &mut st);
+        }
+    }
+}
+
+/// Law `M` on one block of touching contacts (a short block repeats its last contact:
+/// computed, not applied); state and forces written in block order.
+#[inline(always)]
+fn flush<M: ContactModel, Z: Sizes>(
+    z: &Z,
+    p: &Particles,
+    block: &[Pending],
+    b: &mut Bodies,
+    st: &mut WallSlices,
+) {
+    let e = |l: usize| &block[l.min(block.len() - 1)];
+    let balls: [usize; LANES] = std::array::from_fn(|l| b.lo + e(l).0 as usize);
+    let (c, radius) = z.walls(p, &balls);
+    let inp = WallIn {
+        n: V3::from_lanes(|l| e(l).2.n),
+        delta: F4(std::array::from_fn(|l| e(l).2.delta)),
+        radius,
+        v: V3::from_lanes(|l| b.v[e(l).0 as usize]),
+        w: V3::from_lanes(|l| b.w[e(l).0 as usize]),
+        hist: V3::from_lanes(|l| st.hist[e(l).1 as usize]),
+    };
+    let o = kernel::ball_wall::<M, F4>(&c, &inp);
+    for (l, &(off, s, pr)) in block.iter().enumerate() {
+        let (off, s) = (off as usize, s as usize);
+        st.hist[s] = o.hist.lane(l);
+        st.overlap[s] = pr.delta;
+        st.fn_n[s] = o.fn_n.0[l];
+        st.vn[s] = o.vn.0[l];
+        b.force[off] += o.f.lane(l);
+        b.torque[off] += o.t.lane(l);
+    }
+}
