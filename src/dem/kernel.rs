@@ -2,7 +2,7 @@
 //! the bodies' state to the force and torques, through a law's [`contact_force`].
 //! The passes in `world/` gather four contacts into [`F4`] lanes; `f64` is one contact.
 
-use super::lane::{Lane, V3};
+use super::lane::{avx2_dispatch, Lane, F4, V3};
 use super::law::{contact_force, ContactModel, LawConst};
 
 /// Inputs of touching ball pairs (i, j).
@@ -100,6 +100,16 @@ pub fn ball_wall<M: ContactModel, L: Lane>(c: &LawConst<L>, p: &WallIn<L>) -> Wa
         vn,
         fn_n,
         hist,
+    }
+}
+
+avx2_dispatch! {
+    /// [`ball_wall`] on one block of lanes, out of line: the wall pass's probe loop and
+    /// the kernel then keep their own registers (measured: the wall pass took ~20 % longer
+    /// with the kernel inlined into it).
+    #[inline(never)]
+    pub fn ball_wall_block<M: ContactModel>(c: &LawConst<F4>, p: &WallIn<F4>) -> WallOut<F4> {
+        ball_wall::<M, F4>(c, p)
     }
 }
 

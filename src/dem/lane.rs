@@ -102,7 +102,10 @@ impl Neg for F4 {
 }
 
 impl Lane for F4 {
-    type Mask = [bool; LANES];
+    /// All ones where set: a select is a bitwise blend, so both sides are computed in
+    /// every lane and nothing is left to per-lane branches (which the compiler otherwise
+    /// makes of a division or root used on one side only).
+    type Mask = [u64; LANES];
     #[inline(always)]
     fn splat(x: f64) -> F4 {
         F4([x; LANES])
@@ -116,16 +119,16 @@ impl Lane for F4 {
         F4::map(|l| self.0[l].max(o.0[l]))
     }
     #[inline(always)]
-    fn gt(self, o: F4) -> [bool; LANES] {
-        std::array::from_fn(|l| self.0[l] > o.0[l])
+    fn gt(self, o: F4) -> [u64; LANES] {
+        std::array::from_fn(|l| 0u64.wrapping_sub((self.0[l] > o.0[l]) as u64))
     }
     #[inline(always)]
-    fn lt(self, o: F4) -> [bool; LANES] {
-        std::array::from_fn(|l| self.0[l] < o.0[l])
+    fn lt(self, o: F4) -> [u64; LANES] {
+        std::array::from_fn(|l| 0u64.wrapping_sub((self.0[l] < o.0[l]) as u64))
     }
     #[inline(always)]
-    fn select(m: [bool; LANES], a: F4, b: F4) -> F4 {
-        F4::map(|l| if m[l] { a.0[l] } else { b.0[l] })
+    fn select(m: [u64; LANES], a: F4, b: F4) -> F4 {
+        F4::map(|l| f64::from_bits((a.0[l].to_bits() & m[l]) | (b.0[l].to_bits() & !m[l])))
     }
 }
 

@@ -164,15 +164,14 @@ pub struct World {
     old_touching: Vec<bool>,
     initialised: bool,
     uniform: Option<Uniform>,
-    /// Walls each ball may reach before the next list build (gap < skin at the build):
-    /// CSR by ball, `wall_of[wall_start[b]..wall_start[b + 1]]`, increasing wall index.
-    wall_start: Vec<u32>,
-    wall_of: Vec<u32>,
-    /// The same candidates by wall: balls (increasing) that may touch wall w.
+    /// Ball–wall candidates (gap < skin at the last list build) by wall: the balls
+    /// (increasing) that may touch wall w.
     wall_balls: Vec<Vec<u32>>,
     /// Scratch of the pair pass (touching pairs, the parallel chunks' events and
     /// buckets).
     pair_scratch: PairScratch,
+    /// Scratch of the wall pass: the touching candidates, `n_walls` slots per ball.
+    wall_buf: Vec<wall_pass::Pending>,
     /// Largest squared displacement since the last list build (set by the drift).
     displacement2_since_build: f64,
     /// The lists no longer match the skin or the walls: rebuild before the next forces
@@ -266,10 +265,9 @@ impl World {
             old_touching: Vec::new(),
             initialised: false,
             uniform: None,
-            wall_start: Vec::new(),
-            wall_of: Vec::new(),
             wall_balls: Vec::new(),
             pair_scratch: PairScratch::default(),
+            wall_buf: Vec::new(),
             displacement2_since_build: f64::INFINITY,
             lists_stale: false,
             ahead: false,

@@ -7,7 +7,7 @@
 
 use super::pair_pass::{PairScratch, PAIR_CHUNK, PART_BALLS};
 use super::sizes::Sizes;
-use super::wall_pass::{wall_range, Bodies, Candidates, WallSlices};
+use super::wall_pass::{wall_range, Bodies, Candidates, Pending, WallSlices};
 use super::{bad_ball, Kicked, World};
 use crate::dem::integrate;
 use crate::dem::law::ContactModel;
@@ -24,6 +24,14 @@ pub(super) enum PartKick {
     KickDrift(f64, f64),
 }
 
+/// `buf` with at least `len` entries (it grows at the first steps, then stays).
+fn sized(buf: &mut Vec<Pending>, len: usize) -> &mut [Pending] {
+    if buf.len() < len.max(1) {
+        buf.resize(len.max(1), Pending::default());
+    }
+    buf
+}
+
 impl World {
     /// Serial assembly: the wall pass over all balls, then the body force.
     pub(super) fn assemble_serial<M: ContactModel, Z: Sizes>(
@@ -35,8 +43,8 @@ impl World {
         let acc = self.body_acceleration(self.time_s);
         let p = &self.particles;
         let cand = Candidates {
-            wall_start: &self.wall_start,
-            wall_of: &self.wall_of,
+            walls: &self.walls,
+            by_wall: &self.wall_balls,
         };
         let bodies = Bodies {
             lo: 0,
@@ -47,7 +55,8 @@ impl World {
             torque: &mut *torque,
         };
         let st = WallSlices::all(&mut self.walls_state);
-        wall_range::<M, Z>(z, &self.walls, cand, p, bodies, st, &mut |_| {});
+        let buf = sized(&mut self.wall_buf, p.len() * self.walls.len());
+        wall_range::<M, Z, _>(z, cand, p, bodies, st, buf, |_| {});
         for (f, &m) in force.iter_mut().zip(&p.mass) {
             *f += acc * m;
         }
@@ -84,10 +93,9 @@ impl World {
         let mut step_pos = take(&mut self.step_pos, drift);
         let p = &self.particles;
         let nl = &self.neighbors;
-        let walls = &self.walls;
         let cand = Candidates {
-            wall_start: &self.wall_start,
-            wall_of: &self.wall_of,
+            walls: &self.walls,
+            by_wall: &self.wall_balls,
         };
         let contrib = &sc.contrib;
         let nchunks = sc.chunk_events.len();
@@ -103,6 +111,7 @@ impl World {
             Parts::new(&mut ws.overlap, cw),
         );
         let (wfs, wvs) = (Parts::new(&mut ws.fn_n, cw), Parts::new(&mut ws.vn, cw));
+        let bufs = Parts::new(sized(&mut self.wall_buf, n * nw), cw);
         // Empty (unused) without the kick, or without the drift.
         let (vos, oms) = (Parts::new(&mut vel, cb), Parts::new(&mut omega, cb));
         let (xs, svs) = (Parts::new(&mut pos, cb), Parts::new(&mut step_vel, cb));
@@ -114,10 +123,11 @@ impl World {
         let same = refs.len() == n;
         exec.for_each(n.div_ceil(cb), |q| {
             // SAFETY: task q takes part q of each array, once.
-            let (fo, to, st) = unsafe {
+            let (fo, to, buf, st) = unsafe {
                 (
                     fs.get(q),
                     ts.get(q),
+                    bufs.get(q),
                     WallSlices {
                         hist: whs.get(q),
                         overlap: wos.get(q),
@@ -156,7 +166,8 @@ impl World {
                 PartKick::Kick(..) => (&p.pos[r.clone()], vq, wq),
                 PartKick::KickDrift(..) => (xq, vq, wq),
             };
-            let mut touched = [0u16; PART_BALLS];
+            // Balls on walls, each once per wall it touches.
+            let mut touched = [0u16; 2 * PART_BALLS];
             let mut m = 0usize;
             let bodies = Bodies {
                 lo: r.start,
@@ -166,8 +177,10 @@ impl World {
                 force: &mut *fo,
                 torque: &mut *to,
             };
-            wall_range::<M, Z>(z, walls, cand, p, bodies, st, &mut |o| {
-                touched[m] = o as u16;
+            wall_range::<M, Z, _>(z, cand, p, bodies, st, buf, |o| {
+                if m < touched.len() {
+                    touched[m] = o as u16;
+                }
                 m += 1;
             });
             for (f, &mass) in fo.iter_mut().zip(&p.mass[r.clone()]) {
@@ -196,10 +209,16 @@ impl World {
                     // SAFETY: as above.
                     let (sv, sp) = unsafe { (svs.get(q), sps.get(q)) };
                     // The full-step velocity and position of the balls on walls (their
-                    // impact energy and point).
-                    for &o in &touched[..m] {
-                        sv[o as usize] = vq[o as usize];
-                        sp[o as usize] = xq[o as usize];
+                    // impact energy and point); all of the part's if more contacts
+                    // touched than the list holds.
+                    if m <= touched.len() {
+                        for &o in &touched[..m] {
+                            sv[o as usize] = vq[o as usize];
+                            sp[o as usize] = xq[o as usize];
+                        }
+                    } else {
+                        sv.copy_from_slice(vq);
+                        sp.copy_from_slice(xq);
                     }
                     let rq = same.then(|| &refs[r]);
                     moved.add(integrate::kick_drift_part(

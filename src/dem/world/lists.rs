@@ -24,16 +24,12 @@ impl World {
         let p = &self.particles;
         let nw = self.walls.len();
         let skin = self.config.skin_m;
-        self.wall_start.clear();
-        self.wall_of.clear();
-        self.wall_start.push(0);
         self.wall_balls.resize(nw, Vec::new());
         self.wall_balls.iter_mut().for_each(Vec::clear);
         let ws = &mut self.walls_state;
         for i in 0..p.len() {
             for (w, wall) in self.walls.iter().enumerate() {
                 if wall.gap(&p.pos[i], p.radius[i]) < skin {
-                    self.wall_of.push(w as u32);
                     self.wall_balls[w].push(i as u32);
                 } else if ws.overlap[i * nw + w] != 0.0 {
                     // Not reachable: cannot be touching (kept for safety).
@@ -44,7 +40,6 @@ impl World {
                     ws.vn[k] = 0.0;
                 }
             }
-            self.wall_start.push(self.wall_of.len() as u32);
         }
     }
 

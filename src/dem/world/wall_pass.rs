@@ -40,51 +40,49 @@ pub(super) struct Bodies<'a> {
     pub torque: &'a mut [Vec3],
 }
 
-/// Ball–wall candidates by ball: `wall_of[wall_start[b]..wall_start[b + 1]]`, increasing.
+/// The walls and their candidates: `by_wall[w]`, the balls (increasing) that may touch
+/// wall w before the next list build.
 #[derive(Clone, Copy)]
 pub(super) struct Candidates<'a> {
-    pub wall_start: &'a [u32],
-    pub wall_of: &'a [u32],
+    pub walls: &'a [Wall],
+    pub by_wall: &'a [Vec<u32>],
 }
 
 /// A touching candidate waiting for its lane block: ball offset, slot, probe.
-type Pending = (u32, u32, WallProbe);
+pub(super) type Pending = (u32, u32, WallProbe);
 
 avx2_dispatch! {
-    /// Probes the wall candidates of balls `b.lo..` in ball order, each ball's walls in
-    /// wall order (resetting the state of contacts that ended), and runs law `M` on each
-    /// block of `LANES` touching contacts; each ball's wall forces are added in wall order
-    /// after whatever `b.force` holds. Calls `touched(offset)` once for each ball that
-    /// touches a wall. Returns nothing else: the state is written in place.
-    pub(super) fn wall_range<M: ContactModel, Z: Sizes>(
+    /// Probes the wall candidates of balls `b.lo..` wall by wall (resetting the state of
+    /// contacts that ended) into `buf`, then runs law `M` on blocks of `LANES` touching
+    /// contacts; each ball's wall forces are added in wall order after whatever `b.force`
+    /// holds. Calls `touched(offset)` for each touching contact (a ball on two walls
+    /// twice). `buf` holds at least one entry per candidate. Wall by wall, not ball by
+    /// ball: the probe of one wall shape runs in a loop of its own (measured: the wall
+    /// pass took a quarter longer ball by ball).
+    pub(super) fn wall_range<M: ContactModel, Z: Sizes, T: FnMut(usize)>(
         z: &Z,
-        walls: &[Wall],
         cand: Candidates,
         p: &Particles,
         b: Bodies,
         st: WallSlices,
-        touched: &mut dyn FnMut(usize),
+        buf: &mut [Pending],
+        touched: T,
     ) {
-        let (mut b, mut st) = (b, st);
-        let nw = walls.len();
-        let mut pend = [(0u32, 0u32, WallProbe::default()); LANES];
+        let (mut b, mut st, mut touched) = (b, st, touched);
+        let nw = cand.walls.len();
+        let (lo, hi) = (b.lo, b.lo + b.x.len());
         let mut np = 0usize;
-        for o in 0..b.x.len() {
-            let i = b.lo + o;
-            let (cs, ce) = (cand.wall_start[i] as usize, cand.wall_start[i + 1] as usize);
-            let r = z.radius(p, i);
-            let mut any = false;
-            for &w in &cand.wall_of[cs..ce] {
-                let s = o * nw + w as usize;
-                match walls[w as usize].probe(&b.x[o], r) {
+        for (w, balls) in cand.by_wall.iter().enumerate() {
+            let first = balls.partition_point(|&i| (i as usize) < lo);
+            let end = balls.partition_point(|&i| (i as usize) < hi);
+            for &i in &balls[first..end] {
+                let o = i as usize - lo;
+                let s = o * nw + w;
+                match cand.walls[w].probe(&b.x[o], z.radius(p, i as usize)) {
                     Some(pr) => {
-                        any = true;
-                        pend[np] = (o as u32, s as u32, pr);
+                        buf[np] = (o as u32, s as u32, pr);
                         np += 1;
-                        if np == LANES {
-                            flush::<M, Z>(z, p, &pend[..np], &mut b, &mut st);
-                            np = 0;
-                        }
+                        touched(o);
                     }
                     None => {
                         // Reset only on separation (most candidates touch no wall).
@@ -97,12 +95,9 @@ avx2_dispatch! {
                     }
                 }
             }
-            if any {
-                touched(o);
-            }
         }
-        if np > 0 {
-            flush::<M, Z>(z, p, &pend[..np], &mut b, &mut st);
+        for block in buf[..np].chunks(LANES) {
+            flush::<M, Z>(z, p, block, &mut b, &mut st);
         }
     }
 }
@@ -128,7 +123,7 @@ fn flush<M: ContactModel, Z: Sizes>(
         w: V3::from_lanes(|l| b.w[e(l).0 as usize]),
         hist: V3::from_lanes(|l| st.hist[e(l).1 as usize]),
     };
-    let o = kernel::ball_wall::<M, F4>(&c, &inp);
+    let o = kernel::ball_wall_block::<M>(&c, &inp);
     for (l, &(off, s, pr)) in block.iter().enumerate() {
         let (off, s) = (off as usize, s as usize);
         st.hist[s] = o.hist.lane(l);
