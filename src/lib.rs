@@ -3,6 +3,7 @@
 //! (`adhesion`) and charts (`report`).
 
 pub mod adhesion;
+#[cfg(feature = "bench")]
 pub mod bench;
 pub mod consts;
 pub mod dem;
