@@ -1,0 +1,155 @@
+//! `bic impact`: one impact beside its closed-form theory.
+
+use anyhow::{bail, Result};
+use bic::dem::impact::{run_impact, ImpactSpec, Target};
+use bic::dem::law::{ContactLaw, DampingRule, LawConfig, LawKind, TensilePolicy};
+
+#[derive(clap::Args)]
+pub struct ImpactArgs {
+    /// Ball diameter (mm).
+    #[arg(long, default_value_t = 5.0)]
+    d: f64,
+    /// Approach speed (m/s).
+    #[arg(long, default_value_t = 10.0)]
+    v: f64,
+    /// What the ball hits: wall | ball.
+    #[arg(long, default_value = "wall")]
+    target: Target,
+    /// Contact law: hertz | linear.
+    #[arg(long, default_value = "hertz")]
+    law: LawKind,
+    /// Restitution coefficient (default: the paper's 0.5).
+    #[arg(long)]
+    e: Option<f64>,
+    /// Friction coefficient (default: the paper's 0.6).
+    #[arg(long)]
+    mu: Option<f64>,
+    /// Incidence angle from the wall normal (degrees).
+    #[arg(long, default_value_t = 0.0)]
+    angle_deg: f64,
+    /// Tensile normal force at the end of a damped contact: allow | clip.
+    #[arg(long, default_value = "allow", value_parser = parse_tensile)]
+    tensile: TensilePolicy,
+    /// Damping rule: calibrated (exact e) | formula (LIGGGHTS beta as is).
+    #[arg(long, default_value = "calibrated", value_parser = parse_damping)]
+    damping: DampingRule,
+    /// Time step (s); default: contact duration / steps-per-contact.
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Use the paper's time step rule dt = 2 sqrt(m / Kn) (linear stiffness).
+    #[arg(long)]
+    paper_dt: bool,
+    /// Steps across the contact (default: the impact resolution, 50 hertz, 200 linear).
+    #[arg(long)]
+    steps_per_contact: Option<f64>,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn parse_tensile(s: &str) -> Result<TensilePolicy, String> {
+    match s {
+        "allow" => Ok(TensilePolicy::Allow),
+        "clip" => Ok(TensilePolicy::Clip),
+        _ => Err(format!("tensile = {s:?}: allowed values are allow, clip")),
+    }
+}
+
+fn parse_damping(s: &str) -> Result<DampingRule, String> {
+    match s {
+        "calibrated" => Ok(DampingRule::Calibrated),
+        "formula" => Ok(DampingRule::Formula),
+        _ => Err(format!(
+            "damping = {s:?}: allowed values are calibrated, formula"
+        )),
+    }
+}
+
+pub fn impact(a: ImpactArgs) -> Result<()> {
+    let mut spec = ImpactSpec::new(a.d * 1e-3, a.v, a.target, a.law);
+    if let Some(e) = a.e {
+        spec.material.restitution = e;
+    }
+    if let Some(mu) = a.mu {
+        spec.material.friction = mu;
+    }
+    spec.angle_deg = a.angle_deg;
+    spec.law.tensile = a.tensile;
+    spec.law.damping = a.damping;
+    if let Some(n) = a.steps_per_contact {
+        spec.steps_per_contact = n;
+    }
+    spec.dt_s = a.dt;
+    if a.paper_dt {
+        if a.dt.is_some() {
+            bail!("give either --dt or --paper-dt, not both");
+        }
+        // The paper's rule on its linear stiffness of two equal balls (R* = d/4).
+        let linear = ContactLaw::new(
+            &LawConfig::new(LawKind::Linear),
+            &spec.material,
+            &spec.material,
+            false,
+        )
+        .map_err(anyhow::Error::msg)?;
+        let kn = linear.linear_kn(spec.diameter_m / 4.0);
+        let m = bic::dem::material::sphere_mass(spec.diameter_m, spec.material.density_kg_per_m3);
+        spec.dt_s = Some(bic::dem::timestep::paper_dt(m, kn));
+    }
+    let r = run_impact(&spec).map_err(anyhow::Error::msg)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    for w in &r.warnings {
+        eprintln!("warning: {w}");
+    }
+    println!(
+        "{} impact, {} law, d = {} mm, v = {} m/s, angle = {} deg, dt = {:.3e} s ({} steps)",
+        a.target_name(),
+        r.law.name(),
+        a.d,
+        a.v,
+        a.angle_deg,
+        r.dt_s,
+        r.steps
+    );
+    println!("  max overlap        {:.4e} m", r.max_overlap_m);
+    println!("  max normal force   {:.4e} N", r.max_force_n);
+    println!("  contact time       {:.4e} s", r.contact_time_s);
+    println!("  restitution        {:.5}", r.restitution);
+    if let Some(t) = r.restitution_tangential {
+        println!("  tangential rest.   {t:.5}");
+    }
+    println!(
+        "  rebound spin       {:.4e} rad/s",
+        r.rebound_spin_rad_per_s
+    );
+    for (k, v) in &r.peak_stress_pa {
+        println!("  peak stress ({k:<13}) {:.1} MPa", v / 1e6);
+    }
+    let t = &r.theory;
+    if let (Some(a), Some(b), Some(c)) = (
+        t.hertz_max_overlap_m,
+        t.hertz_max_force_n,
+        t.hertz_contact_time_s,
+    ) {
+        println!("  elastic Hertz theory: overlap {a:.4e} m, force {b:.4e} N, time {c:.4e} s");
+    }
+    if let (Some(a), Some(b)) = (t.linear_contact_time_s, t.linear_restitution) {
+        println!("  damped oscillator theory: time {a:.4e} s, restitution {b:.5}");
+    }
+    if let (Some(a), Some(b)) = (t.sliding_restitution_tangential, t.sliding_spin_rad_per_s) {
+        println!("  rigid-body sliding theory: tangential rest. {a:.5}, spin {b:.4e} rad/s");
+    }
+    Ok(())
+}
+
+impl ImpactArgs {
+    fn target_name(&self) -> &'static str {
+        match self.target {
+            Target::Wall => "ball-wall",
+            Target::Ball => "ball-ball",
+        }
+    }
+}

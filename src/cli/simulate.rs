@@ -1,0 +1,252 @@
+//! `bic simulate`: one condition, settled, vibrated and recorded into a run directory.
+
+use super::args::{AmountArgs, ProtocolArgs};
+use super::{stop_flag, Interrupted};
+use anyhow::{bail, Result};
+
+#[derive(clap::Args)]
+pub struct SimulateArgs {
+    /// Ball diameter (mm).
+    #[arg(long, default_value_t = 5.0)]
+    d: f64,
+    #[command(flatten)]
+    amount: AmountArgs,
+    /// Chamber inner radius (mm).
+    #[arg(long, default_value_t = bic::consts::CHAMBER_RADIUS_M * 1e3)]
+    chamber_radius_mm: f64,
+    /// Chamber inner height (mm).
+    #[arg(long, default_value_t = bic::consts::CHAMBER_HEIGHT_M * 1e3)]
+    chamber_height_mm: f64,
+    /// Vibration amplitude (mm).
+    #[arg(long, default_value_t = bic::consts::VIBRATION_AMPLITUDE_M * 1e3)]
+    amplitude_mm: f64,
+    /// Vibration frequency (Hz).
+    #[arg(long, default_value_t = bic::consts::VIBRATION_FREQUENCY_HZ)]
+    frequency_hz: f64,
+    /// Ball and wall material: Young's modulus (GPa), default ZrO2 210.
+    #[arg(long, default_value_t = bic::consts::ZRO2_YOUNG_PA * 1e-9)]
+    young_gpa: f64,
+    /// Poisson's ratio, default ZrO2 0.31.
+    #[arg(long, default_value_t = bic::consts::ZRO2_POISSON)]
+    poisson: f64,
+    /// Density (kg/m^3), default 6000.
+    #[arg(long, default_value_t = bic::consts::ZRO2_DENSITY_KG_PER_M3)]
+    density: f64,
+    /// Restitution coefficient, default 0.5.
+    #[arg(long, default_value_t = bic::consts::ZRO2_RESTITUTION)]
+    e: f64,
+    /// Friction coefficient, default 0.6.
+    #[arg(long, default_value_t = bic::consts::ZRO2_FRICTION)]
+    mu: f64,
+    #[command(flatten)]
+    protocol: ProtocolArgs,
+    /// Output directory (default runs/d<d>_<amount>).
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
+    /// Continue the interrupted run in this directory.
+    #[arg(long, conflicts_with_all = ["ff", "balls", "mass_g", "out"])]
+    resume: Option<std::path::PathBuf>,
+    /// Print summary.json to stdout.
+    #[arg(long)]
+    json: bool,
+    /// Time the whole run under each of these thread counts, paired: every block runs from
+    /// the same state under each count in turn (e.g. 1,2: the run's parallel speed-up on
+    /// a noisy machine); writes paired_threads.json; no periodic checkpoints.
+    #[arg(long, value_delimiter = ',')]
+    compare_threads: Vec<usize>,
+    /// Steps per block of --compare-threads.
+    #[arg(long, default_value_t = 20_000)]
+    block_steps: u64,
+    /// Write ParaView files (OUT/vtk/frames.pvd: balls, chamber, substrate map) at the
+    /// snapshot phases of the last cycle.
+    #[arg(long)]
+    vtk: bool,
+    /// Also write a VTK frame every N vibration steps (N >= 1).
+    #[arg(long)]
+    vtk_every: Option<u64>,
+}
+
+pub fn simulate(a: SimulateArgs) -> Result<()> {
+    use bic::process::condition::Condition;
+    use bic::process::protocol::ProcessRun;
+    use bic::process::sweep::{read_checkpoint, run_to_dir, Outcome};
+    let (mut run, dir) = if let Some(dir) = a.resume {
+        (read_checkpoint(&dir).map_err(anyhow::Error::msg)?, dir)
+    } else {
+        let amount = a.amount.amount()?;
+        let chamber = bic::process::condition::Chamber {
+            radius_m: a.chamber_radius_mm * 1e-3,
+            height_m: a.chamber_height_mm * 1e-3,
+        };
+        let vibration = bic::process::condition::Vibration {
+            amplitude_m: a.amplitude_mm * 1e-3,
+            frequency_hz: a.frequency_hz,
+        };
+        let material = bic::dem::Material {
+            young_pa: a.young_gpa * 1e9,
+            poisson: a.poisson,
+            density_kg_per_m3: a.density,
+            restitution: a.e,
+            friction: a.mu,
+        };
+        let c = Condition::new(a.d * 1e-3, amount, chamber, vibration, material)?;
+        bic::process::feasibility::require(&c)?;
+        let dir = a
+            .out
+            .clone()
+            .unwrap_or_else(|| format!("runs/d{}_n{}", a.d, c.balls).into());
+        (
+            ProcessRun::new(c, a.protocol.protocol()).map_err(anyhow::Error::msg)?,
+            dir,
+        )
+    };
+    if a.vtk || a.vtk_every.is_some() {
+        if a.vtk_every == Some(0) {
+            bail!("invalid --vtk-every = 0: give a number of vibration steps >= 1");
+        }
+        let vdir = dir.join("vtk");
+        let series = if run.world.time_s > 0.0 && vdir.join("frames.pvd").exists() {
+            bic::process::vtk::VtkSeries::resume(&vdir, "frames", run.world.time_s)?
+        } else {
+            bic::process::vtk::VtkSeries::new(&vdir, "frames")?
+        };
+        run.vtk = Some(bic::process::protocol::VtkOutput {
+            series,
+            at_snapshots: a.vtk,
+            every_steps: a.vtk_every,
+        });
+    }
+    let c = &run.condition;
+    eprintln!(
+        "condition: d = {} mm, {} balls, {:.2} g, ff = {:.4} ({}); law {}, dt = {:.3e} s (settling {:.3e} s), area {}",
+        c.diameter_m * 1e3,
+        c.balls,
+        c.mass_kg * 1e3,
+        c.ff,
+        bic::process::condition::FF_CONVENTION,
+        run.protocol.law.kind.name(),
+        run.vibration_dt_s(),
+        run.settle_dt_s,
+        run.protocol.area.name()
+    );
+    for w in &run.warnings {
+        eprintln!("warning: {w}");
+    }
+    let stop = stop_flag();
+    let bar = indicatif::ProgressBar::new(1000);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {percent:>3}% sim {msg} elapsed {elapsed} eta {eta}",
+        )
+        .expect("valid template"),
+    );
+    let mut show = |f: f64, t: f64| {
+        bar.set_position((f * 1000.0) as u64);
+        bar.set_message(format!("{t:.3} s"));
+    };
+    let outcome = if a.compare_threads.is_empty() {
+        run_to_dir(&mut run, &dir, &stop, 60.0, &mut show)
+    } else {
+        bic::bench::paired_run_to_dir(
+            &mut run,
+            &dir,
+            &a.compare_threads,
+            a.block_steps,
+            &stop,
+            &mut show,
+        )
+        .map(|(o, p)| {
+            print_paired(&p);
+            o
+        })
+    }
+    .map_err(anyhow::Error::msg)?;
+    bar.finish_and_clear();
+    match outcome {
+        Outcome::Interrupted {
+            checkpoint,
+            simulated_s,
+        } => {
+            eprintln!(
+                "stopped at t = {simulated_s:.4} s; checkpoint {}; continue with: bic simulate --resume {}",
+                checkpoint.display(),
+                dir.display()
+            );
+            return Err(Interrupted.into());
+        }
+        Outcome::Completed(s) => {
+            if a.json {
+                println!("{}", serde_json::to_string_pretty(&s)?);
+            } else {
+                println!("results in {}", dir.display());
+                println!(
+                    "  top surface: {} impacts ({:.0}/s), peak stress mean {:.0} MPa, p99 {:.0} MPa, max {:.0} MPa ({})",
+                    s.top.impacts,
+                    s.top.top_impacts_per_s.unwrap_or(0.0),
+                    s.top.stress_peak_mpa.mean,
+                    s.top.stress_peak_mpa.p99,
+                    s.top.stress_peak_mpa.max,
+                    s.condition.area_definition
+                );
+                println!(
+                    "  KE at collision with the top: {:.2} J/s (chamber frame), {:.2} J/s (lab frame)",
+                    s.top.ke_at_collision_rel_j_per_s, s.top.ke_at_collision_lab_j_per_s
+                );
+                println!(
+                    "  bottom: {:.0} impacts/s; ball-ball: {:.0} impacts/s",
+                    s.bottom.bottom_impacts_per_s.unwrap_or(0.0),
+                    s.ball_ball.impacts_per_s
+                );
+                println!(
+                    "  {} steps, {:.1} s wall, {:.3e} particle-steps/s",
+                    s.run.steps, s.run.wall_time_s, s.run.particle_steps_per_s
+                );
+                if let Some(st) = &s.run.stage_wall_s {
+                    for (name, t) in [("settle", &st.settle), ("vibration", &st.vibration)] {
+                        println!("  {name}: {}", stage_line(t));
+                    }
+                    println!("  recorder: {:.1} s wall", st.record_s);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn print_paired(p: &bic::bench::PairedRun) {
+    eprintln!(
+        "paired timing: {} blocks of {} steps ({} steps, {} balls), each block under every thread count from the same state",
+        p.blocks, p.block_steps, p.steps, p.balls
+    );
+    for t in &p.by_threads {
+        eprintln!(
+            "  {} threads: {:.1} s wall (settle {:.1}, vibration {:.1}); speed-up {:.3} (block median {:.3})",
+            t.threads,
+            t.total_wall_s,
+            t.settle_wall_s,
+            t.vibration_wall_s,
+            t.speedup_vs_first,
+            t.median_block_speedup_vs_first
+        );
+        for (name, s) in [
+            ("settle", &t.settle_stages),
+            ("vibration", &t.vibration_stages),
+        ] {
+            eprintln!("    {name}: {}", stage_line(s));
+        }
+    }
+}
+
+/// One phase's stage times, as `simulate` prints them (with the team's median phase
+/// hand-off when one ran: how far apart the host placed the cores).
+fn stage_line(t: &bic::dem::world::StageTimes) -> String {
+    let handoff = t
+        .handoffs
+        .median_ns()
+        .map(|ns| format!("; phase hand-off median ~{ns:.0} ns"))
+        .unwrap_or_default();
+    format!(
+        "{} steps; wall s: integrate {:.1}, lists {:.1} ({} builds), pairs {:.1}, walls+assembly {:.1}{handoff}",
+        t.steps, t.integrate_s, t.lists_s, t.list_builds, t.pairs_s, t.assembly_s
+    )
+}
