@@ -27,8 +27,8 @@ pub use features::Feature;
 pub use illustrative::{illustrative_dataset, write_illustrative_csv, IllustrativeLaw};
 pub use model::{fit, fit_to_file, AdhesionModel, FitOptions};
 pub use predict::{
-    load_model, load_models, load_surface, predict, predict_from_summary, recommend, Prediction,
-    RecommendOptions, Recommendation,
+    load_model, load_models, load_surface, predict, predict_from_summary, predict_simulated,
+    recommend, Prediction, RecommendOptions, Recommendation,
 };
 pub use summary::{load_summaries, parse_summary, DemSummary, LoadedSummary};
 pub use surface::{build_surface, surface_to_file, DemSurface, SurfaceIndex};

@@ -22,14 +22,18 @@ use super::surface::{DemSurface, SurfaceIndex, SURFACE_SCHEMA};
 use super::ILLUSTRATIVE_BANNER;
 use crate::consts::{FF_REFERENCE_VOLUME_M3, ISO_13779_ADHESION_PA};
 use crate::dem::material::Material;
+use crate::dem::LawConfig;
 use crate::process::condition::{Amount, Chamber, Condition, Vibration, FF_CONVENTION};
 use crate::process::feasibility::{self, Feasibility};
+use crate::process::protocol::{ProcessRun, Protocol};
+use crate::process::sweep::{self, Outcome};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, Normal};
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The operating condition as reported (design.md `condition` keys).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -422,6 +426,63 @@ fn predict_with_id(
             warnings,
         },
     )
+}
+
+/// The default protocol under the model's law and area definition: what
+/// `bic predict --simulate` runs.
+pub fn simulation_protocol(model: &AdhesionModel) -> Result<Protocol> {
+    let law = LawConfig::new(model.dem.law.parse().map_err(anyhow::Error::msg)?);
+    let mut protocol = Protocol::new(law);
+    protocol.area = model
+        .dem
+        .area_definition
+        .parse()
+        .map_err(anyhow::Error::msg)?;
+    Ok(protocol)
+}
+
+/// Simulate condition `c` under `protocol` (e.g. [`simulation_protocol`]) and predict
+/// from that run (`bic predict --simulate`). The run's summary reaches the prediction in
+/// memory; with `out` the run also writes its files there (summary.json, CSVs, a
+/// checkpoint when stopped). `stop` ends the run early (an error).
+pub fn predict_simulated(
+    c: Condition,
+    protocol: Protocol,
+    model: &AdhesionModel,
+    out: Option<&Path>,
+    stop: &AtomicBool,
+) -> Result<Prediction> {
+    feasibility::require(&c)?;
+    let mut run = ProcessRun::new(c, protocol).map_err(anyhow::Error::msg)?;
+    let (summary, summary_ref) = match out {
+        Some(dir) => match sweep::run_to_dir(&mut run, dir, stop, 60.0, &mut |_, _| {})
+            .map_err(anyhow::Error::msg)?
+        {
+            Outcome::Completed(s) => {
+                let path = dir.join("summary.json");
+                let (_, sha256) = super::io::read_with_hash(&path)?;
+                let r = SummaryRef {
+                    path: path.display().to_string(),
+                    sha256,
+                };
+                (s, Some(r))
+            }
+            Outcome::Interrupted { .. } => bail!(
+                "interrupted; resume with bic simulate --resume {}",
+                dir.display()
+            ),
+        },
+        None => {
+            while !run.is_done() {
+                run.advance(2000, stop).map_err(anyhow::Error::msg)?;
+                if stop.load(Ordering::Relaxed) {
+                    bail!("interrupted: no checkpoint without an output directory (--out DIR keeps one)");
+                }
+            }
+            (Box::new(run.summary()), None)
+        }
+    };
+    predict_from_summary(&super::summary::from_run(&summary)?, summary_ref, model)
 }
 
 /// Predict adhesion with DEM statistics from a fresh simulation's summary

@@ -371,3 +371,32 @@ fn substrate_statistics_reach_predict_when_the_surface_carries_them() {
     assert!(p.dem.substrate.is_none());
     assert!(!serde_json::to_string(&p).unwrap().contains("substrate"));
 }
+
+/// `predict_simulated` hands a run's summary to the prediction in memory; with an output
+/// directory the run keeps its files too, and the prediction is the one its saved
+/// summary.json gives. A stopped run without a directory is refused, naming `--out`.
+#[test]
+fn predict_simulated_in_memory_equals_the_saved_summary() {
+    let (m, _, _) = load_models(None).unwrap();
+    let mut protocol = simulation_protocol(&m).unwrap();
+    protocol.settle_max_s = 0.02;
+    protocol.vibration_s = 0.04;
+    protocol.window_s = 0.02;
+    let c = cond(5.0, Amount::Balls(60));
+    let go = AtomicBool::new(false);
+    let in_memory = predict_simulated(c, protocol.clone(), &m, None, &go).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let kept = predict_simulated(c, protocol.clone(), &m, Some(dir.path()), &go).unwrap();
+    let path = dir.path().join("summary.json");
+    let r = kept.dem.summary.clone().expect("a kept run is referenced");
+    assert_eq!(r.path, path.display().to_string());
+    let saved = crate::adhesion::parse_summary(&std::fs::read(&path).unwrap(), "saved").unwrap();
+    assert_eq!(predict_from_summary(&saved, Some(r), &m).unwrap(), kept);
+    let mut without_ref = kept.clone();
+    without_ref.dem.summary = None;
+    assert_eq!(in_memory, without_ref);
+    let e = predict_simulated(c, protocol, &m, None, &AtomicBool::new(true))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--out"), "{e}");
+}

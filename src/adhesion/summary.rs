@@ -155,6 +155,21 @@ impl LoadedSummary {
 pub fn parse_summary(bytes: &[u8], file: &str) -> Result<DemSummary> {
     let s: DemSummary = serde_json::from_slice(bytes)
         .with_context(|| format!("{file}: not a valid DEM summary.json (design.md keys)"))?;
+    check_condition(s, file)
+}
+
+/// A finished run's summary as the adhesion layer reads it, in memory. It goes through
+/// the summary.json schema (serde), so a fresh run gives the same statistics as its
+/// saved file would.
+pub fn from_run(summary: &crate::process::output::Summary) -> Result<DemSummary> {
+    let file = "fresh simulation";
+    let s: DemSummary = serde_json::to_value(summary)
+        .and_then(serde_json::from_value)
+        .with_context(|| format!("{file}: not a valid DEM summary (design.md keys)"))?;
+    check_condition(s, file)
+}
+
+fn check_condition(s: DemSummary, file: &str) -> Result<DemSummary> {
     let c = &s.condition;
     if !(c.d_mm.is_finite() && c.d_mm > 0.0) || c.balls == 0 || !(c.ff.is_finite() && c.ff > 0.0) {
         bail!(

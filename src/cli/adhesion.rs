@@ -1,7 +1,7 @@
 //! `bic illustrative-data`, `fit`, `predict`, `recommend`: the adhesion layer's commands.
 
 use super::args::AmountArgs;
-use anyhow::{bail, Result};
+use anyhow::Result;
 use bic::adhesion as ad;
 
 #[derive(clap::Args)]
@@ -46,6 +46,10 @@ pub struct PredictArgs {
     /// Run a fresh DEM simulation (default protocol) instead of the response surface.
     #[arg(long)]
     simulate: bool,
+    /// With --simulate: keep the run's files (summary.json, CSVs; a checkpoint when
+    /// interrupted) in this directory (default: none kept).
+    #[arg(long, requires = "simulate")]
+    out: Option<std::path::PathBuf>,
     /// Directory with adhesion.json and dem_surface.json (default: the shipped models
     /// built into the binary).
     #[arg(long)]
@@ -113,31 +117,13 @@ pub fn predict(a: PredictArgs) -> Result<()> {
     let c = ad::predict::paper_condition(d * 1e-3, a.amount.amount()?)?;
     let p = if a.simulate {
         bic::process::feasibility::require(&c)?;
-        let law = bic::dem::LawConfig::new(m.dem.law.parse().map_err(anyhow::Error::msg)?);
-        let mut proto = bic::process::protocol::Protocol::new(law);
-        proto.area = m.dem.area_definition.parse().map_err(anyhow::Error::msg)?;
         eprintln!(
             "simulating d = {d} mm, {} balls ({:.1} g) with the default protocol...",
             c.balls,
             c.mass_kg * 1e3
         );
-        let mut run =
-            bic::process::protocol::ProcessRun::new(c, proto).map_err(anyhow::Error::msg)?;
-        let dir = std::path::PathBuf::from(format!("runs/predict_d{d}_n{}", c.balls));
-        let stop = super::stop_flag();
-        match bic::process::sweep::run_to_dir(&mut run, &dir, &stop, 60.0, &mut |_, _| {})
-            .map_err(anyhow::Error::msg)?
-        {
-            bic::process::sweep::Outcome::Completed(s) => {
-                let bytes = serde_json::to_vec(&*s)?;
-                let ds = ad::parse_summary(&bytes, "fresh simulation")?;
-                ad::predict_from_summary(&ds, None, &m)?
-            }
-            bic::process::sweep::Outcome::Interrupted { .. } => bail!(
-                "interrupted; resume with bic simulate --resume {}",
-                dir.display()
-            ),
-        }
+        let protocol = ad::predict::simulation_protocol(&m)?;
+        ad::predict_simulated(c, protocol, &m, a.out.as_deref(), &super::stop_flag())?
     } else {
         ad::predict(&c, &m, &s.index()?)?
     };
