@@ -290,7 +290,7 @@ fn penalised_models_use_the_loo_spread_interval() {
         method: "loo_residual_t".into(),
         level: 0.95,
         dof: 11,
-        t_quantile: t_quantile(0.975, 11.0),
+        t_quantile: t_quantile(0.975, 11.0).unwrap(),
         scale_si: m.metrics.loo_rmse_si,
         xtx_inv: None,
         selection_factor: 1.0,
@@ -299,7 +299,7 @@ fn penalised_models_use_the_loo_spread_interval() {
     v.insert(Feature::StressPeakMeanMpa, 4.0e9);
     let (p, _) = m.predict_values(&v).unwrap();
     let half = p.upper_si - p.mean_si;
-    assert!((half - t_quantile(0.975, 11.0) * m.metrics.loo_rmse_si).abs() < 1e-6);
+    assert!((half - t_quantile(0.975, 11.0).unwrap() * m.metrics.loo_rmse_si).abs() < 1e-6);
 }
 
 #[test]

@@ -1,126 +1,19 @@
-//! Small numerical helpers: Student t quantile, monotone cubic (PCHIP) interpolation,
-//! mean / sample standard deviation and a dense matrix inverse for tiny systems.
+//! Small numerical helpers: Student t quantile (statrs), monotone cubic (PCHIP)
+//! interpolation, mean / sample standard deviation and a dense matrix inverse for tiny
+//! systems.
 
-/// ln Gamma(x) for x > 0 (Lanczos, g = 7, n = 9; ~1e-15 relative).
-pub fn ln_gamma(x: f64) -> f64 {
-    const G: f64 = 7.0;
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        // Reflection.
-        let pi = std::f64::consts::PI;
-        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
-    }
-    let x = x - 1.0;
-    let mut a = C[0];
-    let t = x + G + 0.5;
-    for (i, c) in C.iter().enumerate().skip(1) {
-        a += c / (x + i as f64);
-    }
-    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
-}
+use anyhow::{anyhow, bail, Result};
+use statrs::distribution::{ContinuousCDF, StudentsT};
 
-/// Regularised incomplete beta I_x(a, b) (continued fraction, Numerical Recipes 6.4).
-pub fn inc_beta(x: f64, a: f64, b: f64) -> f64 {
-    if x <= 0.0 {
-        return 0.0;
+/// Student t quantile (statrs): the `p` quantile of the t distribution with `df` degrees
+/// of freedom.
+pub fn t_quantile(p: f64, df: f64) -> Result<f64> {
+    if !(p > 0.0 && p < 1.0) {
+        bail!("t quantile: probability = {p}: allowed range is (0, 1)");
     }
-    if x >= 1.0 {
-        return 1.0;
-    }
-    let ln_front = ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln();
-    if x < (a + 1.0) / (a + b + 2.0) {
-        ln_front.exp() * beta_cf(x, a, b) / a
-    } else {
-        1.0 - ln_front.exp() * beta_cf(1.0 - x, b, a) / b
-    }
-}
-
-fn beta_cf(x: f64, a: f64, b: f64) -> f64 {
-    const TINY: f64 = 1e-300;
-    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
-    let mut c = 1.0;
-    let mut d = 1.0 - qab * x / qap;
-    if d.abs() < TINY {
-        d = TINY;
-    }
-    d = 1.0 / d;
-    let mut h = d;
-    for m in 1..400 {
-        let m = m as f64;
-        let m2 = 2.0 * m;
-        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-        d = 1.0 + aa * d;
-        if d.abs() < TINY {
-            d = TINY;
-        }
-        c = 1.0 + aa / c;
-        if c.abs() < TINY {
-            c = TINY;
-        }
-        d = 1.0 / d;
-        h *= d * c;
-        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-        d = 1.0 + aa * d;
-        if d.abs() < TINY {
-            d = TINY;
-        }
-        c = 1.0 + aa / c;
-        if c.abs() < TINY {
-            c = TINY;
-        }
-        d = 1.0 / d;
-        let del = d * c;
-        h *= del;
-        if (del - 1.0).abs() < 1e-15 {
-            break;
-        }
-    }
-    h
-}
-
-/// Student t cumulative distribution function with `df` degrees of freedom.
-pub fn t_cdf(t: f64, df: f64) -> f64 {
-    let x = df / (df + t * t);
-    let tail = 0.5 * inc_beta(x, 0.5 * df, 0.5);
-    if t >= 0.0 {
-        1.0 - tail
-    } else {
-        tail
-    }
-}
-
-/// Student t quantile for probability `p` in (0, 1) (bisection on the CDF, ~1e-12).
-pub fn t_quantile(p: f64, df: f64) -> f64 {
-    assert!(p > 0.0 && p < 1.0 && df > 0.0, "t_quantile({p}, {df})");
-    if p < 0.5 {
-        return -t_quantile(1.0 - p, df);
-    }
-    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
-    while t_cdf(hi, df) < p {
-        hi *= 2.0;
-    }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if t_cdf(mid, df) < p {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-        if hi - lo < 1e-13 * hi.max(1.0) {
-            break;
-        }
-    }
-    0.5 * (lo + hi)
+    let t = StudentsT::new(0.0, 1.0, df)
+        .map_err(|_| anyhow!("t quantile: degrees of freedom = {df}: allowed range is > 0"))?;
+    Ok(t.inverse_cdf(p))
 }
 
 /// Mean of a slice (NaN for an empty slice).
@@ -256,11 +149,18 @@ mod tests {
             (10.0, 2.228_138_852),
             (30.0, 2.042_272_456),
         ] {
-            let q = t_quantile(0.975, df);
+            let q = t_quantile(0.975, df).unwrap();
             assert!((q - t).abs() < 1e-6, "df {df}: {q} vs {t}");
         }
-        assert!((t_cdf(0.0, 3.0) - 0.5).abs() < 1e-15);
-        assert!((t_quantile(0.025, 4.0) + 2.776_445_105).abs() < 1e-6);
+        assert!((t_quantile(0.025, 4.0).unwrap() + 2.776_445_105).abs() < 1e-6);
+        assert!(t_quantile(0.5, 3.0).unwrap().abs() < 1e-12);
+        let e = t_quantile(1.0, 3.0).unwrap_err().to_string();
+        assert!(e.contains("probability = 1") && e.contains("(0, 1)"), "{e}");
+        let e = t_quantile(0.975, 0.0).unwrap_err().to_string();
+        assert!(
+            e.contains("degrees of freedom = 0") && e.contains("> 0"),
+            "{e}"
+        );
     }
 
     #[test]
