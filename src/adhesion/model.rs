@@ -5,11 +5,11 @@
 
 use super::data::{single_method, AdhesionData, AdhesionUnit, TestMethod};
 use super::features::{available_features, dem_points, DemPoint, Feature, FeatureValues};
-use super::stats::{invert, mean, sample_sd, t_quantile};
+use super::stats::{mean, sample_sd, spd_inverse, t_quantile};
 use super::summary::{common_law, load_summaries, LoadedSummary, SummaryRef};
 use anyhow::{bail, Context, Result};
 use linfa::prelude::*;
-use ndarray::{Array1, Array2};
+use ndarray::{Array1, Array2, Axis};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -265,17 +265,9 @@ fn standardise(x: &[Vec<f64>]) -> Result<(Vec<f64>, Vec<f64>, Array2<f64>)> {
 }
 
 /// (Z1'Z1)^-1 for Z1 = [1, z].
-fn xtx_inverse(z: &Array2<f64>) -> Option<Vec<Vec<f64>>> {
-    let (n, p) = z.dim();
-    let col = |i: usize, j: usize| if j == 0 { 1.0 } else { z[(i, j - 1)] };
-    let a: Vec<Vec<f64>> = (0..=p)
-        .map(|r| {
-            (0..=p)
-                .map(|c| (0..n).map(|i| col(i, r) * col(i, c)).sum())
-                .collect()
-        })
-        .collect();
-    invert(&a)
+fn xtx_inverse(z: &Array2<f64>) -> Option<Array2<f64>> {
+    let z1 = ndarray::concatenate![Axis(1), Array2::<f64>::ones((z.nrows(), 1)), z.view()];
+    spd_inverse(&z1.t().dot(&z1))
 }
 
 fn fit_once(x: &[Vec<f64>], y: &[f64], method: Method) -> Result<Fitted> {
@@ -308,20 +300,10 @@ fn fit_once(x: &[Vec<f64>], y: &[f64], method: Method) -> Result<Fitted> {
         Method::Ridge { alpha } => {
             let (n, p) = z.dim();
             let y_mean = mean(y);
-            let mut a: Vec<Vec<f64>> = (0..p)
-                .map(|r| (0..p).map(|c| z.column(r).dot(&z.column(c))).collect())
-                .collect();
-            for (j, row) in a.iter_mut().enumerate() {
-                row[j] += n as f64 * alpha;
-            }
-            let inv = invert(&a).context("ridge system is singular")?;
-            let zty: Vec<f64> = (0..p)
-                .map(|j| (0..n).map(|i| z[(i, j)] * (y[i] - y_mean)).sum())
-                .collect();
-            let w = (0..p)
-                .map(|r| (0..p).map(|c| inv[r][c] * zty[c]).sum())
-                .collect();
-            (w, y_mean)
+            let a = z.t().dot(&z) + Array2::<f64>::eye(p) * (n as f64 * alpha);
+            let inv = spd_inverse(&a).context("ridge system is singular")?;
+            let yc = Array1::from_iter(y.iter().map(|v| v - y_mean));
+            (inv.dot(&z.t().dot(&yc)).to_vec(), y_mean)
         }
         Method::ElasticNet { alpha, l1_ratio } => {
             let m = linfa_elasticnet::ElasticNet::params()
@@ -698,7 +680,7 @@ pub fn fit(
                 dof,
                 t_quantile: t_quantile(0.5 + opts.level / 2.0, dof as f64)?,
                 scale_si: (rss / dof as f64).sqrt(),
-                xtx_inv: xtx_inverse(&z),
+                xtx_inv: xtx_inverse(&z).map(|m| m.outer_iter().map(|r| r.to_vec()).collect()),
                 selection_factor,
             }
         }

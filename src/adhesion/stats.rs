@@ -1,8 +1,10 @@
 //! Small numerical helpers: Student t quantile (statrs), monotone cubic (PCHIP)
-//! interpolation, mean / sample standard deviation and a dense matrix inverse for tiny
-//! systems.
+//! interpolation, mean / sample standard deviation and the inverse of the small symmetric
+//! positive definite systems of the fits (linfa-linalg on ndarray, linfa's matrix type).
 
 use anyhow::{anyhow, bail, Result};
+use linfa_linalg::cholesky::{Cholesky, InverseC};
+use ndarray::Array2;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// Student t quantile (statrs): the `p` quantile of the t distribution with `df` degrees
@@ -30,45 +32,18 @@ pub fn sample_sd(v: &[f64]) -> f64 {
     (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
 }
 
-/// Inverse of a small dense square matrix (Gauss–Jordan, partial pivoting).
-/// `None` when (numerically) singular.
-pub fn invert(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
-    let n = a.len();
+/// Inverse of a symmetric positive definite matrix (Cholesky, linfa-linalg); `None` when
+/// it is (numerically) singular: a pivot below 1e-12 of its largest entry.
+pub fn spd_inverse(a: &Array2<f64>) -> Option<Array2<f64>> {
     let scale = a
         .iter()
-        .flat_map(|r| r.iter())
         .fold(0.0_f64, |m, x| m.max(x.abs()))
         .max(f64::MIN_POSITIVE);
-    let mut m: Vec<Vec<f64>> = a
-        .iter()
-        .enumerate()
-        .map(|(i, r)| {
-            let mut row = r.clone();
-            row.extend((0..n).map(|j| if i == j { 1.0 } else { 0.0 }));
-            row
-        })
-        .collect();
-    for col in 0..n {
-        let piv = (col..n).max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))?;
-        if m[piv][col].abs() < 1e-12 * scale {
-            return None;
-        }
-        m.swap(col, piv);
-        let p = m[col][col];
-        for x in m[col].iter_mut() {
-            *x /= p;
-        }
-        let pivot_row = m[col].clone();
-        for (r, row) in m.iter_mut().enumerate() {
-            let f = row[col];
-            if r != col && f != 0.0 {
-                for (x, p) in row.iter_mut().zip(&pivot_row) {
-                    *x -= f * p;
-                }
-            }
-        }
+    let l = a.cholesky().ok()?;
+    if l.diag().iter().any(|&d| d * d < 1e-12 * scale) {
+        return None;
     }
-    Some(m.into_iter().map(|r| r[n..].to_vec()).collect())
+    a.invc().ok()
 }
 
 /// Monotone piecewise-cubic Hermite slopes (Fritsch & Carlson 1980, with the
@@ -164,27 +139,16 @@ mod tests {
     }
 
     #[test]
-    fn invert_3x3() {
-        let a = vec![
-            vec![4.0, 1.0, 0.5],
-            vec![1.0, 3.0, 0.2],
-            vec![0.5, 0.2, 2.0],
-        ];
-        let inv = invert(&a).unwrap();
-        let eye: Vec<Vec<f64>> = a
-            .iter()
-            .map(|ai| {
-                (0..3)
-                    .map(|j| (0..3).map(|k| ai[k] * inv[k][j]).sum())
-                    .collect()
-            })
-            .collect();
-        for (i, row) in eye.iter().enumerate() {
-            for (j, v) in row.iter().enumerate() {
-                assert!((v - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
-            }
+    fn spd_inverse_3x3() {
+        let a = ndarray::arr2(&[[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]]);
+        let inv = spd_inverse(&a).unwrap();
+        let eye = a.dot(&inv);
+        for ((i, j), v) in eye.indexed_iter() {
+            assert!((v - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
         }
-        assert!(invert(&[vec![1.0, 2.0], vec![2.0, 4.0]]).is_none());
+        assert!(spd_inverse(&ndarray::arr2(&[[1.0, 2.0], [2.0, 4.0]])).is_none());
+        // Singular up to rounding: refused too.
+        assert!(spd_inverse(&ndarray::arr2(&[[1.0, 1.0], [1.0, 1.0 + 1e-15]])).is_none());
     }
 
     #[test]
