@@ -636,6 +636,49 @@ fn checkpoint_of_another_format_is_refused() {
     );
 }
 
+/// The checkpoint format, not the crate version, decides: a checkpoint whose header
+/// names another format is refused by `bic simulate --resume` and `bic status`, naming
+/// the found and the expected format and what to do; one written by another crate
+/// version in this format resumes.
+#[test]
+fn checkpoint_format_decides_not_the_crate_version() {
+    use bic::process::sweep::{read_checkpoint, write_checkpoint, CHECKPOINT_FORMAT};
+    let bin = env!("CARGO_BIN_EXE_bic");
+    let mut run = small_run(5, 0.05);
+    run.advance(500, &AtomicBool::new(false)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let p = write_checkpoint(&run, dir.path()).unwrap();
+    let mut bytes = std::fs::read(&p).unwrap();
+    let newer = CHECKPOINT_FORMAT + 1;
+    bytes[4..8].copy_from_slice(&newer.to_le_bytes());
+    std::fs::write(&p, &bytes).unwrap();
+    let d = dir.path().to_str().unwrap();
+    for args in [vec!["simulate", "--resume", d], vec!["status", d]] {
+        let out = std::process::Command::new(bin)
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            e.contains(&format!("checkpoint format {newer}"))
+                && e.contains(&format!("reads format {CHECKPOINT_FORMAT}"))
+                && e.contains("start the run again"),
+            "{args:?}: {e}"
+        );
+    }
+    let mut c = run.checkpoint();
+    c.version = "0.0.1".into();
+    bytes.truncate(4);
+    bytes.extend_from_slice(&CHECKPOINT_FORMAT.to_le_bytes());
+    bincode::serialize_into(&mut bytes, &c).unwrap();
+    std::fs::write(&p, &bytes).unwrap();
+    assert_eq!(
+        read_checkpoint(dir.path()).unwrap().world.step,
+        run.world.step
+    );
+}
+
 /// Every row of the decision design (`data/conditions/design.csv`) is feasible and starts
 /// under the default protocol: the settling step (10 steps per settling contact) is within
 /// its stability bound and the vibration step is the converged default, for every size.

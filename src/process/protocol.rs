@@ -163,6 +163,8 @@ pub struct ProcessRun {
 
 #[derive(Clone, Serialize, Deserialize)]
 pub struct Checkpoint {
+    /// The writer's crate version, for provenance only: `sweep::CHECKPOINT_FORMAT` in the
+    /// file's header decides whether a checkpoint resumes.
     pub version: String,
     pub condition: Condition,
     pub protocol: Protocol,

@@ -33,6 +33,12 @@ pub const CHECKPOINT_MAGIC: &[u8; 4] = b"BICK";
 /// field of the run's state, protocol or recorder changes, independently of the crate
 /// version. 2: impact points and footprints, substrate map options (format 1 had no
 /// header).
+///
+/// Compatibility: this format alone decides whether a checkpoint resumes. A checkpoint
+/// of the same format resumes under any crate version (the writer's version is kept in
+/// [`Checkpoint::version`] for provenance); one of another format is refused, never
+/// converted (a run restarts in minutes to hours, a converter would have to be kept
+/// and tested for every layout).
 pub const CHECKPOINT_FORMAT: u32 = 2;
 
 pub fn write_checkpoint(run: &ProcessRun, dir: &Path) -> Result<PathBuf, String> {
@@ -54,20 +60,16 @@ pub fn read_checkpoint(dir: &Path) -> Result<ProcessRun, String> {
     };
     if format != CHECKPOINT_FORMAT {
         return Err(format!(
-            "{}: checkpoint format {format}, this bic reads format {CHECKPOINT_FORMAT}: resume it with the bic that wrote it, or start the run again",
+            "{}: checkpoint format {format}, this bic reads format {CHECKPOINT_FORMAT}: resume it with the bic that wrote it, or start the run again (remove {CHECKPOINT_FILE})",
             p.display()
         ));
     }
-    let c: Checkpoint = bincode::deserialize(&bytes[8..])
-        .map_err(|e| format!("{}: not a bic checkpoint ({e})", p.display()))?;
-    if c.version != env!("CARGO_PKG_VERSION") {
-        return Err(format!(
-            "{}: written by bic {}, this is {}",
-            p.display(),
-            c.version,
-            env!("CARGO_PKG_VERSION")
-        ));
-    }
+    let c: Checkpoint = bincode::deserialize(&bytes[8..]).map_err(|e| {
+        format!(
+            "{}: not a bic checkpoint of format {CHECKPOINT_FORMAT} ({e})",
+            p.display()
+        )
+    })?;
     ProcessRun::from_checkpoint(c)
 }
 
