@@ -12,6 +12,7 @@ use crate::dem::{LawConfig, LawKind};
 use crate::process::condition::{Amount, Condition};
 use crate::process::protocol::{Checkpoint, Phase, ProcessRun, Protocol};
 use crate::process::sweep::{self, Outcome};
+use crate::process::Error;
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -187,14 +188,14 @@ fn block_handoff_median_ns(settle: &StageTimes, vib: &StageTimes) -> f64 {
 }
 
 /// One rayon pool per thread count.
-fn thread_pools(counts: &[usize]) -> Result<Vec<rayon::ThreadPool>, String> {
+fn thread_pools(counts: &[usize]) -> Result<Vec<rayon::ThreadPool>, Error> {
     counts
         .iter()
         .map(|&t| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(t)
                 .build()
-                .map_err(|e| e.to_string())
+                .map_err(|e| Error::Invalid(e.to_string()))
         })
         .collect()
 }
@@ -206,14 +207,14 @@ fn same_state_as_first(
     r: &ProcessRun,
     threads: usize,
     first_threads: usize,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let bits = state_bits(r);
     match first {
         None => *first = Some(bits),
         Some(b) if *b != bits => {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "{threads} threads gave a different state than {first_threads} (a bug: results must not depend on the thread count)"
-            ))
+            )))
         }
         Some(_) => {}
     }
@@ -227,15 +228,15 @@ fn copies_block(
     steps: u64,
     balls: usize,
     n: usize,
-) -> Result<CopiesBlock, String> {
+) -> Result<CopiesBlock, Error> {
     let start = run.checkpoint();
     let one = || {
         rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
-            .map_err(|e| e.to_string())
+            .map_err(|e| Error::Invalid(e.to_string()))
     };
-    let time_one = |c: Checkpoint| -> Result<f64, String> {
+    let time_one = |c: Checkpoint| -> Result<f64, Error> {
         let mut r = ProcessRun::from_checkpoint(c)?;
         let pool = one()?;
         let stop = AtomicBool::new(false);
@@ -252,8 +253,11 @@ fn copies_block(
             })
             .collect();
         hs.into_iter()
-            .map(|h| h.join().map_err(|_| "a copy panicked".to_string())?)
-            .collect::<Result<Vec<f64>, String>>()
+            .map(|h| {
+                h.join()
+                    .map_err(|_| Error::Invalid("a copy panicked".to_string()))?
+            })
+            .collect::<Result<Vec<f64>, Error>>()
     })?;
     Ok(CopiesBlock {
         alone_particle_steps_per_s: alone,
@@ -280,17 +284,19 @@ pub fn throughput(
     balls: usize,
     law: LawKind,
     win: BenchWindow,
-) -> Result<BenchResult, String> {
+) -> Result<BenchResult, Error> {
     if let Some(f) = win.settle_dt_factor {
         if !(f.is_finite() && f >= 1.0) {
-            return Err(format!("settle-dt-factor = {f}: allowed range is >= 1"));
+            return Err(Error::Invalid(format!(
+                "settle-dt-factor = {f}: allowed range is >= 1"
+            )));
         }
     }
     if !(win.block_cycles.is_finite() && win.block_cycles > 0.0) {
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "block-cycles = {}: allowed range is > 0",
             win.block_cycles
-        ));
+        )));
     }
     let stop = AtomicBool::new(false);
     // A saved vibrating run (its start of vibration), or a new bed still to settle.
@@ -298,27 +304,31 @@ pub fn throughput(
         Some(dir) => {
             let run = crate::process::sweep::read_checkpoint(dir)?;
             let Phase::Vibrate { start_s } = run.phase else {
-                return Err(format!(
+                return Err(Error::Invalid(format!(
                     "--from {}: that run is not vibrating (phase {:?}); bench it from a checkpoint written during the vibration",
                     dir.display(),
                     run.phase
-                ));
+                )));
             };
             (run, Some(start_s))
         }
         None => {
-            let c = Condition::paper(d_m, Amount::Balls(balls)).map_err(|e| e.to_string())?;
+            let c = Condition::paper(d_m, Amount::Balls(balls))?;
             let mut p = Protocol::new(LawConfig::new(law));
             p.dt_s = win.dt_s;
             if let Some(spc) = win.steps_per_contact {
                 if win.dt_s.is_some() {
-                    return Err("steps-per-contact: not with --dt (one sets the other)".into());
+                    return Err(Error::Invalid(
+                        "steps-per-contact: not with --dt (one sets the other)".into(),
+                    ));
                 }
                 p.steps_per_contact = spc;
             }
             if let Some(m) = win.settle_max_s {
                 if !(m.is_finite() && m > 0.0) {
-                    return Err(format!("settle-max-s = {m}: allowed range is > 0"));
+                    return Err(Error::Invalid(format!(
+                        "settle-max-s = {m}: allowed range is > 0"
+                    )));
                 }
                 p.settle_max_s = m;
             }
@@ -337,7 +347,7 @@ pub fn throughput(
         Some(start_s) => (start_s, dt),
         None => {
             if let Some(f) = win.settle_dt_factor {
-                run.world.set_dt(dt * f)?;
+                run.world.set_dt(dt * f).map_err(Error::Dem)?;
             }
             let settle_dt = run.world.config.dt_s;
             let t = Instant::now();
@@ -361,11 +371,13 @@ pub fn throughput(
         .unwrap_or_else(|| (win.block_cycles / (f_hz * dt)).round().max(1.0) as u64);
     if let Some(k) = win.skin_d {
         if !(k.is_finite() && k > 0.0 && k <= 1.0) {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "skin-d = {k}: allowed range is (0, 1] (a fraction of d)"
-            ));
+            )));
         }
-        run.world.set_skin(k * run.condition.diameter_m)?;
+        run.world
+            .set_skin(k * run.condition.diameter_m)
+            .map_err(Error::Dem)?;
     }
     run.advance(steps, &stop)?;
     let timed_from_s = run.world.time_s;
@@ -470,7 +482,7 @@ pub fn throughput(
     // The engine alone (no recording, no protocol bookkeeping), same state.
     let t = Instant::now();
     for _ in 0..steps {
-        run.world.step().map_err(|e| e.to_string())?;
+        run.world.step().map_err(|e| Error::Dem(e.to_string()))?;
     }
     let engine_only = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
     let median_rate = median(&rates);
@@ -559,14 +571,16 @@ pub fn paired_run(
     block_steps: u64,
     stop: &AtomicBool,
     progress: &mut dyn FnMut(f64, f64),
-) -> Result<PairedRun, String> {
+) -> Result<PairedRun, Error> {
     if thread_counts.is_empty() || thread_counts.contains(&0) {
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "compare-threads = {thread_counts:?}: give one or more thread counts >= 1"
-        ));
+        )));
     }
     if block_steps == 0 {
-        return Err("block-steps = 0: allowed range is >= 1".into());
+        return Err(Error::Invalid(
+            "block-steps = 0: allowed range is >= 1".into(),
+        ));
     }
     let pools = thread_pools(thread_counts)?;
     let balls = run.world.particles.len();
@@ -671,7 +685,7 @@ pub fn paired_run_to_dir(
     block_steps: u64,
     stop: &AtomicBool,
     progress: &mut dyn FnMut(f64, f64),
-) -> Result<(Outcome, PairedRun), String> {
+) -> Result<(Outcome, PairedRun), Error> {
     let p = paired_run(run, thread_counts, block_steps, stop, progress)?;
     if !run.is_done() {
         let checkpoint = sweep::write_checkpoint(run, dir)?;
@@ -684,11 +698,8 @@ pub fn paired_run_to_dir(
             p,
         ));
     }
-    crate::io::write_json(&dir.join("paired_threads.json"), &p)
-        .map_err(|e| format!("{}: {e}", dir.display()))?;
-    let s = run
-        .write_outputs(dir)
-        .map_err(|e| format!("{}: {e}", dir.display()))?;
+    crate::io::write_json(&dir.join("paired_threads.json"), &p).map_err(|e| Error::io(dir, e))?;
+    let s = run.write_outputs(dir).map_err(|e| Error::io(dir, e))?;
     let _ = std::fs::remove_file(dir.join(sweep::CHECKPOINT_FILE));
     Ok((Outcome::Completed(Box::new(s)), p))
 }
@@ -759,7 +770,9 @@ mod tests {
         win.steps = Some(30);
         win.repeats = 1;
         win.from_run = Some(dir.clone());
-        let e = throughput(0.001, 1, LawKind::Linear, win.clone()).unwrap_err();
+        let e = throughput(0.001, 1, LawKind::Linear, win.clone())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("not vibrating"), "{e}");
         while run.phase == Phase::Settle {
             run.advance(1000, &stop).unwrap();
@@ -842,7 +855,9 @@ mod tests {
             .block_handoff_median_ns
             .iter()
             .all(|&ns| ns == 0.0));
-        let e = paired_run(&mut mk(), &[1, 0], 10, &stop, &mut |_, _| {}).unwrap_err();
+        let e = paired_run(&mut mk(), &[1, 0], 10, &stop, &mut |_, _| {})
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("compare-threads"), "{e}");
         // Interrupted (inside a block or between blocks): no false "different state",
         // only whole blocks counted, under every count alike.

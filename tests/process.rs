@@ -166,7 +166,7 @@ fn coarse_settling_step() {
     let mut b = ProcessRun::from_checkpoint(c).unwrap();
     finish(&mut b);
     assert_eq!(summary_json(&a), summary_json(&b));
-    let e = mk(Some(2.0)).err().unwrap();
+    let e = mk(Some(2.0)).err().unwrap().to_string();
     assert!(e.contains("settle-steps-per-contact"), "{e}");
 }
 
@@ -630,6 +630,18 @@ fn checkpoint_of_another_format_is_refused() {
     let e = read_checkpoint(dir.path())
         .err()
         .expect("old format refused");
+    assert!(
+        matches!(
+            e,
+            bic::process::Error::CheckpointFormat {
+                found: 1,
+                expected: CHECKPOINT_FORMAT,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let e = e.to_string();
     assert!(
         e.contains("format 1") && e.contains(&format!("format {CHECKPOINT_FORMAT}")),
         "{e}"

@@ -90,7 +90,7 @@ fn rows_are_addressed_by_position_range_id_and_name() {
         ("nope", "unknown row \"nope\""),
         ("1,,2", "empty item"),
     ] {
-        let e = plan.select(spec).unwrap_err();
+        let e = plan.select(spec).unwrap_err().to_string();
         assert!(e.contains(want), "{spec}: {e}");
         assert!(
             e.contains("has 4 rows") && e.contains("0..3"),
@@ -160,11 +160,11 @@ fn row_ids_follow_parameters_not_position_or_name() {
         "d.csv",
         &format!("{}\n{}\n", lines[0], lines[0]),
     );
-    let e = SweepPlan::load(&d, &p, dir.path()).unwrap_err();
+    let e = SweepPlan::load(&d, &p, dir.path()).unwrap_err().to_string();
     assert!(e.contains("both named \"t0\""), "{e}");
     let same = lines[0].replacen("t0", "t0b", 1);
     let d = write_conditions(dir.path(), "e.csv", &format!("{}\n{same}\n", lines[0]));
-    let e = SweepPlan::load(&d, &p, dir.path()).unwrap_err();
+    let e = SweepPlan::load(&d, &p, dir.path()).unwrap_err().to_string();
     assert!(
         e.contains("same parameters") && e.contains("duplicated"),
         "{e}"

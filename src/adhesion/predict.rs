@@ -453,11 +453,9 @@ pub fn predict_simulated(
     stop: &AtomicBool,
 ) -> Result<Prediction> {
     feasibility::require(&c)?;
-    let mut run = ProcessRun::new(c, protocol).map_err(anyhow::Error::msg)?;
+    let mut run = ProcessRun::new(c, protocol)?;
     let (summary, summary_ref) = match out {
-        Some(dir) => match sweep::run_to_dir(&mut run, dir, stop, 60.0, &mut |_, _| {})
-            .map_err(anyhow::Error::msg)?
-        {
+        Some(dir) => match sweep::run_to_dir(&mut run, dir, stop, 60.0, &mut |_, _| {})? {
             Outcome::Completed(s) => {
                 let path = dir.join("summary.json");
                 let (_, sha256) = super::io::read_with_hash(&path)?;
@@ -474,7 +472,7 @@ pub fn predict_simulated(
         },
         None => {
             while !run.is_done() {
-                run.advance(2000, stop).map_err(anyhow::Error::msg)?;
+                run.advance(2000, stop)?;
                 if stop.load(Ordering::Relaxed) {
                     bail!("interrupted: no checkpoint without an output directory (--out DIR keeps one)");
                 }

@@ -102,9 +102,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()?;
-    let r = pool
-        .install(|| bic::bench::throughput(d * 1e-3, balls, law, win))
-        .map_err(anyhow::Error::msg)?;
+    let r = pool.install(|| bic::bench::throughput(d * 1e-3, balls, law, win))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {

@@ -71,7 +71,7 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     use bic::process::protocol::ProcessRun;
     use bic::process::sweep::{read_checkpoint, run_to_dir, Outcome};
     let (mut run, dir) = if let Some(dir) = a.resume {
-        (read_checkpoint(&dir).map_err(anyhow::Error::msg)?, dir)
+        (read_checkpoint(&dir)?, dir)
     } else {
         let amount = a.amount.amount()?;
         let chamber = bic::process::condition::Chamber {
@@ -95,10 +95,7 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
             .out
             .clone()
             .unwrap_or_else(|| format!("runs/d{}_n{}", a.d, c.balls).into());
-        (
-            ProcessRun::new(c, a.protocol.protocol()).map_err(anyhow::Error::msg)?,
-            dir,
-        )
+        (ProcessRun::new(c, a.protocol.protocol())?, dir)
     };
     if a.vtk || a.vtk_every.is_some() {
         if a.vtk_every == Some(0) {
@@ -159,8 +156,7 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
             print_paired(&p);
             o
         })
-    }
-    .map_err(anyhow::Error::msg)?;
+    }?;
     bar.finish_and_clear();
     match outcome {
         Outcome::Interrupted {

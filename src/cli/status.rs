@@ -8,7 +8,7 @@ pub fn status(dir: &std::path::Path) -> Result<()> {
         println!("{}: complete (summary.json)", dir.display());
         return Ok(());
     }
-    let run = bic::process::sweep::read_checkpoint(dir).map_err(anyhow::Error::msg)?;
+    let run = bic::process::sweep::read_checkpoint(dir)?;
     let t = run.world.time_s;
     let phase = match run.phase {
         Phase::Settle => format!(

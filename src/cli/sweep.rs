@@ -101,7 +101,7 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
         None => sweep_run(a.run),
         Some(SweepCmd::Slurm(s)) => sweep_slurm(s),
         Some(SweepCmd::Merge { dirs, to }) => {
-            let m = bic::process::merge::merge(&dirs, to.as_deref()).map_err(anyhow::Error::msg)?;
+            let m = bic::process::merge::merge(&dirs, to.as_deref())?;
             println!(
                 "merged {} rows of {} (sha256 {}, bic {}, law {}) from {}: {} and {} (without the wall-clock fields {})",
                 m.rows,
@@ -122,7 +122,7 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
         }
         Some(SweepCmd::Status { dir }) => {
             use bic::process::merge::{status, RowState};
-            let (law_dir, m, rows) = status(&dir).map_err(anyhow::Error::msg)?;
+            let (law_dir, m, rows) = status(&dir)?;
             println!(
                 "{}: {} rows of {} (sha256 {}), law {}, bic {}",
                 law_dir.display(),
@@ -175,8 +175,7 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
     use bic::process::rows::SweepPlan;
     use bic::process::sweep::{sweep, RowDone};
     let conditions = a.conditions.expect("clap requires CONDITIONS");
-    let plan =
-        SweepPlan::load(&conditions, &a.protocol.protocol(), &a.out).map_err(anyhow::Error::msg)?;
+    let plan = SweepPlan::load(&conditions, &a.protocol.protocol(), &a.out)?;
     if let Some(want) = &a.conditions_sha256 {
         if !want.eq_ignore_ascii_case(&plan.sha256) {
             bail!(
@@ -202,7 +201,7 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
         selected.retain(|&k| plan.rows[k].name.contains(o.as_str()));
     }
     selected.retain(|&k| !a.skip.contains(&plan.rows[k].name));
-    plan.register().map_err(anyhow::Error::msg)?;
+    plan.register()?;
     if let Some((from, s)) = &spec {
         eprintln!(
             "sweep: rows {s} ({from}): {}",
@@ -261,7 +260,7 @@ fn sweep_slurm(a: SlurmArgs) -> Result<()> {
         Cmd::Sweep(SweepArgs { cmd: None, run }) if run.protocol.protocol() == base => {}
         _ => bail!("internal: the sweep flags {flags:?} do not give these settings again"),
     }
-    let plan = SweepPlan::load(&a.conditions, &base, &a.out).map_err(anyhow::Error::msg)?;
+    let plan = SweepPlan::load(&a.conditions, &base, &a.out)?;
     let bic = std::env::current_exe()?;
     let opts = SlurmOptions {
         partition: a.partition,
@@ -272,7 +271,7 @@ fn sweep_slurm(a: SlurmArgs) -> Result<()> {
         bic,
         protocol_flags: flags,
     };
-    let job = write_sbatch(&plan, &a.out, &opts).map_err(anyhow::Error::msg)?;
+    let job = write_sbatch(&plan, &a.out, &opts)?;
     let big = job
         .costs
         .iter()

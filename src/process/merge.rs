@@ -6,6 +6,7 @@
 //! are left out, and the same rows merged from a Slurm array and from a local sweep give
 //! the same bytes (docs/scale-out.md).
 
+use super::error::Error;
 use super::rows::{
     lock_file, lock_held, protocol_diff, read_json, read_row_manifest, resolve_sweep_dir,
     row_protocol, short, summary_mismatch, RowEntry, RowFailure, SweepManifest, FAILED_FILE,
@@ -109,7 +110,7 @@ fn check_row(m: &SweepManifest, e: &RowEntry, dir: &Path) -> Result<Value, Vec<S
                 dir.display()
             )])
         }
-        Err(e) => return Err(vec![e]),
+        Err(e) => return Err(vec![e.to_string()]),
     };
     if rm.bic_version != m.bic_version {
         problems.push(format!(
@@ -212,11 +213,11 @@ fn absent_problem(law_dirs: &[PathBuf], e: &RowEntry) -> String {
 }
 
 /// The folders share one conditions file, one set of settings and one bic version.
-fn check_manifests(law_dirs: &[PathBuf], manifests: &[SweepManifest]) -> Result<(), String> {
+fn check_manifests(law_dirs: &[PathBuf], manifests: &[SweepManifest]) -> Result<(), Error> {
     let m0 = &manifests[0];
     for (d, m) in law_dirs.iter().zip(manifests).skip(1) {
         if m.conditions_sha256 != m0.conditions_sha256 {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "merge: the folders come from different conditions files: {} holds a sweep of {} (sha256 {}), {} one of {} (sha256 {})",
                 law_dirs[0].display(),
                 m0.conditions,
@@ -224,25 +225,25 @@ fn check_manifests(law_dirs: &[PathBuf], manifests: &[SweepManifest]) -> Result<
                 d.display(),
                 m.conditions,
                 short(&m.conditions_sha256)
-            ));
+            )));
         }
         let diff = protocol_diff(&m0.protocol, &m.protocol);
         if !diff.is_empty() {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "merge: mixed settings: {} and {} were set up with different settings ({})",
                 law_dirs[0].display(),
                 d.display(),
                 diff.join(", ")
-            ));
+            )));
         }
         if m.bic_version != m0.bic_version {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "merge: mixed versions: {} was set up by bic {}, {} by bic {}",
                 law_dirs[0].display(),
                 m0.bic_version,
                 d.display(),
                 m.bic_version
-            ));
+            )));
         }
     }
     Ok(())
@@ -252,7 +253,7 @@ fn check_manifests(law_dirs: &[PathBuf], manifests: &[SweepManifest]) -> Result<
 fn check_rows<'a>(
     m0: &'a SweepManifest,
     law_dirs: &[PathBuf],
-) -> Result<Vec<MergedRow<'a>>, String> {
+) -> Result<Vec<MergedRow<'a>>, Error> {
     let mut problems = Vec::new();
     let mut rows = Vec::new();
     for (j, e) in m0.rows.iter().enumerate() {
@@ -293,20 +294,20 @@ fn check_rows<'a>(
         }
     }
     if !problems.is_empty() {
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "merge: {} problem(s) among the {} rows of {} (sha256 {}); nothing written:\n  {}",
             problems.len(),
             m0.rows.len(),
             m0.conditions,
             short(&m0.conditions_sha256),
             problems.join("\n  ")
-        ));
+        )));
     }
     Ok(rows)
 }
 
 /// The merged table: index, id, name, series, then every summary field (dot paths).
-fn merged_csv(rows: &[MergedRow]) -> Result<Vec<u8>, String> {
+fn merged_csv(rows: &[MergedRow]) -> Result<Vec<u8>, Error> {
     let mut cols: Vec<String> = Vec::new();
     let mut lines: Vec<Vec<(String, String)>> = Vec::new();
     for r in rows {
@@ -324,7 +325,8 @@ fn merged_csv(rows: &[MergedRow]) -> Result<Vec<u8>, String> {
         .into_iter()
         .chain(cols.iter().map(String::as_str))
         .collect();
-    w.write_record(&head).map_err(|e| e.to_string())?;
+    w.write_record(&head)
+        .map_err(|e| Error::Invalid(e.to_string()))?;
     for (r, cells) in rows.iter().zip(&lines) {
         let mut rec = vec![
             r.index.to_string(),
@@ -341,9 +343,10 @@ fn merged_csv(rows: &[MergedRow]) -> Result<Vec<u8>, String> {
                     .unwrap_or_default(),
             );
         }
-        w.write_record(&rec).map_err(|e| e.to_string())?;
+        w.write_record(&rec)
+            .map_err(|e| Error::Invalid(e.to_string()))?;
     }
-    w.into_inner().map_err(|e| e.to_string())
+    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
 }
 
 /// Merge the sweep output folders `dirs` (each the --out of a sweep or its `<law>/`
@@ -351,9 +354,11 @@ fn merged_csv(rows: &[MergedRow]) -> Result<Vec<u8>, String> {
 /// sweep (missing, failed, duplicated, run with mixed versions or settings) and, when all
 /// are sound, write [`MERGED_CSV`] and [`MERGED_JSON`] into `to` (default: the first
 /// folder's `<law>/`). Writes nothing when a row has a problem; the error lists them all.
-pub fn merge(dirs: &[PathBuf], to: Option<&Path>) -> Result<MergeOutcome, String> {
+pub fn merge(dirs: &[PathBuf], to: Option<&Path>) -> Result<MergeOutcome, Error> {
     if dirs.is_empty() {
-        return Err("merge: give at least one sweep output folder".to_string());
+        return Err(Error::Invalid(
+            "merge: give at least one sweep output folder".to_string(),
+        ));
     }
     let law_dirs: Vec<PathBuf> = dirs
         .iter()
@@ -371,7 +376,7 @@ pub fn merge(dirs: &[PathBuf], to: Option<&Path>) -> Result<MergeOutcome, String
         .unwrap_or_else(|| law_dirs[0].clone());
     let bytes = merged_csv(&rows)?;
     let csv_path = to.join(MERGED_CSV);
-    atomic_write(&csv_path, &bytes).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    atomic_write(&csv_path, &bytes).map_err(|e| Error::io(&csv_path, e))?;
     let n = rows.len();
     let merged = Merged {
         format: 1,
@@ -383,7 +388,7 @@ pub fn merge(dirs: &[PathBuf], to: Option<&Path>) -> Result<MergeOutcome, String
         rows,
     };
     let json_path = to.join(MERGED_JSON);
-    write_json(&json_path, &merged).map_err(|e| format!("{}: {e}", json_path.display()))?;
+    write_json(&json_path, &merged).map_err(|e| Error::io(&json_path, e))?;
     Ok(MergeOutcome {
         csv: csv_path,
         json: json_path,
@@ -420,7 +425,7 @@ impl RowState {
     }
 }
 
-fn checkpoint_progress(stg: &Path) -> Result<String, String> {
+fn checkpoint_progress(stg: &Path) -> Result<String, Error> {
     use super::protocol::Phase;
     let run = read_checkpoint(stg)?;
     let t = run.world.time_s;
@@ -452,7 +457,7 @@ pub type SweepStatus = (PathBuf, SweepManifest, Vec<(RowEntry, RowState)>);
 
 /// The state of every row of the sweep in `dir` (its --out or `<law>/` folder), in file
 /// order, with the folder and manifest it read.
-pub fn status(dir: &Path) -> Result<SweepStatus, String> {
+pub fn status(dir: &Path) -> Result<SweepStatus, Error> {
     let law_dir = resolve_sweep_dir(dir)?;
     let m: SweepManifest = read_json(&law_dir.join(SWEEP_FILE))?;
     let mut out = Vec::new();
@@ -472,18 +477,18 @@ pub fn status(dir: &Path) -> Result<SweepStatus, String> {
                     "{} has no {ROW_FILE} (from before row ids: bic sweep adopts it)",
                     fin.display()
                 )),
-                Err(err) => RowState::Conflict(err),
+                Err(err) => RowState::Conflict(err.to_string()),
             }
         } else if lock_held(&lock_file(&law_dir, &e.name)) {
             RowState::Running(
                 stg.join(CHECKPOINT_FILE)
                     .exists()
-                    .then(|| checkpoint_progress(&stg).unwrap_or_else(|e| e)),
+                    .then(|| checkpoint_progress(&stg).unwrap_or_else(|e| e.to_string())),
             )
         } else if let Ok(f) = read_json::<RowFailure>(&stg.join(FAILED_FILE)) {
             RowState::Failed(f.error)
         } else if stg.join(CHECKPOINT_FILE).exists() {
-            RowState::Interrupted(checkpoint_progress(&stg).unwrap_or_else(|e| e))
+            RowState::Interrupted(checkpoint_progress(&stg).unwrap_or_else(|e| e.to_string()))
         } else {
             RowState::Pending
         };

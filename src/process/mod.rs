@@ -2,6 +2,7 @@
 //! recording of substrate contacts, summaries, sweeps (one machine or a Slurm job array).
 
 pub mod condition;
+pub mod error;
 pub mod feasibility;
 pub mod merge;
 pub mod output;
@@ -13,3 +14,5 @@ pub mod stats;
 pub mod substrate;
 pub mod sweep;
 pub mod vtk;
+
+pub use error::Error;

@@ -4,6 +4,7 @@
 //! recorded in a steady-state window at the end.
 
 use super::condition::Condition;
+use super::error::Error;
 use super::record::Recorder;
 use super::substrate::MapOptions;
 use super::vtk::VtkSeries;
@@ -68,10 +69,10 @@ impl Protocol {
         }
     }
 
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Error> {
         let pos = |name: &str, v: f64| {
             if !v.is_finite() || v <= 0.0 {
-                Err(format!("{name} = {v}: must be > 0"))
+                Err(Error::Invalid(format!("{name} = {v}: must be > 0")))
             } else {
                 Ok(())
             }
@@ -87,14 +88,17 @@ impl Protocol {
             pos("settle-steps-per-contact", n)?;
         }
         if self.window_s > self.vibration_s {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "window = {} s must be <= time = {} s (the statistics window lies at the end of the vibration)",
                 self.window_s, self.vibration_s
-            ));
+            )));
         }
-        self.map.validate().map_err(|e| e.to_string())?;
+        self.map.validate()?;
         if !(0.0..=0.45).contains(&self.jitter) {
-            return Err(format!("jitter = {}: must be in [0, 0.45]", self.jitter));
+            return Err(Error::Invalid(format!(
+                "jitter = {}: must be in [0, 0.45]",
+                self.jitter
+            )));
         }
         Ok(())
     }
@@ -256,7 +260,7 @@ impl ProcessRun {
         )
     }
 
-    pub fn new(condition: Condition, protocol: Protocol) -> Result<ProcessRun, String> {
+    pub fn new(condition: Condition, protocol: Protocol) -> Result<ProcessRun, Error> {
         protocol.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(protocol.seed);
         let (pos, column_top) = grid_positions(&condition, &mut rng, protocol.jitter);
@@ -284,37 +288,37 @@ impl ProcessRun {
         };
         let v_ref = reference_speed(&condition);
         // Build once with a placeholder step, then set the step from its contact scales.
-        let (mut world, _) = World::new(cfg, walls, particles)?;
+        let (mut world, _) = World::new(cfg, walls, particles).map_err(Error::Dem)?;
         let (_, duration) = world.contact_limits(v_ref);
         let vibration_dt_s = protocol
             .dt_s
             .unwrap_or(duration / protocol.steps_per_contact);
-        world.set_dt(vibration_dt_s)?;
+        world.set_dt(vibration_dt_s).map_err(Error::Dem)?;
         let mut warnings = world.dt_warnings(v_ref);
         if let Some(n) = protocol.settle_steps_per_contact {
             let v_fall = settle_speed_limit(column_top);
             let (stable, settle_duration) = world.contact_limits(v_fall);
             let settle_dt = settle_duration / n;
             if settle_dt > 0.5 * stable {
-                return Err(format!(
+                return Err(Error::Invalid(format!(
                     "settle-steps-per-contact = {n}: the settling step {settle_dt:.3e} s exceeds half the \
                      stability bound {stable:.3e} s at the free-fall speed {v_fall:.2} m/s; use at least {:.1}",
                     2.0 * n * settle_dt / stable
-                ));
+                )));
             }
             if settle_dt < vibration_dt_s {
                 warnings.push(format!(
                     "settling step {settle_dt:.3e} s is finer than the vibration step {vibration_dt_s:.3e} s"
                 ));
             }
-            world.set_dt(settle_dt)?;
+            world.set_dt(settle_dt).map_err(Error::Dem)?;
         }
         let settle_skin_m = skin_for(
             world.config.dt_s,
             settle_speed_limit(column_top),
             condition.diameter_m,
         );
-        world.set_skin(settle_skin_m)?;
+        world.set_skin(settle_skin_m).map_err(Error::Dem)?;
         let settle_dt_s = world.config.dt_s;
         let n = condition.balls;
         Ok(ProcessRun {
@@ -354,8 +358,8 @@ impl ProcessRun {
         }
     }
 
-    pub fn from_checkpoint(c: Checkpoint) -> Result<ProcessRun, String> {
-        let mut world = World::from_snapshot(c.world)?;
+    pub fn from_checkpoint(c: Checkpoint) -> Result<ProcessRun, Error> {
+        let mut world = World::from_snapshot(c.world).map_err(Error::Dem)?;
         let v_ref = reference_speed(&c.condition);
         // Warnings are about the vibration step, also when resuming while settling.
         let dt_now = world.config.dt_s;
@@ -413,18 +417,18 @@ impl ProcessRun {
         ke < 0.5 * m * self.protocol.settle_speed_m_per_s.powi(2)
     }
 
-    fn close_lid(&mut self) -> Result<(), String> {
+    fn close_lid(&mut self) -> Result<(), Error> {
         let h = self.condition.chamber.height_m;
         let p = &self.world.particles;
         let highest = (0..p.len())
             .map(|i| p.pos[i].z + p.radius[i])
             .fold(0.0, f64::max);
         if highest > h {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "the settled packing is {:.2} mm high, above the chamber height {:.2} mm: fewer balls needed",
                 highest * 1e3,
                 h * 1e3
-            ));
+            )));
         }
         let lids: Vec<usize> = (0..self.world.walls().len())
             .filter(|&k| {
@@ -442,14 +446,14 @@ impl ProcessRun {
                 z_m: h,
                 facing_up: false,
             };
-            self.world.set_wall_shape(k, lid)?;
+            self.world.set_wall_shape(k, lid).map_err(Error::Dem)?;
         }
         self.lid_z_m = h;
         Ok(())
     }
 
     /// Advance up to `max_steps` steps or until `stop` is set or the run is done.
-    pub fn advance(&mut self, max_steps: u64, stop: &AtomicBool) -> Result<(), String> {
+    pub fn advance(&mut self, max_steps: u64, stop: &AtomicBool) -> Result<(), Error> {
         let t_wall = std::time::Instant::now();
         let res = self.advance_inner(max_steps, stop);
         self.world.flush_stage_times();
@@ -457,7 +461,7 @@ impl ProcessRun {
         res
     }
 
-    fn advance_inner(&mut self, max_steps: u64, stop: &AtomicBool) -> Result<(), String> {
+    fn advance_inner(&mut self, max_steps: u64, stop: &AtomicBool) -> Result<(), Error> {
         let check_every = 200u64;
         let f = self.condition.vibration.frequency_hz;
         let mut snap_times: Option<Vec<f64>> = None;
@@ -480,7 +484,9 @@ impl ProcessRun {
                     let follows = more
                         && t_next < self.protocol.settle_max_s
                         && !(self.world.step + 1).is_multiple_of(check_every);
-                    self.world.step_ahead(follows).map_err(|e| e.to_string())?;
+                    self.world
+                        .step_ahead(follows)
+                        .map_err(|e| Error::Dem(e.to_string()))?;
                     let t = self.world.time_s;
                     let timed_out = t >= self.protocol.settle_max_s;
                     if timed_out
@@ -490,11 +496,11 @@ impl ProcessRun {
                     {
                         self.close_lid()?;
                         if self.world.config.dt_s != self.vibration_dt_s {
-                            self.world.set_dt(self.vibration_dt_s)?;
+                            self.world.set_dt(self.vibration_dt_s).map_err(Error::Dem)?;
                         }
                         let skin_m = self.vibration_skin_m();
                         if self.world.config.skin_m != skin_m {
-                            self.world.set_skin(skin_m)?;
+                            self.world.set_skin(skin_m).map_err(Error::Dem)?;
                         }
                         let start_s = self.world.time_s;
                         self.settle_end_s = start_s;
@@ -526,7 +532,9 @@ impl ProcessRun {
                             || (v.at_snapshots && !due.is_empty())
                     });
                     let follows = more && t_next < end && due.is_empty() && !vtk_due;
-                    self.world.step_ahead(follows).map_err(|e| e.to_string())?;
+                    self.world
+                        .step_ahead(follows)
+                        .map_err(|e| Error::Dem(e.to_string()))?;
                     self.vibration_steps += 1;
                     let t = self.world.time_s;
                     let in_window = t > end - self.protocol.window_s;
@@ -544,7 +552,7 @@ impl ProcessRun {
                         );
                     }
                     if vtk_due {
-                        self.write_vtk_frame(start_s)?;
+                        self.write_vtk_frame(start_s).map_err(Error::Invalid)?;
                     }
                     self.record_s += clock.elapsed().as_secs_f64();
                     if t >= end {

@@ -9,6 +9,7 @@
 //! `checkpoint.bin`, or `failed.json`). A row is run in its `.partial` folder and moved
 //! into place by one rename when complete, so a `<name>/` folder is always whole.
 
+use super::error::Error;
 use super::protocol::Protocol;
 use super::sweep::{read_conditions, row_condition, ConditionRow};
 use crate::io::write_json;
@@ -39,8 +40,8 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
         .collect()
 }
 
-pub fn file_sha256(path: &Path) -> Result<String, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn file_sha256(path: &Path) -> Result<String, Error> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     Ok(sha256_hex(&bytes))
 }
 
@@ -143,13 +144,13 @@ pub struct RowFailure {
     pub error: String,
 }
 
-pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", path.display()))
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_slice(&bytes).map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))
 }
 
 /// The row manifest of a run folder, `None` when it has none.
-pub fn read_row_manifest(dir: &Path) -> Result<Option<RowManifest>, String> {
+pub fn read_row_manifest(dir: &Path) -> Result<Option<RowManifest>, Error> {
     let p = dir.join(ROW_FILE);
     if !p.exists() {
         return Ok(None);
@@ -213,42 +214,42 @@ pub struct SweepPlan {
 impl SweepPlan {
     /// Read `conditions` for a sweep into `out` under `base`. Refuses a file with two rows
     /// of one name (they would share a folder) or of the same parameters (one id).
-    pub fn load(conditions: &Path, base: &Protocol, out: &Path) -> Result<SweepPlan, String> {
+    pub fn load(conditions: &Path, base: &Protocol, out: &Path) -> Result<SweepPlan, Error> {
         let sha256 = file_sha256(conditions)?;
         let rows = read_conditions(conditions)?;
         if rows.is_empty() {
-            return Err(format!("{}: no rows", conditions.display()));
+            return Err(Error::Invalid(format!("{}: no rows", conditions.display())));
         }
         base.validate()?;
         let ids: Vec<String> = rows.iter().map(|r| row_id(r, base)).collect();
         for k in 0..rows.len() {
             for j in 0..k {
                 if rows[j].name == rows[k].name {
-                    return Err(format!(
+                    return Err(Error::Invalid(format!(
                         "{}: rows {j} and {k} are both named {:?}: names must be unique (a row's results go to OUT/<law>/<name>/)",
                         conditions.display(),
                         rows[k].name
-                    ));
+                    )));
                 }
                 if ids[j] == ids[k] {
-                    return Err(format!(
+                    return Err(Error::Invalid(format!(
                         "{}: rows {j} ({}) and {k} ({}) have the same parameters (row id {}): a duplicated row; give it another seed or remove it",
                         conditions.display(),
                         rows[j].name,
                         rows[k].name,
                         ids[k]
-                    ));
+                    )));
                 }
             }
             if rows[k].name.is_empty()
                 || rows[k].name.starts_with('.')
                 || rows[k].name.contains(['/', '\\'])
             {
-                return Err(format!(
+                return Err(Error::Invalid(format!(
                     "{}: row {k}: name {:?} is not a folder name (non-empty, no '/', not starting with '.')",
                     conditions.display(),
                     rows[k].name
-                ));
+                )));
             }
         }
         Ok(SweepPlan {
@@ -295,7 +296,7 @@ impl SweepPlan {
     /// Record the sweep in `OUT/<law>/sweep.json`, or check it against the one there: a
     /// conditions file changed since the sweep was set up (submitted), other settings or
     /// another bic version are refused, naming what differs.
-    pub fn register(&self) -> Result<(), String> {
+    pub fn register(&self) -> Result<(), Error> {
         let p = self.sweep_file();
         let want = self.manifest();
         if p.exists() {
@@ -303,12 +304,12 @@ impl SweepPlan {
             check_same_sweep(&have, &want, &p, &self.conditions)?;
             return Ok(());
         }
-        write_json(&p, &want).map_err(|e| format!("{}: {e}", p.display()))
+        write_json(&p, &want).map_err(|e| Error::io(&p, e))
     }
 
     /// The rows that `spec` names: comma-separated positions (0-based), inclusive ranges
     /// `A..B` or `A-B` (as Slurm's `--array=0-11`), row ids or row names.
-    pub fn select(&self, spec: &str) -> Result<Vec<usize>, String> {
+    pub fn select(&self, spec: &str) -> Result<Vec<usize>, Error> {
         let n = self.rows.len();
         let allowed = || {
             format!(
@@ -318,22 +319,25 @@ impl SweepPlan {
                 n - 1
             )
         };
-        let index = |s: &str| -> Result<Option<usize>, String> {
+        let index = |s: &str| -> Result<Option<usize>, Error> {
             if s.is_empty() || !s.bytes().all(|b| b.is_ascii_digit()) {
                 return Ok(None);
             }
-            let k: usize = s
-                .parse()
-                .map_err(|_| format!("rows: {s:?} is not a row position; {}", allowed()))?;
+            let k: usize = s.parse().map_err(|_| {
+                Error::Invalid(format!("rows: {s:?} is not a row position; {}", allowed()))
+            })?;
             if k >= n {
-                return Err(format!("rows: no row {k}: {}", allowed()));
+                return Err(Error::Invalid(format!("rows: no row {k}: {}", allowed())));
             }
             Ok(Some(k))
         };
         let mut out = Vec::new();
         for tok in spec.split(',').map(str::trim) {
             if tok.is_empty() {
-                return Err(format!("rows: empty item in {spec:?}; {}", allowed()));
+                return Err(Error::Invalid(format!(
+                    "rows: empty item in {spec:?}; {}",
+                    allowed()
+                )));
             }
             let range = tok
                 .split_once("..=")
@@ -342,7 +346,10 @@ impl SweepPlan {
             if let Some((a, b)) = range {
                 if let (Some(a), Some(b)) = (index(a)?, index(b)?) {
                     if a > b {
-                        return Err(format!("rows: range {tok} runs backwards; {}", allowed()));
+                        return Err(Error::Invalid(format!(
+                            "rows: range {tok} runs backwards; {}",
+                            allowed()
+                        )));
                     }
                     out.extend(a..=b);
                     continue;
@@ -355,10 +362,10 @@ impl SweepPlan {
             match (0..n).find(|&k| self.ids[k] == tok || self.rows[k].name == tok) {
                 Some(k) => out.push(k),
                 None => {
-                    return Err(format!(
+                    return Err(Error::Invalid(format!(
                         "rows: unknown row {tok:?} (not a position, row id or row name); {}",
                         allowed()
-                    ))
+                    )))
                 }
             }
         }
@@ -429,7 +436,7 @@ impl SweepPlan {
     }
 
     /// The condition of row `k` (feasibility checked).
-    pub fn condition(&self, k: usize) -> Result<super::condition::Condition, String> {
+    pub fn condition(&self, k: usize) -> Result<super::condition::Condition, Error> {
         row_condition(&self.rows[k])
     }
 }
@@ -501,9 +508,9 @@ pub fn check_same_sweep(
     want: &SweepManifest,
     path: &Path,
     conditions: &Path,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     if have.conditions_sha256 != want.conditions_sha256 {
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "{}: the conditions file changed since this sweep was set up: {} has sha256 {}, the sweep in {} was set up with {} (sha256 {}), so its row positions may now name other rows. Restore the file, or start a new sweep with another --out (finished rows are never overwritten)",
             conditions.display(),
             conditions.display(),
@@ -511,42 +518,42 @@ pub fn check_same_sweep(
             path.display(),
             have.conditions,
             short(&have.conditions_sha256)
-        ));
+        )));
     }
     let diff = protocol_diff(&have.protocol, &want.protocol);
     if !diff.is_empty() {
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "{}: this sweep was set up with other settings ({}); give the same options, or another --out",
             path.display(),
             diff.join(", ")
-        ));
+        )));
     }
     if have.bic_version != want.bic_version {
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "{}: this sweep was set up by bic {}, this is bic {}: finish it with that version, or start a new sweep with another --out",
             path.display(),
             have.bic_version,
             want.bic_version
-        ));
+        )));
     }
     if have.format != want.format || have.rows != want.rows {
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "{}: does not match this sweep (manifest format {} vs {}, or other rows): start a new sweep with another --out",
             path.display(),
             have.format,
             want.format
-        ));
+        )));
     }
     Ok(())
 }
 
 /// The folder of a sweep's output that holds `sweep.json`: `dir` itself, or its only
 /// `<law>/` subfolder that has one.
-pub fn resolve_sweep_dir(dir: &Path) -> Result<PathBuf, String> {
+pub fn resolve_sweep_dir(dir: &Path) -> Result<PathBuf, Error> {
     if dir.join(SWEEP_FILE).exists() {
         return Ok(dir.to_path_buf());
     }
-    let rd = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
     let mut found: Vec<PathBuf> = rd
         .filter_map(|e| e.ok())
         .map(|e| e.path())
@@ -554,12 +561,12 @@ pub fn resolve_sweep_dir(dir: &Path) -> Result<PathBuf, String> {
         .collect();
     found.sort();
     match found.len() {
-        0 => Err(format!(
+        0 => Err(Error::Invalid(format!(
             "{}: no {SWEEP_FILE} in it or in a law folder under it: not the --out of a bic sweep (bic sweep CONDITIONS --out DIR or bic sweep slurm writes one)",
             dir.display()
-        )),
+        ))),
         1 => Ok(found.remove(0)),
-        _ => Err(format!(
+        _ => Err(Error::Invalid(format!(
             "{}: holds sweeps of several laws ({}): give one of those folders",
             dir.display(),
             found
@@ -567,6 +574,6 @@ pub fn resolve_sweep_dir(dir: &Path) -> Result<PathBuf, String> {
                 .map(|p| p.display().to_string())
                 .collect::<Vec<_>>()
                 .join(", ")
-        )),
+        ))),
     }
 }

@@ -7,6 +7,7 @@
 //! the task (`scontrol requeue`), which resumes from the checkpoint. `--requeue` lets
 //! Slurm requeue a preempted task (SIGTERM: bic checkpoints the same way).
 
+use super::error::Error;
 use super::protocol::ProcessRun;
 use super::rows::{row_protocol, short, SweepPlan, EXIT_RESUME};
 use crate::io::atomic_write;
@@ -57,14 +58,16 @@ pub fn speedup(cpus: usize, balls: usize) -> f64 {
 /// The cost of every row of `plan` at `rate` particle-steps per core-second on `cpus`
 /// threads a task. Builds each row's initial state (feasibility and the settling step are
 /// checked as a run would), so an infeasible row is refused before submission.
-pub fn row_costs(plan: &SweepPlan, rate: f64, cpus: usize) -> Result<Vec<RowCost>, String> {
+pub fn row_costs(plan: &SweepPlan, rate: f64, cpus: usize) -> Result<Vec<RowCost>, Error> {
     (0..plan.rows.len())
         .map(|k| {
             let row = &plan.rows[k];
             let p = row_protocol(row, &plan.base);
-            let c = plan.condition(k).map_err(|e| format!("row {k}: {e}"))?;
-            let run =
-                ProcessRun::new(c, p.clone()).map_err(|e| format!("row {k}: {}: {e}", row.name))?;
+            let c = plan
+                .condition(k)
+                .map_err(|e| Error::Invalid(format!("row {k}: {e}")))?;
+            let run = ProcessRun::new(c, p.clone())
+                .map_err(|e| Error::Invalid(format!("row {k}: {}: {e}", row.name)))?;
             let balls = run.condition.balls;
             let steps = SETTLE_ESTIMATE_S.min(p.settle_max_s) / run.settle_dt_s
                 + p.vibration_s / run.vibration_dt_s();
@@ -86,11 +89,11 @@ pub fn row_costs(plan: &SweepPlan, rate: f64, cpus: usize) -> Result<Vec<RowCost
 }
 
 /// Parse a Slurm time limit given as `HH:MM:SS` or `D-HH:MM:SS` (seconds).
-pub fn parse_time(s: &str) -> Result<u64, String> {
+pub fn parse_time(s: &str) -> Result<u64, Error> {
     let bad = || {
-        format!(
+        Error::Invalid(format!(
             "--time = {s:?}: give HH:MM:SS or D-HH:MM:SS (e.g. 04:00:00 or 1-12:00:00), at least 00:04:00"
-        )
+        ))
     };
     let (days, hms) = match s.split_once('-') {
         Some((d, rest)) => (d.parse::<u64>().map_err(|_| bad())?, rest),
@@ -111,9 +114,9 @@ pub fn parse_time(s: &str) -> Result<u64, String> {
     }
     let t = days * 86400 + h * 3600 + m * 60 + sec;
     if t < MIN_TIME_S {
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "--time = {s}: at least 00:04:00 (Slurm asks the task to checkpoint {SIGNAL_LEAD_S} s before the limit)"
-        ));
+        )));
     }
     Ok(t)
 }
@@ -177,29 +180,31 @@ pub fn sh_quote(s: &str) -> String {
     format!("'{}'", s.replace('\'', r"'\''"))
 }
 
-fn absolute(p: &Path) -> Result<PathBuf, String> {
-    std::path::absolute(p).map_err(|e| format!("{}: {e}", p.display()))
+fn absolute(p: &Path) -> Result<PathBuf, Error> {
+    std::path::absolute(p).map_err(|e| Error::io(p, e))
 }
 
 /// Check the options and every row, record the sweep (`OUT/<law>/sweep.json`, see
 /// [`SweepPlan::register`]) and write `OUT/<law>/sweep.sbatch` (and `OUT/<law>/logs/`)
 /// for `plan`. `out` is the sweep's --out.
 /// The options `write_sbatch` cannot work with, named with their allowed range.
-fn check_options(o: &SlurmOptions) -> Result<(), String> {
+fn check_options(o: &SlurmOptions) -> Result<(), Error> {
     if o.cpus_per_task == 0 || o.cpus_per_task > 4096 {
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "--cpus-per-task = {}: must be in 1..=4096",
             o.cpus_per_task
-        ));
+        )));
     }
     if o.max_parallel == Some(0) {
-        return Err("--max-parallel = 0: must be >= 1 (tasks of the array at once)".to_string());
+        return Err(Error::Invalid(
+            "--max-parallel = 0: must be >= 1 (tasks of the array at once)".to_string(),
+        ));
     }
     if !(o.rate.is_finite() && o.rate > 0.0) {
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "--rate = {}: must be > 0 (particle-steps per core-second)",
             o.rate
-        ));
+        )));
     }
     if let Some(p) = &o.partition {
         if p.is_empty()
@@ -207,9 +212,9 @@ fn check_options(o: &SlurmOptions) -> Result<(), String> {
                 .bytes()
                 .all(|b| b.is_ascii_alphanumeric() || b"_-.,".contains(&b))
         {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "--partition = {p:?}: a Slurm partition name (letters, digits, '_', '-', '.', comma-separated)"
-            ));
+            )));
         }
     }
     Ok(())
@@ -266,7 +271,7 @@ exit "$rc"
     )
 }
 
-pub fn write_sbatch(plan: &SweepPlan, out: &Path, o: &SlurmOptions) -> Result<SlurmJob, String> {
+pub fn write_sbatch(plan: &SweepPlan, out: &Path, o: &SlurmOptions) -> Result<SlurmJob, Error> {
     check_options(o)?;
     let given = o.time.as_deref().map(parse_time).transpose()?;
     let costs = row_costs(plan, o.rate, o.cpus_per_task)?;
@@ -280,16 +285,16 @@ pub fn write_sbatch(plan: &SweepPlan, out: &Path, o: &SlurmOptions) -> Result<Sl
     };
     let law_dir = absolute(&plan.law_dir)?;
     if law_dir.to_string_lossy().contains(char::is_whitespace) {
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "--out = {}: a path with white space cannot go into the script's #SBATCH --output line; choose another",
             out.display()
-        ));
+        )));
     }
     // Everything checked (options, every row's feasibility): record the sweep, or check
     // it against the one recorded (a changed conditions file is refused).
     plan.register()?;
     let logs = law_dir.join("logs");
-    std::fs::create_dir_all(&logs).map_err(|e| format!("{}: {e}", logs.display()))?;
+    std::fs::create_dir_all(&logs).map_err(|e| Error::io(&logs, e))?;
     let conditions = absolute(&plan.conditions)?;
     let out = absolute(out)?;
     let job_name = job_name(plan);
@@ -364,7 +369,7 @@ pub fn write_sbatch(plan: &SweepPlan, out: &Path, o: &SlurmOptions) -> Result<Sl
         &q(&law_dir.join("sweep.sbatch")),
     ));
     let script = law_dir.join("sweep.sbatch");
-    atomic_write(&script, s.as_bytes()).map_err(|e| format!("{}: {e}", script.display()))?;
+    atomic_write(&script, s.as_bytes()).map_err(|e| Error::io(&script, e))?;
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;

@@ -2,6 +2,7 @@
 //! conditions, in parallel across conditions, skipping finished ones, resuming the rest).
 
 use super::condition::{Amount, Condition};
+use super::error::Error;
 use super::output::Summary;
 use super::protocol::{Checkpoint, ProcessRun, Protocol};
 use super::rows::{
@@ -41,34 +42,36 @@ pub const CHECKPOINT_MAGIC: &[u8; 4] = b"BICK";
 /// and tested for every layout).
 pub const CHECKPOINT_FORMAT: u32 = 2;
 
-pub fn write_checkpoint(run: &ProcessRun, dir: &Path) -> Result<PathBuf, String> {
+pub fn write_checkpoint(run: &ProcessRun, dir: &Path) -> Result<PathBuf, Error> {
     let mut bytes = CHECKPOINT_MAGIC.to_vec();
     bytes.extend_from_slice(&CHECKPOINT_FORMAT.to_le_bytes());
-    bincode::serialize_into(&mut bytes, &run.checkpoint()).map_err(|e| e.to_string())?;
+    bincode::serialize_into(&mut bytes, &run.checkpoint())
+        .map_err(|e| Error::Invalid(e.to_string()))?;
     let p = dir.join(CHECKPOINT_FILE);
-    atomic_write(&p, &bytes).map_err(|e| format!("{}: {e}", p.display()))?;
+    atomic_write(&p, &bytes).map_err(|e| Error::io(&p, e))?;
     Ok(p)
 }
 
-pub fn read_checkpoint(dir: &Path) -> Result<ProcessRun, String> {
+pub fn read_checkpoint(dir: &Path) -> Result<ProcessRun, Error> {
     let p = dir.join(CHECKPOINT_FILE);
-    let bytes =
-        std::fs::read(&p).map_err(|e| format!("{}: {e} (nothing to resume)", p.display()))?;
+    let bytes = std::fs::read(&p)
+        .map_err(|e| Error::Invalid(format!("{}: {e} (nothing to resume)", p.display())))?;
     let format = match bytes.get(..8) {
         Some(h) if &h[..4] == CHECKPOINT_MAGIC => u32::from_le_bytes([h[4], h[5], h[6], h[7]]),
         _ => 1,
     };
     if format != CHECKPOINT_FORMAT {
-        return Err(format!(
-            "{}: checkpoint format {format}, this bic reads format {CHECKPOINT_FORMAT}: resume it with the bic that wrote it, or start the run again (remove {CHECKPOINT_FILE})",
-            p.display()
-        ));
+        return Err(Error::CheckpointFormat {
+            path: p,
+            found: format,
+            expected: CHECKPOINT_FORMAT,
+        });
     }
     let c: Checkpoint = bincode::deserialize(&bytes[8..]).map_err(|e| {
-        format!(
+        Error::Invalid(format!(
             "{}: not a bic checkpoint of format {CHECKPOINT_FORMAT} ({e})",
             p.display()
-        )
+        ))
     })?;
     ProcessRun::from_checkpoint(c)
 }
@@ -81,8 +84,8 @@ pub fn run_to_dir(
     stop: &AtomicBool,
     checkpoint_every_s: f64,
     progress: &mut dyn FnMut(f64, f64),
-) -> Result<Outcome, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+) -> Result<Outcome, Error> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut last = Instant::now();
     let chunk = 2000;
     while !run.is_done() {
@@ -103,9 +106,7 @@ pub fn run_to_dir(
             last = Instant::now();
         }
     }
-    let s = run
-        .write_outputs(dir)
-        .map_err(|e| format!("{}: {e}", dir.display()))?;
+    let s = run.write_outputs(dir).map_err(|e| Error::io(dir, e))?;
     let _ = std::fs::remove_file(dir.join(CHECKPOINT_FILE));
     Ok(Outcome::Completed(Box::new(s)))
 }
@@ -132,36 +133,38 @@ pub struct ConditionRow {
     pub seed: Option<u64>,
 }
 
-pub fn read_conditions(path: &Path) -> Result<Vec<ConditionRow>, String> {
+pub fn read_conditions(path: &Path) -> Result<Vec<ConditionRow>, Error> {
     let mut rdr = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .trim(csv::Trim::All)
         .from_path(path)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+        .map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
     let mut out = Vec::new();
     for (k, r) in rdr.deserialize::<ConditionRow>().enumerate() {
-        let row = r.map_err(|e| format!("{}: row {}: {e}", path.display(), k + 1))?;
+        let row =
+            r.map_err(|e| Error::Invalid(format!("{}: row {}: {e}", path.display(), k + 1)))?;
         if row.balls.is_none() && row.ff.is_none() {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "{}: row {} ({}): give balls or ff",
                 path.display(),
                 k + 1,
                 row.name
-            ));
+            )));
         }
         out.push(row);
     }
     Ok(out)
 }
 
-pub fn row_condition(row: &ConditionRow) -> Result<Condition, String> {
+pub fn row_condition(row: &ConditionRow) -> Result<Condition, Error> {
     let amount = match (row.balls, row.ff) {
         (Some(b), _) => Amount::Balls(b),
         (None, Some(f)) => Amount::FillFraction(f),
-        (None, None) => return Err(format!("{}: give balls or ff", row.name)),
+        (None, None) => return Err(Error::Invalid(format!("{}: give balls or ff", row.name))),
     };
-    let c = Condition::paper(row.d_mm * 1e-3, amount).map_err(|e| format!("{}: {e}", row.name))?;
-    super::feasibility::require(&c).map_err(|e| format!("{}: {e}", row.name))?;
+    let c = Condition::paper(row.d_mm * 1e-3, amount)
+        .map_err(|e| Error::Invalid(format!("{}: {e}", row.name)))?;
+    super::feasibility::require(&c).map_err(|e| Error::Invalid(format!("{}: {e}", row.name)))?;
     Ok(c)
 }
 
@@ -178,7 +181,7 @@ pub enum RowDone {
 }
 
 /// A row's outcome.
-pub type RowResult = Result<RowDone, String>;
+pub type RowResult = Result<RowDone, Error>;
 
 /// Rough relative cost of a row (particle-steps): balls x simulated time / dt, with
 /// dt proportional to d / steps-per-contact and ~0.3 s of settling. Used only to start
@@ -200,12 +203,12 @@ fn is_empty_dir(p: &Path) -> bool {
     std::fs::read_dir(p).is_ok_and(|mut d| d.next().is_none())
 }
 
-fn io_err(p: &Path) -> impl Fn(std::io::Error) -> String + '_ {
-    move |e| format!("{}: {e}", p.display())
+fn io_err(p: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
+    move |e| Error::io(p, e)
 }
 
 /// Take the row's lock (a few tries: `bic sweep status` probes it for an instant).
-fn lock_row(plan: &SweepPlan, k: usize) -> Result<std::fs::File, String> {
+fn lock_row(plan: &SweepPlan, k: usize) -> Result<std::fs::File, Error> {
     let p = lock_file(&plan.law_dir, &plan.rows[k].name);
     if let Some(d) = p.parent() {
         std::fs::create_dir_all(d).map_err(io_err(d))?;
@@ -222,19 +225,21 @@ fn lock_row(plan: &SweepPlan, k: usize) -> Result<std::fs::File, String> {
             Err(std::fs::TryLockError::WouldBlock) => {
                 std::thread::sleep(std::time::Duration::from_millis(100))
             }
-            Err(std::fs::TryLockError::Error(e)) => return Err(format!("{}: {e}", p.display())),
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(Error::Invalid(format!("{}: {e}", p.display())))
+            }
         }
     }
-    Err(format!(
+    Err(Error::Invalid(format!(
         "row {} ({}) is being run by another process (its lock {} is held): nothing was changed",
         k,
         plan.rows[k].name,
         p.display()
-    ))
+    )))
 }
 
 /// A finished run folder from before row ids: how its summary.json differs from row `k`.
-fn legacy_summary_mismatch(plan: &SweepPlan, k: usize, dir: &Path) -> Result<Vec<String>, String> {
+fn legacy_summary_mismatch(plan: &SweepPlan, k: usize, dir: &Path) -> Result<Vec<String>, Error> {
     let s: serde_json::Value = read_json(&dir.join("summary.json"))?;
     let p = row_protocol(&plan.rows[k], &plan.base);
     Ok(summary_mismatch(&s, &plan.condition(k)?, &p))
@@ -242,18 +247,19 @@ fn legacy_summary_mismatch(plan: &SweepPlan, k: usize, dir: &Path) -> Result<Vec
 
 /// Move a complete row from its `.partial` folder into place (one rename). Refuses when
 /// the final folder has appeared meanwhile: both stay.
-fn publish(stg: &Path, fin: &Path) -> Result<(), String> {
+fn publish(stg: &Path, fin: &Path) -> Result<(), Error> {
     if fin.exists() {
         if !is_empty_dir(fin) {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "{} appeared while this row ran (another process finished it?): this run's complete results stay in {}; compare the two and remove one",
                 fin.display(),
                 stg.display()
-            ));
+            )));
         }
         std::fs::remove_dir(fin).map_err(io_err(fin))?;
     }
-    std::fs::rename(stg, fin).map_err(|e| format!("{} -> {}: {e}", stg.display(), fin.display()))
+    std::fs::rename(stg, fin)
+        .map_err(|e| Error::Invalid(format!("{} -> {}: {e}", stg.display(), fin.display())))
 }
 
 /// Whether row `k`'s final folder holds it complete (`Ok(true)`); refuses a folder of
@@ -263,7 +269,7 @@ fn check_final(
     plan: &SweepPlan,
     k: usize,
     report: &(dyn Fn(&str, &str) + Sync),
-) -> Result<bool, String> {
+) -> Result<bool, Error> {
     let (fin, stg) = plan.dirs(k);
     let name = &plan.rows[k].name;
     if !fin.exists() {
@@ -271,25 +277,25 @@ fn check_final(
     }
     if let Some(m) = read_row_manifest(&fin)? {
         if m.id != plan.ids[k] {
-            return Err(plan.other_row_error(&fin, k, &m));
+            return Err(Error::Invalid(plan.other_row_error(&fin, k, &m)));
         }
         if fin.join("summary.json").exists() {
             return Ok(true);
         }
-        return Err(format!(
+        return Err(Error::Invalid(format!(
             "{}: has {ROW_FILE} but no summary.json: not a complete run folder; nothing was changed: move it away",
             fin.display()
-        ));
+        )));
     }
     if fin.join("summary.json").exists() {
         let diff = legacy_summary_mismatch(plan, k, &fin)?;
         if !diff.is_empty() {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "{}: this run folder belongs to another row: its summary.json differs from row {k} {name:?} (id {}) in {}. Nothing was changed: move it away or choose another --out",
                 fin.display(),
                 plan.ids[k],
                 diff.join(", ")
-            ));
+            )));
         }
         let m = RowManifest {
             adopted: true,
@@ -311,21 +317,21 @@ fn check_final(
             diff.push("condition".to_string());
         }
         if !diff.is_empty() {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "{}: this interrupted run belongs to another row: its checkpoint differs from row {k} {name:?} in {}. Nothing was changed",
                 fin.display(),
                 diff.join(", ")
-            ));
+            )));
         }
         if stg.exists() {
-            return Err(format!(
+            return Err(Error::Invalid(format!(
                 "both {} (an interrupted run from before row ids) and {} exist for row {k} {name:?}: keep one",
                 fin.display(),
                 stg.display()
-            ));
+            )));
         }
         std::fs::rename(&fin, &stg)
-            .map_err(|e| format!("{} -> {}: {e}", fin.display(), stg.display()))?;
+            .map_err(|e| Error::Invalid(format!("{} -> {}: {e}", fin.display(), stg.display())))?;
         report(
             name,
             &format!(
@@ -339,10 +345,10 @@ fn check_final(
         std::fs::remove_dir(&fin).map_err(io_err(&fin))?;
         return Ok(false);
     }
-    Err(format!(
+    Err(Error::Invalid(format!(
         "{}: exists but is not a run folder of row {k} {name:?} (no {ROW_FILE}, summary.json or {CHECKPOINT_FILE}); nothing was changed: move it away or choose another --out",
         fin.display()
-    ))
+    )))
 }
 
 /// Run row `k` of `plan` in its `.partial` folder and move it into place when complete.
@@ -369,7 +375,7 @@ fn run_row(
     }
     if let Some(m) = read_row_manifest(&stg)? {
         if m.id != plan.ids[k] {
-            return Err(plan.other_row_error(&stg, k, &m));
+            return Err(Error::Invalid(plan.other_row_error(&stg, k, &m)));
         }
     }
     let has_checkpoint = stg.join(CHECKPOINT_FILE).exists();
@@ -391,11 +397,11 @@ fn run_row(
             let run = read_checkpoint(&stg)?;
             let diff = protocol_diff(&run.protocol, &p);
             if !diff.is_empty() {
-                return Err(format!(
+                return Err(Error::Invalid(format!(
                     "{}: the checkpoint was written under other settings ({}): nothing was changed",
                     stg.display(),
                     diff.join(", ")
-                ));
+                )));
             }
             run
         } else {
@@ -453,7 +459,7 @@ fn run_row(
             id: plan.ids[k].clone(),
             name: row.name.clone(),
             bic_version: env!("CARGO_PKG_VERSION").to_string(),
-            error: e.clone(),
+            error: e.to_string(),
         };
         if stg.exists() {
             let _ = write_json(&failed, &f);
@@ -500,7 +506,7 @@ pub fn sweep(
         .map(|(&k, r)| {
             (
                 plan.rows[k].name.clone(),
-                r.unwrap_or_else(|| Err("not run".to_string())),
+                r.unwrap_or_else(|| Err(Error::Invalid("not run".to_string()))),
             )
         })
         .collect()

@@ -1,0 +1,46 @@
+//! The process layer's error type. The variants a caller may act on are typed (a file, a
+//! checkpoint's format, the engine, a condition, feasibility, the substrate map); the rest
+//! carry the message the user reads, which names the field or file and what is allowed.
+
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Bad input, or a sweep's files that disagree: the message names the field or file
+    /// and what is allowed.
+    #[error("{0}")]
+    Invalid(String),
+    /// Reading or writing a file or directory.
+    #[error("{}: {err}", path.display())]
+    Io { path: PathBuf, err: std::io::Error },
+    /// A checkpoint written in another layout than this bic reads.
+    #[error(
+        "{}: checkpoint format {found}, this bic reads format {expected}: resume it with the bic that wrote it, or start the run again (remove {})",
+        path.display(),
+        super::sweep::CHECKPOINT_FILE
+    )]
+    CheckpointFormat {
+        path: PathBuf,
+        found: u32,
+        expected: u32,
+    },
+    /// The engine refused (its errors are text).
+    #[error("{0}")]
+    Dem(String),
+    #[error(transparent)]
+    Condition(#[from] super::condition::ConditionError),
+    #[error(transparent)]
+    Infeasible(#[from] super::feasibility::Infeasible),
+    #[error(transparent)]
+    Map(#[from] super::substrate::MapError),
+}
+
+impl Error {
+    /// `path: err`, the message of a failed file operation.
+    pub fn io(path: &Path, err: std::io::Error) -> Error {
+        Error::Io {
+            path: path.to_path_buf(),
+            err,
+        }
+    }
+}
