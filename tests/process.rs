@@ -706,3 +706,39 @@ fn design_rows_start_under_the_default_protocol() {
         assert!(run.settle_dt_s > run.vibration_dt_s(), "{}", row.name);
     }
 }
+
+/// The compact impact histogram a run writes counts the summary's window impacts in each
+/// quantity, agrees with the summary's share above 1,000 MPa, and equals byte for byte
+/// the one `bic report --histograms` derives from the run's impacts_top.csv.
+#[test]
+fn impact_histogram_matches_the_summary_and_the_table() {
+    use bic::process::impact_histogram::{self as ih, Slot};
+    let mut run = small_run(30, 0.1);
+    finish(&mut run);
+    let dir = tempfile::tempdir().unwrap();
+    let s = run.write_outputs(dir.path()).unwrap();
+    let p = dir.path().join(ih::FILE);
+    let written = std::fs::read(&p).unwrap();
+    let h = ih::read(&p, "h", "c").unwrap();
+    assert!(s.top.impacts > 20, "{} impacts", s.top.impacts);
+    assert_eq!(h.impacts, s.top.impacts as u64);
+    for q in &ih::QUANTITIES {
+        assert_eq!(h.total(q.name), s.top.impacts as u64, "{}", q.name);
+    }
+    let above: u64 = h
+        .of("peak_stress_force_hertz")
+        .iter()
+        .filter(|(k, _)| matches!(k, Slot::Bin(b) if *b >= 30) || *k == Slot::Over)
+        .map(|r| r.1)
+        .sum();
+    let frac = above as f64 / h.impacts as f64;
+    let want = s.top.fraction_peak_above_mpa["1000"];
+    assert!(
+        (frac - want).abs() <= 1.0 / h.impacts as f64,
+        "{frac} vs {want}"
+    );
+    std::fs::remove_file(&p).unwrap();
+    let files = ih::derive_tree(dir.path()).unwrap();
+    assert_eq!(files, vec![p.clone()]);
+    assert_eq!(std::fs::read(&p).unwrap(), written);
+}

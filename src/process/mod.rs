@@ -4,6 +4,7 @@
 pub mod condition;
 pub mod error;
 pub mod feasibility;
+pub mod impact_histogram;
 pub mod merge;
 pub mod output;
 pub mod protocol;

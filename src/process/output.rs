@@ -1,6 +1,9 @@
 //! Run summary (`summary.json`, keys per shared/design.md) and the CSV outputs.
 
 use super::condition::FF_CONVENTION;
+use super::impact_histogram::{
+    self, as_printed_fixed9, as_printed_sci6, ImpactHistogram, ImpactValues,
+};
 use super::protocol::{Phase, ProcessRun};
 use super::record::{Impact, WallRecorder};
 use super::stats::Quantiles;
@@ -411,62 +414,144 @@ impl ProcessRun {
             ("top", &self.recorder.top),
             ("bottom", &self.recorder.bottom),
         ] {
-            let mut csv = String::from(
-                "ball,onset_s,vn_onset_m_per_s,ke_rel_j,ke_lab_j,peak_force_n,peak_stress_hertz_overlap_mpa,peak_stress_geometric_cap_mpa,peak_stress_force_hertz_mpa,duration_s,x_m,y_m,contact_radius_m\n",
-            );
-            for i in &rec.impacts {
-                csv.push_str(&format!(
-                    "{},{:.9},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}\n",
-                    i.ball,
-                    i.onset_s,
-                    i.vn_onset_m_per_s,
-                    i.ke_rel_j,
-                    i.ke_lab_j,
-                    i.peak_force_n,
-                    i.peak_stress_pa[0] * 1e-6,
-                    i.peak_stress_pa[1] * 1e-6,
-                    i.peak_stress_pa[2] * 1e-6,
-                    i.duration_s,
-                    i.x_m,
-                    i.y_m,
-                    i.contact_radius_m
-                ));
-            }
-            atomic_write(&dir.join(format!("impacts_{name}.csv")), csv.as_bytes())?;
-            // Histogram of per-step stress samples in the window, per area definition.
-            let mut h = String::from("bin_lo_mpa,bin_hi_mpa");
-            for a in AreaDefinition::ALL {
-                h.push_str(&format!(",samples_{}", a.name()));
-            }
-            h.push('\n');
-            let h0 = &rec.samples[0];
-            for k in 0..h0.counts.len() {
-                if rec.samples.iter().all(|x| x.counts[k] == 0) {
-                    continue;
-                }
-                h.push_str(&format!(
-                    "{:.6e},{:.6e}",
-                    h0.edge(k) * 1e-6,
-                    h0.edge(k + 1) * 1e-6
-                ));
-                for x in &rec.samples {
-                    h.push_str(&format!(",{}", x.counts[k]));
-                }
-                h.push('\n');
-            }
-            atomic_write(&dir.join(format!("histogram_{name}.csv")), h.as_bytes())?;
+            atomic_write(&dir.join(format!("impacts_{name}.csv")), &impacts_csv(rec)?)?;
+            atomic_write(
+                &dir.join(format!("histogram_{name}.csv")),
+                &samples_csv(rec)?,
+            )?;
         }
-        let mut snap = String::from("time_s,phase,chamber_z_m,ball,x_m,y_m,z_m\n");
-        for sn in &self.recorder.snapshots {
-            for b in 0..sn.x_m.len() {
-                snap.push_str(&format!(
-                    "{:.6},{:.4},{:.6e},{},{:.6e},{:.6e},{:.6e}\n",
-                    sn.time_s, sn.phase, sn.chamber_z_m, b, sn.x_m[b], sn.y_m[b], sn.z_m[b]
-                ));
-            }
-        }
-        atomic_write(&dir.join("snapshots.csv"), snap.as_bytes())?;
+        let table = self.recorder.top.impacts.iter().map(|i| ImpactValues {
+            onset_s: as_printed_fixed9(i.onset_s),
+            values: [
+                i.peak_stress_pa[0] * 1e-6,
+                i.peak_stress_pa[1] * 1e-6,
+                i.peak_stress_pa[2] * 1e-6,
+                i.ke_rel_j,
+                i.ke_lab_j,
+            ]
+            .map(as_printed_sci6),
+        });
+        let r = &s.run;
+        let hist =
+            ImpactHistogram::of_impacts(table, r.settle_s + r.vibration_s - r.window_s, r.window_s);
+        atomic_write(
+            &dir.join(impact_histogram::FILE),
+            &hist.to_csv().map_err(io_err)?,
+        )?;
+        atomic_write(
+            &dir.join("snapshots.csv"),
+            &snapshots_csv(&self.recorder.snapshots)?,
+        )?;
         crate::io::write_json(&dir.join("summary.json"), &s)?;
         Ok(s)
     }
+}
+
+fn io_err(e: impl std::fmt::Display) -> std::io::Error {
+    std::io::Error::other(e.to_string())
+}
+
+/// A CSV writer into memory with `header` written.
+fn csv_writer(header: &[&str]) -> std::io::Result<csv::Writer<Vec<u8>>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header).map_err(io_err)?;
+    Ok(w)
+}
+
+fn csv_bytes(w: csv::Writer<Vec<u8>>) -> std::io::Result<Vec<u8>> {
+    w.into_inner().map_err(io_err)
+}
+
+/// `impacts_<wall>.csv`: every recorded impact of one wall.
+fn impacts_csv(rec: &WallRecorder) -> std::io::Result<Vec<u8>> {
+    let mut w = csv_writer(&[
+        "ball",
+        "onset_s",
+        "vn_onset_m_per_s",
+        "ke_rel_j",
+        "ke_lab_j",
+        "peak_force_n",
+        "peak_stress_hertz_overlap_mpa",
+        "peak_stress_geometric_cap_mpa",
+        "peak_stress_force_hertz_mpa",
+        "duration_s",
+        "x_m",
+        "y_m",
+        "contact_radius_m",
+    ])?;
+    for i in &rec.impacts {
+        w.write_record([
+            i.ball.to_string(),
+            format!("{:.9}", i.onset_s),
+            format!("{:.6}", i.vn_onset_m_per_s),
+            format!("{:.6e}", i.ke_rel_j),
+            format!("{:.6e}", i.ke_lab_j),
+            format!("{:.6e}", i.peak_force_n),
+            format!("{:.6e}", i.peak_stress_pa[0] * 1e-6),
+            format!("{:.6e}", i.peak_stress_pa[1] * 1e-6),
+            format!("{:.6e}", i.peak_stress_pa[2] * 1e-6),
+            format!("{:.6e}", i.duration_s),
+            format!("{:.6e}", i.x_m),
+            format!("{:.6e}", i.y_m),
+            format!("{:.6e}", i.contact_radius_m),
+        ])
+        .map_err(io_err)?;
+    }
+    csv_bytes(w)
+}
+
+/// `histogram_<wall>.csv`: per-step stress samples in the window per area definition,
+/// the non-empty bins.
+fn samples_csv(rec: &WallRecorder) -> std::io::Result<Vec<u8>> {
+    let mut header = vec!["bin_lo_mpa".to_string(), "bin_hi_mpa".to_string()];
+    header.extend(
+        AreaDefinition::ALL
+            .iter()
+            .map(|a| format!("samples_{}", a.name())),
+    );
+    let mut w = csv_writer(&header.iter().map(String::as_str).collect::<Vec<_>>())?;
+    let h0 = &rec.samples[0];
+    for k in 0..h0.counts.len() {
+        if rec.samples.iter().all(|x| x.counts[k] == 0) {
+            continue;
+        }
+        let mut row = vec![
+            format!("{:.6e}", h0.edge(k) * 1e-6),
+            format!("{:.6e}", h0.edge(k + 1) * 1e-6),
+        ];
+        row.extend(rec.samples.iter().map(|x| x.counts[k].to_string()));
+        w.write_record(&row).map_err(io_err)?;
+    }
+    csv_bytes(w)
+}
+
+/// The columns of `snapshots.csv`.
+pub const SNAPSHOT_COLUMNS: [&str; 7] = [
+    "time_s",
+    "phase",
+    "chamber_z_m",
+    "ball",
+    "x_m",
+    "y_m",
+    "z_m",
+];
+
+/// `snapshots.csv`: the balls at the snapshot phases of the last cycle.
+fn snapshots_csv(snaps: &[super::record::Snapshot]) -> std::io::Result<Vec<u8>> {
+    let mut w = csv_writer(&SNAPSHOT_COLUMNS)?;
+    for sn in snaps {
+        for b in 0..sn.x_m.len() {
+            w.write_record([
+                format!("{:.6}", sn.time_s),
+                format!("{:.4}", sn.phase),
+                format!("{:.6e}", sn.chamber_z_m),
+                b.to_string(),
+                format!("{:.6e}", sn.x_m[b]),
+                format!("{:.6e}", sn.y_m[b]),
+                format!("{:.6e}", sn.z_m[b]),
+            ])
+            .map_err(io_err)?;
+        }
+    }
+    csv_bytes(w)
 }

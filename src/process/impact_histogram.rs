@@ -1,0 +1,562 @@
+//! `impact_histogram_top.csv`: compact per-impact histograms of one run's top-surface
+//! (substrate) impacts in the statistics window: the per-impact peak stress of each area
+//! definition (MPa) and the kinetic energy at collision in the chamber frame and the lab
+//! frame (J), on fixed log bins (10 a decade, edges 10^(k/10) of the unit) that the file
+//! states row by row. A few kB where `impacts_top.csv` takes MB: the charts of
+//! `bic report` are drawn from these (issue 25), so they can be committed.
+//!
+//! `bic simulate` writes the file beside `impacts_top.csv`; `bic report --histograms DIR`
+//! derives it from the `impacts_top.csv` and `summary.json` of every run under DIR. Both
+//! bin the values as `impacts_top.csv` prints them (onset to 1 ns, the rest to 7
+//! significant digits), so the derived file equals the written one byte for byte.
+
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
+
+/// The file a run writes.
+pub const FILE: &str = "impact_histogram_top.csv";
+/// Bins per decade.
+pub const BINS_PER_DECADE: i32 = 10;
+/// The columns.
+pub const HEADER: [&str; 5] = ["quantity", "unit", "bin_lo", "bin_hi", "count"];
+
+/// One histogrammed quantity: its name, unit and range in decades of the unit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Quantity {
+    pub name: &'static str,
+    pub unit: &'static str,
+    /// The range is [10^lo_decade, 10^hi_decade); below it counts in the "under" row
+    /// (bin_lo 0), at or above it in the "over" row (bin_hi inf).
+    pub lo_decade: i32,
+    pub hi_decade: i32,
+}
+
+/// The quantities, in file order: peak stress per area definition (in
+/// `AreaDefinition::ALL` order), then KE at collision relative to the wall and in the lab.
+pub const QUANTITIES: [Quantity; 5] = [
+    Quantity {
+        name: "peak_stress_hertz_overlap",
+        unit: "MPa",
+        lo_decade: -2,
+        hi_decade: 8,
+    },
+    Quantity {
+        name: "peak_stress_geometric_cap",
+        unit: "MPa",
+        lo_decade: -2,
+        hi_decade: 8,
+    },
+    Quantity {
+        name: "peak_stress_force_hertz",
+        unit: "MPa",
+        lo_decade: -2,
+        hi_decade: 8,
+    },
+    Quantity {
+        name: "ke_rel",
+        unit: "J",
+        lo_decade: -16,
+        hi_decade: 2,
+    },
+    Quantity {
+        name: "ke_lab",
+        unit: "J",
+        lo_decade: -16,
+        hi_decade: 2,
+    },
+];
+
+/// Edge k of the grid, 10^(k / BINS_PER_DECADE).
+pub fn edge(k: i32) -> f64 {
+    10f64.powf(k as f64 / BINS_PER_DECADE as f64)
+}
+
+/// The bin of x > 0: the k with edge(k) <= x < edge(k + 1).
+pub fn bin_of(x: f64) -> i32 {
+    let mut k = (x.log10() * BINS_PER_DECADE as f64).floor() as i32;
+    while x < edge(k) {
+        k -= 1;
+    }
+    while x >= edge(k + 1) {
+        k += 1;
+    }
+    k
+}
+
+/// Where a value falls in a quantity's histogram.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Slot {
+    Under,
+    Bin(i32),
+    Over,
+}
+
+impl Quantity {
+    pub fn slot(&self, x: f64) -> Slot {
+        if x.is_nan() || x <= 0.0 || x < edge(self.lo_decade * BINS_PER_DECADE) {
+            return Slot::Under;
+        }
+        if x >= edge(self.hi_decade * BINS_PER_DECADE) {
+            return Slot::Over;
+        }
+        Slot::Bin(bin_of(x))
+    }
+
+    /// (bin_lo, bin_hi) of a slot (0 and inf for the open ends).
+    pub fn edges(&self, s: Slot) -> (f64, f64) {
+        match s {
+            Slot::Under => (0.0, edge(self.lo_decade * BINS_PER_DECADE)),
+            Slot::Bin(k) => (edge(k), edge(k + 1)),
+            Slot::Over => (edge(self.hi_decade * BINS_PER_DECADE), f64::INFINITY),
+        }
+    }
+
+    /// The grid in words, for errors.
+    pub fn grid_words(&self) -> String {
+        format!(
+            "{BINS_PER_DECADE} bins a decade, edges 10^(k/{BINS_PER_DECADE}) {} from 1e{} to 1e{}",
+            self.unit, self.lo_decade, self.hi_decade
+        )
+    }
+}
+
+/// A quantity by name.
+pub fn quantity(name: &str) -> Option<&'static Quantity> {
+    QUANTITIES.iter().find(|q| q.name == name)
+}
+
+/// The quantity of an area definition's peak stress.
+pub fn stress_quantity(area: &str) -> Option<&'static Quantity> {
+    quantity(&format!("peak_stress_{area}"))
+}
+
+/// One impact's values as `impacts_top.csv` prints them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImpactValues {
+    pub onset_s: f64,
+    /// In [`QUANTITIES`] order: peak stress per area definition (MPa), KE rel, KE lab (J).
+    pub values: [f64; 5],
+}
+
+/// Round as `{:.9}` prints it (the onset column of `impacts_top.csv`).
+pub fn as_printed_fixed9(x: f64) -> f64 {
+    format!("{x:.9}").parse().unwrap_or(x)
+}
+
+/// Round as `{:.6e}` prints it (the value columns of `impacts_top.csv`).
+pub fn as_printed_sci6(x: f64) -> f64 {
+    format!("{x:.6e}").parse().unwrap_or(x)
+}
+
+/// Counts per slot of each quantity, over the impacts of one window.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImpactHistogram {
+    pub window_start_s: f64,
+    pub window_s: f64,
+    pub impacts: u64,
+    /// Per quantity (in [`QUANTITIES`] order): (slot, count), slots ascending, no zeros.
+    pub counts: Vec<Vec<(Slot, u64)>>,
+}
+
+impl ImpactHistogram {
+    /// The histogram of the impacts with onset >= `window_start_s`.
+    pub fn of_impacts(
+        impacts: impl IntoIterator<Item = ImpactValues>,
+        window_start_s: f64,
+        window_s: f64,
+    ) -> ImpactHistogram {
+        let mut maps: Vec<std::collections::BTreeMap<Slot, u64>> =
+            vec![Default::default(); QUANTITIES.len()];
+        let mut n = 0;
+        for i in impacts {
+            if i.onset_s < window_start_s {
+                continue;
+            }
+            n += 1;
+            for (q, (m, &v)) in QUANTITIES.iter().zip(maps.iter_mut().zip(&i.values)) {
+                *m.entry(q.slot(v)).or_insert(0) += 1;
+            }
+        }
+        ImpactHistogram {
+            window_start_s,
+            window_s,
+            impacts: n,
+            counts: maps.into_iter().map(|m| m.into_iter().collect()).collect(),
+        }
+    }
+
+    /// The CSV text: two comment lines (window, grid) and one row per non-empty slot.
+    pub fn to_csv(&self) -> Result<Vec<u8>> {
+        let mut out = format!(
+            "# bic {}: per-impact histograms of the top surface (substrate), the {} impacts with onset in the statistics window (t >= {:.6} s, {} s); peak stress per area definition, KE at collision relative to the wall (ke_rel) and in the lab (ke_lab)\n\
+             # bins: {BINS_PER_DECADE} a decade, [bin_lo, bin_hi) with edges 10^(k/{BINS_PER_DECADE}) of the unit; empty bins omitted; bin_lo 0: below the range, bin_hi inf: at or above it\n",
+            env!("CARGO_PKG_VERSION"),
+            self.impacts,
+            self.window_start_s,
+            self.window_s
+        )
+        .into_bytes();
+        {
+            let mut w = csv::Writer::from_writer(&mut out);
+            w.write_record(HEADER)?;
+            for (q, rows) in QUANTITIES.iter().zip(&self.counts) {
+                for &(s, c) in rows {
+                    let (lo, hi) = q.edges(s);
+                    w.write_record([
+                        q.name.to_string(),
+                        q.unit.to_string(),
+                        format!("{lo:.6e}"),
+                        format!("{hi:.6e}"),
+                        c.to_string(),
+                    ])?;
+                }
+            }
+            w.flush()?;
+        }
+        Ok(out)
+    }
+
+    /// The (slot, count) rows of one quantity.
+    pub fn of(&self, name: &str) -> &[(Slot, u64)] {
+        QUANTITIES
+            .iter()
+            .position(|q| q.name == name)
+            .map_or(&[], |k| &self.counts[k])
+    }
+
+    /// Impacts counted in one quantity (each quantity counts every impact once).
+    pub fn total(&self, name: &str) -> u64 {
+        self.of(name).iter().map(|r| r.1).sum()
+    }
+}
+
+/// Parse an edge as written (`{:.6e}`, `0`, `inf`).
+fn same_edge(written: f64, want: f64) -> bool {
+    if want == 0.0 || want.is_infinite() {
+        return written == want;
+    }
+    (written - want).abs() <= 1e-6 * want
+}
+
+/// Read an `impact_histogram_top.csv`; `shown` names it in errors, `cmd` is the command
+/// that rebuilds it. Every row's bin must be one of the grid's (else: a clear error).
+pub fn read(path: &Path, shown: &str, cmd: &str) -> Result<ImpactHistogram> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{shown} not found: run `{cmd}` to produce it"))?;
+    let (mut start, mut window, mut impacts) = (f64::NAN, f64::NAN, None);
+    if let Some(first) = text.lines().next().filter(|l| l.starts_with('#')) {
+        // "... the N impacts with onset in the statistics window (t >= T s, W s)"
+        let num_after = |key: &str| -> Option<f64> {
+            let i = first.find(key)? + key.len();
+            let rest = &first[i..];
+            let end = rest
+                .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e'))
+                .unwrap_or(rest.len());
+            rest[..end].parse().ok()
+        };
+        impacts = num_after(": per-impact histograms of the top surface (substrate), the ")
+            .map(|x| x as u64);
+        start = num_after("(t >= ").unwrap_or(f64::NAN);
+        window = num_after(" s, ").unwrap_or(f64::NAN);
+    }
+    let mut rdr = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let h = rdr
+        .headers()
+        .with_context(|| format!("{shown}: cannot read the header row"))?
+        .clone();
+    if h.iter().collect::<Vec<_>>() != HEADER {
+        bail!(
+            "{shown}: columns {:?}, expected {:?}: rebuild it with `{cmd}`",
+            h.iter().collect::<Vec<_>>(),
+            HEADER
+        );
+    }
+    let mut counts: Vec<Vec<(Slot, u64)>> = vec![vec![]; QUANTITIES.len()];
+    for rec in rdr.records() {
+        let rec = rec.with_context(|| format!("{shown}: malformed row"))?;
+        let line = rec.position().map_or(0, |p| p.line());
+        let (name, unit) = (&rec[0], &rec[1]);
+        let k = QUANTITIES
+            .iter()
+            .position(|q| q.name == name)
+            .with_context(|| {
+                format!("{shown} line {line}: unknown quantity `{name}`; rebuild it with `{cmd}`")
+            })?;
+        let q = &QUANTITIES[k];
+        let num = |i: usize, what: &str| -> Result<f64> {
+            rec[i].trim().parse::<f64>().with_context(|| {
+                format!(
+                    "{shown} line {line}: `{what}` = {:?} is not a number",
+                    &rec[i]
+                )
+            })
+        };
+        let (lo, hi) = (num(2, "bin_lo")?, num(3, "bin_hi")?);
+        let count: u64 = rec[4].trim().parse().with_context(|| {
+            format!(
+                "{shown} line {line}: `count` = {:?} is not a whole number",
+                &rec[4]
+            )
+        })?;
+        let slot = if lo == 0.0 {
+            Slot::Under
+        } else if hi.is_infinite() {
+            Slot::Over
+        } else {
+            Slot::Bin((lo.log10() * BINS_PER_DECADE as f64).round() as i32)
+        };
+        let (wlo, whi) = q.edges(slot);
+        let in_range = match slot {
+            Slot::Bin(b) => b >= q.lo_decade * BINS_PER_DECADE && b < q.hi_decade * BINS_PER_DECADE,
+            _ => true,
+        };
+        if unit != q.unit || !in_range || !same_edge(lo, wlo) || !same_edge(hi, whi) {
+            bail!(
+                "{shown} line {line}: bin [{lo:e}, {hi:e}) {unit} of {name} does not match the chart's bins ({}): rebuild it with `{cmd}`",
+                q.grid_words()
+            );
+        }
+        if counts[k].last().is_some_and(|(s, _)| *s >= slot) {
+            bail!("{shown} line {line}: bins of {name} out of order or repeated: rebuild it with `{cmd}`");
+        }
+        counts[k].push((slot, count));
+    }
+    let hist = ImpactHistogram {
+        window_start_s: start,
+        window_s: window,
+        impacts: impacts.unwrap_or_else(|| counts[0].iter().map(|r| r.1).sum()),
+        counts,
+    };
+    for q in &QUANTITIES {
+        let t = hist.total(q.name);
+        if t != hist.impacts {
+            bail!(
+                "{shown}: {} counts {t} impacts, the file says {}: rebuild it with `{cmd}`",
+                q.name,
+                hist.impacts
+            );
+        }
+    }
+    Ok(hist)
+}
+
+/// The impacts of an `impacts_top.csv`, as printed.
+pub fn read_impacts_table(path: &Path) -> Result<Vec<ImpactValues>> {
+    let cols = [
+        "onset_s",
+        "peak_stress_hertz_overlap_mpa",
+        "peak_stress_geometric_cap_mpa",
+        "peak_stress_force_hertz_mpa",
+        "ke_rel_j",
+        "ke_lab_j",
+    ];
+    let shown = path.display();
+    let mut rdr = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_path(path)
+        .with_context(|| format!("cannot read {shown}"))?;
+    let h = rdr.headers()?.clone();
+    let idx: Vec<usize> = cols
+        .iter()
+        .map(|c| {
+            h.iter()
+                .position(|x| x.trim() == *c)
+                .with_context(|| format!("{shown}: no column `{c}`"))
+        })
+        .collect::<Result<_>>()?;
+    let mut out = vec![];
+    for rec in rdr.records() {
+        let rec = rec.with_context(|| format!("{shown}: malformed row"))?;
+        let v: Vec<f64> = idx
+            .iter()
+            .map(|&i| {
+                rec[i]
+                    .trim()
+                    .parse::<f64>()
+                    .with_context(|| format!("{shown}: {:?} is not a number", &rec[i]))
+            })
+            .collect::<Result<_>>()?;
+        out.push(ImpactValues {
+            onset_s: v[0],
+            values: [v[1], v[2], v[3], v[4], v[5]],
+        });
+    }
+    Ok(out)
+}
+
+#[derive(serde::Deserialize)]
+struct WindowRun {
+    settle_s: f64,
+    vibration_s: f64,
+    window_s: f64,
+}
+
+#[derive(serde::Deserialize)]
+struct WindowSummary {
+    run: WindowRun,
+}
+
+/// Write `dir/impact_histogram_top.csv` from `dir/impacts_top.csv` and the window of
+/// `dir/summary.json` (the same cut as the summary's statistics).
+pub fn derive_in(dir: &Path) -> Result<PathBuf> {
+    let sp = dir.join("summary.json");
+    let s: WindowSummary = serde_json::from_slice(
+        &std::fs::read(&sp).with_context(|| format!("cannot read {}", sp.display()))?,
+    )
+    .with_context(|| format!("{}: no run.settle_s / vibration_s / window_s", sp.display()))?;
+    let r = s.run;
+    let impacts = read_impacts_table(&dir.join("impacts_top.csv"))?;
+    let h =
+        ImpactHistogram::of_impacts(impacts, r.settle_s + r.vibration_s - r.window_s, r.window_s);
+    let out = dir.join(FILE);
+    crate::io::atomic_write(&out, &h.to_csv()?)
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    Ok(out)
+}
+
+/// [`derive_in`] for every directory under `root` (itself included) that holds both
+/// `summary.json` and `impacts_top.csv`, in sorted order; returns the files written.
+pub fn derive_tree(root: &Path) -> Result<Vec<PathBuf>> {
+    if !root.is_dir() {
+        bail!("{} is not a directory", root.display());
+    }
+    let mut dirs = vec![];
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        if d.join("summary.json").is_file() && d.join("impacts_top.csv").is_file() {
+            dirs.push(d.clone());
+        }
+        for e in std::fs::read_dir(&d).with_context(|| format!("cannot list {}", d.display()))? {
+            let p = e?.path();
+            if p.is_dir() {
+                stack.push(p);
+            }
+        }
+    }
+    dirs.sort();
+    dirs.iter().map(|d| derive_in(d)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bins_follow_the_grid_and_the_edges() {
+        for k in -160..20 {
+            assert_eq!(bin_of(edge(k)), k, "edge {k}");
+            assert_eq!(bin_of(edge(k) * (1.0 - 1e-12)), k - 1, "below edge {k}");
+            assert_eq!(bin_of(edge(k) * 1.1), k);
+            // An edge as the file prints it is read back as that edge.
+            let printed: f64 = format!("{:.6e}", edge(k)).parse().unwrap();
+            assert_eq!((printed.log10() * BINS_PER_DECADE as f64).round() as i32, k);
+            assert!(same_edge(printed, edge(k)), "edge {k}: {printed}");
+        }
+        let q = stress_quantity("force_hertz").unwrap();
+        assert_eq!(q.slot(0.0), Slot::Under);
+        assert_eq!(q.slot(f64::NAN), Slot::Under);
+        assert_eq!(q.slot(0.009), Slot::Under);
+        assert_eq!(q.slot(0.01), Slot::Bin(-20));
+        assert_eq!(q.slot(4300.0), Slot::Bin(36));
+        assert_eq!(q.slot(1e8), Slot::Over);
+    }
+
+    fn sample() -> Vec<ImpactValues> {
+        (0..500)
+            .map(|i| {
+                let f = i as f64;
+                ImpactValues {
+                    onset_s: f / 1000.0,
+                    values: [
+                        1e3 * (1.0 + f),
+                        5e2 * (1.0 + f),
+                        10.0 + f * 7.0,
+                        1.1e-9 * f,
+                        1e-4 * f,
+                    ],
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn histogram_round_trips_and_counts_the_window() {
+        let h = ImpactHistogram::of_impacts(sample(), 0.1, 0.4);
+        assert_eq!(h.impacts, 400);
+        for q in &QUANTITIES {
+            assert_eq!(h.total(q.name), 400, "{}", q.name);
+        }
+        // ke_rel = 1.1e-9 f J: f = 100..=114 (1.10e-7 .. 1.254e-7 J) in bin -70,
+        // [1e-7, 1.2589e-7); f = 115 in the next.
+        assert_eq!(h.of("ke_rel")[0], (Slot::Bin(-70), 15));
+        assert_eq!(h.of("ke_rel")[1].0, Slot::Bin(-69));
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join(FILE);
+        std::fs::write(&p, h.to_csv().unwrap()).unwrap();
+        let back = read(&p, "x.csv", "cmd").unwrap();
+        assert_eq!(back.impacts, 400);
+        assert_eq!(back.counts, h.counts);
+        assert_eq!(back.window_start_s, 0.1);
+        assert_eq!(back.window_s, 0.4);
+    }
+
+    #[test]
+    fn bins_off_the_grid_are_refused_with_the_command() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join(FILE);
+        let bad = "quantity,unit,bin_lo,bin_hi,count\npeak_stress_force_hertz,MPa,1.000000e3,1.200000e3,4\n";
+        std::fs::write(&p, bad).unwrap();
+        let e = format!(
+            "{:#}",
+            read(&p, "run/x.csv", "bic report --histograms D").unwrap_err()
+        );
+        assert!(
+            e.contains("run/x.csv line 2") && e.contains("does not match the chart's bins"),
+            "{e}"
+        );
+        assert!(
+            e.contains("bic report --histograms D") && e.contains("10 bins a decade"),
+            "{e}"
+        );
+        // The right edges in the wrong unit are refused too.
+        let bad = "quantity,unit,bin_lo,bin_hi,count\nke_lab,MPa,1.000000e-3,1.258925e-3,4\n";
+        std::fs::write(&p, bad).unwrap();
+        assert!(format!("{:#}", read(&p, "x", "c").unwrap_err()).contains("does not match"));
+        let e = format!(
+            "{:#}",
+            read(&dir.path().join("none.csv"), "none.csv", "c").unwrap_err()
+        );
+        assert!(e.contains("none.csv not found") && e.contains("`c`"), "{e}");
+    }
+
+    #[test]
+    fn derived_from_the_table_equals_the_direct_histogram() {
+        // Values as the table prints them bin as the run's own histogram does.
+        let imp = sample();
+        let dir = tempfile::tempdir().unwrap();
+        let mut t = String::from("ball,onset_s,vn_onset_m_per_s,ke_rel_j,ke_lab_j,peak_force_n,peak_stress_hertz_overlap_mpa,peak_stress_geometric_cap_mpa,peak_stress_force_hertz_mpa,duration_s\n");
+        for i in &imp {
+            let v = i.values;
+            t += &format!(
+                "0,{:.9},1.0,{:.6e},{:.6e},1.0,{:.6e},{:.6e},{:.6e},1e-5\n",
+                i.onset_s, v[3], v[4], v[0], v[1], v[2]
+            );
+        }
+        std::fs::write(dir.path().join("impacts_top.csv"), t).unwrap();
+        std::fs::write(
+            dir.path().join("summary.json"),
+            r#"{"run": {"settle_s": 0.05, "vibration_s": 0.45, "window_s": 0.4}}"#,
+        )
+        .unwrap();
+        let files = derive_tree(dir.path()).unwrap();
+        assert_eq!(files, vec![dir.path().join(FILE)]);
+        let rounded = imp.iter().map(|i| ImpactValues {
+            onset_s: as_printed_fixed9(i.onset_s),
+            values: i.values.map(as_printed_sci6),
+        });
+        let direct = ImpactHistogram::of_impacts(rounded, 0.05 + 0.45 - 0.4, 0.4);
+        assert_eq!(std::fs::read(&files[0]).unwrap(), direct.to_csv().unwrap());
+    }
+}
