@@ -47,14 +47,9 @@ enum Cmd {
     /// of several repeats).
     Bench(cli::bench::BenchArgs),
     /// Render every chart (PNG) from data/dem, data/adhesion and models into reports/,
-    /// with reports/README.md.
-    Report {
-        /// Repository root holding data/ and models/.
-        #[arg(long, default_value = ".")]
-        root: std::path::PathBuf,
-        #[arg(long, default_value = "reports")]
-        out: std::path::PathBuf,
-    },
+    /// with reports/README.md; or one condition's card (--card), or a run's compact
+    /// histograms (--histograms).
+    Report(cli::report::ReportArgs),
     /// Write the ILLUSTRATIVE (not measured) adhesion dataset from DEM summaries, so the
     /// pipeline runs out of the box; the file and every output made from it say so.
     IllustrativeData(cli::adhesion::IllustrativeDataArgs),
@@ -78,12 +73,7 @@ fn run(cmd: Cmd) -> Result<()> {
         Cmd::Sweep(a) => cli::sweep::sweep(a),
         Cmd::Status { dir } => cli::status::status(&dir),
         Cmd::Bench(a) => cli::bench::bench(a),
-        Cmd::Report { root, out } => {
-            for f in bic::report::render_all(&root, &out)? {
-                println!("{}", f.display());
-            }
-            Ok(())
-        }
+        Cmd::Report(a) => cli::report::report(a),
         Cmd::IllustrativeData(a) => cli::adhesion::illustrative_data(a),
         Cmd::Fit(a) => cli::adhesion::fit(a),
         Cmd::Predict(a) => cli::adhesion::predict(a),

@@ -18,6 +18,11 @@ pub struct AmountArgs {
 }
 
 impl AmountArgs {
+    /// Whether any of the three flags is given.
+    pub fn given(&self) -> bool {
+        self.ff.is_some() || self.balls.is_some() || self.mass_g.is_some()
+    }
+
     pub fn amount(&self) -> Result<bic::process::condition::Amount> {
         Ok(bic::process::condition::Amount::from_flags(
             self.ff,

@@ -5,6 +5,7 @@ pub mod adhesion;
 pub mod args;
 pub mod bench;
 pub mod impact;
+pub mod report;
 pub mod simulate;
 pub mod status;
 pub mod sweep;

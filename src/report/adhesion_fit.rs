@@ -403,5 +403,6 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         ),
         texts,
         numbers: fit_table(&rows, &f.name(), &unit.to_string(), illustrative),
+        empty_panels: vec![],
     })
 }

@@ -318,8 +318,60 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
             top.len()
         ),
         texts,
-        numbers: super::Table::default(),
+        numbers: top_table(&top, &unit.to_string(), illustrative, (vmin, vmax)),
+        empty_panels: vec![],
     })
+}
+
+/// The numbers of the map: the predicted range over the grid and the recommended
+/// conditions with their intervals (labelled ILLUSTRATIVE when the model is).
+fn top_table(
+    top: &[&Prediction],
+    unit: &str,
+    illustrative: bool,
+    range: (f64, f64),
+) -> super::Table {
+    let tag = if illustrative {
+        " (ILLUSTRATIVE, NOT MEASURED)"
+    } else {
+        ""
+    };
+    let mean = format!("predicted adhesion, {unit}{tag}");
+    let mut t = super::Table::new(&[
+        "rank",
+        "d, mm",
+        "balls",
+        "ff",
+        &mean,
+        "interval",
+        "ISO 13779-2, lower bound ≥ 15 MPa",
+    ]);
+    t.rows.push(vec![
+        "grid range".into(),
+        String::new(),
+        String::new(),
+        String::new(),
+        format!("{} – {}", style::fmt_num(range.0), style::fmt_num(range.1)),
+        String::new(),
+        String::new(),
+    ]);
+    for (k, p) in top.iter().enumerate() {
+        let (lo, m, hi) = p.bounds();
+        t.rows.push(vec![
+            (k + 1).to_string(),
+            style::fmt_num(p.condition.d_mm),
+            p.condition.balls.to_string(),
+            format!("{:.3}", p.condition.ff),
+            style::fmt_num(m),
+            format!("{} – {}", style::fmt_num(lo), style::fmt_num(hi)),
+            match p.lower_bound_passes_iso_13779_15mpa {
+                Some(true) => "passes".into(),
+                Some(false) => "fails".into(),
+                None => "n/a".into(),
+            },
+        ]);
+    }
+    t
 }
 
 #[cfg(test)]

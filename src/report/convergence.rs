@@ -421,6 +421,7 @@ fn draw(samples: &[Sample], out: &Path) -> Result<Rendered> {
         ),
         texts,
         numbers,
+        empty_panels: vec![],
     })
 }
 

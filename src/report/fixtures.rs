@@ -40,9 +40,24 @@ fn dist(mean: f64) -> serde_json::Value {
     json!({"mean": mean, "p50": 0.8 * mean, "p90": 1.8 * mean, "p99": 2.6 * mean, "max": 3.2 * mean})
 }
 
-/// Write one condition directory.
+/// Write one condition directory of the paper's cross.
 fn condition(root: &Path, law: &str, d_mm: f64, balls: usize, stress_mean: f64, seed: u64) {
-    let dir = root.join(format!("data/dem/paper-cross/{law}/d{d_mm}_n{balls}"));
+    let rel = format!("data/dem/paper-cross/{law}/d{d_mm}_n{balls}");
+    condition_in(root, &rel, law, d_mm, balls, stress_mean, seed);
+}
+
+/// Write one run directory `root/rel`: summary, impacts table, its compact histogram
+/// (derived as `bic report --histograms` does), per-step histogram and snapshots.
+pub fn condition_in(
+    root: &Path,
+    rel: &str,
+    law: &str,
+    d_mm: f64,
+    balls: usize,
+    stress_mean: f64,
+    seed: u64,
+) {
+    let dir = root.join(rel);
     fs::create_dir_all(&dir).unwrap();
     let (settle, vib) = (0.4, 1.0);
     let ff = ff_of(d_mm, balls);
@@ -117,6 +132,26 @@ fn condition(root: &Path, law: &str, d_mm: f64, balls: usize, stress_mean: f64, 
         }
     }
     fs::write(dir.join("snapshots.csv"), s).unwrap();
+    crate::process::impact_histogram::derive_in(&dir).unwrap();
+}
+
+/// Two seeds of 5 mm / 125 balls (hertz) in the decision design's folder, each complete
+/// for a condition card: summary (with the substrate fixture's `substrate` block),
+/// snapshots, compact histogram and substrate map. Needs [`dem_tree`] first.
+pub fn card_tree(root: &Path) {
+    let sub = root.join(super::inputs::SUBSTRATE_RUN);
+    let block: serde_json::Value =
+        serde_json::from_slice(&fs::read(sub.join("summary.json")).unwrap()).unwrap();
+    for (seed, stress) in [(1, 4300.0), (2, 3600.0)] {
+        let rel = format!("data/dem/design/hertz/d5_n125_s{seed}");
+        condition_in(root, &rel, "hertz", 5.0, 125, stress, seed);
+        let dir = root.join(&rel);
+        let p = dir.join("summary.json");
+        let mut v: serde_json::Value = serde_json::from_slice(&fs::read(&p).unwrap()).unwrap();
+        v["substrate"] = block["substrate"].clone();
+        fs::write(&p, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+        fs::copy(sub.join("substrate_map.csv"), dir.join("substrate_map.csv")).unwrap();
+    }
 }
 
 /// The condition table (like `data/conditions/paper_table2.csv`, with one planned

@@ -4,6 +4,7 @@
 //! command that produces it.
 
 use crate::adhesion::summary::LoadedSummary;
+use crate::process::impact_histogram::{self, ImpactHistogram};
 use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -46,6 +47,8 @@ pub struct RunExtra {
     pub version: Option<String>,
     #[serde(default)]
     pub seed: Option<u64>,
+    #[serde(default)]
+    pub steps_per_contact: Option<f64>,
 }
 
 /// The `condition` keys the report uses beyond the adhesion module's struct.
@@ -155,9 +158,15 @@ pub fn load_dem(root: &Path) -> Result<Dem> {
             dir.display()
         );
     }
-    let loaded = crate::adhesion::load_summaries(&dir).with_context(|| {
+    let runs = load_runs(root, DEM_DIR).with_context(|| {
         format!("reading DEM results under {DEM_DIR} (written by `{SWEEP_CMD}`)")
     })?;
+    Ok(Dem { runs })
+}
+
+/// Every run (`summary.json`) under `root/rel`, sorted by law, d, balls, directory.
+pub fn load_runs(root: &Path, rel: &str) -> Result<Vec<Run>> {
+    let loaded = crate::adhesion::load_summaries(&root.join(rel))?;
     let mut runs: Vec<Run> = loaded
         .into_iter()
         .map(|l| {
@@ -182,7 +191,35 @@ pub fn load_dem(root: &Path) -> Result<Dem> {
             .then(a.balls().cmp(&b.balls()))
             .then(a.rel.cmp(&b.rel))
     });
-    Ok(Dem { runs })
+    Ok(runs)
+}
+
+/// Folders whose runs stand in for, or add seeds to, the paper's cross in the
+/// distribution charts when they carry an impact histogram: extra seeds, and reruns of
+/// committed runs whose per-impact tables were not kept (data/dem/PROVENANCE.md).
+pub const EXTRA_HIST_DIRS: [&str; 2] = ["data/dem/seeds", RERUN_DIR];
+/// Reruns (same protocol, a later engine) of committed runs whose per-impact tables were
+/// not kept, for their compact histograms: `<law>/<row>/`.
+pub const RERUN_DIR: &str = "data/dem/reruns";
+
+/// The command that (re)builds a run's compact impact histogram from its
+/// `impacts_top.csv`.
+pub fn histogram_cmd(rel: &str) -> String {
+    format!("bic report --histograms {rel}")
+}
+
+/// A run's `impact_histogram_top.csv` (bins checked against the charts').
+pub fn load_histogram(run: &Run) -> Result<ImpactHistogram> {
+    let file = impact_histogram::FILE;
+    let p = run.dir.join(file);
+    let cmd = histogram_cmd(&run.rel);
+    if !p.is_file() {
+        bail!(
+            "{} not found: run `{cmd}` (from the run's impacts_top.csv) or rerun the run with this bic",
+            run.file(file)
+        );
+    }
+    impact_histogram::read(&p, &run.file(file), &cmd)
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -381,35 +418,6 @@ fn read_columns_made_by(
     Ok(out)
 }
 
-/// One top-surface impact.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Impact {
-    pub onset_s: f64,
-    pub ke_rel_j: f64,
-    pub ke_lab_j: f64,
-    /// Peak contact stress with the requested area definition, MPa.
-    pub stress_mpa: f64,
-}
-
-/// `impacts_top.csv` of a run, with the peak stress of `area` (an area definition name).
-pub fn load_impacts(run: &Run, area: &str) -> Result<Vec<Impact>> {
-    let stress = format!("peak_stress_{area}_mpa");
-    let rows = read_columns(
-        &run.dir.join("impacts_top.csv"),
-        &run.file("impacts_top.csv"),
-        &["onset_s", "ke_rel_j", "ke_lab_j", &stress],
-    )?;
-    Ok(rows
-        .into_iter()
-        .map(|r| Impact {
-            onset_s: r[0],
-            ke_rel_j: r[1],
-            ke_lab_j: r[2],
-            stress_mpa: r[3],
-        })
-        .collect())
-}
-
 /// Ball positions at one phase of the last cycle (chamber frame) and the chamber's lab
 /// displacement.
 #[derive(Clone, Debug, PartialEq)]
@@ -426,15 +434,7 @@ pub fn load_snapshots(run: &Run) -> Result<Vec<Snapshot>> {
     let rows = read_columns(
         &run.dir.join("snapshots.csv"),
         &run.file("snapshots.csv"),
-        &[
-            "time_s",
-            "phase",
-            "chamber_z_m",
-            "ball",
-            "x_m",
-            "y_m",
-            "z_m",
-        ],
+        &crate::process::output::SNAPSHOT_COLUMNS,
     )?;
     let mut out: Vec<Snapshot> = Vec::new();
     for r in rows {

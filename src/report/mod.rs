@@ -11,7 +11,9 @@
 
 pub mod adhesion_fit;
 pub mod adhesion_map;
+pub mod card;
 pub mod convergence;
+pub mod hist_panel;
 pub mod inputs;
 pub mod ke_at_collision;
 pub mod motion_cycle;
@@ -30,7 +32,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// One chart written.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Rendered {
     pub file: PathBuf,
     pub title: String,
@@ -40,6 +42,9 @@ pub struct Rendered {
     pub texts: Vec<String>,
     /// The numbers the chart shows, as a table for the README (empty: none given).
     pub numbers: Table,
+    /// Panels drawn without any data (named), e.g. a contact law with no histogram: a
+    /// committed chart has none (tested).
+    pub empty_panels: Vec<String>,
 }
 
 /// A small table of a chart's numbers (the README prints it in Markdown).
@@ -193,8 +198,18 @@ pub fn render_available(root: &Path, out: &Path) -> Result<Report> {
             }),
         }
     }
+    // The condition cards already in the report, redrawn from their runs.
+    for (file, res) in card::redraw_existing(root, out) {
+        match res {
+            Ok(r) => rendered.push(r),
+            Err(e) => skipped.push(Skipped {
+                file: inputs::rel_path(out, &file),
+                reason: format!("{e:#}"),
+            }),
+        }
+    }
     let readme = out.join("README.md");
-    std::fs::write(&readme, readme_text(&rendered, &skipped))
+    std::fs::write(&readme, readme_text(out, &rendered, &skipped))
         .with_context(|| format!("cannot write {}", readme.display()))?;
     Ok(Report {
         rendered,
@@ -228,7 +243,28 @@ pub fn render_all(root: &Path, out: &Path) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-fn readme_text(rendered: &[Rendered], skipped: &[Skipped]) -> String {
+/// `bic report`: with `card` = (d in mm, amount), draw that condition's card into
+/// `out/cards/`; with `histograms`, derive the compact impact histograms of every run
+/// under that folder from its `impacts_top.csv`; else [`render_all`]. Returns the files
+/// written.
+pub fn command(
+    root: &Path,
+    out: &Path,
+    card: Option<(f64, crate::process::condition::Amount)>,
+    histograms: Option<&Path>,
+) -> Result<Vec<PathBuf>> {
+    if let Some(dir) = histograms {
+        return crate::process::impact_histogram::derive_tree(dir);
+    }
+    match card {
+        Some((d, amount)) => Ok(vec![
+            card::render(root, &out.join(card::DIR), d, amount)?.file,
+        ]),
+        None => render_all(root, out),
+    }
+}
+
+fn readme_text(out: &Path, rendered: &[Rendered], skipped: &[Skipped]) -> String {
     let mut s = String::from(
         "# bic report\n\nCharts drawn by `bic report` from `data/dem` (DEM sweep, step-size study) and `models/` \
          (adhesion fit). Each chart's footer names its input files, contact law, stress area \
@@ -236,11 +272,7 @@ fn readme_text(rendered: &[Rendered], skipped: &[Skipped]) -> String {
          adhesion data.\n",
     );
     for r in rendered {
-        let name = r
-            .file
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let name = inputs::rel_path(out, &r.file);
         let _ = write!(
             s,
             "\n## {}\n\n![{}]({name})\n\n{}\n",
@@ -297,6 +329,9 @@ mod tests {
             "| law | d, mm | balls | ff | mean, MPa |",
             "| law | condition | steps per contact | seeds |",
             "(ILLUSTRATIVE, NOT MEASURED) | sd,",
+            "| phase | t, s | chamber z, mm |",
+            "| law | d, mm | balls | ff | seeds | impacts | median bin, MPa |",
+            "| rank | d, mm | balls | ff | predicted adhesion, MPa (ILLUSTRATIVE, NOT MEASURED) |",
         ] {
             assert!(readme.contains(row), "no `{row}` in the README");
         }
@@ -362,21 +397,19 @@ mod tests {
     }
 
     #[test]
-    fn missing_impacts_file_is_named_with_the_command() {
+    fn missing_histogram_is_named_with_the_command() {
         let dir = tempfile::tempdir().unwrap();
         fixtures::dem_tree(dir.path());
-        let p = dir
-            .path()
-            .join("data/dem/paper-cross/hertz/d5_n125/impacts_top.csv");
-        std::fs::remove_file(p).unwrap();
+        let run = "data/dem/paper-cross/hertz/d5_n125";
+        let hist = format!("{run}/impact_histogram_top.csv");
+        std::fs::remove_file(dir.path().join(&hist)).unwrap();
         let ctx = Ctx::new(dir.path());
         let e = format!(
             "{:#}",
             ke_at_collision::render(&ctx, &dir.path().join("ke.png")).unwrap_err()
         );
         assert!(
-            e.contains("data/dem/paper-cross/hertz/d5_n125/impacts_top.csv")
-                && e.contains(inputs::SWEEP_CMD),
+            e.contains(&hist) && e.contains(&format!("bic report --histograms {run}")),
             "{e}"
         );
         // The distribution chart is drawn without it and says what is missing.
@@ -384,9 +417,218 @@ mod tests {
         assert!(
             r.texts
                 .iter()
-                .any(|t| t.starts_with("Missing:") && t.contains("d5_n125/impacts_top.csv")),
+                .any(|t| t.starts_with("Missing:") && t.contains(&hist)),
             "{:?}",
             r.texts
+        );
+        assert!(r.empty_panels.is_empty());
+    }
+
+    #[test]
+    fn a_law_without_histograms_is_an_empty_panel() {
+        let dir = tempfile::tempdir().unwrap();
+        fixtures::dem_tree(dir.path());
+        for d in ["d5_n64", "d5_n125", "d2_n1990"] {
+            let p = format!("data/dem/paper-cross/linear/{d}/impact_histogram_top.csv");
+            std::fs::remove_file(dir.path().join(p)).unwrap();
+        }
+        let ctx = Ctx::new(dir.path());
+        let r = stress_distribution::render_ff(&ctx, &dir.path().join("sd.png")).unwrap();
+        assert_eq!(r.empty_panels, ["linear law"]);
+        let m = r.texts.iter().find(|t| t.starts_with("Missing:")).unwrap();
+        assert!(m.contains("linear/d5_n64/impact_histogram_top.csv"), "{m}");
+    }
+
+    #[test]
+    fn histogram_bins_unlike_the_charts_are_an_error_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        fixtures::dem_tree(dir.path());
+        let rel = "data/dem/paper-cross/hertz/d5_n64/impact_histogram_top.csv";
+        let p = dir.path().join(rel);
+        // Twenty bins a decade instead of ten: the first bin's upper edge is off the grid.
+        let text = std::fs::read_to_string(&p).unwrap();
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("peak_stress_force_hertz,"))
+            .unwrap();
+        let cells: Vec<&str> = line.split(',').collect();
+        let lo: f64 = cells[2].parse().unwrap();
+        let bad = format!(
+            "{},{},{:.6e},{:.6e},{}",
+            cells[0],
+            cells[1],
+            lo,
+            lo * 10f64.powf(0.05),
+            cells[4]
+        );
+        std::fs::write(&p, text.replace(line, &bad)).unwrap();
+        let ctx = Ctx::new(dir.path());
+        let e = format!(
+            "{:#}",
+            stress_distribution::render_ff(&ctx, &dir.path().join("sd.png")).unwrap_err()
+        );
+        assert!(
+            e.contains(rel) && e.contains("does not match the chart's bins"),
+            "{e}"
+        );
+        assert!(
+            e.contains("bic report --histograms data/dem/paper-cross/hertz/d5_n64"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn several_seeds_are_pooled_with_their_range() {
+        let dir = tempfile::tempdir().unwrap();
+        fixtures::dem_tree(dir.path());
+        let seed2 = "data/dem/seeds/hertz/d5_n125_seed2";
+        fixtures::condition_in(dir.path(), seed2, "hertz", 5.0, 125, 2000.0, 2);
+        let ctx = Ctx::new(dir.path());
+        let r = stress_distribution::render_ff(&ctx, &dir.path().join("sd.png")).unwrap();
+        let label = r
+            .texts
+            .iter()
+            .find(|t| t.starts_with("d = 5 mm, 125 balls"))
+            .unwrap();
+        assert!(label.contains("2 seeds (band: their range)"), "{label}");
+        assert!(r.texts.iter().any(|t| t.contains(seed2)), "{:?}", r.texts);
+        let row = r
+            .numbers
+            .rows
+            .iter()
+            .find(|row| row[0] == "hertz" && row[2] == "125")
+            .unwrap();
+        assert_eq!(row[4], "1, 2");
+        // The pooled histogram counts both seeds' impacts.
+        let h = |rel: &str| {
+            crate::process::impact_histogram::read(
+                &dir.path().join(rel).join("impact_histogram_top.csv"),
+                rel,
+                "c",
+            )
+            .unwrap()
+            .impacts
+        };
+        let n = h("data/dem/paper-cross/hertz/d5_n125") + h(seed2);
+        assert_eq!(row[5], style::fmt_num(n as f64));
+        // One seed alone has no band.
+        let ff_one = r
+            .texts
+            .iter()
+            .find(|t| t.starts_with("d = 5 mm, 64 balls"))
+            .unwrap();
+        assert!(!ff_one.contains("seeds"), "{ff_one}");
+    }
+
+    #[test]
+    fn a_card_is_drawn_from_the_design_runs_with_the_prediction() {
+        let dir = tempfile::tempdir().unwrap();
+        fixtures::full_tree(dir.path());
+        fixtures::card_tree(dir.path());
+        let out = dir.path().join("r");
+        let files = command(
+            dir.path(),
+            &out,
+            Some((5.0, crate::process::condition::Amount::Balls(125))),
+            None,
+        )
+        .unwrap();
+        let png = out.join("cards/d5_n125.png");
+        assert_eq!(files, vec![png.clone()]);
+        fixtures::assert_png_drawn(&png);
+        let r = card::render(
+            dir.path(),
+            &out.join("cards"),
+            5.0,
+            crate::process::condition::Amount::Balls(125),
+        )
+        .unwrap();
+        assert_eq!(
+            std::fs::read(&png).unwrap(),
+            std::fs::read(&r.file).unwrap()
+        );
+        let all = r.texts.join("\n");
+        for want in [
+            ILLUSTRATIVE_BANNER,
+            "seeds 1, 2",
+            "data/dem/design/hertz/{d5_n125_s1, d5_n125_s2}/impact_histogram_top.csv",
+            "data/dem/design/hertz/d5_n125_s1/substrate_map.csv",
+            "models/adhesion.json",
+            "Contact law: hertz · stress area definition: force_hertz · drawn by bic ",
+            "2 seeds, band: their range",
+            "ISO 13779-2 (≥ 15 MPa, red dashed): mean ",
+            "Condition: d = 5 mm, 125 balls",
+        ] {
+            assert!(all.contains(want), "no `{want}` in {all}");
+        }
+        assert!(!all.contains("Missing:"));
+        // The same prediction as `bic predict`.
+        let ctx = Ctx::new(dir.path());
+        let c = crate::adhesion::predict::paper_condition(
+            5e-3,
+            crate::process::condition::Amount::Balls(125),
+        )
+        .unwrap();
+        let p = crate::adhesion::predict(
+            &c,
+            ctx.model().unwrap(),
+            &ctx.surface().unwrap().index().unwrap(),
+        )
+        .unwrap();
+        let (lo, m, hi) = p.bounds();
+        let want = format!(
+            "{} [{}, {}]",
+            style::fmt_num(m),
+            style::fmt_num(lo),
+            style::fmt_num(hi)
+        );
+        assert!(
+            r.numbers.rows.iter().any(|row| row[1] == want),
+            "{:?} vs {want}",
+            r.numbers.rows
+        );
+        // `bic report` redraws the cards it finds, and lists them in the README.
+        let rep = render_available(dir.path(), &out).unwrap();
+        assert!(rep.rendered.iter().any(|c| c.file == png));
+        let readme = std::fs::read_to_string(out.join("README.md")).unwrap();
+        assert!(readme.contains("](cards/d5_n125.png)"), "{readme}");
+    }
+
+    #[test]
+    fn a_card_without_a_run_names_the_simulate_command() {
+        let dir = tempfile::tempdir().unwrap();
+        fixtures::full_tree(dir.path());
+        use crate::process::condition::Amount;
+        let out = dir.path().join("r");
+        let e = format!(
+            "{:#}",
+            card::render(dir.path(), &out, 10.0, Amount::Balls(16)).unwrap_err()
+        );
+        assert!(
+            e.contains("bic simulate --d 10 --balls 16 --out data/dem/card/hertz/d10_n16"),
+            "{e}"
+        );
+        // The paper's run lacks the substrate map: said so.
+        assert!(
+            e.contains("data/dem/paper-cross/hertz/d10_n16 lacks substrate_map.csv"),
+            "{e}"
+        );
+        // The amount rules of `bic simulate`: infeasible and malformed amounts are refused.
+        let e = format!(
+            "{:#}",
+            card::render(dir.path(), &out, 5.0, Amount::Balls(5000)).unwrap_err()
+        );
+        assert!(
+            e.contains("infeasible") || e.contains("not feasible") || e.contains("at most"),
+            "{e}"
+        );
+        assert!(card::render(dir.path(), &out, 5.0, Amount::FillFraction(-0.1)).is_err());
+        assert!(
+            !out.join("cards").exists()
+                || std::fs::read_dir(out.join("cards"))
+                    .unwrap()
+                    .next()
+                    .is_none()
         );
     }
 

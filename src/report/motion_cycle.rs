@@ -2,8 +2,8 @@
 //! side views (x–z) at the 8 recorded phases, the chamber drawn where it is in the lab
 //! frame so the 2 x 40 mm stroke is visible, balls to scale.
 
-use super::inputs::{load_snapshots, Run};
-use super::style::{self, font, frame, Footer, Heading, PlotResult, GREY, LIGHT};
+use super::inputs::{load_snapshots, Run, Snapshot};
+use super::style::{self, font, frame, Area, Footer, Heading, PlotResult, GREY, LIGHT};
 use super::{Ctx, Rendered};
 use anyhow::{Context, Result};
 use plotters::prelude::*;
@@ -36,12 +36,6 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
 pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
     let snaps = load_snapshots(run)?;
     let c = &run.loaded.summary.condition;
-    let (r_mm, h_mm) = (run.radius_m() * 1e3, run.height_m() * 1e3);
-    let stroke_mm = snaps
-        .iter()
-        .map(|s| s.chamber_z_m.abs())
-        .fold(c.amplitude_m, f64::max)
-        * 1e3;
     let title = format!(
         "Ball motion over one vibration cycle — {} ({} law)",
         run.label(),
@@ -76,9 +70,34 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
         illustrative: false,
     };
     let mut fr = frame(out, SIZE, &heading, &footer)?;
+    for t in draw_phases(&fr.body, run, &snaps)? {
+        fr.note(t);
+    }
+    let texts = fr.finish()?;
+    Ok(Rendered {
+        file: out.to_path_buf(),
+        title,
+        explanation: format!(
+            "Side views of the {} balls at {} phases of the last vibration cycle, chamber at its lab position: shows whether the balls move as one group and when they hit the top surface (substrate, red).",
+            run.balls(),
+            snaps.len()
+        ),
+        texts,
+        numbers: phase_table(&snaps, c.d_mm * 1e-3, run.height_m()),
+        empty_panels: vec![],
+    })
+}
+
+/// Draw the side views of `snaps` (with the shared lab-z axis) into `area`; returns the
+/// strings drawn.
+pub fn draw_phases(area: &Area, run: &Run, snaps: &[Snapshot]) -> Result<Vec<String>> {
+    let c = &run.loaded.summary.condition;
+    let (r_mm, h_mm) = (run.radius_m() * 1e3, run.height_m() * 1e3);
+    let stroke_mm = stroke_mm(run, snaps);
+    let mut texts = vec![];
     let x_range = -(r_mm + 4.0)..(r_mm + 4.0);
     let z_range = -(stroke_mm + 6.0)..(stroke_mm + h_mm + 6.0);
-    let (left, panels) = fr.body.split_horizontally(115);
+    let (left, panels) = area.split_horizontally(115);
     let cols = snaps.len().max(1);
     let areas = panels.split_evenly((1, cols));
     let head_h = 74;
@@ -103,8 +122,8 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
             .draw()
             .plot()?;
     }
-    fr.note("lab height z, mm");
-    fr.note("x, mm");
+    texts.push(String::from("lab height z, mm"));
+    texts.push(String::from("x, mm"));
     for (k, (snap, area)) in snaps.iter().zip(&areas).enumerate() {
         let (head, plot) = area.split_vertically(head_h);
         let hs = font(17.0).pos(Pos::new(HPos::Center, VPos::Top));
@@ -120,9 +139,9 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
             .pos(Pos::new(HPos::Center, VPos::Top));
         head.draw_text(&l2, &gs, (w / 2, 28)).plot()?;
         head.draw_text(&l3, &gs, (w / 2, 48)).plot()?;
-        fr.note(l1);
-        fr.note(l2);
-        fr.note(l3);
+        texts.push(l1);
+        texts.push(l2);
+        texts.push(l3);
         let mut ch = ChartBuilder::on(&plot)
             .margin_right(6)
             .margin_left(6)
@@ -187,16 +206,53 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
         }))
         .plot()?;
     }
-    let texts = fr.finish()?;
-    Ok(Rendered {
-        file: out.to_path_buf(),
-        title,
-        explanation: format!(
-            "Side views of the {} balls at {} phases of the last vibration cycle, chamber at its lab position: shows whether the balls move as one group and when they hit the top surface (substrate, red).",
-            run.balls(),
-            snaps.len()
-        ),
-        texts,
-        numbers: super::Table::default(),
-    })
+    Ok(texts)
+}
+
+/// The chamber's largest lab displacement over the snapshots (at least the amplitude), mm.
+fn stroke_mm(run: &Run, snaps: &[Snapshot]) -> f64 {
+    snaps
+        .iter()
+        .map(|s| s.chamber_z_m.abs())
+        .fold(run.loaded.summary.condition.amplitude_m, f64::max)
+        * 1e3
+}
+
+/// The numbers of the phases: time, chamber position, the bed's mean and highest ball
+/// height above the chamber bottom, and how many balls touch the top surface (ball top
+/// within 1 % of d of it).
+pub fn phase_table(snaps: &[super::inputs::Snapshot], d_m: f64, height_m: f64) -> super::Table {
+    let mut t = super::Table::new(&[
+        "phase",
+        "t, s",
+        "chamber z, mm",
+        "mean ball height, mm",
+        "highest ball top, mm",
+        "balls at the top surface",
+    ]);
+    let n = snaps.len();
+    for (k, s) in snaps.iter().enumerate() {
+        let m = s.balls.len().max(1) as f64;
+        let mean = s.balls.iter().map(|b| b.2).sum::<f64>() / m;
+        let top = s
+            .balls
+            .iter()
+            .map(|b| b.2 + 0.5 * d_m)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let at_top = s
+            .balls
+            .iter()
+            .filter(|b| b.2 + 0.5 * d_m >= height_m - 0.01 * d_m)
+            .count();
+        let zr = (s.chamber_z_m * 1e4).round() / 10.0 + 0.0;
+        t.rows.push(vec![
+            format!("{k}/{n}"),
+            format!("{:.4}", s.time_s),
+            format!("{zr:+.1}"),
+            format!("{:.1}", mean * 1e3),
+            format!("{:.1}", top * 1e3),
+            at_top.to_string(),
+        ]);
+    }
+    t
 }

@@ -1,23 +1,25 @@
 //! `stress_distribution_ff.png` and `stress_distribution_d.png`: distribution of the
-//! per-impact peak contact stress on the top surface, one line per condition (histogram
-//! on a log stress axis, share of impacts per bin), one panel per contact law, from
-//! `impacts_top.csv` with each condition's headline area definition.
+//! per-impact peak contact stress on the top surface, one line per condition (share of
+//! impacts per 1/10-decade bin on a log stress axis), one panel per contact law, from
+//! each run's compact `impact_histogram_top.csv` with its headline area definition;
+//! several seeds of a condition are pooled and their range drawn as a band.
 
-use super::inputs::{load_impacts, missing_in_series, Run, SeriesKind};
-use super::style::HouseMesh;
-use super::style::{self, font, frame, Footer, Heading, PlotResult};
-use super::{Ctx, Rendered};
+use super::hist_panel::{self, Axes, Line, Range};
+use super::inputs::{self, load_histogram, missing_in_series, Run, SeriesKind};
+use super::style::{self, frame, Footer, Heading};
+use super::{Ctx, Rendered, Table};
+use crate::process::impact_histogram::{self, ImpactHistogram, Slot, BINS_PER_DECADE};
 use anyhow::{bail, Result};
-use plotters::prelude::*;
 use std::path::Path;
 
 pub const FILE_FF: &str = "stress_distribution_ff.png";
 pub const FILE_D: &str = "stress_distribution_d.png";
-/// Histogram bins per decade of stress.
-pub const BINS_PER_DECADE: usize = 10;
-/// Lowest lower end of the stress axis, MPa; the axis starts at the decade below the
+/// Lowest lower end of the stress axis, MPa; the axis starts at the decade of the
 /// smallest 1st percentile of the conditions, and impacts below it go to the first bin.
 pub const FLOOR_MPA: f64 = 1.0;
+/// The paper's 5 mm / 19 % mean and maximum, MPa (dashed verticals; the axis reaches the
+/// decade above the maximum).
+pub const PAPER_MPA: [f64; 2] = [4300.0, 14000.0];
 
 pub fn render_ff(ctx: &Ctx, out: &Path) -> Result<Rendered> {
     draw(ctx, SeriesKind::Ff, out)
@@ -27,39 +29,81 @@ pub fn render_d(ctx: &Ctx, out: &Path) -> Result<Rendered> {
     draw(ctx, SeriesKind::D, out)
 }
 
-/// Per law: each run with its per-impact peak stresses (MPa).
-type LawRuns<'a> = Vec<(&'a Run, Vec<f64>)>;
-
-struct Line {
-    label: String,
-    colour: usize,
-    /// (bin centre MPa, share %) for every bin of the common range.
-    points: Vec<(f64, f64)>,
+/// One condition of a series: its seeds' runs with their histograms (headline area).
+pub struct Group<'a> {
+    pub law: String,
+    pub runs: Vec<(&'a Run, ImpactHistogram)>,
 }
 
-/// Share of `values` (%) per log bin, bins `lo * 10^(k / BINS_PER_DECADE)`.
-fn histogram(values: &[f64], lo: f64, bins: usize) -> Vec<(f64, f64)> {
-    let mut counts = vec![0usize; bins];
-    let per = BINS_PER_DECADE as f64;
-    for &v in values {
-        let k = if v > lo {
-            ((v / lo).log10() * per).floor()
-        } else {
-            0.0
-        };
-        counts[(k.max(0.0) as usize).min(bins - 1)] += 1;
+impl Group<'_> {
+    pub fn first(&self) -> &Run {
+        self.runs[0].0
     }
-    let n = values.len().max(1) as f64;
-    counts
-        .iter()
-        .enumerate()
-        .map(|(k, &c)| {
-            (
-                lo * 10f64.powf((k as f64 + 0.5) / per),
-                100.0 * c as f64 / n,
-            )
-        })
-        .collect()
+    /// The per-impact peak stress rows of each seed.
+    pub fn stress_rows(&self) -> Vec<&[(Slot, u64)]> {
+        self.runs
+            .iter()
+            .map(|(r, h)| {
+                let q = impact_histogram::stress_quantity(r.area()).map_or("", |q| q.name);
+                h.of(q)
+            })
+            .collect()
+    }
+    pub fn impacts(&self) -> u64 {
+        self.runs.iter().map(|r| r.1.impacts).sum()
+    }
+    pub fn seeds(&self) -> Vec<u64> {
+        self.runs.iter().filter_map(|r| r.0.extra.seed).collect()
+    }
+}
+
+/// The runs with histograms of one series and law: for each condition of the paper's
+/// cross, its run when it has a histogram, else a run of the same law, condition and
+/// seed under [`inputs::EXTRA_HIST_DIRS`] that has one, plus further seeds from those
+/// folders; conditions with none are returned as missing files. A histogram that cannot
+/// be read (bins not the charts', malformed) is an error.
+pub fn groups<'a>(cross: &[&'a Run], extra: &'a [Run]) -> Result<(Vec<Group<'a>>, Vec<String>)> {
+    let (mut out, mut missing) = (vec![], vec![]);
+    let has = |r: &Run| r.dir.join(impact_histogram::FILE).is_file();
+    for run in cross {
+        let same = |r: &&Run| {
+            r.law() == run.law() && r.balls() == run.balls() && (r.d_mm() - run.d_mm()).abs() < 1e-9
+        };
+        let mut runs: Vec<(&Run, ImpactHistogram)> = vec![];
+        if has(run) {
+            runs.push((run, load_histogram(run)?));
+        }
+        for r in extra.iter().filter(same).filter(|r| has(r)) {
+            if !runs.iter().any(|(x, _)| x.extra.seed == r.extra.seed) {
+                runs.push((r, load_histogram(r)?));
+            }
+        }
+        if runs.is_empty() {
+            missing.push(run.file(impact_histogram::FILE));
+            continue;
+        }
+        runs.sort_by_key(|(r, _)| (r.extra.seed, r.rel.clone()));
+        out.push(Group {
+            law: run.law().to_string(),
+            runs,
+        });
+    }
+    Ok((out, missing))
+}
+
+/// Label of a group: condition, impacts and seeds.
+pub fn group_label(g: &Group) -> String {
+    let seeds = g.seeds();
+    let s = if seeds.len() > 1 {
+        format!(
+            "{} seeds (band: their range), n = {}",
+            seeds.len(),
+            style::fmt_num(g.impacts() as f64)
+        )
+    } else {
+        format!("n = {}", style::fmt_num(g.impacts() as f64))
+    };
+    format!("{} ({s})", g.first().label())
 }
 
 fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
@@ -73,73 +117,40 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
         bail!(
             "no DEM result on the {} under data/dem: run `{}`",
             series_words(kind),
-            super::inputs::SWEEP_CMD
+            inputs::SWEEP_CMD
         );
     }
-    let mut files = vec![];
-    let mut missing = missing_in_series(&ctx.root, dem, kind);
-    let mut areas: Vec<String> = vec![];
-    // Per law: the lines; also the common stress range.
-    let mut per_law: Vec<(String, LawRuns)> = vec![];
-    let (mut vmax, mut any) = (FLOOR_MPA * 10.0, false);
-    for law in &laws {
-        let mut v = vec![];
-        for run in dem.series(kind, law) {
-            files.push(run.summary_file());
-            match load_impacts(run, run.area()) {
-                Ok(imp) => {
-                    files.push(run.file("impacts_top.csv"));
-                    if !areas.iter().any(|a| a == run.area()) {
-                        areas.push(run.area().to_string());
-                    }
-                    let s: Vec<f64> = imp
-                        .iter()
-                        .map(|i| i.stress_mpa)
-                        .filter(|x| x.is_finite())
-                        .collect();
-                    for &x in &s {
-                        vmax = vmax.max(x);
-                        any = true;
-                    }
-                    v.push((run, s));
-                }
-                Err(_) => missing.push(run.file("impacts_top.csv")),
-            }
+    let mut extra = vec![];
+    for d in inputs::EXTRA_HIST_DIRS {
+        if ctx.root.join(d).is_dir() {
+            extra.extend(inputs::load_runs(&ctx.root, d)?);
         }
-        per_law.push((law.clone(), v));
     }
-    if !any {
+    let mut missing = missing_in_series(&ctx.root, dem, kind);
+    let mut per_law: Vec<(String, Vec<Group>)> = vec![];
+    for law in &laws {
+        let (g, m) = groups(&dem.series(kind, law), &extra)?;
+        missing.extend(m);
+        per_law.push((law.clone(), g));
+    }
+    let all_rows: Vec<&[(Slot, u64)]> = per_law
+        .iter()
+        .flat_map(|(_, gs)| gs.iter().flat_map(|g| g.stress_rows()))
+        .collect();
+    if all_rows.is_empty() {
         bail!(
-            "no impacts_top.csv with impacts on the {} (e.g. {}): run `{}`",
+            "no impact histogram on the {} (e.g. {}): run `{}`",
             series_words(kind),
             missing.last().cloned().unwrap_or_default(),
-            super::inputs::SWEEP_CMD
+            inputs::SWEEP_CMD
         );
     }
-    // Lower end: the decade below the smallest 1st percentile (at least FLOOR_MPA).
-    let q01 = per_law
-        .iter()
-        .flat_map(|(_, v)| v.iter())
-        .filter(|(_, s)| !s.is_empty())
-        .map(|(_, s)| {
-            let mut s = s.clone();
-            s.sort_by(f64::total_cmp);
-            s[(s.len() - 1) / 100]
-        })
-        .fold(f64::INFINITY, f64::min);
-    let lo = if q01.is_finite() && q01 > FLOOR_MPA {
-        10f64.powf(q01.log10().floor())
-    } else {
-        FLOOR_MPA
-    };
-    // Upper end: the decade above the largest stress or the paper's maximum.
-    let decades = (vmax.max(14000.0 * 1.05) / lo).log10().ceil().max(1.0) as usize;
-    let bins = decades * BINS_PER_DECADE;
-    let hi = lo * 10f64.powi(decades as i32);
+    let floor_k = (FLOOR_MPA.log10() * BINS_PER_DECADE as f64).round() as i32;
+    let range = Range::covering(&all_rows, floor_k, PAPER_MPA[1] * 1.05);
     // One colour per condition across the panels.
     let mut keys: Vec<(f64, usize)> = per_law
         .iter()
-        .flat_map(|(_, v)| v.iter().map(|(r, _)| (r.d_mm(), r.balls())))
+        .flat_map(|(_, gs)| gs.iter().map(|g| (g.first().d_mm(), g.first().balls())))
         .collect();
     keys.sort_by(|a, b| match kind {
         SeriesKind::Ff => a.1.cmp(&b.1).then(a.0.total_cmp(&b.0)),
@@ -151,21 +162,75 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
             .position(|k| k.0 == r.d_mm() && k.1 == r.balls())
             .unwrap_or(0)
     };
+    let (mut files, mut areas, mut others) = (vec![], vec![], vec![]);
+    let mut numbers = Table::new(&[
+        "law",
+        "d, mm",
+        "balls",
+        "ff",
+        "seeds",
+        "impacts",
+        "median bin, MPa",
+        "≥ 1,000 MPa, %",
+        "≥ 10,000 MPa, %",
+    ]);
     let mut panels: Vec<(String, Vec<Line>)> = vec![];
+    let mut empty_panels = vec![];
     let mut y_max: f64 = 1.0;
-    for (law, v) in &per_law {
-        let lines: Vec<Line> = v
-            .iter()
-            .map(|(run, s)| {
-                let points = histogram(s, lo, bins);
-                y_max = points.iter().map(|p| p.1).fold(y_max, f64::max);
-                Line {
-                    colour: colour_of(run),
-                    label: format!("{} (n = {})", run.label(), s.len()),
-                    points,
+    for (law, gs) in &per_law {
+        let mut lines = vec![];
+        for g in gs {
+            for (r, _) in &g.runs {
+                files.push(r.summary_file());
+                files.push(r.file(impact_histogram::FILE));
+                if !areas.iter().any(|a| a == r.area()) {
+                    areas.push(r.area().to_string());
                 }
-            })
-            .collect();
+                if !r.rel.starts_with(inputs::DEM_DIR) {
+                    others.push(format!(
+                        "{}/seed {}",
+                        r.rel,
+                        r.extra.seed.map_or("?".into(), |s| s.to_string())
+                    ));
+                }
+            }
+            let rows = g.stress_rows();
+            let (shares, band) = hist_panel::pooled(&range, &rows);
+            for s in shares.iter().chain(band.iter().flatten().map(|b| &b.1)) {
+                y_max = y_max.max(*s);
+            }
+            let pooled_rows: Vec<(Slot, u64)> = pool(&rows);
+            let q = impact_histogram::stress_quantity(g.first().area())
+                .unwrap_or(&impact_histogram::QUANTITIES[2]);
+            let r0 = g.first();
+            numbers.rows.push(vec![
+                law.clone(),
+                style::fmt_num(r0.d_mm()),
+                r0.balls().to_string(),
+                format!("{:.3}", r0.ff()),
+                g.seeds()
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                style::fmt_num(g.impacts() as f64),
+                hist_panel::median_bin(&pooled_rows, q).map_or("n/a".into(), |(a, b)| {
+                    format!("{} – {}", style::fmt_num(a), style::fmt_num(b))
+                }),
+                format!("{:.1}", hist_panel::share_at_least(&pooled_rows, 30)),
+                format!("{:.2}", hist_panel::share_at_least(&pooled_rows, 40)),
+            ]);
+            lines.push(Line {
+                label: group_label(g),
+                colour: style::color(colour_of(r0)),
+                dashed: false,
+                shares,
+                band,
+            });
+        }
+        if lines.is_empty() {
+            empty_panels.push(format!("{law} law"));
+        }
         panels.push((law.clone(), lines));
     }
     let title = format!(
@@ -173,16 +238,25 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
         series_title(kind)
     );
     let subtitle = format!(
-        "Share of top-surface impacts per 1/{BINS_PER_DECADE}-decade stress bin (impacts below {} MPa in the first bin); stress = peak over each impact of normal force / instant contact area; one panel per contact law",
-        style::fmt_num(lo)
+        "Share of the top-surface impacts of the statistics window per 1/{BINS_PER_DECADE}-decade stress bin (impacts below {} MPa in the first bin); stress = peak over each impact of normal force / instant contact area; one panel per contact law; several seeds pooled, band = their range",
+        style::fmt_num(range.lo())
     );
+    let mut notes = vec![
+        "Dashed verticals: the paper's 5 mm / 19 % values, mean 4,300 MPa and maximum 14,000 MPa"
+            .to_string(),
+    ];
+    if !others.is_empty() {
+        notes.push(format!(
+            "Runs from outside {} (extra seeds; reruns with a later engine of runs whose per-impact tables were not kept; data/dem/PROVENANCE.md): {}",
+            inputs::DEM_DIR,
+            style::compress_paths(&others).join("; ")
+        ));
+    }
     let footer = Footer {
         files,
         law: laws.join(", "),
         area: areas.join(", "),
-        notes: vec![
-            "Dashed verticals: the paper's 5 mm / 19 % values, mean 4,300 MPa and maximum 14,000 MPa".into(),
-        ],
+        notes,
         missing,
     };
     let heading = Heading {
@@ -192,70 +266,46 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
     };
     let mut fr = frame(out, style::SIZE, &heading, &footer)?;
     let cells = fr.body.split_evenly((1, panels.len()));
-    let xd = "per-impact peak contact stress, MPa (log scale)";
-    let yd = "share of impacts per bin, %".to_string();
-    let mut legend = vec![];
     for ((law, lines), cell) in panels.iter().zip(&cells) {
-        let mut ch = ChartBuilder::on(cell)
-            .margin(16)
-            .margin_right(50)
-            .caption(format!("{law} law"), font(22.0))
-            .x_label_area_size(60)
-            .y_label_area_size(80)
-            .build_cartesian_2d((lo..hi).log_scale(), 0.0..y_max * 1.4)
-            .plot()?;
-        ch.configure_mesh()
-            .x_desc(xd)
-            .y_desc(yd.as_str())
-            .x_label_formatter(&|v| style::fmt_log_tick(*v))
-            .y_label_formatter(&|v| style::fmt_num(*v))
-            .house()
-            .draw()
-            .plot()?;
-        for x in [4300.0, 14000.0] {
-            ch.draw_series(DashedLineSeries::new(
-                vec![(x, 0.0), (x, y_max * 1.4)],
-                8,
-                6,
-                style::REFERENCE.mix(0.6).stroke_width(2),
-            ))
-            .plot()?;
+        let caption = format!("{law} law");
+        let ax = Axes {
+            caption: &caption,
+            range,
+            y_max,
+            x_desc: "per-impact peak contact stress, MPa (log scale)",
+            y_desc: "share of impacts per bin, %",
+            refs: &PAPER_MPA,
+            x_tick: style::fmt_log_tick,
+            caption_size: 22.0,
+            legend_size: 15.0,
+        };
+        for t in hist_panel::draw(cell, &ax, lines)? {
+            fr.note(t);
         }
-        for l in lines {
-            let c = style::color(l.colour);
-            ch.draw_series(LineSeries::new(l.points.iter().copied(), c.stroke_width(3)))
-                .plot()?
-                .label(l.label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3))
-                });
-            legend.push(l.label.clone());
-        }
-        ch.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(style::GREY)
-            .label_font(font(15.0))
-            .draw()
-            .plot()?;
-        fr.note(format!("{law} law"));
-    }
-    fr.note(xd);
-    fr.note(yd);
-    for l in legend {
-        fr.note(l);
     }
     let texts = fr.finish()?;
     Ok(Rendered {
         file: out.to_path_buf(),
         title,
         explanation: format!(
-            "How the per-impact peak stress on the substrate is distributed for each condition of the {}, on a log stress axis, one panel per contact law.",
+            "How the per-impact peak stress on the substrate is distributed for each condition of the {}, on a log stress axis, one panel per contact law (from each run's compact impact_histogram_top.csv; several seeds pooled, band = their range).",
             series_words(kind)
         ),
         texts,
-        numbers: super::Table::default(),
+        numbers,
+        empty_panels,
     })
+}
+
+/// The rows of several seeds summed slot by slot (ascending).
+pub fn pool(rows: &[&[(Slot, u64)]]) -> Vec<(Slot, u64)> {
+    let mut m = std::collections::BTreeMap::new();
+    for r in rows {
+        for &(s, c) in r.iter() {
+            *m.entry(s).or_insert(0) += c;
+        }
+    }
+    m.into_iter().collect()
 }
 
 fn series_title(kind: SeriesKind) -> &'static str {
@@ -269,21 +319,5 @@ fn series_words(kind: SeriesKind) -> &'static str {
     match kind {
         SeriesKind::Ff => "ff series (d = 5 mm)",
         SeriesKind::D => "d series (ff ≈ 19 %)",
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn histogram_shares_sum_to_100_and_floor_goes_to_first_bin() {
-        let v = [0.01, 0.5, 1.5, 15.0, 150.0, 1e9];
-        let h = histogram(&v, 1.0, 30);
-        let total: f64 = h.iter().map(|p| p.1).sum();
-        assert!((total - 100.0).abs() < 1e-9);
-        assert!((h[0].1 - 200.0 / 6.0).abs() < 1e-9, "{:?}", h[0]);
-        assert!((h[29].1 - 100.0 / 6.0).abs() < 1e-9);
-        assert!((h[0].0 - 10f64.powf(0.05)).abs() < 1e-12);
     }
 }

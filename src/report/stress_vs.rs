@@ -236,6 +236,7 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
         },
         texts,
         numbers,
+        empty_panels: vec![],
     })
 }
 

@@ -217,133 +217,16 @@ fn draw(sub: &Substrate, out: &Path) -> Result<Rendered> {
     let (panels, legend) = fr.body.split_vertically(bh.saturating_sub(LEGEND_H));
     let halves = panels.split_evenly((1, 2));
     let specs = [
-        Panel {
-            caption: "Impact density",
-            bar_desc: "impacts per second per mm²",
-            value: |b| b.onsets_per_m2_per_s * 1e-6,
-        },
+        DENSITY,
         Panel {
             caption: "Mean per-impact peak stress",
             bar_desc: "mean peak stress, MPa",
             value: |b| b.stress_peak_mean_mpa,
         },
     ];
-    let lim = wall_mm * 1.06;
     for (half, spec) in halves.iter().zip(&specs) {
-        let (hw, hh) = half.dim_in_pixel();
-        let (cap, below) = half.split_vertically(CAPTION_H);
-        let cs = font(20.0).pos(Pos::new(HPos::Center, VPos::Center));
-        let sq = (hh - CAPTION_H).min(hw.saturating_sub(BAR_W));
-        cap.draw_text(spec.caption, &cs, (sq as i32 / 2, CAPTION_H as i32 / 2))
-            .plot()?;
-        fr.note(spec.caption);
-        let (row, _) = below.split_vertically(sq);
-        let (disc_area, rest) = row.split_horizontally(sq);
-        let (bar, _) = rest.split_horizontally(BAR_W.min(rest.dim_in_pixel().0));
-        let xd = "x, mm";
-        let yd = "y, mm";
-        // Equal label areas on a square area: equal mm per pixel along x and y.
-        let mut ch = ChartBuilder::on(&disc_area)
-            .margin(14)
-            .x_label_area_size(64)
-            .y_label_area_size(64)
-            .build_cartesian_2d(-lim..lim, -lim..lim)
-            .plot()?;
-        ch.configure_mesh()
-            .disable_mesh()
-            .x_desc(xd)
-            .y_desc(yd)
-            .x_labels(9)
-            .y_labels(9)
-            .x_label_formatter(&|v| style::fmt_num(*v))
-            .y_label_formatter(&|v| style::fmt_num(*v))
-            .label_style(font(15.0))
-            .axis_desc_style(font(16.0))
-            .draw()
-            .plot()?;
-        fr.note(xd);
-        fr.note(yd);
-        // Never-hit rim between the reachable disc and the wall.
-        let rim = 72;
-        ch.draw_series((0..rim).map(|k| {
-            let (t0, t1) = (
-                2.0 * PI * k as f64 / rim as f64,
-                2.0 * PI * (k + 1) as f64 / rim as f64,
-            );
-            Polygon::new(
-                sector_polygon(disc_mm, wall_mm, t0, t1),
-                style::LIGHT.filled(),
-            )
-        }))
-        .plot()?;
-        let vr = range(&sub.bins, spec.value);
-        let colour = |b: &SubstrateBin| match vr {
-            Some((lo, hi)) if b.impacts > 0 => {
-                style::viridis(((spec.value)(b) - lo) / (hi - lo)).filled()
-            }
-            _ => WHITE.filled(),
-        };
-        ch.draw_series(sub.bins.iter().map(|b| {
-            Polygon::new(
-                sector_polygon(
-                    b.r_inner_m * 1e3,
-                    b.r_outer_m * 1e3,
-                    b.theta_lo_rad,
-                    b.theta_hi_rad,
-                ),
-                colour(b),
-            )
-        }))
-        .plot()?;
-        // Bin edges.
-        ch.draw_series(sub.bins.iter().map(|b| {
-            PathElement::new(
-                sector_polygon(
-                    b.r_inner_m * 1e3,
-                    b.r_outer_m * 1e3,
-                    b.theta_lo_rad,
-                    b.theta_hi_rad,
-                )
-                .into_iter()
-                .chain(std::iter::once((
-                    b.r_outer_m * 1e3 * b.theta_lo_rad.cos(),
-                    b.r_outer_m * 1e3 * b.theta_lo_rad.sin(),
-                )))
-                .collect::<Vec<_>>(),
-                WHITE.mix(0.7).stroke_width(1),
-            )
-        }))
-        .plot()?;
-        ch.draw_series(std::iter::once(PathElement::new(
-            circle(disc_mm),
-            BLACK.stroke_width(2),
-        )))
-        .plot()?;
-        ch.draw_series(std::iter::once(PathElement::new(
-            circle(wall_mm),
-            style::GREY.stroke_width(4),
-        )))
-        .plot()?;
-        // Colour bar.
-        let mut cb = ChartBuilder::on(&bar.margin(14, 14 + 64, 10, 40))
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..1.0, {
-                let (lo, hi) = vr.unwrap_or((0.0, 1.0));
-                lo..hi
-            })
-            .plot()?;
-        cb.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_desc(spec.bar_desc)
-            .y_label_formatter(&|v| style::fmt_num(*v))
-            .label_style(font(15.0))
-            .axis_desc_style(font(16.0))
-            .draw()
-            .plot()?;
-        fr.note(spec.bar_desc);
-        if let Some((lo, hi)) = vr {
-            cb.draw_series(style::viridis_bar(lo, hi)).plot()?;
+        for t in draw_disc(half, spec, sub)? {
+            fr.note(t);
         }
     }
     // Legend strip.
@@ -411,8 +294,145 @@ fn draw(sub: &Substrate, out: &Path) -> Result<Rendered> {
                 vec!["coverage time".into(), coverage_text(s)],
             ],
         },
+        empty_panels: vec![],
     })
 }
+
+/// One disc heat map with its caption and colour bar into `half`; returns the strings
+/// drawn.
+fn draw_disc(half: &style::Area, spec: &Panel, sub: &Substrate) -> Result<Vec<String>> {
+    let s = &sub.summary;
+    let (disc_mm, wall_mm) = (s.disc_radius_m * 1e3, s.chamber_radius_m * 1e3);
+    let lim = wall_mm * 1.06;
+    let mut texts = vec![];
+    let (hw, hh) = half.dim_in_pixel();
+    let (cap, below) = half.split_vertically(CAPTION_H);
+    let cs = font(20.0).pos(Pos::new(HPos::Center, VPos::Center));
+    let sq = (hh - CAPTION_H).min(hw.saturating_sub(BAR_W));
+    cap.draw_text(spec.caption, &cs, (sq as i32 / 2, CAPTION_H as i32 / 2))
+        .plot()?;
+    texts.push(String::from(spec.caption));
+    let (row, _) = below.split_vertically(sq);
+    let (disc_area, rest) = row.split_horizontally(sq);
+    let (bar, _) = rest.split_horizontally(BAR_W.min(rest.dim_in_pixel().0));
+    let xd = "x, mm";
+    let yd = "y, mm";
+    // Equal label areas on a square area: equal mm per pixel along x and y.
+    let mut ch = ChartBuilder::on(&disc_area)
+        .margin(14)
+        .x_label_area_size(64)
+        .y_label_area_size(64)
+        .build_cartesian_2d(-lim..lim, -lim..lim)
+        .plot()?;
+    ch.configure_mesh()
+        .disable_mesh()
+        .x_desc(xd)
+        .y_desc(yd)
+        .x_labels(9)
+        .y_labels(9)
+        .x_label_formatter(&|v| style::fmt_num(*v))
+        .y_label_formatter(&|v| style::fmt_num(*v))
+        .label_style(font(15.0))
+        .axis_desc_style(font(16.0))
+        .draw()
+        .plot()?;
+    texts.push(String::from(xd));
+    texts.push(String::from(yd));
+    // Never-hit rim between the reachable disc and the wall.
+    let rim = 72;
+    ch.draw_series((0..rim).map(|k| {
+        let (t0, t1) = (
+            2.0 * PI * k as f64 / rim as f64,
+            2.0 * PI * (k + 1) as f64 / rim as f64,
+        );
+        Polygon::new(
+            sector_polygon(disc_mm, wall_mm, t0, t1),
+            style::LIGHT.filled(),
+        )
+    }))
+    .plot()?;
+    let vr = range(&sub.bins, spec.value);
+    let colour = |b: &SubstrateBin| match vr {
+        Some((lo, hi)) if b.impacts > 0 => {
+            style::viridis(((spec.value)(b) - lo) / (hi - lo)).filled()
+        }
+        _ => WHITE.filled(),
+    };
+    ch.draw_series(sub.bins.iter().map(|b| {
+        Polygon::new(
+            sector_polygon(
+                b.r_inner_m * 1e3,
+                b.r_outer_m * 1e3,
+                b.theta_lo_rad,
+                b.theta_hi_rad,
+            ),
+            colour(b),
+        )
+    }))
+    .plot()?;
+    // Bin edges.
+    ch.draw_series(sub.bins.iter().map(|b| {
+        PathElement::new(
+            sector_polygon(
+                b.r_inner_m * 1e3,
+                b.r_outer_m * 1e3,
+                b.theta_lo_rad,
+                b.theta_hi_rad,
+            )
+            .into_iter()
+            .chain(std::iter::once((
+                b.r_outer_m * 1e3 * b.theta_lo_rad.cos(),
+                b.r_outer_m * 1e3 * b.theta_lo_rad.sin(),
+            )))
+            .collect::<Vec<_>>(),
+            WHITE.mix(0.7).stroke_width(1),
+        )
+    }))
+    .plot()?;
+    ch.draw_series(std::iter::once(PathElement::new(
+        circle(disc_mm),
+        BLACK.stroke_width(2),
+    )))
+    .plot()?;
+    ch.draw_series(std::iter::once(PathElement::new(
+        circle(wall_mm),
+        style::GREY.stroke_width(4),
+    )))
+    .plot()?;
+    // Colour bar.
+    let mut cb = ChartBuilder::on(&bar.margin(14, 14 + 64, 10, 40))
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..1.0, {
+            let (lo, hi) = vr.unwrap_or((0.0, 1.0));
+            lo..hi
+        })
+        .plot()?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(spec.bar_desc)
+        .y_label_formatter(&|v| style::fmt_num(*v))
+        .label_style(font(15.0))
+        .axis_desc_style(font(16.0))
+        .draw()
+        .plot()?;
+    texts.push(String::from(spec.bar_desc));
+    if let Some((lo, hi)) = vr {
+        cb.draw_series(style::viridis_bar(lo, hi)).plot()?;
+    }
+    Ok(texts)
+}
+
+/// The impact-density disc of a run's map into `area` (the condition card's panel).
+pub fn draw_density(area: &style::Area, sub: &Substrate) -> Result<Vec<String>> {
+    draw_disc(area, &DENSITY, sub)
+}
+
+const DENSITY: Panel = Panel {
+    caption: "Impact density",
+    bar_desc: "impacts per second per mm²",
+    value: |b| b.onsets_per_m2_per_s * 1e-6,
+};
 
 #[cfg(test)]
 mod tests {

@@ -1,0 +1,541 @@
+//! `reports/cards/d<d>_n<balls>.png` (`bic report --card --d 5 --balls 125`): one page for
+//! one condition, to hand on: the ball motion over one cycle, the kinetic energy at
+//! collision and the per-impact peak stress on the substrate (seeds pooled, band = their
+//! range), where the substrate is hit (impact density map), and the predicted adhesion
+//! with its interval and the ISO 13779-2 verdict exactly as `bic predict` gives it
+//! (ILLUSTRATIVE banner whenever the model is).
+//!
+//! Drawn from the design's runs of the condition (`data/dem/design/<law>/<row>/`, every
+//! seed with a complete run), else from the first folder of [`RUN_DIRS`] holding a
+//! complete run of it; otherwise refused with the `bic simulate` command that makes one.
+
+use super::hist_panel::{self, Axes, Line};
+use super::inputs::{self, load_histogram, load_snapshots, Run};
+use super::style::{self, font, frame, Area, Footer, Heading, PlotResult};
+use super::{ke_at_collision, motion_cycle, stress_distribution, substrate_map, Ctx, Rendered};
+use crate::adhesion::Prediction;
+use crate::process::condition::{Amount, Condition};
+use crate::process::impact_histogram::{self, ImpactHistogram};
+use anyhow::{bail, Context, Result};
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::{Path, PathBuf};
+
+/// Folder of the cards under the report folder.
+pub const DIR: &str = "cards";
+/// Where a card's runs are looked for, in order: the decision design, runs made for a
+/// card, the substrate-map run, the paper's cross.
+pub const RUN_DIRS: [&str; 4] = [
+    "data/dem/design",
+    "data/dem/card",
+    inputs::SUBSTRATE_DIR,
+    inputs::DEM_DIR,
+];
+/// The files a run needs for a card, beside `summary.json`.
+pub const RUN_FILES: [&str; 3] = ["snapshots.csv", impact_histogram::FILE, "substrate_map.csv"];
+const SIZE: (u32, u32) = (2400, 1650);
+
+/// The card's file name: `d5_n125.png`.
+pub fn file_name(d_mm: f64, balls: usize) -> String {
+    format!("d{d_mm}_n{balls}.png")
+}
+
+/// (d in mm, balls) of a card's file name, if it is one.
+pub fn parse_name(name: &str) -> Option<(f64, usize)> {
+    let stem = name.strip_suffix(".png")?.strip_prefix('d')?;
+    let (d, n) = stem.split_once("_n")?;
+    Some((d.parse().ok()?, n.parse().ok()?))
+}
+
+/// The `bic simulate` command that makes a run the card can be drawn from.
+pub fn simulate_cmd(d_mm: f64, balls: usize, law: &str) -> String {
+    let law_flag = if law == "hertz" {
+        String::new()
+    } else {
+        format!(" --law {law}")
+    };
+    format!("bic simulate --d {d_mm} --balls {balls}{law_flag} --out data/dem/card/{law}/d{d_mm}_n{balls}")
+}
+
+/// What a run lacks for a card (empty: complete).
+fn lacking(root: &Path, r: &Run) -> Vec<String> {
+    let mut v: Vec<String> = RUN_FILES
+        .iter()
+        .filter(|f| !r.dir.join(f).is_file())
+        .map(|f| f.to_string())
+        .collect();
+    if v.is_empty() {
+        if let Err(e) = inputs::load_substrate(root, &r.rel, "bic simulate") {
+            v.push(format!("a readable substrate map ({e:#})"));
+        }
+    }
+    v
+}
+
+/// The runs of the condition a card is drawn from: the complete runs of the first
+/// folder of [`RUN_DIRS`] that has any (sorted by seed); else an error naming what the
+/// candidates lack and the command that makes one.
+pub fn card_runs(root: &Path, c: &Condition, law: &str, area: &str) -> Result<Vec<Run>> {
+    let (d_mm, balls) = (c.diameter_m * 1e3, c.balls);
+    let mut reasons = vec![];
+    for dir in RUN_DIRS {
+        if !root.join(dir).is_dir() {
+            continue;
+        }
+        let runs = match inputs::load_runs(root, dir) {
+            Ok(r) => r,
+            Err(e) => {
+                reasons.push(format!("{dir}: {e:#}"));
+                continue;
+            }
+        };
+        let mut complete: Vec<Run> = vec![];
+        for r in runs.into_iter().filter(|r| {
+            r.law() == law
+                && r.area() == area
+                && r.balls() == balls
+                && (r.d_mm() - d_mm).abs() < 1e-9
+        }) {
+            let l = lacking(root, &r);
+            if l.is_empty() {
+                complete.push(r);
+            } else {
+                reasons.push(format!("{} lacks {}", r.rel, l.join(", ")));
+            }
+        }
+        if !complete.is_empty() {
+            complete.sort_by_key(|r| (r.extra.seed, r.rel.clone()));
+            complete.dedup_by_key(|r| r.extra.seed);
+            return Ok(complete);
+        }
+    }
+    let why = if reasons.is_empty() {
+        format!("no run of it under {}", RUN_DIRS.join(", "))
+    } else {
+        reasons.join("; ")
+    };
+    bail!(
+        "no complete run for d = {d_mm} mm, {balls} balls ({law} law, {area} area) to draw the card from ({why}); run `{}` (then commit its summary.json, {}) and draw the card again",
+        simulate_cmd(d_mm, balls, law),
+        RUN_FILES.join(", ")
+    )
+}
+
+/// The card for a condition (d in mm and an amount, as `bic simulate` takes them) into
+/// `out_dir/d<d>_n<balls>.png`.
+pub fn render(root: &Path, out_dir: &Path, d_mm: f64, amount: Amount) -> Result<Rendered> {
+    style::ensure_font()?;
+    let c = crate::adhesion::predict::paper_condition(d_mm * 1e-3, amount)?;
+    crate::process::feasibility::require(&c)?;
+    let ctx = Ctx::new(root);
+    let model = ctx.model()?;
+    let surface = ctx.surface()?;
+    let (law, area) = (model.dem.law.as_str(), model.dem.area_definition.as_str());
+    let runs = card_runs(root, &c, law, area)?;
+    let p = crate::adhesion::predict(&c, model, &surface.index()?).with_context(|| {
+        format!(
+            "no adhesion prediction for the card (bic predict --d {d_mm} --balls {})",
+            c.balls
+        )
+    })?;
+    std::fs::create_dir_all(out_dir)
+        .with_context(|| format!("cannot create {}", out_dir.display()))?;
+    let out = out_dir.join(file_name(d_mm, c.balls));
+    draw(root, &runs, &p, d_mm, &out)
+}
+
+/// Redraw every card already in `out/cards/` (named `d<d>_n<balls>.png`), sorted.
+pub fn redraw_existing(root: &Path, out: &Path) -> Vec<(PathBuf, Result<Rendered>)> {
+    let dir = out.join(DIR);
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| parse_name(n).is_some())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+        .into_iter()
+        .map(|n| {
+            let (d, balls) = parse_name(&n).expect("filtered");
+            (dir.join(&n), render(root, &dir, d, Amount::Balls(balls)))
+        })
+        .collect()
+}
+
+fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Result<Rendered> {
+    let first = &runs[0];
+    let hists: Vec<ImpactHistogram> = runs.iter().map(load_histogram).collect::<Result<_>>()?;
+    let snaps = load_snapshots(first)?;
+    let sub = inputs::load_substrate(
+        root,
+        &first.rel,
+        &simulate_cmd(d_mm, first.balls(), first.law()),
+    )?;
+    let law = first.law();
+    let seeds: Vec<String> = runs
+        .iter()
+        .map(|r| r.extra.seed.map_or("?".into(), |s| s.to_string()))
+        .collect();
+    let illustrative = p.data_is_illustrative;
+    let title = format!("Condition card — {} ({law} law)", first.label());
+    let subtitle = format!(
+        "What the balls do, how hard and where they hit the substrate (top inner surface), and the adhesion to expect: DEM run{} of this condition (seed{} {}) and `bic predict --d {} --balls {}`",
+        if runs.len() > 1 { "s" } else { "" },
+        if runs.len() > 1 { "s" } else { "" },
+        seeds.join(", "),
+        style::fmt_num(d_mm),
+        first.balls()
+    );
+    let mut files = vec![];
+    for r in runs {
+        files.push(r.summary_file());
+        files.push(r.file(impact_histogram::FILE));
+    }
+    files.push(first.file("snapshots.csv"));
+    files.push(first.file("substrate_map.csv"));
+    files.push(crate::adhesion::DEFAULT_MODEL_PATH.into());
+    files.push(crate::adhesion::DEFAULT_SURFACE_PATH.into());
+    let cond = &p.condition;
+    let x = &first.extra;
+    let notes = vec![
+        format!(
+            "Condition: d = {} mm, {} balls ({} g), ff = {:.1} % ({}), chamber {} × {} mm, vibration {} mm at {} Hz",
+            style::fmt_num(cond.d_mm),
+            cond.balls,
+            style::fmt_num(cond.mass_g),
+            cond.ff * 100.0,
+            "bic convention",
+            style::fmt_num(first.radius_m() * 2e3),
+            style::fmt_num(first.height_m() * 1e3),
+            style::fmt_num(cond.amplitude_m * 1e3),
+            style::fmt_num(cond.frequency_hz)
+        ),
+        format!(
+            "DEM: {law} law, area definition {}, seed{} {}, bic {}, {} steps per contact, statistics over the last {} s of {} s of vibration; motion and map from seed {}",
+            first.area(),
+            if runs.len() > 1 { "s" } else { "" },
+            seeds.join(", "),
+            x.version.as_deref().unwrap_or("?"),
+            x.steps_per_contact.map_or("?".into(), style::fmt_num),
+            x.window_s.map_or("?".into(), style::fmt_num),
+            x.vibration_s.map_or("?".into(), style::fmt_num),
+            seeds[0]
+        ),
+        format!(
+            "Adhesion: model {} ({}), DEM surface {} ({}){}",
+            &p.model[..12.min(p.model.len())],
+            p.test_method,
+            if p.dem.at_node == Some(true) { "at a simulated node" } else { "interpolated between nodes" },
+            p.dem.law,
+            if illustrative {
+                "; ILLUSTRATIVE: fitted to generated, not measured, adhesion data"
+            } else {
+                ""
+            }
+        ),
+    ];
+    let footer = Footer {
+        files,
+        law: law.into(),
+        area: first.area().into(),
+        notes,
+        missing: vec![],
+    };
+    let heading = Heading {
+        title: &title,
+        subtitle: &subtitle,
+        illustrative,
+    };
+    let mut fr = frame(out, SIZE, &heading, &footer)?;
+    let (bw, bh) = fr.body.dim_in_pixel();
+    let (top, bottom) = fr.body.split_vertically(bh * 47 / 100);
+    let (motion, map) = top.split_horizontally(bw * 64 / 100);
+    let cells = bottom.split_evenly((1, 3));
+    let mut texts = vec![];
+    // Ball motion.
+    let m_cap = "Ball motion over one vibration cycle (side view, chamber at its lab position)";
+    texts.push(m_cap.to_string());
+    texts.extend(motion_cycle::draw_phases(
+        &cap(&motion, m_cap)?,
+        first,
+        &snaps,
+    )?);
+    // Substrate map.
+    let s_cap = format!(
+        "Where the substrate is hit (CV {} over the bins)",
+        style::fmt_num(sub.summary.uniformity_cv)
+    );
+    texts.push(s_cap.clone());
+    texts.extend(substrate_map::draw_density(&cap(&map, &s_cap)?, &sub)?);
+    // KE at collision.
+    let hrefs: Vec<&ImpactHistogram> = hists.iter().collect();
+    let (ke_range, ke_lines) = ke_at_collision::lines(&hrefs);
+    let ke_max = ke_lines.iter().flat_map(max_share).fold(1.0, f64::max);
+    let top_s = &first.loaded.summary.top;
+    let ke_cap = format!(
+        "KE at collision (Σ {} J/s lab, {} J/s relative)",
+        style::fmt_num(top_s.ke_at_collision_lab_j_per_s),
+        style::fmt_num(top_s.ke_at_collision_rel_j_per_s)
+    );
+    texts.extend(hist_panel::draw(
+        &cells[0],
+        &Axes {
+            caption: &ke_cap,
+            range: ke_range,
+            y_max: ke_max,
+            x_desc: ke_at_collision::X_DESC,
+            y_desc: ke_at_collision::Y_DESC,
+            refs: &[],
+            x_tick: hist_panel::sci_tick,
+            caption_size: 20.0,
+            legend_size: 14.0,
+        },
+        &ke_lines,
+    )?);
+    // Peak stress.
+    let q = impact_histogram::stress_quantity(first.area()).context("unknown area definition")?;
+    let rows: Vec<_> = hists.iter().map(|h| h.of(q.name)).collect();
+    let floor_k = (stress_distribution::FLOOR_MPA.log10() * 10.0).round() as i32;
+    let range =
+        hist_panel::Range::covering(&rows, floor_k, stress_distribution::PAPER_MPA[1] * 1.05);
+    let (shares, band) = hist_panel::pooled(&range, &rows);
+    let n: u64 = hists.iter().map(|h| h.impacts).sum();
+    let line = Line {
+        label: format!(
+            "{} (n = {}{})",
+            first.label(),
+            style::fmt_num(n as f64),
+            if runs.len() > 1 {
+                format!(", {} seeds, band: their range", runs.len())
+            } else {
+                String::new()
+            }
+        ),
+        colour: style::law_color(law),
+        dashed: false,
+        shares,
+        band,
+    };
+    let st_max = max_share(&line).fold(1.0, f64::max);
+    let pooled = stress_distribution::pool(&rows);
+    let st_cap = format!(
+        "Per-impact peak stress ({:.1} % ≥ 1,000 MPa)",
+        hist_panel::share_at_least(&pooled, 30)
+    );
+    texts.extend(hist_panel::draw(
+        &cells[1],
+        &Axes {
+            caption: &st_cap,
+            range,
+            y_max: st_max,
+            x_desc: "per-impact peak contact stress, MPa (log scale)",
+            y_desc: "share of impacts per bin, %",
+            refs: &stress_distribution::PAPER_MPA,
+            x_tick: style::fmt_log_tick,
+            caption_size: 20.0,
+            legend_size: 14.0,
+        },
+        std::slice::from_ref(&line),
+    )?);
+    // Adhesion.
+    texts.extend(adhesion_panel(&cells[2], p)?);
+    for t in texts {
+        fr.note(t);
+    }
+    let fr_texts = fr.finish()?;
+    let (lo, mean, hi) = p.bounds();
+    let unit = p.interval_parts.unit.clone();
+    let tag = if illustrative {
+        " (ILLUSTRATIVE, NOT MEASURED)"
+    } else {
+        ""
+    };
+    let row = |k: &str, v: String| vec![k.to_string(), v];
+    let numbers = super::Table {
+        header: vec!["quantity".into(), "value".into()],
+        rows: vec![
+            row("seeds", seeds.join(", ")),
+            row(
+                "impacts in the window (all seeds)",
+                style::fmt_num(n as f64),
+            ),
+            row(
+                "Σ KE at collision, lab / relative, J/s",
+                format!(
+                    "{} / {}",
+                    style::fmt_num(top_s.ke_at_collision_lab_j_per_s),
+                    style::fmt_num(top_s.ke_at_collision_rel_j_per_s)
+                ),
+            ),
+            row(
+                "impacts ≥ 1,000 MPa, %",
+                format!("{:.1}", hist_panel::share_at_least(&pooled, 30)),
+            ),
+            row(
+                "uniformity CV (bins)",
+                style::fmt_num(sub.summary.uniformity_cv),
+            ),
+            row(
+                &format!("predicted adhesion, {unit}{tag}"),
+                format!(
+                    "{} [{}, {}]",
+                    style::fmt_num(mean),
+                    style::fmt_num(lo),
+                    style::fmt_num(hi)
+                ),
+            ),
+            row("ISO 13779-2 (≥ 15 MPa)", verdict(p)),
+        ],
+    };
+    Ok(Rendered {
+        file: out.to_path_buf(),
+        title,
+        explanation: format!(
+            "One page for {} ({law} law): ball motion, KE at collision, per-impact peak stress, substrate impact map and the predicted adhesion with its interval and the ISO 13779-2 verdict{}.",
+            first.label(),
+            if illustrative { " (ILLUSTRATIVE model)" } else { "" }
+        ),
+        texts: fr_texts,
+        numbers,
+        empty_panels: vec![],
+    })
+}
+
+/// Draw a caption at the top of `a`; the area below it.
+fn cap<'a>(a: &Area<'a>, s: &str) -> Result<Area<'a>> {
+    let st = font(22.0).pos(Pos::new(HPos::Center, VPos::Top));
+    a.draw_text(s, &st, (a.dim_in_pixel().0 as i32 / 2, 2))
+        .plot()?;
+    Ok(a.split_vertically(30).1)
+}
+
+fn max_share(l: &Line) -> impl Iterator<Item = f64> + '_ {
+    l.shares
+        .iter()
+        .copied()
+        .chain(l.band.iter().flatten().map(|b| b.1))
+}
+
+/// The ISO 13779-2 verdict as `bic predict` words it.
+pub fn verdict(p: &Prediction) -> String {
+    let w = |b: Option<bool>| match b {
+        Some(true) => "passes",
+        Some(false) => "fails",
+        None => "n/a",
+    };
+    format!(
+        "mean {}; lower bound {}",
+        w(p.passes_iso_13779_15mpa),
+        w(p.lower_bound_passes_iso_13779_15mpa)
+    )
+}
+
+/// The predicted adhesion: the interval as a bar with the mean, the 15 MPa line, and the
+/// numbers and verdict in words.
+fn adhesion_panel(area: &Area, p: &Prediction) -> Result<Vec<String>> {
+    let (lo, mean, hi) = p.bounds();
+    let unit = p.interval_parts.unit.clone();
+    let iso = crate::consts::ISO_13779_ADHESION_PA / 1e6;
+    let caption = "Predicted coating adhesion (bic predict)";
+    let (_, h) = area.dim_in_pixel();
+    let (plot, words) = area.split_vertically(h * 45 / 100);
+    let x1 = hi.max(iso) * 1.25;
+    let x0 = lo.min(0.0);
+    let mut ch = ChartBuilder::on(&plot)
+        .margin(16)
+        .margin_right(40)
+        .caption(caption, font(20.0))
+        .x_label_area_size(56)
+        .y_label_area_size(20)
+        .build_cartesian_2d(x0..x1, 0.0..1.0)
+        .plot()?;
+    let xd = format!("adhesion, {unit}");
+    ch.configure_mesh()
+        .disable_y_axis()
+        .disable_mesh()
+        .x_desc(xd.as_str())
+        .x_label_formatter(&|v| style::fmt_num(*v))
+        .label_style(font(15.0))
+        .axis_desc_style(font(16.0))
+        .draw()
+        .plot()?;
+    let c = style::law_color(&p.dem.law);
+    ch.draw_series(std::iter::once(Rectangle::new(
+        [(lo, 0.38), (hi, 0.62)],
+        c.mix(0.3).filled(),
+    )))
+    .plot()?;
+    ch.draw_series(std::iter::once(Rectangle::new(
+        [(lo, 0.38), (hi, 0.62)],
+        c.stroke_width(2),
+    )))
+    .plot()?;
+    ch.draw_series(std::iter::once(PathElement::new(
+        vec![(mean, 0.3), (mean, 0.7)],
+        BLACK.stroke_width(4),
+    )))
+    .plot()?;
+    let red = style::BANNER_RED;
+    if unit == "MPa" {
+        ch.draw_series(DashedLineSeries::new(
+            vec![(iso, 0.05), (iso, 0.95)],
+            8,
+            6,
+            red.stroke_width(3),
+        ))
+        .plot()?;
+    }
+    let mut texts = vec![caption.to_string(), xd.clone()];
+    let ip = &p.interval_parts;
+    let mut lines = vec![
+        format!(
+            "{} {unit}, {:.0} % interval {} – {} {unit}",
+            style::fmt_num(mean),
+            ip.level * 100.0,
+            style::fmt_num(lo),
+            style::fmt_num(hi)
+        ),
+        format!(
+            "half-widths: regression {}, seed spread {}, interpolation {}",
+            style::fmt_num(ip.regression_half_width),
+            style::fmt_num(ip.seed_half_width),
+            style::fmt_num(ip.interpolation_half_width)
+        ),
+        format!("ISO 13779-2 (≥ 15 MPa, red dashed): {}", verdict(p)),
+        format!("test: {}", p.test_method),
+    ];
+    if p.data_is_illustrative {
+        lines.push(format!(
+            "{}: model fitted to generated adhesion data",
+            crate::adhesion::ILLUSTRATIVE_BANNER
+        ));
+    }
+    let st = font(17.0);
+    for (k, l) in lines.iter().enumerate() {
+        let s = if k == 2 || (p.data_is_illustrative && k == lines.len() - 1) {
+            st.clone().color(&red)
+        } else {
+            st.clone()
+        };
+        words.draw_text(l, &s, (24, 10 + 30 * k as i32)).plot()?;
+    }
+    texts.extend(lines);
+    Ok(texts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        assert_eq!(file_name(5.0, 125), "d5_n125.png");
+        assert_eq!(file_name(2.5, 40), "d2.5_n40.png");
+        assert_eq!(parse_name("d2.5_n40.png"), Some((2.5, 40)));
+        assert_eq!(parse_name("README.md"), None);
+        assert_eq!(parse_name("d5_nx.png"), None);
+    }
+}
