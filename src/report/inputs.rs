@@ -328,17 +328,39 @@ pub fn planned(root: &Path) -> Vec<Planned> {
         .collect()
 }
 
-/// "Missing" notes for one series: planned conditions without a run, per expected law.
-pub fn missing_in_series(root: &Path, dem: &Dem, kind: SeriesKind) -> Vec<String> {
+/// What one series lacks against the condition table: `missing` = an expected law with no
+/// data at all (a missing input, the footer's `Missing:` line); `not_simulated` = planned
+/// conditions without a run, per law (a fact about the design, a footer note).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SeriesGaps {
+    pub missing: Vec<String>,
+    pub not_simulated: Vec<String>,
+}
+
+impl SeriesGaps {
+    /// The footer note of the planned conditions not simulated (None: all simulated).
+    pub fn note(&self) -> Option<String> {
+        (!self.not_simulated.is_empty()).then(|| {
+            format!(
+                "Planned in {TABLE_PATH}, not simulated: {}",
+                self.not_simulated.join("; ")
+            )
+        })
+    }
+}
+
+/// The gaps of one series, per expected law.
+pub fn series_gaps(root: &Path, dem: &Dem, kind: SeriesKind) -> SeriesGaps {
     let plan: Vec<Planned> = planned(root)
         .into_iter()
         .filter(|p| p.series.split('+').any(|s| s == kind.tag()))
         .collect();
     let laws = dem.laws();
-    let mut out = Vec::new();
+    let mut out = SeriesGaps::default();
     for law in EXPECTED_LAWS {
         if !laws.iter().any(|l| l == law) {
-            out.push(format!("{law} law: no data (data/dem/paper-cross/{law})"));
+            out.missing
+                .push(format!("{law} law: no data (data/dem/paper-cross/{law})"));
             continue;
         }
         let lacking: Vec<&str> = plan
@@ -353,7 +375,8 @@ pub fn missing_in_series(root: &Path, dem: &Dem, kind: SeriesKind) -> Vec<String
             .map(|p| p.name.as_str())
             .collect();
         if !lacking.is_empty() {
-            out.push(format!("{law}: {} not simulated yet", lacking.join(", ")));
+            out.not_simulated
+                .push(format!("{law} {}", lacking.join(", ")));
         }
     }
     out

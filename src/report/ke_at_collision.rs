@@ -130,13 +130,8 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
     }
     let median = |name: &str| {
         let q = impact_histogram::quantity(name).expect("a KE quantity");
-        hist_panel::median_bin(hist.of(name), q).map_or("n/a".into(), |(a, b)| {
-            format!(
-                "{} – {} mJ",
-                style::fmt_num(a * 1e3),
-                style::fmt_num(b * 1e3)
-            )
-        })
+        hist_panel::median_bin(hist.of(name), q)
+            .map_or("n/a".into(), |(a, b)| format!("{a:.3e} – {b:.3e} J"))
     };
     let text = vec![
         format!(

@@ -656,6 +656,16 @@ mod tests {
         fixtures::assert_png_drawn(&r.file);
         let missing = r.texts.iter().find(|t| t.starts_with("Missing:")).unwrap();
         assert!(missing.contains("linear law: no data"), "{missing}");
-        assert!(missing.contains("d1_n15921"), "{missing}");
+        assert!(!missing.contains("d1_n15921"), "{missing}");
+        // Planned but not simulated conditions are a note, not a missing input.
+        let planned = r
+            .texts
+            .iter()
+            .find(|t| t.starts_with("Planned in "))
+            .unwrap();
+        assert!(
+            planned.contains("not simulated: hertz d1_n15921"),
+            "{planned}"
+        );
     }
 }

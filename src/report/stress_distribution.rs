@@ -5,7 +5,7 @@
 //! several seeds of a condition are pooled and their range drawn as a band.
 
 use super::hist_panel::{self, Axes, Line, Range};
-use super::inputs::{self, load_histogram, missing_in_series, Run, SeriesKind};
+use super::inputs::{self, load_histogram, series_gaps, Run, SeriesKind};
 use super::style::{self, frame, Footer, Heading};
 use super::{Ctx, Rendered, Table};
 use crate::process::impact_histogram::{self, ImpactHistogram, Slot, BINS_PER_DECADE};
@@ -126,7 +126,8 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
             extra.extend(inputs::load_runs(&ctx.root, d)?);
         }
     }
-    let mut missing = missing_in_series(&ctx.root, dem, kind);
+    let gaps = series_gaps(&ctx.root, dem, kind);
+    let mut missing = gaps.missing.clone();
     let mut per_law: Vec<(String, Vec<Group>)> = vec![];
     for law in &laws {
         let (g, m) = groups(&dem.series(kind, law), &extra)?;
@@ -245,6 +246,7 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
         "Dashed verticals: the paper's 5 mm / 19 % values, mean 4,300 MPa and maximum 14,000 MPa"
             .to_string(),
     ];
+    notes.extend(gaps.note());
     if !others.is_empty() {
         notes.push(format!(
             "Runs from outside {} (extra seeds; reruns with a later engine of runs whose per-impact tables were not kept; data/dem/PROVENANCE.md): {}",

@@ -3,7 +3,7 @@
 //! log d) and against filling fraction (d = 5 mm), each contact law present, with the
 //! paper's reported values as reference markers.
 
-use super::inputs::{missing_in_series, SeriesKind};
+use super::inputs::{series_gaps, SeriesKind};
 use super::style::HouseMesh;
 use super::style::{self, font, frame, legend_panel, Footer, Heading, Mark, PlotResult};
 use super::{Ctx, Rendered};
@@ -52,6 +52,7 @@ fn stat_color(stat: &str) -> RGBColor {
 
 fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
     let dem = ctx.dem()?;
+    let gaps = series_gaps(&ctx.root, dem, kind);
     let mut curves = vec![];
     let mut files = vec![];
     let mut areas: Vec<String> = vec![];
@@ -148,15 +149,17 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
         files,
         law: laws_used.join(", "),
         area: areas.join(", "),
-        notes: vec![format!(
+        notes: std::iter::once(format!(
             "Statistics from summary.json top.stress_peak_mpa (per-impact peak, headline area definition); lines: {}",
             laws_used
                 .iter()
                 .map(|l| format!("{l} {}", if l == "hertz" { "solid" } else { "dashed" }))
                 .collect::<Vec<_>>()
                 .join(", ")
-        )],
-        missing: missing_in_series(&ctx.root, dem, kind),
+        ))
+        .chain(gaps.note())
+        .collect(),
+        missing: gaps.missing,
     };
     let heading = Heading {
         title: &title,
