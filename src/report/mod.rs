@@ -668,4 +668,97 @@ mod tests {
             "{planned}"
         );
     }
+
+    /// The committed report from a clean copy of the committed inputs (the tracked files
+    /// of data/, models/ and reports/, as `git ls-files` lists them): every committed
+    /// chart and card regenerates byte for byte, the README too, nothing is skipped, no
+    /// chart has an empty panel or a `Missing:` footer, and both panels of each
+    /// distribution chart carry coloured lines.
+    #[test]
+    fn committed_charts_regenerate_byte_for_byte_and_are_complete() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let ls = std::process::Command::new("git")
+            .arg("-C")
+            .arg(root)
+            .args(["ls-files", "-z", "--", "data", "models", "reports"])
+            .output();
+        let Some(ls) = ls.ok().filter(|o| o.status.success()) else {
+            panic!(
+                "git ls-files failed in {}: this test needs the git checkout",
+                root.display()
+            );
+        };
+        let tmp = tempfile::tempdir().unwrap();
+        let clone = tmp.path().join("clone");
+        let mut committed = vec![];
+        for f in ls.stdout.split(|&b| b == 0).filter(|f| !f.is_empty()) {
+            let rel = String::from_utf8_lossy(f).into_owned();
+            let (from, to) = (root.join(&rel), clone.join(&rel));
+            if !from.is_file() {
+                continue; // deleted in the working tree
+            }
+            std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+            std::fs::copy(&from, &to).unwrap();
+            if rel.starts_with("reports/") {
+                committed.push(rel);
+            }
+        }
+        let out = clone.join("reports");
+        let r = render_available(&clone, &out).unwrap();
+        assert!(r.skipped.is_empty(), "{:?}", r.skipped);
+        let mut drawn: Vec<String> = r
+            .rendered
+            .iter()
+            .map(|c| format!("reports/{}", inputs::rel_path(&out, &c.file)))
+            .collect();
+        drawn.push("reports/README.md".into());
+        for c in &r.rendered {
+            let name = inputs::rel_path(&out, &c.file);
+            assert!(
+                c.empty_panels.is_empty(),
+                "{name}: empty panels {:?}",
+                c.empty_panels
+            );
+            assert!(
+                !c.texts.iter().any(|t| t.starts_with("Missing:")),
+                "{name}: {:?}",
+                c.texts.iter().find(|t| t.starts_with("Missing:"))
+            );
+        }
+        for rel in &committed {
+            if !(rel.ends_with(".png") || rel.ends_with("README.md")) {
+                continue;
+            }
+            assert!(
+                drawn.contains(rel),
+                "{rel} is committed but not drawn by bic report"
+            );
+            let (a, b) = (
+                std::fs::read(root.join(rel)).unwrap(),
+                std::fs::read(clone.join(rel)).unwrap(),
+            );
+            assert!(
+                a == b,
+                "{rel} does not regenerate byte for byte: run `bic report`"
+            );
+        }
+        for name in [stress_distribution::FILE_FF, stress_distribution::FILE_D] {
+            let img = image::open(out.join(name)).unwrap().to_rgb8();
+            let (w, h) = img.dimensions();
+            for half in 0..2 {
+                let coloured = (half * w / 2..(half + 1) * w / 2)
+                    .flat_map(|x| (h / 8..h * 4 / 5).map(move |y| (x, y)))
+                    .filter(|&(x, y)| {
+                        let p = img.get_pixel(x, y).0;
+                        let (mx, mn) = (p.iter().max().unwrap(), p.iter().min().unwrap());
+                        mx - mn > 60
+                    })
+                    .count();
+                assert!(
+                    coloured > 2000,
+                    "{name}: panel {half} has {coloured} coloured pixels"
+                );
+            }
+        }
+    }
 }
