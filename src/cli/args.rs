@@ -38,7 +38,7 @@ pub struct ProtocolArgs {
     #[arg(long, default_value = "hertz")]
     law: LawKind,
     /// Tensile normal force at the end of a damped contact: allow | clip.
-    #[arg(long, default_value = "allow", value_parser = super::impact::parse_tensile)]
+    #[arg(long, default_value = "allow")]
     tensile: TensilePolicy,
     /// Vibration time (s) (paper: 5).
     #[arg(long, default_value_t = 1.0)]
@@ -114,7 +114,7 @@ impl ProtocolArgs {
     pub fn to_flags(&self) -> Vec<String> {
         let mut f = vec![
             format!("--law={}", self.law.name()),
-            format!("--tensile={}", format!("{:?}", self.tensile).to_lowercase()),
+            format!("--tensile={}", self.tensile.name()),
             format!("--time={}", self.time),
             format!("--window={}", self.window),
         ];

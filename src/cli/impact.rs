@@ -28,10 +28,10 @@ pub struct ImpactArgs {
     #[arg(long, default_value_t = 0.0)]
     angle_deg: f64,
     /// Tensile normal force at the end of a damped contact: allow | clip.
-    #[arg(long, default_value = "allow", value_parser = parse_tensile)]
+    #[arg(long, default_value = "allow")]
     tensile: TensilePolicy,
     /// Damping rule: calibrated (exact e) | formula (LIGGGHTS beta as is).
-    #[arg(long, default_value = "calibrated", value_parser = parse_damping)]
+    #[arg(long, default_value = "calibrated")]
     damping: DampingRule,
     /// Time step (s); default: contact duration / steps-per-contact.
     #[arg(long)]
@@ -45,24 +45,6 @@ pub struct ImpactArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
-}
-
-pub fn parse_tensile(s: &str) -> Result<TensilePolicy, String> {
-    match s {
-        "allow" => Ok(TensilePolicy::Allow),
-        "clip" => Ok(TensilePolicy::Clip),
-        _ => Err(format!("tensile = {s:?}: allowed values are allow, clip")),
-    }
-}
-
-fn parse_damping(s: &str) -> Result<DampingRule, String> {
-    match s {
-        "calibrated" => Ok(DampingRule::Calibrated),
-        "formula" => Ok(DampingRule::Formula),
-        _ => Err(format!(
-            "damping = {s:?}: allowed values are calibrated, formula"
-        )),
-    }
 }
 
 pub fn impact(a: ImpactArgs) -> Result<()> {

@@ -28,8 +28,9 @@ use serde::{Deserialize, Serialize};
 macro_rules! laws {
     ($($(#[$m:meta])* $variant:ident => $model:path;)*) => {
         /// Which force–overlap law.
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
         #[serde(rename_all = "lowercase")]
+        #[value(rename_all = "lowercase")]
         pub enum LawKind {
             $($(#[$m])* $variant,)*
         }
@@ -151,16 +152,27 @@ pub struct Normal<L> {
 /// (Schwager & Pöschel 2007); with [`DampingRule::Calibrated`] the dashpot is re-fitted so
 /// the restitution still equals the requested value. Tensile samples are never recorded as
 /// substrate stress (process::record keeps Fn > 0 only).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
+#[value(rename_all = "lowercase")]
 pub enum TensilePolicy {
     Allow,
     Clip,
 }
 
+impl TensilePolicy {
+    pub fn name(self) -> &'static str {
+        match self {
+            TensilePolicy::Allow => "allow",
+            TensilePolicy::Clip => "clip",
+        }
+    }
+}
+
 /// How the dashpot coefficient is derived from the restitution coefficient.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
+#[value(rename_all = "snake_case")]
 pub enum DampingRule {
     /// The dashpot that gives exactly the requested restitution for this law and tensile
     /// policy (closed form for linear/allow, otherwise solved once from the dimensionless
