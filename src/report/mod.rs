@@ -209,7 +209,7 @@ pub fn render_available(root: &Path, out: &Path) -> Result<Report> {
         }
     }
     let readme = out.join("README.md");
-    std::fs::write(&readme, readme_text(out, &rendered, &skipped))
+    crate::io::atomic_write(&readme, readme_text(out, &rendered, &skipped).as_bytes())
         .with_context(|| format!("cannot write {}", readme.display()))?;
     Ok(Report {
         rendered,
