@@ -105,8 +105,7 @@ pub fn ball_wall<M: ContactModel, L: Lane>(c: &LawConst<L>, p: &WallIn<L>) -> Wa
 
 avx2_dispatch! {
     /// [`ball_wall`] on one block of lanes, out of line: the wall pass's probe loop and
-    /// the kernel then keep their own registers (measured: the wall pass took ~20 % longer
-    /// with the kernel inlined into it).
+    /// the kernel then keep their own registers (inlined, the wall pass is slower).
     #[inline(never)]
     pub fn ball_wall_block<M: ContactModel>(c: &LawConst<F4>, p: &WallIn<F4>) -> WallOut<F4> {
         ball_wall::<M, F4>(c, p)

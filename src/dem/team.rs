@@ -136,8 +136,8 @@ impl Default for MaxF64 {
 /// shared 2-core test host the two virtual CPUs are sometimes placed close together
 /// (a 60–90 ns round trip between them) and sometimes far apart (330–400 ns), and this
 /// changes every few seconds; in the far placement every stage of a 2-thread step is
-/// slower (docs/performance.md history, tenth round). The median hand-off tells the two apart:
-/// ~180–360 ns close, ~1,400 ns far.
+/// slower (docs/performance.md). The median hand-off tells the two apart: ~180–360 ns
+/// close, ~1,400 ns far.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Handoffs {
     pub counts: [u64; HANDOFF_BUCKETS],

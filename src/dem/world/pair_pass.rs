@@ -21,12 +21,10 @@ pub(super) const PART_BALLS: usize = 1024;
 /// torque t_i; ball j: -f and t_j), bucketed by the part (`PART_BALLS`) of the receiving
 /// ball, stable, so that within a bucket each ball's contributions are in pair order. In a
 /// one-size system t_i = t_j bit for bit (equal lever arms), so a pair whose two balls lie
-/// in the same part takes one record for both (half the bytes written by the pair phase and
-/// read by the assembly for those pairs; docs/performance.md history, tenth round). The
+/// in the same part takes one record for both (half the bytes for those pairs). The
 /// assembly of part q then reads chunk after chunk only its own bucket: every ball gets
 /// its pair forces in list order (the serial path's additions, `a - f` being `a + (-f)`
-/// exactly), with no scan over other parts' pairs (that scan and its range tests took
-/// ~25 % of a one-thread 1 mm step; docs/performance.md history, seventh round).
+/// exactly), with no scan over other parts' pairs (docs/performance.md).
 #[derive(Clone, Debug, Default)]
 pub(super) struct Contributions {
     /// Chunk c's entries at `c * PER_CHUNK ..`.
@@ -214,8 +212,8 @@ avx2_dispatch! {
     /// pairs): the narrow phase into `touch`, which resets the state of pairs that
     /// separated, then law `M` on `LANES` touching pairs at once; in pair order, each
     /// pair's state and onset event and its forces and torques into `sink`. Compiled as one
-    /// AVX2 unit so that the gathers, the kernel and the scatters share registers (perf:
-    /// the glue around the kernel was ~25 % of a 125-ball step when it went through memory).
+    /// AVX2 unit so that the gathers, the kernel and the scatters share registers instead
+    /// of passing the lane structs through memory.
     pub(super) fn pair_range<M: ContactModel, Z: Sizes, S: PairSink>(
         z: &Z,
         p: &Particles,

@@ -57,8 +57,7 @@ avx2_dispatch! {
     /// contacts; each ball's wall forces are added in wall order after whatever `b.force`
     /// holds. Calls `touched(offset)` for each touching contact (a ball on two walls
     /// twice). `buf` holds at least one entry per candidate. Wall by wall, not ball by
-    /// ball: the probe of one wall shape runs in a loop of its own (measured: the wall
-    /// pass took a quarter longer ball by ball).
+    /// ball: the probe of one wall shape runs in a loop of its own.
     pub(super) fn wall_range<M: ContactModel, Z: Sizes, T: FnMut(usize)>(
         z: &Z,
         cand: Candidates,
