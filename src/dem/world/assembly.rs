@@ -5,13 +5,13 @@
 //! step's drift in place (`World::step_ahead`). Both orders are the same, so both paths
 //! give the same bits (tests/engine.rs).
 
-use super::pair_pass::{PairScratch, PAIR_CHUNK, PART_BALLS};
+use super::pair_pass::{Contributions, PairScratch, PAIR_CHUNK, PART_BALLS};
 use super::sizes::Sizes;
 use super::wall_pass::{wall_range, Bodies, Candidates, Pending, WallSlices};
 use super::{bad_ball, Kicked, World};
 use crate::dem::integrate;
 use crate::dem::law::ContactModel;
-use crate::dem::state::Vec3;
+use crate::dem::state::{Particles, Vec3};
 use crate::dem::team::{Exec, MaxF64, Parts};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -120,110 +120,51 @@ impl World {
         // The drift's largest displacement; the first offending ball (`usize::MAX`: none).
         let (moved, first_bad) = (MaxF64::new(), AtomicUsize::new(usize::MAX));
         let refs = nl.ref_positions();
-        let same = refs.len() == n;
+        let ctx = PartCtx {
+            z,
+            p,
+            cand,
+            contrib,
+            pair_i: &nl.pair_i,
+            nchunks,
+            acc,
+            dt,
+            vlim2,
+            refs: (refs.len() == n).then_some(refs),
+            kick,
+        };
         exec.for_each(n.div_ceil(cb), |q| {
-            // SAFETY: task q takes part q of each array, once.
-            let (fo, to, buf, st) = unsafe {
-                (
-                    fs.get(q),
-                    ts.get(q),
-                    bufs.get(q),
-                    WallSlices {
+            // SAFETY: task q takes part q of each array, once (empty parts without the
+            // kick or the drift).
+            let a = unsafe {
+                PartArrays {
+                    force: fs.get(q),
+                    torque: ts.get(q),
+                    walls: WallSlices {
                         hist: whs.get(q),
                         overlap: wos.get(q),
                         fn_n: wfs.get(q),
                         vn: wvs.get(q),
                     },
-                )
-            };
-            let r = q * cb..q * cb + fo.len();
-            // The part's pair sums: its bucket of each chunk, chunk by chunk.
-            fo.fill(Vec3::zeros());
-            to.fill(Vec3::zeros());
-            for c in 0..nchunks {
-                if nl.pair_i[c * PAIR_CHUNK] as usize >= r.end {
-                    // Sorted by i (and i < j): no later chunk has a pair of this part.
-                    break;
-                }
-                for e in contrib.bucket(c, q) {
-                    e.add_to(r.start, fo, to);
-                }
-            }
-            let (cv, cw) = match kick {
-                PartKick::None => (0.0, 0.0),
-                PartKick::Kick(a, b) | PartKick::KickDrift(a, b) => (a, b),
-            };
-            // SAFETY: as above (empty parts without the kick or the drift).
-            let (vq, wq, xq) = unsafe {
-                match kick {
-                    PartKick::None => (&mut [][..], &mut [][..], &mut [][..]),
-                    PartKick::Kick(..) => (vos.get(q), oms.get(q), &mut [][..]),
-                    PartKick::KickDrift(..) => (vos.get(q), oms.get(q), xs.get(q)),
+                    buf: bufs.get(q),
+                    vel: vos.get(q),
+                    omega: oms.get(q),
+                    pos: xs.get(q),
+                    step_vel: svs.get(q),
+                    step_pos: sps.get(q),
                 }
             };
-            let (x, v, w): (&[Vec3], &[Vec3], &[Vec3]) = match kick {
-                PartKick::None => (&p.pos[r.clone()], &p.vel[r.clone()], &p.omega[r.clone()]),
-                PartKick::Kick(..) => (&p.pos[r.clone()], vq, wq),
-                PartKick::KickDrift(..) => (xq, vq, wq),
-            };
-            // Balls on walls, each once per wall it touches.
-            let mut touched = [0u16; 2 * PART_BALLS];
-            let mut m = 0usize;
-            let bodies = Bodies {
-                lo: r.start,
-                x,
-                v,
-                w,
-                force: &mut *fo,
-                torque: &mut *to,
-            };
-            wall_range::<M, Z, _>(z, cand, p, bodies, st, buf, |o| {
-                if m < touched.len() {
-                    touched[m] = o as u16;
-                }
-                m += 1;
-            });
-            for (f, &mass) in fo.iter_mut().zip(&p.mass[r.clone()]) {
-                *f += acc * mass;
-            }
-            match kick {
-                PartKick::None => {}
-                PartKick::Kick(..) => {
-                    let xq = &p.pos[r];
-                    let (v2, z) = integrate::kick_part(vq, wq, xq, fo, to, cv, cw);
+            match assemble_part::<M, Z>(&ctx, q, a) {
+                PartOut::Summed => {}
+                PartOut::Kicked(v2, z) => {
                     worst.add(v2);
                     if z {
                         bad.store(true, Ordering::Relaxed);
                     }
                 }
-                PartKick::KickDrift(..) => {
-                    let (v2, z) = integrate::kick_part(vq, wq, xq, fo, to, cv, cw);
-                    if z || v2 > vlim2 {
-                        // Rare: the exact check (World::step's), on the full step's values.
-                        if let Some(o) = (0..xq.len()).find(|&o| bad_ball(xq, vq, o, vlim2)) {
-                            // Left at the full step for the error message.
-                            first_bad.fetch_min(r.start + o, Ordering::Relaxed);
-                            return;
-                        }
-                    }
-                    // SAFETY: as above.
-                    let (sv, sp) = unsafe { (svs.get(q), sps.get(q)) };
-                    // The full-step velocity and position of the balls on walls (their
-                    // impact energy and point); all of the part's if more contacts
-                    // touched than the list holds.
-                    if m <= touched.len() {
-                        for &o in &touched[..m] {
-                            sv[o as usize] = vq[o as usize];
-                            sp[o as usize] = xq[o as usize];
-                        }
-                    } else {
-                        sv.copy_from_slice(vq);
-                        sp.copy_from_slice(xq);
-                    }
-                    let rq = same.then(|| &refs[r]);
-                    moved.add(integrate::kick_drift_part(
-                        xq, vq, wq, fo, to, rq, cv, cw, dt,
-                    ));
+                PartOut::Drifted(d2) => moved.add(d2),
+                PartOut::Bad(i) => {
+                    first_bad.fetch_min(i, Ordering::Relaxed);
                 }
             }
         });
@@ -243,6 +184,135 @@ impl World {
                 let first = first_bad.into_inner();
                 Kicked::Checked((first != usize::MAX).then_some(first))
             }
+        }
+    }
+}
+
+/// What every part of the parallel assembly reads.
+struct PartCtx<'a, Z> {
+    z: &'a Z,
+    p: &'a Particles,
+    cand: Candidates<'a>,
+    contrib: &'a Contributions,
+    pair_i: &'a [u32],
+    nchunks: usize,
+    /// Body acceleration (gravity and the frame's pseudo-force).
+    acc: Vec3,
+    dt: f64,
+    vlim2: f64,
+    /// The list's reference positions, when they are the balls' (the drift's displacement).
+    refs: Option<&'a [Vec3]>,
+    kick: PartKick,
+}
+
+/// One part's arrays; the velocities and spins are empty without the kick, the positions
+/// and full-step copies without the drift.
+struct PartArrays<'a> {
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    walls: WallSlices<'a>,
+    buf: &'a mut [Pending],
+    vel: &'a mut [Vec3],
+    omega: &'a mut [Vec3],
+    pos: &'a mut [Vec3],
+    step_vel: &'a mut [Vec3],
+    step_pos: &'a mut [Vec3],
+}
+
+/// What a part reports.
+enum PartOut {
+    /// Forces only.
+    Summed,
+    /// Kicked: the bound of its largest squared speed, and whether anything is non-finite.
+    Kicked(f64, bool),
+    /// Kicked and drifted: its largest squared displacement since the list build.
+    Drifted(f64),
+    /// The exact check failed at this ball (left at the full step).
+    Bad(usize),
+}
+
+/// Part q: its pair sums (its bucket of each chunk, chunk by chunk), its walls, the body
+/// force; then the kick, or the kick, the exact velocity check and the drift.
+fn assemble_part<M: ContactModel, Z: Sizes>(c: &PartCtx<Z>, q: usize, a: PartArrays) -> PartOut {
+    let PartArrays {
+        force: fo,
+        torque: to,
+        walls: st,
+        buf,
+        vel: vq,
+        omega: wq,
+        pos: xq,
+        step_vel: sv,
+        step_pos: sp,
+    } = a;
+    let p = c.p;
+    let r = q * PART_BALLS..q * PART_BALLS + fo.len();
+    fo.fill(Vec3::zeros());
+    to.fill(Vec3::zeros());
+    for k in 0..c.nchunks {
+        if c.pair_i[k * PAIR_CHUNK] as usize >= r.end {
+            // Sorted by i (and i < j): no later chunk has a pair of this part.
+            break;
+        }
+        for e in c.contrib.bucket(k, q) {
+            e.add_to(r.start, fo, to);
+        }
+    }
+    let (x, v, w): (&[Vec3], &[Vec3], &[Vec3]) = match c.kick {
+        PartKick::None => (&p.pos[r.clone()], &p.vel[r.clone()], &p.omega[r.clone()]),
+        PartKick::Kick(..) => (&p.pos[r.clone()], vq, wq),
+        PartKick::KickDrift(..) => (xq, vq, wq),
+    };
+    // Balls on walls, each once per wall it touches.
+    let mut touched = [0u16; 2 * PART_BALLS];
+    let mut m = 0usize;
+    let bodies = Bodies {
+        lo: r.start,
+        x,
+        v,
+        w,
+        force: &mut *fo,
+        torque: &mut *to,
+    };
+    wall_range::<M, Z, _>(c.z, c.cand, p, bodies, st, buf, |o| {
+        if m < touched.len() {
+            touched[m] = o as u16;
+        }
+        m += 1;
+    });
+    for (f, &mass) in fo.iter_mut().zip(&p.mass[r.clone()]) {
+        *f += c.acc * mass;
+    }
+    match c.kick {
+        PartKick::None => PartOut::Summed,
+        PartKick::Kick(cv, cw) => {
+            let (v2, z) = integrate::kick_part(vq, wq, &p.pos[r], fo, to, cv, cw);
+            PartOut::Kicked(v2, z)
+        }
+        PartKick::KickDrift(cv, cw) => {
+            let (v2, z) = integrate::kick_part(vq, wq, xq, fo, to, cv, cw);
+            if z || v2 > c.vlim2 {
+                // Rare: the exact check (World::step's), on the full step's values.
+                if let Some(o) = (0..xq.len()).find(|&o| bad_ball(xq, vq, o, c.vlim2)) {
+                    return PartOut::Bad(r.start + o);
+                }
+            }
+            // The full-step velocity and position of the balls on walls (their impact
+            // energy and point); all of the part's if more contacts touched than the list
+            // holds.
+            if m <= touched.len() {
+                for &o in &touched[..m] {
+                    sv[o as usize] = vq[o as usize];
+                    sp[o as usize] = xq[o as usize];
+                }
+            } else {
+                sv.copy_from_slice(vq);
+                sp.copy_from_slice(xq);
+            }
+            let rq = c.refs.map(|refs| &refs[r]);
+            PartOut::Drifted(integrate::kick_drift_part(
+                xq, vq, wq, fo, to, rq, cv, cw, c.dt,
+            ))
         }
     }
 }
