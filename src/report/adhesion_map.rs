@@ -5,7 +5,10 @@
 
 use super::style::{self, font, frame, legend_panel, text_box, Footer, Heading, Mark, PlotResult};
 use super::{Ctx, Rendered};
-use crate::adhesion::{predict, recommend, AdhesionUnit, Prediction, RecommendOptions};
+use crate::adhesion::surface::{Bounds, SurfaceIndex};
+use crate::adhesion::{
+    predict, recommend, AdhesionModel, AdhesionUnit, Prediction, RecommendOptions,
+};
 use crate::process::condition::{Amount, Condition};
 use anyhow::Result;
 use plotters::prelude::*;
@@ -80,41 +83,8 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
     };
     let (d0, d1) = widen(b.d_min_m * 1e3, b.d_max_m * 1e3, 0.1);
     let (f0, f1) = widen(b.ff_min * 100.0, b.ff_max * 100.0, 0.1);
-    let cx = |i: f64| (d0.ln() + (d1.ln() - d0.ln()) * (i + 0.5) / NX as f64).exp();
-    let cy = |j: f64| f0 + (f1 - f0) * (j + 0.5) / NY as f64;
     let index = surface.index()?;
-    let mut grid = vec![vec![None; NY]; NX];
-    for (i, col) in grid.iter_mut().enumerate() {
-        for (j, cell) in col.iter_mut().enumerate() {
-            let (d, ff) = (cx(i as f64) * 1e-3, cy(j as f64) / 100.0);
-            let Ok(c) = Condition::paper(d, Amount::FillFraction(ff)) else {
-                continue;
-            };
-            if let Ok(p) = predict(&c, model, &index) {
-                *cell = value(&p);
-            }
-        }
-    }
-    let vals: Vec<f64> = grid.iter().flatten().flatten().copied().collect();
-    let (mut vmin, mut vmax) = vals
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), &v| {
-            (a.min(v), c.max(v))
-        });
-    if !vmin.is_finite() {
-        anyhow::bail!(
-            "the adhesion model gives no prediction inside the simulated design (d {}..{} mm, ff {:.3}..{:.3}): rerun `{}`",
-            d0,
-            d1,
-            b.ff_min,
-            b.ff_max,
-            super::inputs::FIT_CMD
-        );
-    }
-    if vmax - vmin < 1e-9 {
-        vmin -= 0.5;
-        vmax += 0.5;
-    }
+    let (grid, vmin, vmax) = predicted_grid(model, &index, b, (d0, d1), (f0, f1))?;
     let unit = model.data_unit;
     let iso = unit == AdhesionUnit::MPa;
     let iso_v = crate::consts::ISO_13779_ADHESION_PA / 1e6;
@@ -321,6 +291,55 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         numbers: top_table(&top, &unit.to_string(), illustrative, (vmin, vmax)),
         empty_panels: vec![],
     })
+}
+
+/// Predicted adhesion per cell, `grid[i][j]` (None where no prediction).
+type Grid = Vec<Vec<Option<f64>>>;
+
+/// The predicted adhesion on the chart's NX x NY cells (log d over d0..d1 mm, ff over
+/// f0..f1 %; None where no prediction), with its colour range (vmin, vmax).
+fn predicted_grid(
+    model: &AdhesionModel,
+    index: &SurfaceIndex<'_>,
+    b: &Bounds,
+    (d0, d1): (f64, f64),
+    (f0, f1): (f64, f64),
+) -> Result<(Grid, f64, f64)> {
+    let cx = |i: f64| (d0.ln() + (d1.ln() - d0.ln()) * (i + 0.5) / NX as f64).exp();
+    let cy = |j: f64| f0 + (f1 - f0) * (j + 0.5) / NY as f64;
+    let mut grid = vec![vec![None; NY]; NX];
+    for (i, col) in grid.iter_mut().enumerate() {
+        for (j, cell) in col.iter_mut().enumerate() {
+            let (d, ff) = (cx(i as f64) * 1e-3, cy(j as f64) / 100.0);
+            let Ok(c) = Condition::paper(d, Amount::FillFraction(ff)) else {
+                continue;
+            };
+            if let Ok(p) = predict(&c, model, index) {
+                *cell = value(&p);
+            }
+        }
+    }
+    let vals: Vec<f64> = grid.iter().flatten().flatten().copied().collect();
+    let (mut vmin, mut vmax) = vals
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), &v| {
+            (a.min(v), c.max(v))
+        });
+    if !vmin.is_finite() {
+        anyhow::bail!(
+            "the adhesion model gives no prediction inside the simulated design (d {}..{} mm, ff {:.3}..{:.3}): rerun `{}`",
+            d0,
+            d1,
+            b.ff_min,
+            b.ff_max,
+            super::inputs::FIT_CMD
+        );
+    }
+    if vmax - vmin < 1e-9 {
+        vmin -= 0.5;
+        vmax += 0.5;
+    }
+    Ok((grid, vmin, vmax))
 }
 
 /// The numbers of the map: the predicted range over the grid and the recommended
