@@ -66,7 +66,7 @@ impl BenchWindow {
     /// smaller): blocks of 1/20 cycle. Both settle as the protocol does.
     pub fn default_for(law: LawKind) -> Self {
         let block_cycles = match law {
-            LawKind::Hertz => 1.0,
+            LawKind::Hertz | LawKind::Thornton => 1.0,
             LawKind::Linear => 0.05,
         };
         BenchWindow {

@@ -19,6 +19,32 @@ pub const ZRO2_RESTITUTION: f64 = 0.5;
 /// Coulomb friction coefficient ball–ball and ball–wall (paper, section 2.1).
 pub const ZRO2_FRICTION: f64 = 0.6;
 
+/// Titanium substrates (the top inner surface in the paper's application: HAp on Ti).
+/// CP titanium Grade 2 (ASTM B348 / F67): E = 105 GPa, nu = 0.37, density 4,510 kg/m^3,
+/// yield stress 275 MPa, the standard's minimum 0.2 % proof stress (ASM Handbook vol. 2,
+/// "Properties of wrought titanium"; MatWeb "Titanium, Grade 2").
+pub const TI_CP2_YOUNG_PA: f64 = 1.05e11;
+pub const TI_CP2_POISSON: f64 = 0.37;
+pub const TI_CP2_DENSITY_KG_PER_M3: f64 = 4510.0;
+pub const TI_CP2_YIELD_PA: f64 = 2.75e8;
+/// Ti-6Al-4V, annealed (ASTM B348 Grade 5 / F136): E = 113.8 GPa, nu = 0.342, density
+/// 4,430 kg/m^3, yield stress 880 MPa (typical annealed bar; F136's minimum is 795 MPa)
+/// (ASM Handbook vol. 2; MatWeb "Titanium Ti-6Al-4V (Grade 5), Annealed").
+pub const TI6AL4V_YOUNG_PA: f64 = 1.138e11;
+pub const TI6AL4V_POISSON: f64 = 0.342;
+pub const TI6AL4V_DENSITY_KG_PER_M3: f64 = 4430.0;
+pub const TI6AL4V_YIELD_PA: f64 = 8.8e8;
+/// Thornton's limiting contact pressure p_y over the yield stress Y: Tabor's (1951) mean
+/// pressure of a fully plastic indentation, p_m = 2.8 Y (the hardness). In Thornton's
+/// model the mean pressure tends to p_y as the contact grows, and the process's impacts
+/// arrive far above the yield speed (v / v_y ~ 20–100 at 1–5 m/s), where the plastic
+/// loading line carries the force: p_y is then the pressure the substrate actually
+/// sustains. The alternative, first yield of a Hertz contact (p0 = 1.60 Y, von Mises,
+/// nu = 0.3; Johnson 1985, section 6.2), makes the substrate softer than its hardness
+/// (restitution 0.40 instead of 0.56 for 5 mm ZrO2 on CP Ti at 1 m/s); give
+/// `--yield-pressure-mpa` for it or for a measured hardness.
+pub const YIELD_PRESSURE_OVER_YIELD_STRESS: f64 = 2.8;
+
 /// Chamber inner radius, m (paper, section 2.2: 40 mm diameter).
 pub const CHAMBER_RADIUS_M: f64 = 0.020;
 /// Chamber inner height, m (paper, section 2.2: 40 mm).

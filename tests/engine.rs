@@ -14,6 +14,7 @@ fn config(law: LawKind, dt: f64) -> SimConfig {
         law: LawConfig::new(law),
         ball_material: Material::zro2(),
         wall_material: Material::zro2(),
+        substrate: None,
         gravity: Vec3::new(0.0, 0.0, -9.80665),
         frame: FrameMotion::Static,
         dt_s: dt,

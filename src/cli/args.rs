@@ -1,7 +1,10 @@
-//! Flag groups shared by several commands: the amount of balls, the run protocol.
+//! Flag groups shared by several commands: the amount of balls, the contact model, the
+//! run protocol.
 
-use anyhow::Result;
-use bic::dem::law::{LawKind, TensilePolicy};
+use anyhow::{bail, Result};
+use bic::dem::law::{DampingRule, LawConfig, LawKind, TensilePolicy};
+use bic::dem::material::{Substrate, SubstrateKind};
+use bic::dem::preset::Preset;
 
 /// The amount of balls: exactly one of --ff, --balls, --mass-g.
 #[derive(clap::Args)]
@@ -32,14 +35,119 @@ impl AmountArgs {
     }
 }
 
+/// The contact model: a preset, or the law, its settings and the substrate.
+#[derive(clap::Args, Clone, Default)]
+pub struct ModelArgs {
+    /// Named model: paper (the paper's Voigt model on ZrO2) | physical (Hertz–Mindlin
+    /// without tension, on a yielding CP-Ti substrate). Fixes --law, --tensile,
+    /// --damping, --substrate and the yield flags (docs/reproduction.md).
+    #[arg(long)]
+    preset: Option<Preset>,
+    /// Contact law of the balls and the chamber: hertz (default) | linear (the paper's
+    /// Voigt model).
+    #[arg(long)]
+    law: Option<LawKind>,
+    /// Tensile normal force at the end of a damped contact: allow (default) | clip.
+    #[arg(long)]
+    tensile: Option<TensilePolicy>,
+    /// Damping rule: calibrated (exact e, default) | formula (LIGGGHTS beta as is).
+    #[arg(long)]
+    damping: Option<DampingRule>,
+    /// Material of the top inner surface (the substrate): zro2 (the chamber's, default) |
+    /// ti-cp2 | ti6al4v; titanium yields under Thornton's elastic–plastic law.
+    #[arg(long)]
+    substrate: Option<SubstrateKind>,
+    /// The substrate's yield stress, MPa (default: the preset material's; p_y = 2.8 x it).
+    #[arg(long, allow_hyphen_values = true)]
+    yield_stress_mpa: Option<f64>,
+    /// Thornton's limiting contact pressure p_y, MPa (default: 2.8 x the yield stress,
+    /// Tabor's hardness; must be below the ball–substrate E*).
+    #[arg(long, allow_hyphen_values = true)]
+    yield_pressure_mpa: Option<f64>,
+}
+
+impl ModelArgs {
+    /// The law settings and the substrate these flags give.
+    pub fn resolve(&self) -> Result<(LawConfig, Option<Substrate>)> {
+        let given = [
+            self.law.is_some(),
+            self.tensile.is_some(),
+            self.damping.is_some(),
+            self.substrate.is_some(),
+            self.yield_stress_mpa.is_some(),
+            self.yield_pressure_mpa.is_some(),
+        ];
+        if let Some(p) = self.preset {
+            if let Some(k) = given.iter().position(|&g| g) {
+                bail!(
+                    "--{} is fixed by --preset {}: give one or the other",
+                    bic::dem::preset::PRESET_FIXES[k],
+                    p.name()
+                );
+            }
+            return Ok(p.model());
+        }
+        let mut law = LawConfig::new(self.law.unwrap_or(LawKind::Hertz));
+        law.tensile = self.tensile.unwrap_or(TensilePolicy::Allow);
+        law.damping = self.damping.unwrap_or(DampingRule::Calibrated);
+        let Some(kind) = self.substrate else {
+            if self.yield_stress_mpa.is_some() || self.yield_pressure_mpa.is_some() {
+                bail!("--yield-stress-mpa and --yield-pressure-mpa need --substrate (ti-cp2, ti6al4v)");
+            }
+            return Ok((law, None));
+        };
+        let mut s = Substrate::preset(kind);
+        if let Some(y) = self.yield_stress_mpa {
+            if !y.is_finite() || y <= 0.0 {
+                bail!("--yield-stress-mpa = {y}: the yield stress must be > 0 MPa");
+            }
+            s.material.yield_stress_pa = Some(y * 1e6);
+            s.yield_pressure_pa = Some(bic::consts::YIELD_PRESSURE_OVER_YIELD_STRESS * y * 1e6);
+        }
+        if let Some(p) = self.yield_pressure_mpa {
+            if s.yield_pressure_pa.is_none() {
+                bail!(
+                    "--yield-pressure-mpa: the {} substrate does not yield; give --yield-stress-mpa too",
+                    kind.name()
+                );
+            }
+            s.yield_pressure_pa = Some(p * 1e6);
+        }
+        Ok((law, Some(s)))
+    }
+
+    /// The flags that give this model again.
+    pub fn to_flags(&self) -> Vec<String> {
+        let mut f = Vec::new();
+        if let Some(p) = self.preset {
+            f.push(format!("--preset={}", p.name()));
+        }
+        if let Some(l) = self.law {
+            f.push(format!("--law={}", l.name()));
+        }
+        if let Some(t) = self.tensile {
+            f.push(format!("--tensile={}", t.name()));
+        }
+        if let Some(d) = self.damping {
+            f.push(format!("--damping={}", d.name()));
+        }
+        if let Some(s) = self.substrate {
+            f.push(format!("--substrate={}", s.name()));
+        }
+        if let Some(y) = self.yield_stress_mpa {
+            f.push(format!("--yield-stress-mpa={y}"));
+        }
+        if let Some(p) = self.yield_pressure_mpa {
+            f.push(format!("--yield-pressure-mpa={p}"));
+        }
+        f
+    }
+}
+
 #[derive(clap::Args, Clone)]
 pub struct ProtocolArgs {
-    /// Contact law: hertz (default) | linear (the paper's Voigt model).
-    #[arg(long, default_value = "hertz")]
-    law: LawKind,
-    /// Tensile normal force at the end of a damped contact: allow | clip.
-    #[arg(long, default_value = "allow")]
-    tensile: TensilePolicy,
+    #[command(flatten)]
+    model: ModelArgs,
     /// Vibration time (s) (paper: 5).
     #[arg(long, default_value_t = 1.0)]
     time: f64,
@@ -82,10 +190,10 @@ pub struct ProtocolArgs {
 }
 
 impl ProtocolArgs {
-    pub fn protocol(&self) -> bic::process::protocol::Protocol {
-        let mut law = bic::dem::LawConfig::new(self.law);
-        law.tensile = self.tensile;
+    pub fn protocol(&self) -> Result<bic::process::protocol::Protocol> {
+        let (law, substrate) = self.model.resolve()?;
         let mut p = bic::process::protocol::Protocol::new(law);
+        p.substrate = substrate;
         p.vibration_s = self.time;
         p.window_s = self.window;
         p.dt_s = self.dt;
@@ -107,17 +215,16 @@ impl ProtocolArgs {
             coverage_stress_pa: self.coverage_stress_mpa * 1e6,
             coverage_share: self.coverage_share,
         };
-        p
+        Ok(p)
     }
 
     /// The flags that give these settings again (for the Slurm script's `bic sweep`).
     pub fn to_flags(&self) -> Vec<String> {
-        let mut f = vec![
-            format!("--law={}", self.law.name()),
-            format!("--tensile={}", self.tensile.name()),
+        let mut f = self.model.to_flags();
+        f.extend([
             format!("--time={}", self.time),
             format!("--window={}", self.window),
-        ];
+        ]);
         if let Some(dt) = self.dt {
             f.push(format!("--dt={dt}"));
         }

@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Result};
 use bic::dem::impact::{run_impact, ImpactSpec, Target};
-use bic::dem::law::{ContactLaw, DampingRule, LawConfig, LawKind, TensilePolicy};
+use bic::dem::law::{ContactLaw, LawConfig, LawKind};
 
 #[derive(clap::Args)]
 pub struct ImpactArgs {
@@ -15,9 +15,8 @@ pub struct ImpactArgs {
     /// What the ball hits: wall | ball.
     #[arg(long, default_value = "wall")]
     target: Target,
-    /// Contact law: hertz | linear.
-    #[arg(long, default_value = "hertz")]
-    law: LawKind,
+    #[command(flatten)]
+    model: super::args::ModelArgs,
     /// Restitution coefficient (default: the paper's 0.5).
     #[arg(long)]
     e: Option<f64>,
@@ -27,12 +26,6 @@ pub struct ImpactArgs {
     /// Incidence angle from the wall normal (degrees).
     #[arg(long, default_value_t = 0.0)]
     angle_deg: f64,
-    /// Tensile normal force at the end of a damped contact: allow | clip.
-    #[arg(long, default_value = "allow")]
-    tensile: TensilePolicy,
-    /// Damping rule: calibrated (exact e) | formula (LIGGGHTS beta as is).
-    #[arg(long, default_value = "calibrated")]
-    damping: DampingRule,
     /// Time step (s); default: contact duration / steps-per-contact.
     #[arg(long)]
     dt: Option<f64>,
@@ -48,7 +41,10 @@ pub struct ImpactArgs {
 }
 
 pub fn impact(a: ImpactArgs) -> Result<()> {
-    let mut spec = ImpactSpec::new(a.d * 1e-3, a.v, a.target, a.law);
+    let (law, substrate) = a.model.resolve()?;
+    let mut spec = ImpactSpec::new(a.d * 1e-3, a.v, a.target, law.kind);
+    spec.law = law;
+    spec.substrate = substrate;
     if let Some(e) = a.e {
         spec.material.restitution = e;
     }
@@ -56,8 +52,6 @@ pub fn impact(a: ImpactArgs) -> Result<()> {
         spec.material.friction = mu;
     }
     spec.angle_deg = a.angle_deg;
-    spec.law.tensile = a.tensile;
-    spec.law.damping = a.damping;
     if let Some(n) = a.steps_per_contact {
         spec.steps_per_contact = n;
     }
@@ -120,6 +114,19 @@ pub fn impact(a: ImpactArgs) -> Result<()> {
     }
     if let (Some(a), Some(b)) = (t.linear_contact_time_s, t.linear_restitution) {
         println!("  damped oscillator theory: time {a:.4e} s, restitution {b:.5}");
+    }
+    if let (Some(vy), Some(e), Some(f), Some(tc), Some(w), Some(dp)) = (
+        t.thornton_yield_speed_m_per_s,
+        t.thornton_restitution,
+        t.thornton_max_force_n,
+        t.thornton_contact_time_s,
+        t.thornton_plastic_work_j,
+        t.thornton_plastic_depth_m,
+    ) {
+        println!(
+            "  elastic-plastic theory (Thornton 1997): v_y {vy:.4} m/s, restitution {e:.5}, \
+             force {f:.4e} N, time {tc:.4e} s, plastic work {w:.4e} J, dent {dp:.4e} m"
+        );
     }
     if let (Some(a), Some(b)) = (t.sliding_restitution_tangential, t.sliding_spin_rad_per_s) {
         println!("  rigid-body sliding theory: tangential rest. {a:.5}, spin {b:.4e} rad/s");

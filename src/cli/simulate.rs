@@ -88,6 +88,7 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
             density_kg_per_m3: a.density,
             restitution: a.e,
             friction: a.mu,
+            yield_stress_pa: None,
         };
         let c = Condition::new(a.d * 1e-3, amount, chamber, vibration, material)?;
         bic::process::feasibility::require(&c)?;
@@ -95,7 +96,7 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
             .out
             .clone()
             .unwrap_or_else(|| format!("runs/d{}_n{}", a.d, c.balls).into());
-        (ProcessRun::new(c, a.protocol.protocol())?, dir)
+        (ProcessRun::new(c, a.protocol.protocol()?)?, dir)
     };
     if a.vtk || a.vtk_every.is_some() {
         if a.vtk_every == Some(0) {

@@ -41,6 +41,8 @@ struct SweepRunArgs {
     conditions_sha256: Option<String>,
 }
 
+// Parsed once per process: the size of the Slurm variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum SweepCmd {
     /// Write OUT/<law>/sweep.sbatch, a Slurm job array over the rows (time limit from a
@@ -175,7 +177,7 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
     use bic::process::rows::SweepPlan;
     use bic::process::sweep::{sweep, RowDone};
     let conditions = a.conditions.expect("clap requires CONDITIONS");
-    let plan = SweepPlan::load(&conditions, &a.protocol.protocol(), &a.out)?;
+    let plan = SweepPlan::load(&conditions, &a.protocol.protocol()?, &a.out)?;
     if let Some(want) = &a.conditions_sha256 {
         if !want.eq_ignore_ascii_case(&plan.sha256) {
             bail!(
@@ -247,7 +249,7 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
 fn sweep_slurm(a: SlurmArgs) -> Result<()> {
     use bic::process::rows::SweepPlan;
     use bic::process::slurm::{describe, format_time, write_sbatch, SlurmOptions};
-    let base = a.protocol.protocol();
+    let base = a.protocol.protocol()?;
     let flags = a.protocol.to_flags();
     // The tasks must run under exactly these settings: parse the flags back.
     let again = Cli::try_parse_from(
@@ -257,7 +259,8 @@ fn sweep_slurm(a: SlurmArgs) -> Result<()> {
             .chain(flags.iter().cloned()),
     )?;
     match again.cmd {
-        Cmd::Sweep(SweepArgs { cmd: None, run }) if run.protocol.protocol() == base => {}
+        Cmd::Sweep(SweepArgs { cmd: None, run })
+            if run.protocol.protocol().ok().as_ref() == Some(&base) => {}
         _ => bail!("internal: the sweep flags {flags:?} do not give these settings again"),
     }
     let plan = SweepPlan::load(&a.conditions, &base, &a.out)?;

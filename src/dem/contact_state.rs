@@ -24,6 +24,11 @@ pub struct WallState {
     pub fn_n: Vec<f64>,
     /// Normal velocity of the ball's contact point relative to the wall (m/s, negative = approaching).
     pub vn: Vec<f64>,
+    /// The law's normal state: the contact's largest overlap so far (m) for a law that
+    /// yields, 0 otherwise and once apart. Absent from checkpoints written before it
+    /// (elastic walls only): restored as zeros.
+    #[serde(default)]
+    pub dmax: Vec<f64>,
 }
 
 /// Counters of this step's events.

@@ -2,7 +2,7 @@
 //! rest. It is both a quick tool (`bic impact`) and the verification driver of the tests.
 
 use super::law::{LawConfig, LawKind, TensilePolicy};
-use super::material::{harmonic, Material};
+use super::material::{harmonic, Material, Substrate};
 use super::state::{Particles, Vec3};
 use super::stress::AreaDefinition;
 use super::timestep;
@@ -41,6 +41,9 @@ pub struct ImpactSpec {
     /// Time step; `None` = shortest contact / `steps_per_contact`.
     pub dt_s: Option<f64>,
     pub steps_per_contact: f64,
+    /// The wall's own material (wall target): `None`, the ball's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub substrate: Option<Substrate>,
 }
 
 impl ImpactSpec {
@@ -54,6 +57,7 @@ impl ImpactSpec {
             angle_deg: 0.0,
             dt_s: None,
             steps_per_contact: timestep::impact_steps_per_contact(law),
+            substrate: None,
         }
     }
 }
@@ -73,6 +77,22 @@ pub struct ImpactTheory {
     pub sliding_restitution_tangential: Option<f64>,
     /// omega' = 5 mu (1 + e) v_n / (2 R).
     pub sliding_spin_rad_per_s: Option<f64>,
+    /// Elastic–perfectly-plastic impact (Thornton 1997): only for a yielding substrate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thornton_yield_speed_m_per_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thornton_max_overlap_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thornton_max_force_n: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thornton_restitution: Option<f64>,
+    /// Until the force returns to zero at the permanent indentation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thornton_contact_time_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thornton_plastic_work_j: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thornton_plastic_depth_m: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -121,6 +141,9 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
     let ang = spec.angle_deg;
     if !ang.is_finite() || !(0.0..90.0).contains(&ang) {
         return Err(format!("angle-deg = {ang} must be in [0, 90)"));
+    }
+    if spec.target == Target::Ball && spec.substrate.is_some() {
+        return Err("substrate applies to --target wall only (the wall is the substrate)".into());
     }
     if spec.target == Target::Ball && ang != 0.0 {
         return Err(
@@ -175,6 +198,7 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
         law: spec.law,
         ball_material: spec.material,
         wall_material: spec.material,
+        substrate: spec.substrate,
         gravity: Vec3::zeros(),
         frame: FrameMotion::Static,
         dt_s: 1.0,
@@ -187,7 +211,7 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
     let (_, duration) = world.contact_limits(vn_in);
     let warnings = world.set_dt(spec.dt_s.unwrap_or(duration / spec.steps_per_contact))?;
     let law = match spec.target {
-        Target::Wall => world.wall_law,
+        Target::Wall => world.substrate_law,
         Target::Ball => world.ball_law,
     };
     let (r_eff, r_lin, m_eff, share) = match spec.target {
@@ -219,12 +243,13 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
     let mut steps_after = 0;
     while world.step < max_steps {
         world.step().map_err(|e| e.to_string())?;
-        let (delta, fn_n, vn) = match spec.target {
+        let (delta, fn_n, vn, dmax) = match spec.target {
             Target::Wall => {
                 // Signed overlap from the geometry (the wall state is 0 when apart).
                 let p = &world.particles;
                 let vn = -(p.vel[0].z + p.omega[0].cross(&Vec3::new(0.0, 0.0, r)).z);
-                (p.pos[0].z + r, world.walls_state.fn_n[0], vn)
+                let ws = &world.walls_state;
+                (p.pos[0].z + r, ws.fn_n[0], vn, ws.dmax[0])
             }
             Target::Ball => {
                 let p = &world.particles;
@@ -235,10 +260,10 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
                 let k = world.pairs.overlap.first().copied().unwrap_or(0.0);
                 let f = world.pairs.fn_n.first().copied().unwrap_or(0.0);
                 let _ = k;
-                (2.0 * r - dist, f, vn)
+                (2.0 * r - dist, f, vn, 0.0)
             }
         };
-        let raw = law.normal_force_raw(delta.max(0.0), vn, r_eff, r_lin, m_eff);
+        let raw = law.normal_force_raw(delta.max(0.0), vn, dmax, r_eff, r_lin, m_eff);
         let signed = delta;
         if t_end.is_none() {
             ov_hist = [ov_hist[1], ov_hist[2], delta.max(0.0)];
@@ -259,8 +284,10 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
             }
             let ended_geom = delta <= 0.0;
             let delta = signed;
-            let ended_force =
-                spec.law.tensile == TensilePolicy::Clip && raw <= 0.0 && world.step > 1;
+            // The force can vanish before the overlap: clipped tension, or a yielding
+            // substrate's permanent indentation.
+            let force_ends = spec.law.tensile == TensilePolicy::Clip || law.model().yields();
+            let ended_force = force_ends && raw <= 0.0 && world.step > 1;
             if ended_geom || ended_force {
                 let t0 = world.time_s - dt;
                 let frac = if ended_geom {
@@ -290,9 +317,11 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
         Target::Ball => ((p.vel[1].z - p.vel[0].z) / v, None, p.omega[0].norm()),
     };
     let mut theory = ImpactTheory::default();
-    let e_in = spec.material.restitution;
     law.model()
         .theory(&law, r_eff, r_lin, m_eff, vn_in, &mut theory);
+    let e_in = theory
+        .thornton_restitution
+        .unwrap_or(spec.material.restitution);
     if spec.target == Target::Wall && th > 0.0 {
         let mu = law.friction;
         theory.sliding_restitution_tangential = Some(1.0 - mu * (1.0 + e_in) / th.tan());

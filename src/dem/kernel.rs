@@ -46,7 +46,8 @@ pub fn ball_ball<M: ContactModel, L: Lane>(c: &LawConst<L>, p: &PairIn<L>) -> Pa
     let vr = p.dv - (p.wi.scale(li) + p.wj.scale(lj)).cross(&n);
     let vn = vr.dot(&n);
     let vt = vr - n.scale(vn);
-    let (fn_n, ft, hist) = contact_force::<M, L>(c, delta, &n, vn, &vt, &p.hist);
+    // Ball pairs keep no normal state (a law that yields is a substrate's only).
+    let (fn_n, ft, hist, _) = contact_force::<M, L>(c, delta, &n, vn, &vt, &p.hist, delta);
     let f = n.scale(fn_n) + ft;
     // Torques (-li n) x f and (lj n) x (-f): both are -l (n x f).
     let cr = n.cross(&f);
@@ -71,9 +72,12 @@ pub struct WallIn<L> {
     pub v: V3<L>,
     pub w: V3<L>,
     pub hist: V3<L>,
+    /// The law's normal state before this step (largest overlap so far; 0 when new).
+    pub s: L,
 }
 
-/// Results per contact: force and torque on the ball, normal speed, normal force, history.
+/// Results per contact: force and torque on the ball, normal speed, normal force,
+/// history, normal state.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct WallOut<L> {
     pub f: V3<L>,
@@ -81,6 +85,7 @@ pub struct WallOut<L> {
     pub vn: L,
     pub fn_n: L,
     pub hist: V3<L>,
+    pub s: L,
 }
 
 /// A ball touching a wall under law `M`.
@@ -92,7 +97,7 @@ pub fn ball_wall<M: ContactModel, L: Lane>(c: &LawConst<L>, p: &WallIn<L>) -> Wa
     let vc = p.v - p.w.cross(n).scale(lever);
     let vn = vc.dot(n);
     let vt = vc - n.scale(vn);
-    let (fn_n, ft, hist) = contact_force::<M, L>(c, p.delta, n, vn, &vt, &p.hist);
+    let (fn_n, ft, hist, s) = contact_force::<M, L>(c, p.delta, n, vn, &vt, &p.hist, p.s);
     let f = n.scale(fn_n) + ft;
     WallOut {
         f,
@@ -100,6 +105,7 @@ pub fn ball_wall<M: ContactModel, L: Lane>(c: &LawConst<L>, p: &WallIn<L>) -> Wa
         vn,
         fn_n,
         hist,
+        s,
     }
 }
 
@@ -251,11 +257,13 @@ mod tests {
                     let o4 = match kind {
                         LawKind::Hertz => ball_ball::<Hertz, F4>(&c4, &p4),
                         LawKind::Linear => ball_ball::<Linear, F4>(&c4, &p4),
+                        LawKind::Thornton => unreachable!("a substrate's law"),
                     };
                     for (l, p) in inp.iter().enumerate() {
                         let o1 = match kind {
                             LawKind::Hertz => ball_ball::<Hertz, f64>(&c1, p),
                             LawKind::Linear => ball_ball::<Linear, f64>(&c1, p),
+                            LawKind::Thornton => unreachable!("a substrate's law"),
                         };
                         // The reference, from the bodies' state.
                         let d: Vec3 = p.d.into();
@@ -349,6 +357,7 @@ mod tests {
                         v: rand_vec(&mut rng, 3.0).into(),
                         w: rand_vec(&mut rng, 300.0).into(),
                         hist: rand_vec(&mut rng, hs).into(),
+                        s: 0.0,
                     }
                 })
                 .collect();
@@ -361,6 +370,7 @@ mod tests {
                 v: g(&|p| p.v),
                 w: g(&|p| p.w),
                 hist: g(&|p| p.hist),
+                s: F4::splat(0.0),
             };
             let o4 = ball_wall::<Hertz, F4>(&c4, &p4);
             for (l, p) in inp.iter().enumerate() {

@@ -13,6 +13,10 @@ pub struct Material {
     pub restitution: f64,
     /// Coulomb friction coefficient.
     pub friction: f64,
+    /// Uniaxial yield stress (Pa) of a material that yields under the balls (the
+    /// substrate); `None`: elastic.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yield_stress_pa: Option<f64>,
 }
 
 impl Material {
@@ -24,6 +28,7 @@ impl Material {
             density_kg_per_m3: consts::ZRO2_DENSITY_KG_PER_M3,
             restitution: consts::ZRO2_RESTITUTION,
             friction: consts::ZRO2_FRICTION,
+            yield_stress_pa: None,
         }
     }
 
@@ -55,6 +60,114 @@ impl Material {
         }
         if !ok(self.friction) || self.friction < 0.0 {
             return Err(format!("friction = {} must be >= 0", self.friction));
+        }
+        if let Some(y) = self.yield_stress_pa {
+            if !ok(y) || y <= 0.0 {
+                return Err(format!(
+                    "yield_stress_pa = {y} must be > 0 (a finite yield stress, Pa)"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The named materials of the top inner surface (the substrate): `--substrate`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+#[value(rename_all = "kebab-case")]
+pub enum SubstrateKind {
+    /// The paper's: the chamber's ZrO2, elastic.
+    Zro2,
+    /// Commercially pure titanium, Grade 2.
+    TiCp2,
+    /// Ti-6Al-4V, annealed.
+    Ti6al4v,
+}
+
+impl SubstrateKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            SubstrateKind::Zro2 => "zro2",
+            SubstrateKind::TiCp2 => "ti-cp2",
+            SubstrateKind::Ti6al4v => "ti6al4v",
+        }
+    }
+
+    /// The preset's material (consts.rs gives each value's source). Restitution and
+    /// friction of a titanium substrate against ZrO2 are not measured for this process:
+    /// the paper's ball–wall values are kept (the elastic–plastic law derives its own
+    /// restitution and ignores the first).
+    pub fn material(self) -> Material {
+        let z = Material::zro2();
+        let ti = |e: f64, nu: f64, rho: f64, y: f64| Material {
+            young_pa: e,
+            poisson: nu,
+            density_kg_per_m3: rho,
+            yield_stress_pa: Some(y),
+            ..z
+        };
+        match self {
+            SubstrateKind::Zro2 => z,
+            SubstrateKind::TiCp2 => ti(
+                consts::TI_CP2_YOUNG_PA,
+                consts::TI_CP2_POISSON,
+                consts::TI_CP2_DENSITY_KG_PER_M3,
+                consts::TI_CP2_YIELD_PA,
+            ),
+            SubstrateKind::Ti6al4v => ti(
+                consts::TI6AL4V_YOUNG_PA,
+                consts::TI6AL4V_POISSON,
+                consts::TI6AL4V_DENSITY_KG_PER_M3,
+                consts::TI6AL4V_YIELD_PA,
+            ),
+        }
+    }
+}
+
+/// The top inner surface's own material: elastic under the run's law, or elastic–
+/// perfectly plastic (Thornton 1997) when it has a limiting contact pressure.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Substrate {
+    pub kind: SubstrateKind,
+    pub material: Material,
+    /// Thornton's limiting contact pressure p_y (Pa); `None`: elastic.
+    pub yield_pressure_pa: Option<f64>,
+}
+
+impl Substrate {
+    /// A named substrate, with p_y = 2.8 Y from its yield stress
+    /// (`consts::YIELD_PRESSURE_OVER_YIELD_STRESS`).
+    pub fn preset(kind: SubstrateKind) -> Substrate {
+        let material = kind.material();
+        Substrate {
+            kind,
+            material,
+            yield_pressure_pa: material
+                .yield_stress_pa
+                .map(|y| consts::YIELD_PRESSURE_OVER_YIELD_STRESS * y),
+        }
+    }
+
+    /// Check the material and p_y against the pairing with `ball`: 0 < p_y < E* (above
+    /// E* the contact would never yield before the overlap exceeds the radius).
+    pub fn validate(&self, ball: &Material) -> Result<(), String> {
+        self.material.validate()?;
+        if let Some(p) = self.yield_pressure_pa {
+            let e_star = effective_young(ball, &self.material);
+            if !p.is_finite() || p <= 0.0 {
+                return Err(format!(
+                    "yield-pressure = {:.4} MPa must be > 0 (the substrate's limiting contact pressure)",
+                    p * 1e-6
+                ));
+            }
+            if p >= e_star {
+                return Err(format!(
+                    "yield-pressure = {:.4} MPa must be below the ball–substrate E* = {:.1} MPa",
+                    p * 1e-6,
+                    e_star * 1e-6
+                ));
+            }
         }
         Ok(())
     }

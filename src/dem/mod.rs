@@ -11,6 +11,7 @@ pub mod law;
 pub mod material;
 pub mod narrow;
 pub mod neighbors;
+pub mod preset;
 pub mod state;
 pub mod stress;
 pub mod team;

@@ -7,7 +7,7 @@
 
 use super::integrate;
 use super::law::{ContactLaw, LawCoefs, LawConfig};
-use super::material::Material;
+use super::material::{Material, Substrate};
 use super::neighbors::VerletList;
 use super::state::{Particles, Vec3};
 use super::team::{Exec, Handoffs, Team};
@@ -33,6 +33,9 @@ pub struct SimConfig {
     pub law: LawConfig,
     pub ball_material: Material,
     pub wall_material: Material,
+    /// The top wall's own material (the substrate being coated); `None`: the chamber's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub substrate: Option<Substrate>,
     pub gravity: Vec3,
     pub frame: FrameMotion,
     pub dt_s: f64,
@@ -153,7 +156,10 @@ pub struct World {
     pub time_s: f64,
     pub step: u64,
     pub ball_law: ContactLaw,
+    /// The chamber walls' pairing (side and bottom), and the top wall's (the substrate:
+    /// the chamber's law and material unless `config.substrate` says otherwise).
     pub wall_law: ContactLaw,
+    pub substrate_law: ContactLaw,
     pub neighbors: VerletList,
     pub pairs: PairState,
     pub walls_state: WallState,
@@ -207,12 +213,13 @@ fn check_dt(dt_s: f64) -> Result<(), String> {
 struct Uniform {
     ball: LawCoefs,
     wall: LawCoefs,
+    substrate: LawCoefs,
     /// r_i + r_j of every pair.
     rsum: f64,
     radius: f64,
     mass: f64,
     /// The laws these coefficients came from (cache key with radius and mass).
-    laws: (ContactLaw, ContactLaw),
+    laws: (ContactLaw, ContactLaw, ContactLaw),
     /// 1 / m and 1 / I of every ball, when they are shared too (the flat integration loops).
     inverse: Option<integrate::UniformInverse>,
 }
@@ -240,6 +247,10 @@ impl World {
             &config.wall_material,
             true,
         )?;
+        let substrate_law = match &config.substrate {
+            Some(s) => ContactLaw::substrate(&config.law, &config.ball_material, s)?,
+            None => wall_law,
+        };
         let n = particles.len();
         let nw = walls.len();
         let w = World {
@@ -251,12 +262,14 @@ impl World {
             step: 0,
             ball_law,
             wall_law,
+            substrate_law,
             pairs: PairState::default(),
             walls_state: WallState {
                 hist: vec![Vec3::zeros(); n * nw],
                 overlap: vec![0.0; n * nw],
                 fn_n: vec![0.0; n * nw],
                 vn: vec![0.0; n * nw],
+                dmax: vec![0.0; n * nw],
             },
             events: StepEvents::default(),
             old_i: Vec::new(),
@@ -338,6 +351,9 @@ impl World {
         w.time_s = s.time_s;
         w.step = s.step;
         w.walls_state = s.wall_state;
+        // Written before the normal state existed (elastic walls only): zeros.
+        let slots = w.walls_state.overlap.len();
+        w.walls_state.dmax.resize(slots, 0.0);
         // Rebuild the same Verlet list (same reference positions), then take the saved
         // per-pair state. Forces and torques come from the snapshot: no recomputation.
         w.neighbors.build(&s.list_ref_pos, &w.particles.radius);
@@ -425,6 +441,7 @@ impl World {
             for &(law, rj, mj) in &[
                 (&self.ball_law, p.radius[i], p.mass[i]),
                 (&self.wall_law, f64::INFINITY, f64::INFINITY),
+                (&self.substrate_law, f64::INFINITY, f64::INFINITY),
             ] {
                 let s = timestep::scales(law, p.radius[i], rj, p.mass[i], mj, v_ref);
                 stable = stable.min(s.stable_dt_s);
@@ -633,18 +650,35 @@ impl World {
         self.walls.len()
     }
 
+    /// The pairing of the balls with wall `w`: the substrate's for the top wall.
+    pub fn wall_law_of(&self, w: usize) -> &ContactLaw {
+        if self.walls[w].role == super::walls::WallRole::Top {
+            &self.substrate_law
+        } else {
+            &self.wall_law
+        }
+    }
+
+    /// The pairings, the one-size coefficients' cache key.
+    fn laws(&self) -> (ContactLaw, ContactLaw, ContactLaw) {
+        (self.ball_law, self.wall_law, self.substrate_law)
+    }
+
     /// Total mechanical energy in the simulation frame (kinetic + gravitational potential
     /// along -gravity + elastic energy of the normal springs), J. Used by the energy test
-    /// (valid for a static frame).
+    /// (valid for a static frame). Plastic work is not in it (see [`World::plastic_work`]).
     pub fn mechanical_energy(&self) -> f64 {
         let p = &self.particles;
         let mut e = p.kinetic_energy();
+        let nw = self.walls.len();
         for i in 0..p.len() {
             e -= p.mass[i] * self.config.gravity.dot(&p.pos[i]);
-            for w in 0..self.walls.len() {
-                let d = self.walls_state.overlap[i * self.walls.len() + w];
-                let (re, rl) = self.wall_law.radii(p.radius[i], f64::INFINITY);
-                e += self.wall_law.normal_potential(d, re, rl);
+            for w in 0..nw {
+                let k = i * nw + w;
+                let law = self.wall_law_of(w);
+                let (re, rl) = law.radii(p.radius[i], f64::INFINITY);
+                let (d, dm) = (self.walls_state.overlap[k], self.walls_state.dmax[k]);
+                e += law.normal_potential(d, dm, re, rl);
             }
         }
         for k in 0..self.neighbors.len() {
@@ -655,7 +689,27 @@ impl World {
             let (re, rl) = self.ball_law.radii(p.radius[i], p.radius[j]);
             e += self
                 .ball_law
-                .normal_potential(self.pairs.overlap[k], re, rl);
+                .normal_potential(self.pairs.overlap[k], 0.0, re, rl);
+        }
+        e
+    }
+
+    /// Plastic work of the ball–wall contacts now open (J): with the kinetic and elastic
+    /// energy it closes the energy balance of a yielding substrate during an impact.
+    pub fn plastic_work(&self) -> f64 {
+        let p = &self.particles;
+        let nw = self.walls.len();
+        let mut e = 0.0;
+        for i in 0..p.len() {
+            for w in 0..nw {
+                let dm = self.walls_state.dmax[i * nw + w];
+                if dm > 0.0 {
+                    let law = self.wall_law_of(w);
+                    e += law
+                        .plastic(law.radii(p.radius[i], f64::INFINITY).0, dm)
+                        .work_j;
+                }
+            }
         }
         e
     }

@@ -48,6 +48,9 @@ pub struct Protocol {
     pub snapshots_per_cycle: usize,
     /// Bins of the substrate map and the coverage-time thresholds.
     pub map: MapOptions,
+    /// The top wall's own material (`--substrate`); `None`: the chamber's (the paper's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub substrate: Option<crate::dem::material::Substrate>,
 }
 
 impl Protocol {
@@ -66,6 +69,7 @@ impl Protocol {
             jitter: 0.2,
             snapshots_per_cycle: 8,
             map: MapOptions::default(),
+            substrate: None,
         }
     }
 
@@ -278,6 +282,7 @@ impl ProcessRun {
             law: protocol.law,
             ball_material: condition.material,
             wall_material: condition.material,
+            substrate: protocol.substrate,
             gravity: Vec3::new(0.0, 0.0, -GRAVITY_M_PER_S2),
             frame: FrameMotion::Static,
             dt_s: 1.0,

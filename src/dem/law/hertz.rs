@@ -4,7 +4,7 @@
 //! gamma_n,t = 2 sqrt(5/6) beta sqrt(S_n,t m*).
 
 use super::{bisect, formula_beta, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs};
-use super::{Normal, TensilePolicy};
+use super::{LawConst, Normal, TensilePolicy};
 use crate::dem::impact::ImpactTheory;
 use crate::dem::lane::Lane;
 use crate::dem::timestep::ContactScales;
@@ -25,7 +25,7 @@ pub fn hertz_elastic_impact(m_eff: f64, r_eff: f64, e_star: f64, v: f64) -> (f64
 }
 
 /// int_0^1 (1 - x^(5/2))^(-1/2) dx = (2/5) Gamma(2/5) Gamma(1/2) / Gamma(9/10).
-pub const HERTZ_DURATION_INTEGRAL: f64 = 1.471_643;
+pub const HERTZ_DURATION_INTEGRAL: f64 = 1.471_637_592_162_352;
 
 impl ContactModel for Hertz {
     fn name(&self) -> &'static str {
@@ -52,7 +52,7 @@ impl ContactModel for Hertz {
         }
     }
 
-    fn potential(&self, law: &ContactLaw, delta: f64, r_eff: f64, _r_lin: f64) -> f64 {
+    fn potential(&self, law: &ContactLaw, delta: f64, _: f64, r_eff: f64, _r_lin: f64) -> f64 {
         0.4 * law.hertz_k(r_eff) * delta.powf(2.5)
     }
 
@@ -110,13 +110,15 @@ impl ContactModel for Hertz {
 
     /// With s = sqrt(delta), q = sqrt(s): Fn = kn s delta - cn q vn, kt s, ct q.
     #[inline(always)]
-    fn normal<L: Lane>(k: &Coefs<L>, delta: L, vn: L) -> Normal<L> {
+    fn normal<L: Lane>(c: &LawConst<L>, delta: L, vn: L, state: L) -> Normal<L> {
+        let k = &c.k;
         let s = delta.sqrt();
         let q = s.sqrt();
         Normal {
             fn_n: k.kn * s * delta - k.cn * q * vn,
             kt: k.kt * s,
             ct: k.ct * q,
+            s: state,
         }
     }
 }

@@ -3,7 +3,7 @@
 //! Ks = Kn / (2 (1 + nu)), c = 2 zeta sqrt(m* K).
 
 use super::{bisect, formula_beta, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs};
-use super::{Normal, TensilePolicy};
+use super::{LawConst, Normal, TensilePolicy};
 use crate::dem::impact::ImpactTheory;
 use crate::dem::lane::Lane;
 use crate::dem::timestep::ContactScales;
@@ -35,7 +35,7 @@ impl ContactModel for Linear {
         }
     }
 
-    fn potential(&self, law: &ContactLaw, delta: f64, _r_eff: f64, r_lin: f64) -> f64 {
+    fn potential(&self, law: &ContactLaw, delta: f64, _: f64, _r_eff: f64, r_lin: f64) -> f64 {
         0.5 * law.linear_kn(r_lin) * delta * delta
     }
 
@@ -88,11 +88,13 @@ impl ContactModel for Linear {
 
     /// Fn = kn delta - cn vn; the tangential spring and dashpot are constants.
     #[inline(always)]
-    fn normal<L: Lane>(k: &Coefs<L>, delta: L, vn: L) -> Normal<L> {
+    fn normal<L: Lane>(c: &LawConst<L>, delta: L, vn: L, s: L) -> Normal<L> {
+        let k = &c.k;
         Normal {
             fn_n: k.kn * delta - k.cn * vn,
             kt: k.kt,
             ct: k.ct,
+            s,
         }
     }
 }

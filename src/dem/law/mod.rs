@@ -3,6 +3,8 @@
 //! alike. A law gives its normal force generic over [`Lane`] (one contact or four in
 //! SIMD lanes) and its closed forms; the history rotation and the Coulomb slider are
 //! shared ([`contact_force`]). Adding a law: a new file and a line in [`laws!`] below.
+//! A law may keep one number of normal state per contact (the largest overlap so far,
+//! for an elastic–plastic law; ball–wall contacts only, see [`ContactModel::yields`]).
 //!
 //! Sign conventions: `n` is the unit normal pointing from the other body into this ball,
 //! `delta > 0` the overlap, `vn = v_rel . n` the normal relative velocity of this ball
@@ -11,13 +13,14 @@
 
 pub mod hertz;
 pub mod linear;
+pub mod thornton;
 
 pub use hertz::{calibrate_hertz, hertz_dimensionless};
 pub use linear::{calibrate_linear, linear_duration, linear_restitution};
 
 use super::impact::ImpactTheory;
 use super::lane::{Lane, F4, LANES, V3};
-use super::material::{effective_shear, effective_young, harmonic, Material};
+use super::material::{effective_shear, effective_young, harmonic, Material, Substrate};
 use super::timestep::ContactScales;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -62,6 +65,9 @@ laws! {
     Linear => linear::Linear;
     /// Hertz–Mindlin with the damping of Tsuji et al. (1992) in the form LIGGGHTS uses.
     Hertz => hertz::Hertz;
+    /// Elastic–perfectly-plastic sphere on a yielding substrate (Thornton 1997): the top
+    /// wall's law when its material has a limiting contact pressure (`--substrate`).
+    Thornton => thornton::Thornton;
 }
 
 impl LawKind {
@@ -100,8 +106,24 @@ pub trait ContactModel: Sync + 'static {
     fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, String>;
     /// Coefficients of one pairing, computed once per pairing (not per contact).
     fn coefs(&self, law: &ContactLaw, r_eff: f64, r_lin: f64, m_eff: f64) -> LawCoefs;
-    /// Elastic potential energy stored in the normal spring at overlap `delta > 0` (J).
-    fn potential(&self, law: &ContactLaw, delta: f64, r_eff: f64, r_lin: f64) -> f64;
+    /// Elastic potential energy stored in the normal spring at overlap `delta > 0` (J),
+    /// with `dmax` the contact's normal state (its largest overlap so far).
+    fn potential(&self, law: &ContactLaw, delta: f64, dmax: f64, r_eff: f64, r_lin: f64) -> f64;
+    /// Whether the law yields (has a limiting contact pressure): then it serves ball–wall
+    /// contacts of a yielding substrate only, and keeps the largest overlap per contact.
+    fn yields(&self) -> bool {
+        false
+    }
+    /// What an impact that reached overlap `dmax` left in the substrate: the permanent
+    /// indentation and the plastic work (zero for an elastic law).
+    fn plastic(&self, _law: &ContactLaw, _r_eff: f64, _dmax: f64) -> Plastic {
+        Plastic::default()
+    }
+    /// Contact radius (m) at overlap `delta` on the branch of normal state `dmax`: the
+    /// Hertz a = sqrt(R* delta) for an elastic law (Johnson 1985, eq. 4.23).
+    fn contact_radius(&self, _law: &ContactLaw, delta: f64, _dmax: f64, r_eff: f64) -> f64 {
+        (r_eff * delta.max(0.0)).sqrt()
+    }
     /// Duration and explicit stability bound of a normal impact at `v_ref`.
     fn scales(
         &self,
@@ -125,11 +147,22 @@ pub trait ContactModel: Sync + 'static {
     fn impact_steps_per_contact(&self) -> f64;
     /// Steps across the shortest contact of a process run (docs/accuracy.md).
     fn default_steps_per_contact(&self) -> f64;
-    /// Normal force (signed, before any tensile clipping) and the tangential spring and
-    /// dashpot of this overlap, over the lanes.
-    fn normal<L: Lane>(k: &Coefs<L>, delta: L, vn: L) -> Normal<L>
+    /// Normal force (signed, before any tensile clipping), the tangential spring and
+    /// dashpot of this overlap, and the updated normal state (`s`: the largest overlap
+    /// for a law that [`yields`](ContactModel::yields); passed through otherwise), over
+    /// the lanes.
+    fn normal<L: Lane>(c: &LawConst<L>, delta: L, vn: L, s: L) -> Normal<L>
     where
         Self: Sized;
+}
+
+/// What one impact left in a yielding substrate ([`ContactModel::plastic`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Plastic {
+    /// Permanent indentation depth (m).
+    pub depth_m: f64,
+    /// Plastic work done on the substrate (J).
+    pub work_j: f64,
 }
 
 /// What a law's normal part gives the shared tangential part.
@@ -140,6 +173,8 @@ pub struct Normal<L> {
     /// Tangential stiffness (N/m) and damping (N s/m) at this overlap.
     pub kt: L,
     pub ct: L,
+    /// The contact's normal state after this step.
+    pub s: L,
 }
 
 /// What happens when the dashpot pulls harder than the spring pushes at the end of a
@@ -184,6 +219,15 @@ pub enum DampingRule {
     Formula,
 }
 
+impl DampingRule {
+    pub fn name(self) -> &'static str {
+        match self {
+            DampingRule::Calibrated => "calibrated",
+            DampingRule::Formula => "formula",
+        }
+    }
+}
+
 /// Contact-law settings shared by every contact of a simulation.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LawConfig {
@@ -223,6 +267,9 @@ pub struct ContactLaw {
     /// True when one body is a wall: the linear stiffness then uses the paper's single
     /// stiffness for the ball (R* of two equal balls).
     pub is_wall: bool,
+    /// Limiting contact pressure p_y of a law that [`yields`](ContactModel::yields)
+    /// (Pa); infinite for an elastic law.
+    pub yield_pressure_pa: f64,
 }
 
 /// Per-pairing coefficients of a law over lanes, see [`ContactModel::coefs`]: the normal
@@ -293,6 +340,13 @@ pub struct ContactOutput {
 
 impl ContactLaw {
     pub fn new(cfg: &LawConfig, a: &Material, b: &Material, is_wall: bool) -> Result<Self, String> {
+        if cfg.kind.model().yields() {
+            return Err(format!(
+                "law = {}: the elastic–plastic law is the substrate's; choose it with \
+                 --substrate ti-cp2 | ti6al4v (balls and chamber walls use linear or hertz)",
+                cfg.kind.name()
+            ));
+        }
         a.validate()?;
         b.validate()?;
         let e = a.restitution.min(b.restitution);
@@ -313,7 +367,22 @@ impl ContactLaw {
             damping: cfg.kind.model().damping(e, cfg.damping, cfg.tensile)?,
             linear_kn_override: cfg.linear_kn_override,
             is_wall,
+            yield_pressure_pa: f64::INFINITY,
         })
+    }
+
+    /// The ball–substrate pairing (the top wall): the run's law on the substrate's
+    /// material, or Thornton's elastic–plastic law when the substrate has a limiting
+    /// contact pressure (its restitution then follows from p_y, not from a dashpot).
+    pub fn substrate(cfg: &LawConfig, ball: &Material, s: &Substrate) -> Result<Self, String> {
+        s.validate(ball)?;
+        let mut law = ContactLaw::new(cfg, ball, &s.material, true)?;
+        if let Some(py) = s.yield_pressure_pa {
+            law.kind = LawKind::Thornton;
+            law.damping = 0.0;
+            law.yield_pressure_pa = py;
+        }
+        Ok(law)
     }
 
     pub fn model(&self) -> &'static dyn ContactModel {
@@ -333,6 +402,8 @@ impl ContactLaw {
             friction: self.friction,
             clip: self.tensile == TensilePolicy::Clip,
             dt,
+            e_star_pa: self.e_star_pa,
+            yield_pressure_pa: self.yield_pressure_pa,
         }
     }
 
@@ -362,13 +433,14 @@ impl ContactLaw {
                 let (law, c) = (self.0, self.1);
                 let k = law.coefs(c.r_eff, c.r_linear, c.m_eff);
                 let lc = law.constants(k, c.dt);
-                let (fn_n, ft, h) = contact_force::<M, f64>(
+                let (fn_n, ft, h, _) = contact_force::<M, f64>(
                     &lc,
                     c.delta,
                     &c.n.into(),
                     c.vn,
                     &c.vt.into(),
                     &(*self.2).into(),
+                    c.delta,
                 );
                 *self.2 = h.into();
                 ContactOutput {
@@ -380,11 +452,13 @@ impl ContactLaw {
         self.kind.visit(One(self, c, hist))
     }
 
-    /// Normal force before any tensile clipping (N) at overlap `delta` (0 when apart).
+    /// Normal force before any tensile clipping (N) at overlap `delta` (0 when apart),
+    /// on the branch of normal state `dmax` (the contact's largest overlap so far).
     pub fn normal_force_raw(
         &self,
         delta: f64,
         vn: f64,
+        dmax: f64,
         r_eff: f64,
         r_linear: f64,
         m_eff: f64,
@@ -392,23 +466,30 @@ impl ContactLaw {
         if delta <= 0.0 {
             return 0.0;
         }
-        struct Raw(LawCoefs, f64, f64);
+        struct Raw(LawConst<f64>, f64, f64, f64);
         impl LawVisitor for Raw {
             type Out = f64;
             fn visit<M: ContactModel + Default>(self) -> f64 {
-                M::normal::<f64>(&self.0, self.1, self.2).fn_n
+                M::normal::<f64>(&self.0, self.1, self.2, self.3).fn_n
             }
         }
-        let k = self.coefs(r_eff, r_linear, m_eff);
-        self.kind.visit(Raw(k, delta, vn))
+        let c = self.constants(self.coefs(r_eff, r_linear, m_eff), 0.0);
+        self.kind.visit(Raw(c, delta, vn, dmax.max(delta)))
     }
 
-    /// Elastic potential energy stored in the normal spring (J), for energy checks.
-    pub fn normal_potential(&self, delta: f64, r_eff: f64, r_linear: f64) -> f64 {
+    /// Elastic potential energy stored in the normal spring (J), for energy checks; `dmax`
+    /// is the contact's normal state.
+    pub fn normal_potential(&self, delta: f64, dmax: f64, r_eff: f64, r_linear: f64) -> f64 {
         if delta <= 0.0 {
             return 0.0;
         }
-        self.model().potential(self, delta, r_eff, r_linear)
+        self.model()
+            .potential(self, delta, dmax.max(delta), r_eff, r_linear)
+    }
+
+    /// The plastic indentation and work of an impact that reached `dmax`.
+    pub fn plastic(&self, r_eff: f64, dmax: f64) -> Plastic {
+        self.model().plastic(self, r_eff, dmax)
     }
 
     /// Effective radius pairs (R* for area/Hertz, radius for the linear stiffness rule).
@@ -427,10 +508,14 @@ pub struct LawConst<L> {
     /// [`TensilePolicy::Clip`].
     pub clip: bool,
     pub dt: f64,
+    /// The pairing's E* (Pa) and limiting contact pressure (Pa; infinite when elastic),
+    /// for a law that yields.
+    pub e_star_pa: f64,
+    pub yield_pressure_pa: f64,
 }
 
 /// The contact force of law `M` over the lanes: returns (normal force, tangential force,
-/// updated tangential spring `h`).
+/// updated tangential spring `h`, updated normal state `s`).
 ///
 /// The spring is kept in the current tangent plane (rotated with the contact, keeping its
 /// length), then this step's tangential displacement is added. Coulomb slider (Cundall &
@@ -448,14 +533,15 @@ pub fn contact_force<M: ContactModel, L: Lane>(
     vn: L,
     vt: &V3<L>,
     h: &V3<L>,
-) -> (L, V3<L>, V3<L>) {
+    s: L,
+) -> (L, V3<L>, V3<L>, L) {
     let zero = L::splat(0.0);
     let h2 = h.dot(h);
     let proj = *h - n.scale(h.dot(n));
     let p2 = proj.dot(&proj);
     let rotated = V3::select(p2.gt(zero), &proj.scale((h2 / p2).sqrt()), &proj);
     let hist = V3::select(h2.gt(zero), &rotated, h) + vt.scale(L::splat(c.dt));
-    let nf = M::normal(&c.k, delta, vn);
+    let nf = M::normal(c, delta, vn, s);
     let fn_n = if c.clip {
         L::select(nf.fn_n.lt(zero), zero, nf.fn_n)
     } else {
@@ -472,7 +558,7 @@ pub fn contact_force<M: ContactModel, L: Lane>(
     let slip = fs2.gt(lim2);
     let ft = V3::select(slip, &ft0.scale(sc), &ft_stick);
     let hist = V3::select(slip, &hist.scale(sc), &hist);
-    (fn_n, ft, hist)
+    (fn_n, ft, hist, nf.s)
 }
 
 /// |beta| = -ln e / sqrt(ln^2 e + pi^2): the damping ratio of a linear oscillator whose

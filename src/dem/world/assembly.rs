@@ -10,7 +10,6 @@ use super::sizes::Sizes;
 use super::wall_pass::{wall_range, Bodies, Candidates, Pending, WallSlices};
 use super::{bad_ball, Kicked, World};
 use crate::dem::integrate;
-use crate::dem::law::ContactModel;
 use crate::dem::state::{Particles, Vec3};
 use crate::dem::team::{Exec, MaxF64, Parts};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -34,7 +33,7 @@ fn sized(buf: &mut Vec<Pending>, len: usize) -> &mut [Pending] {
 
 impl World {
     /// Serial assembly: the wall pass over all balls, then the body force.
-    pub(super) fn assemble_serial<M: ContactModel, Z: Sizes>(
+    pub(super) fn assemble_serial<Z: Sizes>(
         &mut self,
         z: &Z,
         force: &mut [Vec3],
@@ -45,6 +44,8 @@ impl World {
         let cand = Candidates {
             walls: &self.walls,
             by_wall: &self.wall_balls,
+            chamber: self.wall_law.kind,
+            substrate: self.substrate_law.kind,
         };
         let bodies = Bodies {
             lo: 0,
@@ -56,14 +57,14 @@ impl World {
         };
         let st = WallSlices::all(&mut self.walls_state);
         let buf = sized(&mut self.wall_buf, p.len() * self.walls.len());
-        wall_range::<M, Z, _>(z, cand, p, bodies, st, buf, |_| {});
+        wall_range::<Z, _>(z, cand, p, bodies, st, buf, |_| {});
         for (f, &m) in force.iter_mut().zip(&p.mass) {
             *f += acc * m;
         }
     }
 
     /// Parallel assembly by parts (their number does not change the bits), with `kick`.
-    pub(super) fn assemble_parts<M: ContactModel, Z: Sizes>(
+    pub(super) fn assemble_parts<Z: Sizes>(
         &mut self,
         exec: Exec,
         z: &Z,
@@ -96,6 +97,8 @@ impl World {
         let cand = Candidates {
             walls: &self.walls,
             by_wall: &self.wall_balls,
+            chamber: self.wall_law.kind,
+            substrate: self.substrate_law.kind,
         };
         let contrib = &sc.contrib;
         let nchunks = sc.chunk_events.len();
@@ -111,6 +114,7 @@ impl World {
             Parts::new(&mut ws.overlap, cw),
         );
         let (wfs, wvs) = (Parts::new(&mut ws.fn_n, cw), Parts::new(&mut ws.vn, cw));
+        let wds = Parts::new(&mut ws.dmax, cw);
         let bufs = Parts::new(sized(&mut self.wall_buf, n * nw), cw);
         // Empty (unused) without the kick, or without the drift.
         let (vos, oms) = (Parts::new(&mut vel, cb), Parts::new(&mut omega, cb));
@@ -145,6 +149,7 @@ impl World {
                         overlap: wos.get(q),
                         fn_n: wfs.get(q),
                         vn: wvs.get(q),
+                        dmax: wds.get(q),
                     },
                     buf: bufs.get(q),
                     vel: vos.get(q),
@@ -154,7 +159,7 @@ impl World {
                     step_pos: sps.get(q),
                 }
             };
-            match assemble_part::<M, Z>(&ctx, q, a) {
+            match assemble_part::<Z>(&ctx, q, a) {
                 PartOut::Summed => {}
                 PartOut::Kicked(v2, z) => {
                     worst.add(v2);
@@ -233,7 +238,7 @@ enum PartOut {
 
 /// Part q: its pair sums (its bucket of each chunk, chunk by chunk), its walls, the body
 /// force; then the kick, or the kick, the exact velocity check and the drift.
-fn assemble_part<M: ContactModel, Z: Sizes>(c: &PartCtx<Z>, q: usize, a: PartArrays) -> PartOut {
+fn assemble_part<Z: Sizes>(c: &PartCtx<Z>, q: usize, a: PartArrays) -> PartOut {
     let PartArrays {
         force: fo,
         torque: to,
@@ -274,7 +279,7 @@ fn assemble_part<M: ContactModel, Z: Sizes>(c: &PartCtx<Z>, q: usize, a: PartArr
         force: &mut *fo,
         torque: &mut *to,
     };
-    wall_range::<M, Z, _>(c.z, c.cand, p, bodies, st, buf, |o| {
+    wall_range::<Z, _>(c.z, c.cand, p, bodies, st, buf, |o| {
         if m < touched.len() {
             touched[m] = o as u16;
         }

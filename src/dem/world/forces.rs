@@ -52,7 +52,7 @@ impl World {
             self.stage_times.lists_s += lap(&mut clock);
         }
         let dt = self.config.dt_s;
-        let (ball, wall) = (self.ball_law, self.wall_law);
+        let (ball, wall, substrate) = (self.ball_law, self.wall_law, self.substrate_law);
         // The second half kick (parallel path, one size with shared 1/m and 1/I), formed
         // as `integrate::kick_uniform` forms it.
         let kick = match (kick_h, self.uniform.and_then(|u| u.inverse)) {
@@ -71,6 +71,7 @@ impl World {
                 let z = OneSize {
                     ball: ball.constants(u.ball.splat(), dt),
                     wall: wall.constants(u.wall.splat(), dt),
+                    substrate: substrate.constants(u.substrate.splat(), dt),
                     radius: u.radius,
                     rsum: u.rsum,
                 };
@@ -80,6 +81,7 @@ impl World {
                 let z = Mixed {
                     ball: &ball,
                     wall: &wall,
+                    substrate: &substrate,
                     dt,
                 };
                 self.forces_sized::<M, Mixed>(exec, &z, kick, clock)
@@ -101,9 +103,9 @@ impl World {
         self.events = self.pair_pass::<M, Z>(exec, z, par, &mut sc, &mut force, &mut torque);
         self.stage_times.pairs_s += lap(&mut clock);
         let kicked = if par {
-            self.assemble_parts::<M, Z>(exec, z, &sc, &mut force, &mut torque, kick)
+            self.assemble_parts::<Z>(exec, z, &sc, &mut force, &mut torque, kick)
         } else {
-            self.assemble_serial::<M, Z>(z, &mut force, &mut torque);
+            self.assemble_serial::<Z>(z, &mut force, &mut torque);
             Kicked::No
         };
         self.particles.force = force;

@@ -99,7 +99,7 @@ impl World {
         });
         // The coefficients (damping calibration included) only change with size and mass.
         if let Some(u) = self.uniform {
-            if u.radius == r && u.mass == m && u.laws == (self.ball_law, self.wall_law) {
+            if u.radius == r && u.mass == m && u.laws == self.laws() {
                 return Some(Uniform { inverse, ..u });
             }
         }
@@ -108,10 +108,11 @@ impl World {
         Some(Uniform {
             ball: self.ball_law.coefs(re, rl, harmonic(m, m)),
             wall: self.wall_law.coefs(we, wl, m),
+            substrate: self.substrate_law.coefs(we, wl, m),
             rsum: 2.0 * r,
             radius: r,
             mass: m,
-            laws: (self.ball_law, self.wall_law),
+            laws: self.laws(),
             inverse,
         })
     }

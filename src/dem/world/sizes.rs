@@ -32,8 +32,9 @@ pub(crate) trait Sizes: Sync {
         i: &[usize; LANES],
         j: &[usize; LANES],
     ) -> (LawConst<F4>, F4, F4);
-    /// Ball–wall constants and radii of the balls b[l].
-    fn walls(&self, p: &Particles, b: &[usize; LANES]) -> (LawConst<F4>, F4);
+    /// Ball–wall constants and radii of the balls b[l], on a chamber wall or on the
+    /// substrate (`top`).
+    fn walls(&self, p: &Particles, b: &[usize; LANES], top: bool) -> (LawConst<F4>, F4);
     /// Radius of ball i.
     fn radius(&self, p: &Particles, i: usize) -> f64;
 }
@@ -43,6 +44,7 @@ pub(crate) trait Sizes: Sync {
 pub(crate) struct OneSize {
     pub ball: LawConst<F4>,
     pub wall: LawConst<F4>,
+    pub substrate: LawConst<F4>,
     pub radius: f64,
     /// r_i + r_j of every pair.
     pub rsum: f64,
@@ -77,8 +79,9 @@ impl Sizes for OneSize {
     }
 
     #[inline(always)]
-    fn walls(&self, _: &Particles, _: &[usize; LANES]) -> (LawConst<F4>, F4) {
-        (self.wall, F4::splat(self.radius))
+    fn walls(&self, _: &Particles, _: &[usize; LANES], top: bool) -> (LawConst<F4>, F4) {
+        let c = if top { self.substrate } else { self.wall };
+        (c, F4::splat(self.radius))
     }
 
     #[inline(always)]
@@ -92,6 +95,7 @@ impl Sizes for OneSize {
 pub(crate) struct Mixed<'a> {
     pub ball: &'a ContactLaw,
     pub wall: &'a ContactLaw,
+    pub substrate: &'a ContactLaw,
     pub dt: f64,
 }
 
@@ -142,8 +146,8 @@ impl Sizes for Mixed<'_> {
     }
 
     #[inline(always)]
-    fn walls(&self, p: &Particles, b: &[usize; LANES]) -> (LawConst<F4>, F4) {
-        let law = self.wall;
+    fn walls(&self, p: &Particles, b: &[usize; LANES], top: bool) -> (LawConst<F4>, F4) {
+        let law = if top { self.substrate } else { self.wall };
         let k = Coefs::from_lanes(|l| {
             let (r_eff, r_lin) = law.radii(p.radius[b[l]], f64::INFINITY);
             law.coefs(r_eff, r_lin, p.mass[b[l]])

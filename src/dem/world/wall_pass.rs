@@ -1,14 +1,15 @@
-//! Wall pass of a step: each ball's wall candidates probed in wall order, then law `M`
-//! on `LANES` touching contacts at once. One function, [`wall_range`], serves the serial
-//! assembly (all balls) and each part of the parallel one.
+//! Wall pass of a step: wall by wall, the wall's candidates probed, then the wall's law
+//! (the chamber's, or the substrate's for the top wall) on `LANES` touching contacts at
+//! once. One function, [`wall_range`], serves the serial assembly (all balls) and each
+//! part of the parallel one.
 
 use super::sizes::Sizes;
 use crate::dem::contact_state::WallState;
 use crate::dem::kernel::{self, WallIn};
 use crate::dem::lane::{avx2_dispatch, F4, LANES, V3};
-use crate::dem::law::ContactModel;
+use crate::dem::law::{ContactModel, LawKind, LawVisitor};
 use crate::dem::state::{Particles, Vec3};
-use crate::dem::walls::{Wall, WallProbe};
+use crate::dem::walls::{Wall, WallProbe, WallRole};
 
 /// The wall state of a range of balls: slot `(i - lo) * n_walls + w`.
 pub(super) struct WallSlices<'a> {
@@ -16,6 +17,7 @@ pub(super) struct WallSlices<'a> {
     pub overlap: &'a mut [f64],
     pub fn_n: &'a mut [f64],
     pub vn: &'a mut [f64],
+    pub dmax: &'a mut [f64],
 }
 
 impl<'a> WallSlices<'a> {
@@ -25,6 +27,7 @@ impl<'a> WallSlices<'a> {
             overlap: &mut ws.overlap,
             fn_n: &mut ws.fn_n,
             vn: &mut ws.vn,
+            dmax: &mut ws.dmax,
         }
     }
 }
@@ -41,24 +44,27 @@ pub(super) struct Bodies<'a> {
 }
 
 /// The walls and their candidates: `by_wall[w]`, the balls (increasing) that may touch
-/// wall w before the next list build.
+/// wall w before the next list build; the laws of the chamber walls and of the top wall
+/// (the substrate).
 #[derive(Clone, Copy)]
 pub(super) struct Candidates<'a> {
     pub walls: &'a [Wall],
     pub by_wall: &'a [Vec<u32>],
+    pub chamber: LawKind,
+    pub substrate: LawKind,
 }
 
 /// A touching candidate waiting for its lane block: ball offset, slot, probe.
 pub(super) type Pending = (u32, u32, WallProbe);
 
 avx2_dispatch! {
-    /// Probes the wall candidates of balls `b.lo..` wall by wall (resetting the state of
-    /// contacts that ended) into `buf`, then runs law `M` on blocks of `LANES` touching
-    /// contacts; each ball's wall forces are added in wall order after whatever `b.force`
-    /// holds. Calls `touched(offset)` for each touching contact (a ball on two walls
-    /// twice). `buf` holds at least one entry per candidate. Wall by wall, not ball by
-    /// ball: the probe of one wall shape runs in a loop of its own.
-    pub(super) fn wall_range<M: ContactModel, Z: Sizes, T: FnMut(usize)>(
+    /// Wall by wall, probes the candidates of balls `b.lo..` (resetting the state of
+    /// contacts that ended) into `buf`, then runs the wall's law on blocks of `LANES`
+    /// touching contacts; each ball's wall forces are added in wall order after whatever
+    /// `b.force` holds. Calls `touched(offset)` for each touching contact (a ball on two
+    /// walls twice). `buf` holds at least one entry per candidate. Wall by wall, not ball
+    /// by ball: the probe of one wall shape runs in a loop of its own.
+    pub(super) fn wall_range<Z: Sizes, T: FnMut(usize)>(
         z: &Z,
         cand: Candidates,
         p: &Particles,
@@ -70,10 +76,10 @@ avx2_dispatch! {
         let (mut b, mut st, mut touched) = (b, st, touched);
         let nw = cand.walls.len();
         let (lo, hi) = (b.lo, b.lo + b.x.len());
-        let mut np = 0usize;
         for (w, balls) in cand.by_wall.iter().enumerate() {
             let first = balls.partition_point(|&i| (i as usize) < lo);
             let end = balls.partition_point(|&i| (i as usize) < hi);
+            let mut np = 0usize;
             for &i in &balls[first..end] {
                 let o = i as usize - lo;
                 let s = o * nw + w;
@@ -90,13 +96,44 @@ avx2_dispatch! {
                             st.overlap[s] = 0.0;
                             st.fn_n[s] = 0.0;
                             st.vn[s] = 0.0;
+                            st.dmax[s] = 0.0;
                         }
                     }
                 }
             }
+            if np == 0 {
+                continue;
+            }
+            let top = cand.walls[w].role == WallRole::Top;
+            let kind = if top { cand.substrate } else { cand.chamber };
+            kind.visit(Flush {
+                z,
+                p,
+                pending: &buf[..np],
+                b: &mut b,
+                st: &mut st,
+                top,
+            });
         }
-        for block in buf[..np].chunks(LANES) {
-            flush::<M, Z>(z, p, block, &mut b, &mut st);
+    }
+}
+
+/// The touching contacts of one wall under its law.
+struct Flush<'a, 'b, 'c, Z> {
+    z: &'a Z,
+    p: &'a Particles,
+    pending: &'a [Pending],
+    b: &'a mut Bodies<'b>,
+    st: &'a mut WallSlices<'c>,
+    top: bool,
+}
+
+impl<Z: Sizes> LawVisitor for Flush<'_, '_, '_, Z> {
+    type Out = ();
+    #[inline(always)]
+    fn visit<M: ContactModel + Default>(self) {
+        for block in self.pending.chunks(LANES) {
+            flush::<M, Z>(self.z, self.p, block, self.b, self.st, self.top);
         }
     }
 }
@@ -110,10 +147,11 @@ fn flush<M: ContactModel, Z: Sizes>(
     block: &[Pending],
     b: &mut Bodies,
     st: &mut WallSlices,
+    top: bool,
 ) {
     let e = |l: usize| &block[l.min(block.len() - 1)];
     let balls: [usize; LANES] = std::array::from_fn(|l| b.lo + e(l).0 as usize);
-    let (c, radius) = z.walls(p, &balls);
+    let (c, radius) = z.walls(p, &balls, top);
     let inp = WallIn {
         n: V3::from_lanes(|l| e(l).2.n),
         delta: F4(std::array::from_fn(|l| e(l).2.delta)),
@@ -121,6 +159,7 @@ fn flush<M: ContactModel, Z: Sizes>(
         v: V3::from_lanes(|l| b.v[e(l).0 as usize]),
         w: V3::from_lanes(|l| b.w[e(l).0 as usize]),
         hist: V3::from_lanes(|l| st.hist[e(l).1 as usize]),
+        s: F4(std::array::from_fn(|l| st.dmax[e(l).1 as usize])),
     };
     let o = kernel::ball_wall_block::<M>(&c, &inp);
     for (l, &(off, s, pr)) in block.iter().enumerate() {
@@ -129,6 +168,7 @@ fn flush<M: ContactModel, Z: Sizes>(
         st.overlap[s] = pr.delta;
         st.fn_n[s] = o.fn_n.0[l];
         st.vn[s] = o.vn.0[l];
+        st.dmax[s] = o.s.0[l];
         b.force[off] += o.f.lane(l);
         b.torque[off] += o.t.lane(l);
     }
