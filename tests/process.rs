@@ -297,6 +297,40 @@ fn cli_bad_input_errors() {
             "--vtk-every",
         ),
         (&["impact", "--d", "5", "--v=-3"], "v = -3"),
+        (
+            &["impact", "--preset", "physical", "--law", "linear"],
+            "--law is fixed by --preset physical",
+        ),
+        (
+            &[
+                "simulate",
+                "--d",
+                "5",
+                "--balls",
+                "10",
+                "--preset",
+                "paper",
+                "--substrate",
+                "ti6al4v",
+            ],
+            "--substrate is fixed by --preset paper",
+        ),
+        (&["impact", "--substrate", "steel"], "--substrate"),
+        (
+            &["impact", "--substrate", "ti-cp2", "--yield-stress-mpa", "0"],
+            "yield stress must be > 0",
+        ),
+        (
+            &[
+                "impact",
+                "--substrate",
+                "ti6al4v",
+                "--yield-pressure-mpa",
+                "1e6",
+            ],
+            "yield-pressure = 1000000.0000 MPa must be below the ball–substrate E*",
+        ),
+        (&["impact", "--law", "thornton"], "law = thornton"),
         (&["impact", "--d", "5", "--e", "1.5"], "restitution"),
     ];
     for (args, want) in cases {
@@ -532,6 +566,67 @@ fn substrate_map_adds_up_to_the_run_totals() {
     assert_eq!(sub.map.impacts, s.top.impacts);
     // The contact points lie within reach of a ball centre (plus its wall overlap).
     assert!(sub.map.impact_radius_max_m <= 0.02 - 0.0025 + 1e-4);
+}
+
+/// A yielding substrate (CP Ti, Thornton's law): the summary's plastic block is valid
+/// (fractions in [0, 1], the mean contact pressure capped at p_y, work and dents >= 0),
+/// the map's plastic work adds up to the summary's, and the per-impact table has the
+/// plastic columns; an elastic run has none of them.
+#[test]
+fn yielding_substrate_records_plastic_work() {
+    use bic::dem::material::{Substrate, SubstrateKind};
+    let c = Condition::paper(0.005, Amount::Balls(30)).unwrap();
+    let mut p = Protocol::new(LawConfig::new(LawKind::Hertz));
+    p.vibration_s = 0.1;
+    p.window_s = 0.05;
+    p.substrate = Some(Substrate::preset(SubstrateKind::TiCp2));
+    let mut run = ProcessRun::new(c, p).unwrap();
+    finish(&mut run);
+    let dir = tempfile::tempdir().unwrap();
+    let s = run.write_outputs(dir.path()).unwrap();
+    let pl = s.top.plastic.as_ref().expect("plastic block");
+    let sub = s.condition.substrate.as_ref().unwrap();
+    assert_eq!(
+        (sub.material.as_str(), sub.law.as_str()),
+        ("ti-cp2", "thornton")
+    );
+    let py = sub.yield_pressure_pa.unwrap() * 1e-6;
+    assert_eq!(pl.yield_pressure_mpa, py);
+    assert!(s.top.impacts > 20 && pl.impacts_above_yield > 0);
+    for f in [pl.fraction_above_yield, pl.fast_fraction_above_yield] {
+        assert!((0.0..=1.0).contains(&f), "{f}");
+    }
+    let q = &pl.peak_mean_pressure_mpa;
+    assert!(
+        q.max <= py * (1.0 + 1e-9) && q.max > 0.5 * py,
+        "{q:?} vs p_y {py}"
+    );
+    assert!(pl.plastic_work_j.p50 >= 0.0 && pl.plastic_depth_um.max > 0.0);
+    let rows = map_rows(dir.path());
+    let w: f64 = rows
+        .iter()
+        .map(|r| r["plastic_work_j_per_m2_per_s"] * r["area_m2"])
+        .sum();
+    assert!(
+        (w - pl.plastic_work_j_per_s).abs() <= 1e-9 * pl.plastic_work_j_per_s,
+        "{w} vs {}",
+        pl.plastic_work_j_per_s
+    );
+    let head = std::fs::read_to_string(dir.path().join("impacts_top.csv")).unwrap();
+    assert!(head
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with("peak_mean_pressure_mpa,plastic_depth_m,plastic_work_j"));
+    let bottom = std::fs::read_to_string(dir.path().join("impacts_bottom.csv")).unwrap();
+    assert!(!bottom.contains("plastic_work_j"));
+    // Elastic: no plastic block, no column.
+    let mut run = small_run(10, 0.05);
+    finish(&mut run);
+    let dir = tempfile::tempdir().unwrap();
+    let s = run.write_outputs(dir.path()).unwrap();
+    assert!(s.top.plastic.is_none() && s.condition.substrate.is_none());
+    assert!(!map_rows(dir.path())[0].contains_key("plastic_work_j_per_m2_per_s"));
 }
 
 /// One ball bouncing vertically (no friction, placed off the axis at rest) puts every top

@@ -35,6 +35,48 @@ pub struct ConditionOut {
     pub area_definition: String,
     pub restitution: f64,
     pub friction: f64,
+    /// The top wall's own material and its law (absent: the chamber's ZrO2, the run's law).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub substrate: Option<SubstrateModelOut>,
+}
+
+/// `condition.substrate`: what the top inner surface is made of.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SubstrateModelOut {
+    pub material: String,
+    /// The ball–substrate law: the run's, or `thornton` when the substrate yields.
+    pub law: String,
+    pub young_pa: f64,
+    pub poisson: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yield_stress_pa: Option<f64>,
+    /// Thornton's limiting contact pressure p_y.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yield_pressure_pa: Option<f64>,
+    /// The ball–substrate E*.
+    pub e_star_pa: f64,
+}
+
+/// `top.plastic`: the elastic–plastic response of a yielding substrate over the window.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlasticOut {
+    pub yield_pressure_mpa: f64,
+    /// Normal approach speed of first yield for this ball on this substrate (Thornton 1997).
+    pub yield_speed_m_per_s: f64,
+    /// Impacts that yielded the substrate (their largest overlap passed delta_y), and
+    /// their share of all impacts and of the fast ones.
+    pub impacts_above_yield: usize,
+    pub fraction_above_yield: f64,
+    pub fast_fraction_above_yield: f64,
+    /// Per-impact largest mean contact pressure on the law's contact radius (<= p_y).
+    pub peak_mean_pressure_mpa: Quantiles,
+    /// Per-impact plastic work and permanent indentation.
+    pub plastic_work_j: Quantiles,
+    pub plastic_depth_um: Quantiles,
+    /// Plastic work done on the substrate per second, and per second and m^2 of the disc
+    /// a contact point can reach (r <= R - d/2).
+    pub plastic_work_j_per_s: f64,
+    pub plastic_work_density_j_per_m2_s: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -102,6 +144,9 @@ pub struct WallOut {
     /// contact episodes are slow re-contacts (chatter) of balls pressed against the wall
     /// by the group, which dominate counts and averages (docs/reproduction.md).
     pub fast_impacts: FastImpacts,
+    /// A yielding substrate's plastic response (top wall only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plastic: Option<PlasticOut>,
 }
 
 /// Approach speed above which a contact counts as a "fast impact" (m/s): a tenth of the
@@ -227,6 +272,42 @@ fn wall_out(rec: &WallRecorder, t0: f64, window: f64, area: AreaDefinition, top:
         ),
         fraction_peak_above_mpa: frac,
         by_area_definition: by,
+        plastic: None,
+    }
+}
+
+/// What `top.plastic` needs besides the impacts: p_y, the yield speed, the reachable area.
+struct PlasticCtx {
+    yield_pressure_pa: f64,
+    yield_speed_m_per_s: f64,
+    reach_area_m2: f64,
+}
+
+fn plastic_out(rec: &WallRecorder, t0: f64, window: f64, c: &PlasticCtx) -> PlasticOut {
+    let imp = window_impacts(rec, t0);
+    let n = imp.len();
+    let above = |v: &[&&Impact]| v.iter().filter(|i| i.plastic_work_j > 0.0).count();
+    let all: Vec<&&Impact> = imp.iter().collect();
+    let fast: Vec<&&Impact> = imp
+        .iter()
+        .filter(|i| i.vn_onset_m_per_s >= IMPACT_MIN_SPEED_M_PER_S)
+        .collect();
+    let share = |k: usize, n: usize| if n > 0 { k as f64 / n as f64 } else { 0.0 };
+    let q =
+        |f: fn(&Impact) -> f64| Quantiles::of_sample(&imp.iter().map(|i| f(i)).collect::<Vec<_>>());
+    let work: f64 = imp.iter().map(|i| i.plastic_work_j).sum();
+    let n_above = above(&all);
+    PlasticOut {
+        yield_pressure_mpa: c.yield_pressure_pa * 1e-6,
+        yield_speed_m_per_s: c.yield_speed_m_per_s,
+        impacts_above_yield: n_above,
+        fraction_above_yield: share(n_above, n),
+        fast_fraction_above_yield: share(above(&fast), fast.len()),
+        peak_mean_pressure_mpa: q(|i| i.peak_mean_pressure_pa).scaled(1e-6),
+        plastic_work_j: q(|i| i.plastic_work_j),
+        plastic_depth_um: q(|i| i.plastic_depth_m).scaled(1e6),
+        plastic_work_j_per_s: work / window,
+        plastic_work_density_j_per_m2_s: work / window / c.reach_area_m2,
     }
 }
 
@@ -249,6 +330,7 @@ impl ProcessRun {
     /// The map of the impacts from `t0` on, over `window_s`.
     fn substrate_map_since(&self, t0: f64, window_s: f64) -> Result<SubstrateMap, String> {
         let r_reach = self.condition.chamber.radius_m - 0.5 * self.condition.diameter_m;
+        let plastic = self.world.substrate_law.model().yields();
         let samples: Vec<ImpactSample> = window_impacts(&self.recorder.top, t0)
             .iter()
             .map(|i| ImpactSample {
@@ -259,6 +341,7 @@ impl ProcessRun {
                 peak_stress_pa: i.peak_stress_pa[area_index(self.protocol.area)],
                 ke_rel_j: i.ke_rel_j,
                 contact_radius_m: i.contact_radius_m,
+                plastic_work_j: plastic.then_some(i.plastic_work_j),
             })
             .collect();
         substrate_map(
@@ -296,6 +379,15 @@ impl ProcessRun {
                 d.push_values("stress_peak_mean_mpa", col(|b| b.stress_peak_mean_mpa));
                 d.push_values("stress_peak_max_mpa", col(|b| b.stress_peak_max_mpa));
                 d.push_values("energy_j_per_m2_per_s", col(|b| b.energy_j_per_m2_per_s));
+                if m.bins
+                    .iter()
+                    .all(|b| b.plastic_work_j_per_m2_per_s.is_some())
+                {
+                    d.push_values(
+                        "plastic_work_j_per_m2_per_s",
+                        col(|b| b.plastic_work_j_per_m2_per_s.unwrap_or(0.0)),
+                    );
+                }
                 d
             });
         let frame = self.world.config.frame;
@@ -364,6 +456,18 @@ impl ProcessRun {
                 area_definition: pr.area.name().to_string(),
                 restitution: c.material.restitution,
                 friction: c.material.friction,
+                substrate: pr.substrate.map(|s| {
+                    let law = &self.world.substrate_law;
+                    SubstrateModelOut {
+                        material: s.kind.name().to_string(),
+                        law: law.kind.name().to_string(),
+                        young_pa: s.material.young_pa,
+                        poisson: s.material.poisson,
+                        yield_stress_pa: s.material.yield_stress_pa,
+                        yield_pressure_pa: s.yield_pressure_pa,
+                        e_star_pa: law.e_star_pa,
+                    }
+                }),
             },
             run: RunOut {
                 dt_s: self.world.config.dt_s,
@@ -393,7 +497,12 @@ impl ProcessRun {
                     }
                 }),
             },
-            top: wall_out(&self.recorder.top, t0, w, pr.area, true),
+            top: WallOut {
+                plastic: self
+                    .plastic_ctx()
+                    .map(|ctx| plastic_out(&self.recorder.top, t0, w, &ctx)),
+                ..wall_out(&self.recorder.top, t0, w, pr.area, true)
+            },
             bottom: wall_out(&self.recorder.bottom, t0, w, pr.area, false),
             ball_ball: BallBallOut {
                 impacts_per_s: self.recorder.ball_ball_onsets as f64 / w,
@@ -401,6 +510,23 @@ impl ProcessRun {
             },
             substrate,
         }
+    }
+
+    /// The yielding substrate's constants for `top.plastic` (`None`: elastic).
+    fn plastic_ctx(&self) -> Option<PlasticCtx> {
+        let law = &self.world.substrate_law;
+        if !law.model().yields() {
+            return None;
+        }
+        let c = &self.condition;
+        let r = 0.5 * c.diameter_m;
+        let pair = crate::dem::law::thornton::ThorntonPair::of(law, r);
+        let reach = c.chamber.radius_m - r;
+        Some(PlasticCtx {
+            yield_pressure_pa: law.yield_pressure_pa,
+            yield_speed_m_per_s: pair.yield_speed(self.world.particles.mass[0]),
+            reach_area_m2: std::f64::consts::PI * reach * reach,
+        })
     }
 
     /// Write summary.json and the CSVs into `dir`, each atomically.
@@ -414,7 +540,11 @@ impl ProcessRun {
             ("top", &self.recorder.top),
             ("bottom", &self.recorder.bottom),
         ] {
-            atomic_write(&dir.join(format!("impacts_{name}.csv")), &impacts_csv(rec)?)?;
+            let plastic = name == "top" && self.plastic_ctx().is_some();
+            atomic_write(
+                &dir.join(format!("impacts_{name}.csv")),
+                &impacts_csv(rec, plastic)?,
+            )?;
             atomic_write(
                 &dir.join(format!("histogram_{name}.csv")),
                 &samples_csv(rec)?,
@@ -462,9 +592,10 @@ fn csv_bytes(w: csv::Writer<Vec<u8>>) -> std::io::Result<Vec<u8>> {
     w.into_inner().map_err(io_err)
 }
 
-/// `impacts_<wall>.csv`: every recorded impact of one wall.
-fn impacts_csv(rec: &WallRecorder) -> std::io::Result<Vec<u8>> {
-    let mut w = csv_writer(&[
+/// `impacts_<wall>.csv`: every recorded impact of one wall; with `plastic` (a yielding
+/// substrate) three more columns: the largest mean contact pressure, the dent, the work.
+fn impacts_csv(rec: &WallRecorder, plastic: bool) -> std::io::Result<Vec<u8>> {
+    let mut header = vec![
         "ball",
         "onset_s",
         "vn_onset_m_per_s",
@@ -478,9 +609,17 @@ fn impacts_csv(rec: &WallRecorder) -> std::io::Result<Vec<u8>> {
         "x_m",
         "y_m",
         "contact_radius_m",
-    ])?;
+    ];
+    if plastic {
+        header.extend([
+            "peak_mean_pressure_mpa",
+            "plastic_depth_m",
+            "plastic_work_j",
+        ]);
+    }
+    let mut w = csv_writer(&header)?;
     for i in &rec.impacts {
-        w.write_record([
+        let mut row = vec![
             i.ball.to_string(),
             format!("{:.9}", i.onset_s),
             format!("{:.6}", i.vn_onset_m_per_s),
@@ -494,8 +633,15 @@ fn impacts_csv(rec: &WallRecorder) -> std::io::Result<Vec<u8>> {
             format!("{:.6e}", i.x_m),
             format!("{:.6e}", i.y_m),
             format!("{:.6e}", i.contact_radius_m),
-        ])
-        .map_err(io_err)?;
+        ];
+        if plastic {
+            row.extend([
+                format!("{:.6e}", i.peak_mean_pressure_pa * 1e-6),
+                format!("{:.6e}", i.plastic_depth_m),
+                format!("{:.6e}", i.plastic_work_j),
+            ]);
+        }
+        w.write_record(row).map_err(io_err)?;
     }
     csv_bytes(w)
 }

@@ -33,8 +33,18 @@ pub struct Impact {
     pub x_m: f64,
     pub y_m: f64,
     /// Hertz contact radius at the peak force, a = (3 F R* / (4 E*))^(1/3) (Johnson 1985,
-    /// eq. 4.22): the footprint of the impact on the wall, m.
+    /// eq. 4.22), or on a yielding substrate the law's contact radius at the largest
+    /// overlap, sqrt(R* delta_max): the footprint of the impact on the wall, m.
     pub contact_radius_m: f64,
+    /// Largest mean contact pressure F / (pi a^2) with the law's contact radius (Pa):
+    /// capped at p_y on a yielding substrate; the hertz_overlap peak stress otherwise.
+    #[serde(default)]
+    pub peak_mean_pressure_pa: f64,
+    /// Permanent indentation and plastic work the impact left (yielding substrate; else 0).
+    #[serde(default)]
+    pub plastic_depth_m: f64,
+    #[serde(default)]
+    pub plastic_work_j: f64,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -48,6 +58,16 @@ struct Active {
     peak_s: [f64; 3],
     x: f64,
     y: f64,
+    /// Largest overlap and mean contact pressure so far (yielding substrate).
+    #[serde(default)]
+    peak_delta: f64,
+    /// The contact's largest overlap before this impact when it began on the unloading
+    /// branch of an earlier one (the force had vanished at the dent without separation):
+    /// its plastic work is not counted again.
+    #[serde(default)]
+    base_dmax: f64,
+    #[serde(default)]
+    peak_p: f64,
 }
 
 /// Recorder for one wall.
@@ -110,7 +130,8 @@ impl WallRecorder {
     fn update_ball(&mut self, w: &World, i: usize, frame_vz: f64, in_window: bool) {
         let nw = w.n_walls();
         let p = &w.particles;
-        let law = &w.wall_law;
+        let law = w.wall_law_of(self.wall_index);
+        let yields = law.model().yields();
         let t = w.time_s;
         let k = i * nw + self.wall_index;
         let delta = w.walls_state.overlap[k];
@@ -134,7 +155,22 @@ impl WallRecorder {
                     peak_s: [0.0; 3],
                     x: x.x,
                     y: x.y,
+                    peak_delta: 0.0,
+                    peak_p: 0.0,
+                    base_dmax: match w.walls_state.dmax[k] {
+                        dm if dm > delta => dm,
+                        _ => 0.0,
+                    },
                 };
+            }
+            if yields {
+                // The mean pressure on the law's contact radius, of its current branch.
+                let dmax = w.walls_state.dmax[k];
+                let ac = law.model().contact_radius(law, delta, dmax, r_eff);
+                if ac > 0.0 {
+                    a.peak_p = a.peak_p.max(f / (std::f64::consts::PI * ac * ac));
+                }
+                a.peak_delta = a.peak_delta.max(delta);
             }
             // Outside the window only the peaks are kept. A stress that rises with the
             // force alone (the force-based one, ~F^(1/3)) cannot raise its peak below the
@@ -155,7 +191,18 @@ impl WallRecorder {
             }
         } else if a.on {
             let (r_eff, _) = law.radii(p.radius[i], f64::INFINITY);
-            let contact_radius_m = (3.0 * a.peak_f * r_eff / (4.0 * law.e_star_pa)).cbrt();
+            let (contact_radius_m, peak_mean_pressure_pa, plastic) = if yields {
+                let dm = a.peak_delta.max(a.base_dmax);
+                let mut pl = law.plastic(r_eff, dm);
+                pl.work_j -= law.plastic(r_eff, a.base_dmax).work_j;
+                (law.model().contact_radius(law, dm, dm, r_eff), a.peak_p, pl)
+            } else {
+                (
+                    (3.0 * a.peak_f * r_eff / (4.0 * law.e_star_pa)).cbrt(),
+                    a.peak_s[0],
+                    Default::default(),
+                )
+            };
             self.impacts.push(Impact {
                 ball: i as u32,
                 onset_s: a.onset_s,
@@ -168,6 +215,9 @@ impl WallRecorder {
                 x_m: a.x,
                 y_m: a.y,
                 contact_radius_m,
+                peak_mean_pressure_pa,
+                plastic_depth_m: plastic.depth_m,
+                plastic_work_j: plastic.work_j,
             });
             a.on = false;
         }

@@ -75,6 +75,9 @@ pub struct ImpactSample {
     /// Hertz contact radius at the peak force, a = (3 F R / (4 E*))^(1/3) (m); see
     /// [`hertz_contact_radius_m`].
     pub contact_radius_m: f64,
+    /// Plastic work the impact did on a yielding substrate (J); `None`: elastic.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plastic_work_j: Option<f64>,
 }
 
 impl ImpactSample {
@@ -256,6 +259,10 @@ pub struct MapBin {
     pub coverage_footprint_mean_m2: f64,
     /// mu_b: rate at which a point of the bin is hit above the threshold (1/s).
     pub coverage_rate_per_s: f64,
+    /// Plastic work done on a yielding substrate / area / window (J m^-2 s^-1); absent
+    /// (no column) for an elastic one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plastic_work_j_per_m2_per_s: Option<f64>,
 }
 
 /// One ring of the radial profile (all its sectors together).
@@ -599,6 +606,9 @@ impl Group<'_> {
     fn ke(&self) -> f64 {
         self.members.iter().map(|s| s.ke_rel_j).sum()
     }
+    fn plastic_work(&self) -> f64 {
+        self.members.iter().filter_map(|s| s.plastic_work_j).sum()
+    }
     /// (qualifying count, sum of their footprints).
     fn qualifying(&self, stress_pa: f64) -> (usize, f64) {
         self.members
@@ -830,6 +840,7 @@ pub fn substrate_map(
         groups[k * ns + j].members.push(s);
     }
 
+    let plastic = impacts.iter().any(|s| s.plastic_work_j.is_some());
     let mut bins = Vec::with_capacity(nb);
     let mut qual_counts = Vec::with_capacity(nb);
     let mut qual_footprint = Vec::with_capacity(nb);
@@ -863,6 +874,8 @@ pub fn substrate_map(
                 coverage_impacts: nq,
                 coverage_footprint_mean_m2: if nq > 0 { fsum / nq as f64 } else { 0.0 },
                 coverage_rate_per_s: fsum / window_s / bin_area,
+                plastic_work_j_per_m2_per_s: plastic
+                    .then(|| g.plastic_work() / bin_area / window_s),
             });
         }
     }

@@ -15,6 +15,7 @@ fn sample(x: f64, y: f64) -> ImpactSample {
         peak_stress_pa: 2000e6,
         ke_rel_j: 1e-3,
         contact_radius_m: 1e-4,
+        plastic_work_j: None,
     }
 }
 
@@ -31,6 +32,7 @@ fn uniform_on_disc(rng: &mut ChaCha8Rng, n: usize) -> Vec<ImpactSample> {
                 peak_stress_pa: rng.gen::<f64>() * 4000e6,
                 ke_rel_j: rng.gen::<f64>() * 5e-3,
                 contact_radius_m: 5e-5 + rng.gen::<f64>() * 2e-4,
+                plastic_work_j: None,
             }
         })
         .collect()

@@ -204,6 +204,7 @@ pub fn substrate_tree(root: &Path) {
                 peak_stress_pa: (2000e6 + 1500e6 * th.cos()) * (0.5 + rng.uniform()),
                 ke_rel_j: 1e-3 * rng.uniform(),
                 contact_radius_m: 5e-5 + 2e-4 * rng.uniform(),
+                plastic_work_j: None,
             }
         })
         .collect();
