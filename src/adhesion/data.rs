@@ -4,8 +4,8 @@
 //! writer puts at the top of every file it writes. Every malformed row is an error that
 //! names the file, the line and the column, and says what is allowed: nothing is dropped.
 
+use super::{Error, Result};
 use crate::process::condition::{Amount, Condition};
-use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -251,7 +251,10 @@ pub fn load_adhesion_csv(path: &Path) -> Result<AdhesionData> {
 /// Parse CSV bytes; `file` names the source in error messages.
 pub fn parse_adhesion_csv(bytes: &[u8], file: &str) -> Result<Vec<AdhesionRecord>> {
     // Line by line, so that line numbers are exact; a record must fit on one line.
-    let text = std::str::from_utf8(bytes).with_context(|| format!("{file}: not UTF-8 text"))?;
+    let text = std::str::from_utf8(bytes).map_err(|source| Error::NotUtf8 {
+        file: file.to_string(),
+        source,
+    })?;
     let mut header: Option<(Vec<usize>, usize)> = None;
     let mut out = Vec::new();
     for (i, raw) in text.lines().enumerate() {
@@ -297,10 +300,10 @@ pub fn parse_adhesion_csv(bytes: &[u8], file: &str) -> Result<Vec<AdhesionRecord
         }
     }
     if header.is_none() {
-        bail!(
+        return Err(Error::Invalid(format!(
             "{file}: no header row; expected the columns {}",
             COLUMNS.join(",")
-        );
+        )));
     }
     Ok(out)
 }
@@ -462,7 +465,9 @@ pub fn single_method(data: &[AdhesionData]) -> Result<TestMethod> {
         }
     }
     match by.len() {
-        0 => bail!("no adhesion rows to fit (the file(s) hold only a header and comments)"),
+        0 => Err(Error::Missing(
+            "no adhesion rows to fit (the file(s) hold only a header and comments)".into(),
+        )),
         1 => Ok(*by.keys().next().unwrap()),
         _ => {
             let parts: Vec<String> = by
@@ -477,10 +482,10 @@ pub fn single_method(data: &[AdhesionData]) -> Result<TestMethod> {
                     format!("{m} ({}) at {}{more}", m.unit(), shown.join(", "))
                 })
                 .collect();
-            bail!(
+            Err(Error::Incompatible(format!(
                 "cannot mix test methods/units in one fit: found {}; split the data and fit one method at a time",
                 parts.join("; ")
-            )
+            )))
         }
     }
 }
@@ -529,7 +534,12 @@ pub fn to_csv_string(records: &[AdhesionRecord], comment: &str) -> Result<String
             r.is_illustrative.to_string(),
         ])?;
     }
-    s.push_str(std::str::from_utf8(&w.into_inner()?)?);
+    // A failed flush is the writer's I/O error (same text); the bytes are the text
+    // fields, so UTF-8.
+    let bytes = w
+        .into_inner()
+        .map_err(|e| csv::Error::from(e.into_error()))?;
+    s.push_str(std::str::from_utf8(&bytes).map_err(Error::CsvText)?);
     Ok(s)
 }
 
@@ -578,12 +588,17 @@ mod tests {
         assert_eq!(r[1].ff, None);
     }
 
+    /// The malformed-row error of a failed parse (a panic for any other error).
+    fn data_err(r: Result<Vec<AdhesionRecord>>) -> DataError {
+        match r.unwrap_err() {
+            Error::Data(d) => d,
+            e => panic!("not a DataError: {e}"),
+        }
+    }
+
     fn err_of(row: &str) -> DataError {
         let s = csv_with(&[GOOD, row]);
-        parse_adhesion_csv(s.as_bytes(), "data/x.csv")
-            .unwrap_err()
-            .downcast::<DataError>()
-            .unwrap()
+        data_err(parse_adhesion_csv(s.as_bytes(), "data/x.csv"))
     }
 
     #[test]
@@ -624,16 +639,10 @@ mod tests {
     #[test]
     fn header_errors() {
         let s = "d_mm,ff\n5,0.19\n";
-        let e = parse_adhesion_csv(s.as_bytes(), "h.csv")
-            .unwrap_err()
-            .downcast::<DataError>()
-            .unwrap();
+        let e = data_err(parse_adhesion_csv(s.as_bytes(), "h.csv"));
         assert_eq!((e.line, e.field.as_str()), (1, "balls"));
         let s = format!("{HEADER},colour\n");
-        let e = parse_adhesion_csv(s.as_bytes(), "h.csv")
-            .unwrap_err()
-            .downcast::<DataError>()
-            .unwrap();
+        let e = data_err(parse_adhesion_csv(s.as_bytes(), "h.csv"));
         assert_eq!(e.field, "colour");
         assert!(parse_adhesion_csv(b"# only comments\n", "h.csv").is_err());
     }

@@ -6,7 +6,7 @@
 //! ([`Feature::si_unit`]): stresses in Pa.
 
 use super::summary::{CoverageDef, LoadedSummary, SummaryRef};
-use anyhow::{bail, Result};
+use super::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -138,20 +138,20 @@ impl Feature {
             Feature::UniformityCv | Feature::CoverageTimeS => substrate_value(self, s)?,
             Feature::FractionAbove(t) => match top.fraction_peak_above_mpa.get(&t.to_string()) {
                 Some(v) => *v,
-                None => bail!(
+                None => return Err(Error::Summary(format!(
                     "{}: top.fraction_peak_above_mpa has no \"{t}\" entry (has: {}); feature {} needs it",
                     s.path.display(),
                     top.fraction_peak_above_mpa.keys().cloned().collect::<Vec<_>>().join(", "),
                     self.name()
-                ),
+                ))),
             },
         };
         if !key.is_finite() {
-            bail!(
+            return Err(Error::Summary(format!(
                 "{}: {} is not finite ({key})",
                 s.path.display(),
                 self.name()
-            );
+            )));
         }
         Ok(key * self.key_unit().1)
     }
@@ -165,19 +165,19 @@ impl Feature {
 /// A substrate statistic of one summary, or why it is missing.
 fn substrate_value(f: Feature, s: &LoadedSummary) -> Result<f64> {
     let Some(sub) = &s.summary.substrate else {
-        bail!(
+        return Err(Error::Summary(format!(
             "{}: no substrate block; feature {f} needs a summary written since the substrate map",
             s.path.display()
-        );
+        )));
     };
     match f {
         Feature::UniformityCv => Ok(sub.uniformity_cv),
         _ => match sub.coverage_time_s.as_ref().and_then(|c| c.value) {
             Some(v) => Ok(v),
-            None => bail!(
+            None => Err(Error::Summary(format!(
                 "{}: substrate.coverage_time_s has no value (the share is not covered)",
                 s.path.display()
-            ),
+            ))),
         },
     }
 }
@@ -213,15 +213,9 @@ impl From<Feature> for String {
 }
 
 impl TryFrom<String> for Feature {
-    type Error = String;
-    fn try_from(s: String) -> Result<Feature, String> {
-        Feature::parse(&s).ok_or_else(|| {
-            let names: Vec<String> = Feature::BASE.iter().map(|f| f.name()).collect();
-            format!(
-                "unknown feature `{s}`; known: {}, fraction_above_<MPa>",
-                names.join(", ")
-            )
-        })
+    type Error = Error;
+    fn try_from(s: String) -> Result<Feature> {
+        Feature::parse(&s).ok_or(Error::UnknownFeature(s))
     }
 }
 

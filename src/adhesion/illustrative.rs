@@ -7,8 +7,8 @@
 use super::data::{write_adhesion_csv, AdhesionRecord, AdhesionUnit, TestMethod};
 use super::features::{dem_points, Feature};
 use super::summary::{common_law, LoadedSummary};
+use super::Result;
 use super::ILLUSTRATIVE_BANNER;
-use anyhow::Result;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};

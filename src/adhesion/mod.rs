@@ -11,6 +11,7 @@
 //! human output.
 
 pub mod data;
+pub mod error;
 pub mod features;
 pub mod illustrative;
 pub mod io;
@@ -23,6 +24,7 @@ pub mod surface;
 pub use data::{
     load_adhesion_csv, write_adhesion_csv, AdhesionData, AdhesionRecord, AdhesionUnit, TestMethod,
 };
+pub use error::{Error, Result};
 pub use features::Feature;
 pub use illustrative::{illustrative_dataset, write_illustrative_csv, IllustrativeLaw};
 pub use model::{fit, fit_to_file, AdhesionModel, FitOptions};

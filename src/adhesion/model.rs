@@ -7,7 +7,7 @@ use super::data::{single_method, AdhesionData, AdhesionUnit, TestMethod};
 use super::features::{available_features, dem_points, DemPoint, Feature, FeatureValues};
 use super::stats::{mean, sample_sd, spd_inverse, t_quantile};
 use super::summary::{common_law, load_summaries, LoadedSummary, SummaryRef};
-use anyhow::{bail, Context, Result};
+use super::{Error, Result};
 use linfa::prelude::*;
 use ndarray::{Array1, Array2, Axis};
 use serde::{Deserialize, Serialize};
@@ -257,7 +257,10 @@ fn standardise(x: &[Vec<f64>]) -> Result<(Vec<f64>, Vec<f64>, Array2<f64>)> {
         mu[j] = mean(&col);
         sd[j] = sample_sd(&col);
         if sd[j].is_nan() || sd[j] <= 1e-12 * mu[j].abs() {
-            bail!("feature {} is constant over the (training) rows", j + 1);
+            return Err(Error::Fit(format!(
+                "feature {} is constant over the (training) rows",
+                j + 1
+            )));
         }
     }
     let z = Array2::from_shape_fn((n, p), |(i, j)| (x[i][j] - mu[j]) / sd[j]);
@@ -277,31 +280,34 @@ fn fit_once(x: &[Vec<f64>], y: &[f64], method: Method) -> Result<Fitted> {
         for b in a + 1..z.ncols() {
             let r = z.column(a).dot(&z.column(b)) / (n - 1.0);
             if r.abs() > MAX_ABS_CORRELATION {
-                bail!(
+                return Err(Error::Fit(format!(
                     "features {} and {} are collinear (|r| = {:.6} > {MAX_ABS_CORRELATION})",
                     a + 1,
                     b + 1,
                     r.abs()
-                );
+                )));
             }
         }
     }
     if xtx_inverse(&z).is_none() {
-        bail!("design matrix is singular (collinear features or too few distinct conditions)");
+        return Err(Error::Fit(
+            "design matrix is singular (collinear features or too few distinct conditions)".into(),
+        ));
     }
     let ds = Dataset::new(z.clone(), Array1::from(y.to_vec()));
     let (coef, intercept) = match method {
         Method::Ols => {
             let m = linfa_linear::LinearRegression::new()
                 .fit(&ds)
-                .map_err(|e| anyhow::anyhow!("OLS fit failed: {e}"))?;
+                .map_err(|e| Error::Fit(format!("OLS fit failed: {e}")))?;
             (m.params().to_vec(), m.intercept())
         }
         Method::Ridge { alpha } => {
             let (n, p) = z.dim();
             let y_mean = mean(y);
             let a = z.t().dot(&z) + Array2::<f64>::eye(p) * (n as f64 * alpha);
-            let inv = spd_inverse(&a).context("ridge system is singular")?;
+            let inv =
+                spd_inverse(&a).ok_or_else(|| Error::Fit("ridge system is singular".into()))?;
             let yc = Array1::from_iter(y.iter().map(|v| v - y_mean));
             (inv.dot(&z.t().dot(&yc)).to_vec(), y_mean)
         }
@@ -312,15 +318,17 @@ fn fit_once(x: &[Vec<f64>], y: &[f64], method: Method) -> Result<Fitted> {
                 .tolerance(1e-9)
                 .max_iterations(EN_MAX_ITERATIONS)
                 .fit(&ds)
-                .map_err(|e| anyhow::anyhow!("elastic net fit failed: {e}"))?;
+                .map_err(|e| Error::Fit(format!("elastic net fit failed: {e}")))?;
             if m.n_steps() >= EN_MAX_ITERATIONS {
-                bail!("elastic net did not converge in {EN_MAX_ITERATIONS} iterations");
+                return Err(Error::Fit(format!(
+                    "elastic net did not converge in {EN_MAX_ITERATIONS} iterations"
+                )));
             }
             (m.hyperplane().to_vec(), m.intercept())
         }
     };
     if coef.iter().chain([&intercept]).any(|v| !v.is_finite()) {
-        bail!("fit gave non-finite coefficients");
+        return Err(Error::Fit("fit gave non-finite coefficients".into()));
     }
     Ok(Fitted {
         mean: mu,
@@ -447,14 +455,14 @@ pub fn match_rows<'a>(
         }
     }
     if !missing.is_empty() {
-        bail!(
+        return Err(Error::Unmatched(format!(
             "{} adhesion row(s) match no DEM summary (tolerance: d +-{} %, ff (or balls) +-{} %, same amplitude and frequency):\n  {}\n\
              simulate these conditions (bic simulate) and put their summary.json under the DEM directory, or remove the rows",
             missing.len(),
             opts.d_rel_tol * 100.0,
             opts.ff_rel_tol * 100.0,
             missing.join("\n  ")
-        );
+        )));
     }
     Ok(out)
 }
@@ -600,7 +608,9 @@ pub fn fit(
     } else {
         for f in &opts.features {
             if !features_all.contains(f) {
-                bail!("feature {f} is not available in every DEM summary");
+                return Err(Error::Invalid(format!(
+                    "feature {f} is not available in every DEM summary"
+                )));
             }
         }
         opts.features.clone()
@@ -610,7 +620,9 @@ pub fn fit(
     let y_mean = mean(&y);
     let ss_tot: f64 = y.iter().map(|v| (v - y_mean) * (v - y_mean)).sum();
     if ss_tot.is_nan() || ss_tot <= 0.0 {
-        bail!("all {n} adhesion values are equal: nothing to regress");
+        return Err(Error::Fit(format!(
+            "all {n} adhesion values are equal: nothing to regress"
+        )));
     }
     let mut methods = vec![Method::Ols];
     for &l1_ratio in &opts.l1_ratios {
@@ -628,11 +640,11 @@ pub fn fit(
         .map(|m| candidates_f.iter().map(|f| m.point.values_si[f]).collect())
         .collect();
     let (candidates, best) = select(&xall, &y, &candidates_f, &methods, opts.max_features);
-    let best = best.with_context(|| {
-        format!(
+    let best = best.ok_or_else(|| {
+        Error::Fit(format!(
             "no candidate model could be evaluated with {n} matched rows (a single-feature model needs >= 4 rows with distinct feature values); first reason: {}",
             candidates.iter().find_map(|c| c.note.clone()).unwrap_or_default()
-        )
+        ))
     })?;
     let fs = best.features.clone();
     let x = columns(&xall, &candidates_f, &fs);
@@ -779,7 +791,7 @@ pub fn fit_to_file(
     opts: &FitOptions,
 ) -> Result<AdhesionModel> {
     if data_paths.is_empty() {
-        bail!("no adhesion data file given");
+        return Err(Error::Missing("no adhesion data file given".into()));
     }
     let data: Vec<AdhesionData> = data_paths
         .iter()
@@ -819,8 +831,11 @@ impl AdhesionModel {
         let mut z = Vec::with_capacity(self.features.len());
         let mut warnings = Vec::new();
         for f in &self.features {
-            let v = *values.get(&f.name).with_context(|| {
-                format!("DEM statistics lack feature {} that the model uses", f.name)
+            let v = *values.get(&f.name).ok_or_else(|| {
+                Error::Summary(format!(
+                    "DEM statistics lack feature {} that the model uses",
+                    f.name
+                ))
             })?;
             if v < f.min_si || v > f.max_si {
                 warnings.push(format!(

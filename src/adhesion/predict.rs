@@ -20,6 +20,7 @@ use super::model::{AdhesionModel, MODEL_SCHEMA};
 use super::summary::{CoverageDef, DemSummary, SummaryRef};
 use super::surface::{DemSurface, SurfaceIndex, SURFACE_SCHEMA};
 use super::ILLUSTRATIVE_BANNER;
+use super::{Error, Result};
 use crate::consts::{FF_REFERENCE_VOLUME_M3, ISO_13779_ADHESION_PA};
 use crate::dem::material::Material;
 use crate::dem::LawConfig;
@@ -27,7 +28,6 @@ use crate::process::condition::{Amount, Chamber, Condition, Vibration, FF_CONVEN
 use crate::process::feasibility::{self, Feasibility};
 use crate::process::protocol::{ProcessRun, Protocol};
 use crate::process::sweep::{self, Outcome};
-use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, Normal};
 use std::collections::BTreeMap;
@@ -223,12 +223,12 @@ fn condition_out(c: &Condition, law: &str, area: &str) -> ConditionOut {
 
 fn check_law(model: &AdhesionModel, law: &str, area: &str, what: &str) -> Result<()> {
     if model.dem.law != law || model.dem.area_definition != area {
-        bail!(
+        return Err(Error::Incompatible(format!(
             "the adhesion model was fitted on DEM law {} / area {}, but the {what} uses law {law} / area {area}: \
              stress scales differ between laws; rerun `bic fit` on one law or simulate with the model's law",
             model.dem.law,
             model.dem.area_definition
-        );
+        )));
     }
     Ok(())
 }
@@ -284,7 +284,7 @@ fn finish(model: &AdhesionModel, model_id: &str, inp: Inputs) -> Result<Predicti
     let half = (h_reg * h_reg + h_seed * h_seed + h_interp * h_interp).sqrt();
     let (mean_si, lower_si, upper_si) = (p.mean_si, p.mean_si - half, p.mean_si + half);
     if ![mean_si, lower_si, upper_si].iter().all(|v| v.is_finite()) {
-        bail!("the prediction is not finite (mean {mean_si}, half-width {half}): the model or the DEM statistics are broken");
+        return Err(Error::Fit(format!("the prediction is not finite (mean {mean_si}, half-width {half}): the model or the DEM statistics are broken")));
     }
     let interval_parts = IntervalParts {
         unit: unit.as_str().into(),
@@ -349,7 +349,7 @@ fn finish(model: &AdhesionModel, model_id: &str, inp: Inputs) -> Result<Predicti
 
 /// The condition `bic predict` means: the paper's chamber and vibration, ZrO2 balls.
 pub fn paper_condition(d_m: f64, amount: Amount) -> Result<Condition> {
-    Condition::paper(d_m, amount).map_err(anyhow::Error::new)
+    Ok(Condition::paper(d_m, amount)?)
 }
 
 /// Predict adhesion for a condition with DEM statistics from the response surface.
@@ -371,10 +371,10 @@ fn predict_with_id(
     if (vib.amplitude_m - s.amplitude_m).abs() > 1e-9
         || (vib.frequency_hz - s.frequency_hz).abs() > 1e-9
     {
-        bail!(
+        return Err(Error::Incompatible(format!(
             "the DEM surface was simulated at {} mm / {} Hz, the condition vibrates at {} mm / {} Hz: use `bic predict --simulate`",
             s.amplitude_m * 1e3, s.frequency_hz, vib.amplitude_m * 1e3, vib.frequency_hz
-        );
+        )));
     }
     let sv = surface.query(c.diameter_m, c.balls, c.ff)?;
     let nodes = sv
@@ -431,13 +431,9 @@ fn predict_with_id(
 /// The default protocol under the model's law and area definition: what
 /// `bic predict --simulate` runs.
 pub fn simulation_protocol(model: &AdhesionModel) -> Result<Protocol> {
-    let law = LawConfig::new(model.dem.law.parse().map_err(anyhow::Error::msg)?);
+    let law = LawConfig::new(model.dem.law.parse().map_err(Error::Invalid)?);
     let mut protocol = Protocol::new(law);
-    protocol.area = model
-        .dem
-        .area_definition
-        .parse()
-        .map_err(anyhow::Error::msg)?;
+    protocol.area = model.dem.area_definition.parse().map_err(Error::Invalid)?;
     Ok(protocol)
 }
 
@@ -465,16 +461,19 @@ pub fn predict_simulated(
                 };
                 (s, Some(r))
             }
-            Outcome::Interrupted { .. } => bail!(
-                "interrupted; resume with bic simulate --resume {}",
-                dir.display()
-            ),
+            Outcome::Interrupted { .. } => {
+                return Err(Error::Interrupted {
+                    checkpoint_dir: Some(dir.to_path_buf()),
+                })
+            }
         },
         None => {
             while !run.is_done() {
                 run.advance(2000, stop)?;
                 if stop.load(Ordering::Relaxed) {
-                    bail!("interrupted: no checkpoint without an output directory (--out DIR keeps one)");
+                    return Err(Error::Interrupted {
+                        checkpoint_dir: None,
+                    });
                 }
             }
             (Box::new(run.summary()), None)
@@ -502,8 +501,7 @@ pub fn predict_from_summary(
         Chamber::default(),
         vib,
         Material::zro2(),
-    )
-    .map_err(anyhow::Error::new)?;
+    )?;
     let feasibility = feasibility::require(&c)?;
     let loaded = super::summary::LoadedSummary {
         path: summary_ref
@@ -733,18 +731,22 @@ pub fn recommend(
     let s = surface.surface;
     check_law(model, &s.law, &s.area_definition, "DEM surface")?;
     if opts.min_balls > opts.max_balls || opts.max_balls == 0 {
-        bail!(
+        return Err(Error::Invalid(format!(
             "balls range {}..{} is empty: need 1 <= min-balls <= max-balls",
-            opts.min_balls,
-            opts.max_balls
-        );
+            opts.min_balls, opts.max_balls
+        )));
     }
     if opts.sizes_m.is_empty() {
-        bail!("sizes: give at least one ball diameter (mm)");
+        return Err(Error::Invalid(
+            "sizes: give at least one ball diameter (mm)".into(),
+        ));
     }
     for &d in &opts.sizes_m {
         if !(d.is_finite() && d > 0.0) {
-            bail!("sizes: {} mm is not a diameter > 0", d * 1e3);
+            return Err(Error::Invalid(format!(
+                "sizes: {} mm is not a diameter > 0",
+                d * 1e3
+            )));
         }
     }
     let model_id = model.id();
@@ -912,14 +914,16 @@ fn parse_artifact<T: serde::de::DeserializeOwned>(
     schema_of: impl Fn(&T) -> &str,
     schema: &str,
 ) -> Result<T> {
-    let v: T = serde_json::from_slice(bytes).with_context(|| {
-        format!("{origin} is not a valid {what} (written by another version?): rerun `bic fit` to produce it")
+    let v: T = serde_json::from_slice(bytes).map_err(|source| Error::Json {
+        message: format!("{origin} is not a valid {what} (written by another version?): rerun `bic fit` to produce it"),
+        source,
     })?;
     if schema_of(&v) != schema {
-        bail!(
-            "{origin} has schema {}, this bic reads {schema}: rerun `bic fit`",
-            schema_of(&v)
-        );
+        return Err(Error::Schema {
+            origin: origin.into(),
+            found: schema_of(&v).into(),
+            expected: schema.into(),
+        });
     }
     Ok(v)
 }
@@ -930,11 +934,11 @@ fn load_artifact<T: serde::de::DeserializeOwned>(
     schema_of: impl Fn(&T) -> &str,
     schema: &str,
 ) -> Result<T> {
-    let bytes = std::fs::read(path).with_context(|| {
-        format!(
-            "cannot read the {what} {}: run `bic fit` to produce it",
-            path.display()
-        )
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        action: format!("cannot read the {what}"),
+        path: path.to_path_buf(),
+        hint: ": run `bic fit` to produce it",
+        source,
     })?;
     parse_artifact(&bytes, &path.display().to_string(), what, schema_of, schema)
 }

@@ -2,7 +2,7 @@
 //! interpolation, mean / sample standard deviation and the inverse of the small symmetric
 //! positive definite systems of the fits (linfa-linalg on ndarray, linfa's matrix type).
 
-use anyhow::{anyhow, bail, Result};
+use super::{Error, Result};
 use linfa_linalg::cholesky::{Cholesky, InverseC};
 use ndarray::Array2;
 use statrs::distribution::{ContinuousCDF, StudentsT};
@@ -11,10 +11,15 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 /// of freedom.
 pub fn t_quantile(p: f64, df: f64) -> Result<f64> {
     if !(p > 0.0 && p < 1.0) {
-        bail!("t quantile: probability = {p}: allowed range is (0, 1)");
+        return Err(Error::Invalid(format!(
+            "t quantile: probability = {p}: allowed range is (0, 1)"
+        )));
     }
-    let t = StudentsT::new(0.0, 1.0, df)
-        .map_err(|_| anyhow!("t quantile: degrees of freedom = {df}: allowed range is > 0"))?;
+    let t = StudentsT::new(0.0, 1.0, df).map_err(|_| {
+        Error::Invalid(format!(
+            "t quantile: degrees of freedom = {df}: allowed range is > 0"
+        ))
+    })?;
     Ok(t.inverse_cdf(p))
 }
 

@@ -2,7 +2,7 @@
 //! extra keys, and a loader that walks a directory tree, sorted by path, with the SHA-256
 //! of each file for provenance.
 
-use anyhow::{bail, Context, Result};
+use super::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fs;
@@ -153,8 +153,10 @@ impl LoadedSummary {
 
 /// Parse one summary from JSON bytes; `file` names it in errors.
 pub fn parse_summary(bytes: &[u8], file: &str) -> Result<DemSummary> {
-    let s: DemSummary = serde_json::from_slice(bytes)
-        .with_context(|| format!("{file}: not a valid DEM summary.json (design.md keys)"))?;
+    let s: DemSummary = serde_json::from_slice(bytes).map_err(|source| Error::Json {
+        message: format!("{file}: not a valid DEM summary.json (design.md keys)"),
+        source,
+    })?;
     check_condition(s, file)
 }
 
@@ -165,19 +167,20 @@ pub fn from_run(summary: &crate::process::output::Summary) -> Result<DemSummary>
     let file = "fresh simulation";
     let s: DemSummary = serde_json::to_value(summary)
         .and_then(serde_json::from_value)
-        .with_context(|| format!("{file}: not a valid DEM summary (design.md keys)"))?;
+        .map_err(|source| Error::Json {
+            message: format!("{file}: not a valid DEM summary (design.md keys)"),
+            source,
+        })?;
     check_condition(s, file)
 }
 
 fn check_condition(s: DemSummary, file: &str) -> Result<DemSummary> {
     let c = &s.condition;
     if !(c.d_mm.is_finite() && c.d_mm > 0.0) || c.balls == 0 || !(c.ff.is_finite() && c.ff > 0.0) {
-        bail!(
+        return Err(Error::Summary(format!(
             "{file}: condition has d_mm = {}, balls = {}, ff = {}: each must be > 0",
-            c.d_mm,
-            c.balls,
-            c.ff
-        );
+            c.d_mm, c.balls, c.ff
+        )));
     }
     Ok(s)
 }
@@ -194,14 +197,13 @@ pub fn load_summary(path: &Path) -> Result<LoadedSummary> {
 }
 
 fn collect(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
-    let rd =
-        fs::read_dir(dir).with_context(|| format!("cannot read directory {}", dir.display()))?;
+    let rd = fs::read_dir(dir).map_err(|e| Error::io("cannot read directory", dir, e))?;
     for entry in rd {
-        let entry = entry.with_context(|| format!("cannot read directory {}", dir.display()))?;
+        let entry = entry.map_err(|e| Error::io("cannot read directory", dir, e))?;
         let p = entry.path();
         // symlink_metadata: do not follow directory links (no cycles).
         let ft = fs::symlink_metadata(&p)
-            .with_context(|| format!("cannot stat {}", p.display()))?
+            .map_err(|e| Error::io("cannot stat", &p, e))?
             .file_type();
         if ft.is_dir() {
             collect(&p, out)?;
@@ -219,10 +221,10 @@ pub fn load_summaries(dir: &Path) -> Result<Vec<LoadedSummary>> {
     collect(dir, &mut paths)?;
     paths.sort();
     if paths.is_empty() {
-        bail!(
+        return Err(Error::Missing(format!(
             "no summary.json under {}: run the DEM sweep first (bic simulate writes one summary.json per condition)",
             dir.display()
-        );
+        )));
     }
     paths.iter().map(|p| load_summary(p)).collect()
 }
@@ -230,7 +232,9 @@ pub fn load_summaries(dir: &Path) -> Result<Vec<LoadedSummary>> {
 /// Check that all summaries share one contact law and one area definition (mixing them
 /// in one regression or surface would mix stress scales). Returns (law, area_definition).
 pub fn common_law(summaries: &[LoadedSummary]) -> Result<(String, String)> {
-    let first = summaries.first().context("no DEM summaries given")?;
+    let first = summaries
+        .first()
+        .ok_or_else(|| Error::Missing("no DEM summaries given".into()))?;
     let key = |s: &LoadedSummary| {
         (
             s.summary.condition.law.clone(),
@@ -241,7 +245,7 @@ pub fn common_law(summaries: &[LoadedSummary]) -> Result<(String, String)> {
     for s in summaries {
         let k = key(s);
         if k != k0 {
-            bail!(
+            return Err(Error::Incompatible(format!(
                 "DEM summaries mix contact laws / area definitions: {} has law {} area {}, {} has law {} area {}; \
                  point the command at one law's directory (e.g. data/dem/paper-cross/hertz)",
                 first.path.display(),
@@ -250,7 +254,7 @@ pub fn common_law(summaries: &[LoadedSummary]) -> Result<(String, String)> {
                 s.path.display(),
                 k.0,
                 k.1
-            );
+            )));
         }
     }
     Ok(k0)

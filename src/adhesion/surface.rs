@@ -17,7 +17,7 @@ use super::features::{
 };
 use super::stats::mean;
 use super::summary::{common_law, load_summaries, CoverageDef, LoadedSummary, SummaryRef};
-use anyhow::{bail, Result};
+use super::{Error, Result};
 use serde::{Deserialize, Serialize};
 use spade::{DelaunayTriangulation, Point2, Triangulation};
 use std::collections::BTreeMap;
@@ -139,18 +139,23 @@ fn is_fraction(f: Feature) -> bool {
     matches!(f, Feature::FractionAbove(_))
 }
 
+/// A statistic that breaks one of the inequalities of [`check_valid`].
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct NotADistribution(pub String);
+
 /// The linear inequalities every node (and so every interpolated value) satisfies.
-pub fn check_valid(values: &FeatureValues) -> Result<(), String> {
+pub fn check_valid(values: &FeatureValues) -> Result<(), NotADistribution> {
     let g = |f: Feature| values.get(&f).copied();
     for (f, v) in values {
         if !v.is_finite() {
-            return Err(format!("{f} = {v} is not finite"));
+            return Err(NotADistribution(format!("{f} = {v} is not finite")));
         }
         if *v < 0.0 {
-            return Err(format!("{f} = {v} is negative"));
+            return Err(NotADistribution(format!("{f} = {v} is negative")));
         }
         if is_fraction(*f) && *v > 1.0 + ORDER_SLACK {
-            return Err(format!("{f} = {v} is above 1"));
+            return Err(NotADistribution(format!("{f} = {v} is above 1")));
         }
     }
     let chain = [
@@ -165,15 +170,17 @@ pub fn check_valid(values: &FeatureValues) -> Result<(), String> {
         .collect();
     for w in present.windows(2) {
         if w[0].1 > w[1].1 * (1.0 + ORDER_SLACK) {
-            return Err(format!(
+            return Err(NotADistribution(format!(
                 "{} = {} is above {} = {}",
                 w[0].0, w[0].1, w[1].0, w[1].1
-            ));
+            )));
         }
     }
     if let (Some(m), Some(x)) = (g(Feature::StressPeakMeanMpa), g(Feature::StressPeakMaxMpa)) {
         if m > x * (1.0 + ORDER_SLACK) {
-            return Err(format!("mean peak stress {m} is above the max {x}"));
+            return Err(NotADistribution(format!(
+                "mean peak stress {m} is above the max {x}"
+            )));
         }
     }
     let fr: Vec<(u32, f64)> = values
@@ -185,10 +192,10 @@ pub fn check_valid(values: &FeatureValues) -> Result<(), String> {
         .collect();
     for w in fr.windows(2) {
         if w[1].1 > w[0].1 + ORDER_SLACK {
-            return Err(format!(
+            return Err(NotADistribution(format!(
                 "fraction above {} MPa ({}) exceeds the fraction above {} MPa ({})",
                 w[1].0, w[1].1, w[0].0, w[0].1
-            ));
+            )));
         }
     }
     Ok(())
@@ -253,10 +260,10 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
             .map(|f| Ok((*f, f.value_si(l)?)))
             .collect::<Result<_>>()?;
         check_valid(&v).map_err(|e| {
-            anyhow::anyhow!(
+            Error::Summary(format!(
                 "{} is not a valid distribution summary: {e}",
                 l.path.display()
-            )
+            ))
         })?;
     }
     let points = dem_points(summaries, &features)?;
@@ -265,20 +272,20 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
         (p.amplitude_m - p0.amplitude_m).abs() > 1e-9
             || (p.frequency_hz - p0.frequency_hz).abs() > 1e-9
     }) {
-        bail!(
+        return Err(Error::Incompatible(format!(
             "DEM summaries mix vibrations: {} has {} m / {} Hz, {} has {} m / {} Hz; one surface covers one vibration",
             p0.summaries[0].path, p0.amplitude_m, p0.frequency_hz,
             p.summaries[0].path, p.amplitude_m, p.frequency_hz
-        );
+        )));
     }
     let nodes: Vec<SurfaceNode> = points.iter().map(node).collect();
     for n in &nodes {
         check_valid(&n.values_si).map_err(|e| {
-            anyhow::anyhow!(
+            Error::Summary(format!(
                 "DEM node {} ({}) is not a valid distribution summary: {e}",
                 n.label(),
                 n.summaries[0].path
-            )
+            ))
         })?;
     }
     let fold = |f: fn(f64, f64) -> f64, init: f64, g: fn(&SurfaceNode) -> f64| {
@@ -295,14 +302,14 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
         || bounds.ff_max <= bounds.ff_min
         || triangulate(pos.clone()).is_none()
     {
-        bail!(
+        return Err(Error::Degenerate(format!(
             "the {} DEM nodes do not span an area in (ln d, ff) (d {}..{} mm, ff {:.4}..{:.4}): the surface needs a two-dimensional design of at least 3 nodes not on one line",
             nodes.len(),
             bounds.d_min_m * 1e3,
             bounds.d_max_m * 1e3,
             bounds.ff_min,
             bounds.ff_max
-        );
+        )));
     }
     // Leave each node out; predict it from the others where it is inside their hull.
     let mut errs: BTreeMap<Feature, Vec<f64>> = features.iter().map(|f| (*f, vec![])).collect();
@@ -426,8 +433,9 @@ impl DemSurface {
             .iter()
             .map(|n| scaled(&self.bounds, n.d_m, n.ff))
             .collect();
-        let tri = triangulate(pos)
-            .ok_or_else(|| anyhow::anyhow!("the DEM surface's nodes do not span an area"))?;
+        let tri = triangulate(pos).ok_or_else(|| {
+            Error::Degenerate("the DEM surface's nodes do not span an area".into())
+        })?;
         Ok(SurfaceIndex { surface: self, tri })
     }
 

@@ -104,7 +104,7 @@ fn load_artifact<T>(
     root: &Path,
     rel: &str,
     what: &str,
-    load: impl Fn(&Path) -> Result<T>,
+    load: impl Fn(&Path) -> crate::adhesion::Result<T>,
 ) -> Result<T, String> {
     let p = root.join(rel);
     if !p.is_file() {
@@ -114,7 +114,8 @@ fn load_artifact<T>(
             inputs::SWEEP_CMD
         ));
     }
-    load(&p).map_err(|e| format!("{rel}: {e:#}"))
+    // Through anyhow, so that `{:#}` prints the cause too (the JSON or I/O error).
+    load(&p).map_err(|e| format!("{rel}: {:#}", anyhow::Error::new(e)))
 }
 
 impl Ctx {
