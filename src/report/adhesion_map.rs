@@ -3,14 +3,18 @@
 //! the ISO 13779-2 15 MPa contour, the DEM nodes, and the top recommended conditions;
 //! ILLUSTRATIVE label when the model was fitted to generated data.
 
-use super::style::{self, font, frame, legend_panel, text_box, Footer, Heading, Mark, PlotResult};
+use super::style::{
+    self, font, frame, legend_panel, text_box, Area, Footer, Frame, Heading, Mark, PlotResult,
+};
 use super::{Ctx, Rendered};
 use crate::adhesion::surface::{Bounds, SurfaceIndex};
 use crate::adhesion::{
-    predict, recommend, AdhesionModel, AdhesionUnit, Prediction, RecommendOptions,
+    predict, recommend, AdhesionModel, AdhesionUnit, DemSurface, Prediction, RecommendOptions,
 };
 use crate::process::condition::{Amount, Condition};
 use anyhow::Result;
+use plotters::coord::combinators::{LogCoord, WithKeyPoints};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
@@ -74,20 +78,18 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
     let model = ctx.model()?;
     let surface = ctx.surface()?;
     let b = &surface.bounds;
-    let widen = |lo: f64, hi: f64, f: f64| {
-        if hi > lo {
-            (lo, hi)
-        } else {
-            (lo * (1.0 - f), hi * (1.0 + f))
-        }
-    };
-    let (d0, d1) = widen(b.d_min_m * 1e3, b.d_max_m * 1e3, 0.1);
-    let (f0, f1) = widen(b.ff_min * 100.0, b.ff_max * 100.0, 0.1);
+    let d = widen(b.d_min_m * 1e3, b.d_max_m * 1e3, 0.1);
+    let ff = widen(b.ff_min * 100.0, b.ff_max * 100.0, 0.1);
     let index = surface.index()?;
-    let (grid, vmin, vmax) = predicted_grid(model, &index, b, (d0, d1), (f0, f1))?;
+    let (grid, vmin, vmax) = predicted_grid(model, &index, b, d, ff)?;
     let unit = model.data_unit;
-    let iso = unit == AdhesionUnit::MPa;
-    let iso_v = crate::consts::ISO_13779_ADHESION_PA / 1e6;
+    let map = Map {
+        grid: &grid,
+        d,
+        ff,
+        v: (vmin, vmax),
+        iso: unit == AdhesionUnit::MPa,
+    };
     let rec = recommend(model, &index, &RecommendOptions::default())?;
     let top: Vec<&Prediction> = rec.ranked.iter().take(TOP).map(|r| &r.prediction).collect();
 
@@ -96,13 +98,81 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         "Predicted coating adhesion over ball diameter and filling fraction — {} law",
         surface.law
     );
-    let subtitle = format!(
+    let subtitle = subtitle(model, top.len());
+    let heading = Heading {
+        title: &title,
+        subtitle: &subtitle,
+        illustrative,
+    };
+    let mut fr = frame(out, SIZE, &heading, &footer(model, surface))?;
+    let (main, side) = fr.body.split_horizontally(fr.body.dim_in_pixel().0 - 420);
+    let legend = draw_map(&mut fr, &main, &map, surface, &top)?;
+    let (bar, list) = side.split_vertically(side.dim_in_pixel().1 * 2 / 5);
+    draw_colour_bar(&mut fr, &bar, &map, unit)?;
+    let (mw, _) = main.dim_in_pixel();
+    let (_, bar_h) = bar.dim_in_pixel();
+    draw_side_list(
+        &mut fr,
+        &list,
+        &legend,
+        &top_lines(&top, unit),
+        (mw as i32 + 10, bar_h as i32),
+    )?;
+    let texts = fr.finish()?;
+    Ok(Rendered {
+        file: out.to_path_buf(),
+        title,
+        explanation: format!(
+            "{}predicted adhesion over (d, ff) where feasible and inside the simulated design, with the DEM nodes, the ISO 13779-2 15 MPa contour and the top {} recommended conditions.",
+            if illustrative { "ILLUSTRATIVE (model fitted to generated data): " } else { "" },
+            top.len()
+        ),
+        texts,
+        numbers: top_table(&top, &unit.to_string(), illustrative, (vmin, vmax)),
+        empty_panels: vec![],
+    })
+}
+
+/// `lo..hi`, or widened by the fraction `f` each way when it is empty (one node).
+fn widen(lo: f64, hi: f64, f: f64) -> (f64, f64) {
+    if hi > lo {
+        (lo, hi)
+    } else {
+        (lo * (1.0 - f), hi * (1.0 + f))
+    }
+}
+
+/// The heat map's cells and axes: `grid` over `d` (mm, log) x `ff` (%), its colour
+/// range `v`, and whether the ISO 13779-2 line applies (a model in MPa).
+struct Map<'g> {
+    grid: &'g Grid,
+    d: (f64, f64),
+    ff: (f64, f64),
+    v: (f64, f64),
+    iso: bool,
+}
+
+/// The ISO 13779-2 minimum, MPa.
+const ISO_MPA: f64 = crate::consts::ISO_13779_ADHESION_PA / 1e6;
+
+impl Map<'_> {
+    /// Whether the 15 MPa line crosses the predicted range (contour and bar mark).
+    fn iso_inside(&self) -> bool {
+        self.iso && self.v.0 < ISO_MPA && self.v.1 > ISO_MPA
+    }
+}
+
+fn subtitle(model: &AdhesionModel, n_top: usize) -> String {
+    format!(
         "Mean predicted adhesion ({}, {}) from the DEM response surface (natural-neighbour interpolation between the DEM nodes, dots); blank: infeasible or outside the simulated design; numbered: top {} feasible conditions by the lower {:.0} % bound",
-        unit,
+        model.data_unit,
         model.test_method,
-        top.len(),
+        n_top,
         model.interval.level * 100.0
-    );
+    )
+}
+
+fn footer(model: &AdhesionModel, surface: &DemSurface) -> Footer {
     let notes = vec![format!(
         "Model {} (bic {}, {}), surface bic {} ({} DEM nodes), natural-neighbour interpolation in (ln d, ff); {} grid cells",
         &model.id()[..12],
@@ -112,8 +182,7 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         surface.nodes.len(),
         NX * NY
     )];
-    let missing = vec![];
-    let footer = Footer {
+    Footer {
         files: vec![
             crate::adhesion::DEFAULT_MODEL_PATH.into(),
             crate::adhesion::DEFAULT_SURFACE_PATH.into(),
@@ -121,18 +190,57 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         law: surface.law.clone(),
         area: surface.area_definition.clone(),
         notes,
-        missing,
-    };
-    let heading = Heading {
-        title: &title,
-        subtitle: &subtitle,
-        illustrative,
-    };
-    let mut fr = frame(out, SIZE, &heading, &footer)?;
-    let (main, side) = fr.body.split_horizontally(fr.body.dim_in_pixel().0 - 420);
+        missing: vec![],
+    }
+}
+
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<WithKeyPoints<LogCoord<f64>>, RangedCoordf64>>;
+
+/// The map in `main`: the heat map, the DEM nodes, the 15 MPa contour and the numbered
+/// top conditions. Returns the legend entries.
+fn draw_map(
+    fr: &mut Frame,
+    main: &Area,
+    map: &Map,
+    surface: &DemSurface,
+    top: &[&Prediction],
+) -> Result<Vec<(Mark, String)>> {
+    let mut ch = map_chart(fr, main, map)?;
+    draw_cells(&mut ch, map)?;
+    // The DEM nodes of the design.
+    let nodes = surface.nodes.iter().map(|n| (n.d_m * 1e3, n.ff * 100.0));
+    ch.draw_series(nodes.map(|p| {
+        EmptyElement::at(p)
+            + Circle::new((0, 0), 5, WHITE.filled())
+            + Circle::new((0, 0), 5, BLACK.stroke_width(1))
+    }))
+    .plot()?;
+    let mut legend = vec![(
+        Mark::Ring,
+        "DEM node of the surface (simulated condition)".to_string(),
+    )];
+    legend.extend(draw_iso(&mut ch, map)?);
+    let l_top = format!("top {} recommended (rank)", top.len());
+    // Lowest rank drawn last (on top).
+    let centre = font(14.0).pos(Pos::new(HPos::Center, VPos::Center));
+    ch.draw_series(top.iter().enumerate().rev().map(|(k, p)| {
+        EmptyElement::at((p.condition.d_mm, p.condition.ff * 100.0))
+            + Circle::new((0, 0), 10, WHITE.filled())
+            + Circle::new((0, 0), 10, BLACK.stroke_width(2))
+            + Text::new(format!("{}", k + 1), (0, 1), centre.clone())
+    }))
+    .plot()?;
+    legend.push((Mark::Ring, l_top));
+    Ok(legend)
+}
+
+/// The map's axes (log d, ff) with their descriptions.
+fn map_chart<'a, 'b>(fr: &mut Frame, main: &'a Area<'b>, map: &Map) -> Result<Chart<'a, 'b>> {
+    let ((d0, d1), (f0, f1)) = (map.d, map.ff);
     let xd = "ball diameter d, mm (log scale)";
     let yd = "filling fraction ff, % (bic convention)";
-    let mut ch = ChartBuilder::on(&main)
+    let mut ch = ChartBuilder::on(main)
         .margin(20)
         .margin_right(30)
         .x_label_area_size(60)
@@ -156,6 +264,13 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         .plot()?;
     fr.note(xd);
     fr.note(yd);
+    Ok(ch)
+}
+
+/// The heat map: one rectangle per cell, blank (light) where there is no prediction.
+fn draw_cells(ch: &mut Chart, map: &Map) -> Result<()> {
+    let ((d0, d1), (f0, f1), (vmin, vmax)) = (map.d, map.ff, map.v);
+    let grid = map.grid;
     let norm = |v: f64| (v - vmin) / (vmax - vmin);
     let edge_x = |i: usize| (d0.ln() + (d1.ln() - d0.ln()) * i as f64 / NX as f64).exp();
     let edge_y = |j: usize| f0 + (f1 - f0) * j as f64 / NY as f64;
@@ -171,20 +286,15 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
             }),
     )
     .plot()?;
-    // The DEM nodes of the design.
-    let nodes = surface.nodes.iter().map(|n| (n.d_m * 1e3, n.ff * 100.0));
-    ch.draw_series(nodes.map(|p| {
-        EmptyElement::at(p)
-            + Circle::new((0, 0), 5, WHITE.filled())
-            + Circle::new((0, 0), 5, BLACK.stroke_width(1))
-    }))
-    .plot()?;
-    let mut legend = vec![(
-        Mark::Ring,
-        "DEM node of the surface (simulated condition)".to_string(),
-    )];
-    if iso && vmin < iso_v && vmax > iso_v {
-        let segs = contour(&grid, iso_v);
+    Ok(())
+}
+
+/// The ISO 13779-2 15 MPa contour where it crosses the predicted range; its legend
+/// entry (or why it is not drawn; none for a model not in MPa).
+fn draw_iso(ch: &mut Chart, map: &Map) -> Result<Option<(Mark, String)>> {
+    let ((d0, d1), (f0, f1), (vmin, vmax)) = (map.d, map.ff, map.v);
+    if map.iso_inside() {
+        let segs = contour(map.grid, ISO_MPA);
         let red = style::BANNER_RED;
         let ix = |x: f64| (d0.ln() + (d1.ln() - d0.ln()) * (x + 0.5) / NX as f64).exp();
         let iy = |y: f64| f0 + (f1 - f0) * (y + 0.5) / NY as f64;
@@ -196,30 +306,24 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
             )
         }))
         .plot()?;
-        legend.push((Mark::Thick(red), l));
-    } else if iso {
-        legend.push((
+        Ok(Some((Mark::Thick(red), l)))
+    } else if map.iso {
+        Ok(Some((
             Mark::Thick(style::BANNER_RED),
             format!(
                 "15 MPa line outside the predicted range ({}..{} MPa)",
                 style::fmt_num(vmin),
                 style::fmt_num(vmax)
             ),
-        ));
+        )))
+    } else {
+        Ok(None)
     }
-    let l_top = format!("top {} recommended (rank)", top.len());
-    // Lowest rank drawn last (on top).
-    let centre = font(14.0).pos(Pos::new(HPos::Center, VPos::Center));
-    ch.draw_series(top.iter().enumerate().rev().map(|(k, p)| {
-        EmptyElement::at((p.condition.d_mm, p.condition.ff * 100.0))
-            + Circle::new((0, 0), 10, WHITE.filled())
-            + Circle::new((0, 0), 10, BLACK.stroke_width(2))
-            + Text::new(format!("{}", k + 1), (0, 1), centre.clone())
-    }))
-    .plot()?;
-    legend.push((Mark::Ring, l_top));
-    // Colour bar.
-    let (bar, list) = side.split_vertically(side.dim_in_pixel().1 * 2 / 5);
+}
+
+/// The colour bar of the predicted range, with the 15 MPa mark where it falls inside.
+fn draw_colour_bar(fr: &mut Frame, bar: &Area, map: &Map, unit: AdhesionUnit) -> Result<()> {
+    let (vmin, vmax) = map.v;
     let bar_desc = format!("predicted adhesion, {unit}");
     let mut cb = ChartBuilder::on(&bar.margin(20, 10, 10, 250))
         .y_label_area_size(80)
@@ -235,15 +339,19 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         .draw()
         .plot()?;
     cb.draw_series(style::viridis_bar(vmin, vmax)).plot()?;
-    if iso && vmin < iso_v && vmax > iso_v {
+    if map.iso_inside() {
         cb.draw_series(std::iter::once(PathElement::new(
-            vec![(0.0, iso_v), (1.0, iso_v)],
+            vec![(0.0, ISO_MPA), (1.0, ISO_MPA)],
             style::BANNER_RED.stroke_width(3),
         )))
         .plot()?;
     }
     fr.note(bar_desc);
-    // Top list.
+    Ok(())
+}
+
+/// The top list's lines: rank, condition, mean and interval.
+fn top_lines(top: &[&Prediction], unit: AdhesionUnit) -> Vec<String> {
     let mut lines = vec![format!("Top {} (by lower bound):", top.len())];
     for (k, p) in top.iter().enumerate() {
         let (m, lo, hi) = match (&p.adhesion_mpa, &p.adhesion_n) {
@@ -265,32 +373,24 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
             style::fmt_num(hi)
         ));
     }
-    let (mw, _) = main.dim_in_pixel();
-    let (_, bar_h) = bar.dim_in_pixel();
-    let (drawn, legend_h) = legend_panel(&list, &legend, 10)?;
+    lines
+}
+
+/// The legend in `list` and, under it, the top list (at body pixel `x`, below the
+/// colour bar of height `bar_h`).
+fn draw_side_list(
+    fr: &mut Frame,
+    list: &Area,
+    legend: &[(Mark, String)],
+    lines: &[String],
+    (x, bar_h): (i32, i32),
+) -> Result<()> {
+    let (drawn, legend_h) = legend_panel(list, legend, 10)?;
     for l in drawn {
         fr.note(l);
     }
     // text_box draws in body coordinates.
-    text_box(
-        &mut fr,
-        &lines,
-        (mw as i32 + 10, bar_h as i32 + legend_h + 6),
-        15.0,
-    )?;
-    let texts = fr.finish()?;
-    Ok(Rendered {
-        file: out.to_path_buf(),
-        title,
-        explanation: format!(
-            "{}predicted adhesion over (d, ff) where feasible and inside the simulated design, with the DEM nodes, the ISO 13779-2 15 MPa contour and the top {} recommended conditions.",
-            if illustrative { "ILLUSTRATIVE (model fitted to generated data): " } else { "" },
-            top.len()
-        ),
-        texts,
-        numbers: top_table(&top, &unit.to_string(), illustrative, (vmin, vmax)),
-        empty_panels: vec![],
-    })
+    text_box(fr, lines, (x, bar_h + legend_h + 6), 15.0)
 }
 
 /// Predicted adhesion per cell, `grid[i][j]` (None where no prediction).
