@@ -168,6 +168,149 @@ fn attr<'a>(a: &'a [(String, String)], key: &str) -> Option<&'a str> {
     a.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
 }
 
+/// The multiblock of one frame: three named blocks, files next to it (the substrate's
+/// only when a disc map was given). Returns the balls', chamber's and substrate's files.
+fn check_multiblock(vtm: &Path, dir: &Path, with_disc: bool) -> [Option<PathBuf>; 3] {
+    let blocks = xml_datasets(vtm, "vtkMultiBlockDataSet");
+    let names: Vec<_> = blocks.iter().map(|a| attr(a, "name").unwrap()).collect();
+    assert_eq!(names, ["balls", "chamber", "substrate"]);
+    let file = |i: usize| attr(&blocks[i], "file").map(|f| dir.join(f));
+    assert_eq!(file(2).is_some(), with_disc);
+    [file(0), file(1), file(2)]
+}
+
+/// Balls: points in the lab frame (chamber at `cz`, moving at `vz`) with their arrays.
+fn check_balls(path: &Path, b: &Balls, cz: f64, vz: f64) {
+    let p = read_vtp(path);
+    let pts = points(&p);
+    assert_eq!(pts.len(), 5);
+    assert_eq!(cells(&p.verts), (0..5).map(|i| vec![i]).collect::<Vec<_>>());
+    assert!(p.polys.is_none() || cells(&p.polys).is_empty());
+    let radius = array(&p.data.point, "radius");
+    let vel = array(&p.data.point, "velocity");
+    let omega = array(&p.data.point, "angular_velocity");
+    let force = array(&p.data.point, "force");
+    let id = array(&p.data.point, "id");
+    for i in 0..5 {
+        let want = [b.pos[i][0], b.pos[i][1], b.pos[i][2] + cz];
+        for c in 0..3 {
+            assert!(close(pts[i][c], want[c], 1e-8), "pos {i} {c}");
+            assert!(close(omega[3 * i + c], b.omega[i][c], 1e-8));
+            assert!(close(force[3 * i + c], b.force[i][c], 1e-8));
+        }
+        assert!(close(vel[3 * i], b.vel[i][0], 1e-8));
+        assert!(close(vel[3 * i + 2], b.vel[i][2] + vz, 1e-8));
+        assert!(close(radius[i], b.radius[i], 1e-8));
+        assert_eq!(id[i], i as f64);
+    }
+}
+
+/// Chamber: closed surface at its lab position (bottom at `cz`).
+fn check_chamber(path: &Path, cz: f64) {
+    let c = read_vtp(path);
+    let cpts = points(&c);
+    let polys = cells(&c.polys);
+    assert_eq!(cpts.len(), 2 * CHAMBER_SEGMENTS);
+    assert_eq!(polys.len(), CHAMBER_SEGMENTS + 2);
+    assert!(polys[..CHAMBER_SEGMENTS].iter().all(|q| q.len() == 4));
+    assert_eq!(polys[CHAMBER_SEGMENTS].len(), CHAMBER_SEGMENTS);
+    let part = array(&c.data.cell, "part");
+    assert_eq!(&part[CHAMBER_SEGMENTS..], &[1.0, 2.0]);
+    for q in &cpts {
+        assert!(close(q[0].hypot(q[1]), R, 1e-8));
+        assert!(close(q[2], cz, 1e-8) || close(q[2], cz + H, 1e-8));
+    }
+    assert_closed(&polys);
+}
+
+/// Closed: every edge is shared by exactly two polygons.
+fn assert_closed(polys: &[Vec<usize>]) {
+    let mut edges = std::collections::HashMap::new();
+    for poly in polys {
+        for j in 0..poly.len() {
+            let (a, e) = (poly[j], poly[(j + 1) % poly.len()]);
+            *edges.entry((a.min(e), a.max(e))).or_insert(0) += 1;
+        }
+    }
+    assert!(edges.values().all(|&n| n == 2));
+}
+
+/// Substrate: one triangle strip per bin on the top wall (at `cz + H`), carrying its
+/// values.
+fn check_substrate(path: &Path, map: &DiscCells, cz: f64) {
+    let s = read_vtp(path);
+    let spts = points(&s);
+    assert!(s.polys.is_none() || cells(&s.polys).is_empty());
+    let strips = cells(&s.strips);
+    assert_eq!(strips.len(), map.bins.len());
+    let bin = array(&s.data.cell, "bin");
+    assert_eq!(bin, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+    let imp = array(&s.data.cell, "impacts_per_s");
+    let stress = array(&s.data.cell, "stress_peak_mean_mpa");
+    let area = array(&s.data.cell, "area_m2");
+    assert_eq!(imp, map.values[0].1);
+    assert_eq!(stress, map.values[1].1);
+    for (c, strip) in strips.iter().enumerate() {
+        let bb = map.bins[c];
+        assert!(close(area[c], bb.area_m2(), 1e-8));
+        check_strip(&spts, strip, &bb, c, cz);
+    }
+}
+
+/// One bin's strip `c`: its points inside the bin's sector on the top wall, and its
+/// area the sector's.
+fn check_strip(spts: &[[f64; 3]], strip: &[usize], bb: &DiscBin, c: usize, cz: f64) {
+    let span = bb.theta_hi_rad - bb.theta_lo_rad;
+    for &i in strip {
+        let p = spts[i];
+        assert!(close(p[2], cz + H, 1e-8));
+        let r = p[0].hypot(p[1]);
+        assert!(r <= bb.r_outer_m * (1.0 + 1e-8));
+        assert!(r >= bb.r_inner_m * (1.0 - 1e-8));
+        if r > 0.0 && span < TAU {
+            let a = (p[1].atan2(p[0]) - bb.theta_lo_rad).rem_euclid(TAU);
+            assert!(a <= span + 1e-9 || a >= TAU - 1e-9, "bin {c} angle {a}");
+        }
+    }
+    // Unsigned triangle areas, as VTK sums them: no overlap, no hole covered, the
+    // strip's area is the sector's.
+    let tri = |k: usize| {
+        let (p, q, r) = (spts[strip[k]], spts[strip[k + 1]], spts[strip[k + 2]]);
+        0.5 * ((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]))
+    };
+    let total: f64 = (0..strip.len() - 2).map(|k| tri(k).abs()).sum();
+    let rel = total / bb.area_m2() - 1.0;
+    assert!(rel.abs() < 5e-3, "bin {c}: strip area off by {rel}");
+    assert!(tri(0) < 0.0, "bin {c}: first triangle does not face -z");
+}
+
+/// The collection lists every frame, in order, with its exact time.
+fn check_collection(pvd: &Path, dir: &Path, times: &[f64]) {
+    let sets = xml_datasets(pvd, "Collection");
+    assert_eq!(sets.len(), 3);
+    let ts: Vec<f64> = sets
+        .iter()
+        .map(|a| attr(a, "timestep").unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(ts, times);
+    assert!(ts.windows(2).all(|w| w[1] > w[0]));
+    for (k, a) in sets.iter().enumerate() {
+        assert_eq!(attr(a, "file").unwrap(), format!("run_{k:06}.vtm"));
+        assert!(dir.join(attr(a, "file").unwrap()).is_file());
+    }
+}
+
+/// Nothing non-finite anywhere; no temp files left.
+fn assert_clean(dir: &Path) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let e = e.unwrap();
+        let name = e.file_name().into_string().unwrap();
+        assert!(!name.ends_with(".tmp"), "{name}");
+        let text = std::fs::read_to_string(e.path()).unwrap().to_lowercase();
+        assert!(!text.contains("nan") && !text.contains("inf"), "{name}");
+    }
+}
+
 #[test]
 fn frames_read_back_with_vtkio() {
     let tmp = tempfile::tempdir().unwrap();
@@ -189,130 +332,19 @@ fn frames_read_back_with_vtkio() {
             .write_frame(&frame(&b, t, 1000 * k as u64, cz, vz), &chamber, disc)
             .unwrap();
         assert_eq!(vtm, dir.join(format!("run_{k:06}.vtm")));
-
-        // The multiblock: three named blocks, files next to it.
-        let blocks = xml_datasets(&vtm, "vtkMultiBlockDataSet");
-        let names: Vec<_> = blocks.iter().map(|a| attr(a, "name").unwrap()).collect();
-        assert_eq!(names, ["balls", "chamber", "substrate"]);
-        let file = |i: usize| attr(&blocks[i], "file").map(|f| dir.join(f));
-        assert_eq!(file(2).is_some(), disc.is_some());
-
-        // Balls: points in the lab frame with their arrays.
-        let p = read_vtp(&file(0).unwrap());
-        let pts = points(&p);
-        assert_eq!(pts.len(), 5);
-        assert_eq!(cells(&p.verts), (0..5).map(|i| vec![i]).collect::<Vec<_>>());
-        assert!(p.polys.is_none() || cells(&p.polys).is_empty());
-        let radius = array(&p.data.point, "radius");
-        let vel = array(&p.data.point, "velocity");
-        let omega = array(&p.data.point, "angular_velocity");
-        let force = array(&p.data.point, "force");
-        let id = array(&p.data.point, "id");
-        for i in 0..5 {
-            let want = [b.pos[i][0], b.pos[i][1], b.pos[i][2] + cz];
-            for c in 0..3 {
-                assert!(close(pts[i][c], want[c], 1e-8), "pos {i} {c}");
-                assert!(close(omega[3 * i + c], b.omega[i][c], 1e-8));
-                assert!(close(force[3 * i + c], b.force[i][c], 1e-8));
-            }
-            assert!(close(vel[3 * i], b.vel[i][0], 1e-8));
-            assert!(close(vel[3 * i + 2], b.vel[i][2] + vz, 1e-8));
-            assert!(close(radius[i], b.radius[i], 1e-8));
-            assert_eq!(id[i], i as f64);
-        }
-
-        // Chamber: closed surface at its lab position.
-        let c = read_vtp(&file(1).unwrap());
-        let cpts = points(&c);
-        let polys = cells(&c.polys);
-        assert_eq!(cpts.len(), 2 * CHAMBER_SEGMENTS);
-        assert_eq!(polys.len(), CHAMBER_SEGMENTS + 2);
-        assert!(polys[..CHAMBER_SEGMENTS].iter().all(|q| q.len() == 4));
-        assert_eq!(polys[CHAMBER_SEGMENTS].len(), CHAMBER_SEGMENTS);
-        let part = array(&c.data.cell, "part");
-        assert_eq!(&part[CHAMBER_SEGMENTS..], &[1.0, 2.0]);
-        for q in &cpts {
-            assert!(close(q[0].hypot(q[1]), R, 1e-8));
-            assert!(close(q[2], cz, 1e-8) || close(q[2], cz + H, 1e-8));
-        }
-        // Closed: every edge is shared by exactly two polygons.
-        let mut edges = std::collections::HashMap::new();
-        for poly in &polys {
-            for j in 0..poly.len() {
-                let (a, e) = (poly[j], poly[(j + 1) % poly.len()]);
-                *edges.entry((a.min(e), a.max(e))).or_insert(0) += 1;
-            }
-        }
-        assert!(edges.values().all(|&n| n == 2));
-
-        // Substrate: one triangle strip per bin on the top wall, carrying its values.
-        if let Some(path) = file(2) {
-            let s = read_vtp(&path);
-            let spts = points(&s);
-            assert!(s.polys.is_none() || cells(&s.polys).is_empty());
-            let strips = cells(&s.strips);
-            assert_eq!(strips.len(), map.bins.len());
-            let bin = array(&s.data.cell, "bin");
-            assert_eq!(bin, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
-            let imp = array(&s.data.cell, "impacts_per_s");
-            let stress = array(&s.data.cell, "stress_peak_mean_mpa");
-            let area = array(&s.data.cell, "area_m2");
-            assert_eq!(imp, map.values[0].1);
-            assert_eq!(stress, map.values[1].1);
-            for (c, strip) in strips.iter().enumerate() {
-                let bb = map.bins[c];
-                assert!(close(area[c], bb.area_m2(), 1e-8));
-                let span = bb.theta_hi_rad - bb.theta_lo_rad;
-                for &i in strip {
-                    let p = spts[i];
-                    assert!(close(p[2], cz + H, 1e-8));
-                    let r = p[0].hypot(p[1]);
-                    assert!(r <= bb.r_outer_m * (1.0 + 1e-8));
-                    assert!(r >= bb.r_inner_m * (1.0 - 1e-8));
-                    if r > 0.0 && span < TAU {
-                        let a = (p[1].atan2(p[0]) - bb.theta_lo_rad).rem_euclid(TAU);
-                        assert!(a <= span + 1e-9 || a >= TAU - 1e-9, "bin {c} angle {a}");
-                    }
-                }
-                // Unsigned triangle areas, as VTK sums them: no overlap, no hole
-                // covered, the strip's area is the sector's.
-                let tri = |k: usize| {
-                    let (p, q, r) = (spts[strip[k]], spts[strip[k + 1]], spts[strip[k + 2]]);
-                    0.5 * ((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]))
-                };
-                let total: f64 = (0..strip.len() - 2).map(|k| tri(k).abs()).sum();
-                let rel = total / bb.area_m2() - 1.0;
-                assert!(rel.abs() < 5e-3, "bin {c}: strip area off by {rel}");
-                assert!(tri(0) < 0.0, "bin {c}: first triangle does not face -z");
-            }
+        let [balls_file, chamber_file, substrate_file] =
+            check_multiblock(&vtm, &dir, disc.is_some());
+        check_balls(&balls_file.unwrap(), &b, cz, vz);
+        check_chamber(&chamber_file.unwrap(), cz);
+        if let Some(path) = substrate_file {
+            check_substrate(&path, &map, cz);
         }
     }
-
-    // The collection lists every frame, in order, with its exact time.
     let pvd = series.finish().unwrap();
     assert_eq!(pvd, dir.join("run.pvd"));
-    let sets = xml_datasets(&pvd, "Collection");
-    assert_eq!(sets.len(), 3);
-    let ts: Vec<f64> = sets
-        .iter()
-        .map(|a| attr(a, "timestep").unwrap().parse().unwrap())
-        .collect();
-    assert_eq!(ts, times);
-    assert!(ts.windows(2).all(|w| w[1] > w[0]));
-    for (k, a) in sets.iter().enumerate() {
-        assert_eq!(attr(a, "file").unwrap(), format!("run_{k:06}.vtm"));
-        assert!(dir.join(attr(a, "file").unwrap()).is_file());
-    }
+    check_collection(&pvd, &dir, &times);
     assert_eq!(series.frames().len(), 3);
-
-    // Nothing non-finite anywhere; no temp files left.
-    for e in std::fs::read_dir(&dir).unwrap() {
-        let e = e.unwrap();
-        let name = e.file_name().into_string().unwrap();
-        assert!(!name.ends_with(".tmp"), "{name}");
-        let text = std::fs::read_to_string(e.path()).unwrap().to_lowercase();
-        assert!(!text.contains("nan") && !text.contains("inf"), "{name}");
-    }
+    assert_clean(&dir);
 }
 
 #[test]
