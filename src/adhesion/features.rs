@@ -29,6 +29,10 @@ pub enum Feature {
     UniformityCv,
     /// Time until the summary's share of the reachable disc has k impacts above sigma*.
     CoverageTimeS,
+    /// Plastic work done on a yielding substrate per second and m^2 of the reachable disc.
+    PlasticWorkDensityJPerM2S,
+    /// Fraction of top impacts that yielded the substrate.
+    FractionAboveYield,
 }
 
 /// Values of features, SI.
@@ -48,6 +52,11 @@ impl Feature {
     ];
     /// The substrate-map statistics (summaries written since the substrate map).
     pub const SUBSTRATE: [Feature; 2] = [Feature::UniformityCv, Feature::CoverageTimeS];
+    /// The yielding substrate's statistics (summaries with `top.plastic`).
+    pub const PLASTIC: [Feature; 2] = [
+        Feature::PlasticWorkDensityJPerM2S,
+        Feature::FractionAboveYield,
+    ];
     /// Default regression candidates (plus `fraction_above_X` for every threshold that
     /// all matched summaries list).
     pub const DEFAULT_CANDIDATES: [Feature; 6] = [
@@ -72,16 +81,21 @@ impl Feature {
             Feature::FractionAbove(t) => format!("fraction_above_{t}"),
             Feature::UniformityCv => "uniformity_cv".into(),
             Feature::CoverageTimeS => "coverage_time_s".into(),
+            Feature::PlasticWorkDensityJPerM2S => "plastic_work_density_j_per_m2_s".into(),
+            Feature::FractionAboveYield => "fraction_above_yield".into(),
         }
     }
 
     pub fn parse(name: &str) -> Option<Feature> {
         if let Some(t) = name.strip_prefix("fraction_above_") {
-            return t.parse().ok().map(Feature::FractionAbove);
+            if let Ok(t) = t.parse() {
+                return Some(Feature::FractionAbove(t));
+            }
         }
         Feature::BASE
             .into_iter()
             .chain(Feature::SUBSTRATE)
+            .chain(Feature::PLASTIC)
             .find(|f| f.name() == name)
     }
 
@@ -90,8 +104,9 @@ impl Feature {
         match self {
             Feature::TopImpactsPerS => "1/s",
             Feature::KeRelJPerS | Feature::KeLabJPerS => "J/s",
-            Feature::FractionAbove(_) | Feature::UniformityCv => "1",
+            Feature::FractionAbove(_) | Feature::UniformityCv | Feature::FractionAboveYield => "1",
             Feature::CoverageTimeS => "s",
+            Feature::PlasticWorkDensityJPerM2S => "J/(m^2 s)",
             _ => "Pa",
         }
     }
@@ -101,8 +116,11 @@ impl Feature {
         match self {
             Feature::TopImpactsPerS => ("1/s", 1.0),
             Feature::KeRelJPerS | Feature::KeLabJPerS => ("J/s", 1.0),
-            Feature::FractionAbove(_) | Feature::UniformityCv => ("1", 1.0),
+            Feature::FractionAbove(_) | Feature::UniformityCv | Feature::FractionAboveYield => {
+                ("1", 1.0)
+            }
             Feature::CoverageTimeS => ("s", 1.0),
+            Feature::PlasticWorkDensityJPerM2S => ("J/(m^2 s)", 1.0),
             _ => ("MPa", 1e6),
         }
     }
@@ -120,6 +138,8 @@ impl Feature {
             Feature::FractionAbove(t) => format!("fraction of top impacts with peak stress above {t} MPa (top.fraction_peak_above_mpa[\"{t}\"])"),
             Feature::UniformityCv => "coefficient of variation of the impact density over the substrate map's bins (substrate.uniformity_cv)".into(),
             Feature::CoverageTimeS => "time until the area share has k impacts above the stress threshold (substrate.coverage_time_s.value)".into(),
+            Feature::PlasticWorkDensityJPerM2S => "plastic work done on the yielding substrate per second and m^2 of the reachable disc (top.plastic.plastic_work_density_j_per_m2_s)".into(),
+            Feature::FractionAboveYield => "fraction of top impacts that yielded the substrate (top.plastic.fraction_above_yield)".into(),
         }
     }
 
@@ -136,6 +156,19 @@ impl Feature {
             Feature::KeRelJPerS => top.ke_at_collision_rel_j_per_s,
             Feature::KeLabJPerS => top.ke_at_collision_lab_j_per_s,
             Feature::UniformityCv | Feature::CoverageTimeS => substrate_value(self, s)?,
+            Feature::PlasticWorkDensityJPerM2S | Feature::FractionAboveYield => {
+                let Some(p) = &top.plastic else {
+                    return Err(Error::Summary(format!(
+                        "{}: no top.plastic block; feature {} needs a run on a yielding substrate (--substrate ti-cp2 | ti6al4v)",
+                        s.path.display(),
+                        self.name()
+                    )));
+                };
+                match self {
+                    Feature::FractionAboveYield => p.fraction_above_yield,
+                    _ => p.plastic_work_density_j_per_m2_s,
+                }
+            }
             Feature::FractionAbove(t) => match top.fraction_peak_above_mpa.get(&t.to_string()) {
                 Some(v) => *v,
                 None => return Err(Error::Summary(format!(
@@ -242,6 +275,9 @@ pub fn available_features(summaries: &[LoadedSummary]) -> Vec<Feature> {
     if common_coverage(summaries).is_some() {
         out.push(Feature::CoverageTimeS);
     }
+    if !summaries.is_empty() && summaries.iter().all(|s| s.summary.top.plastic.is_some()) {
+        out.extend(Feature::PLASTIC);
+    }
     out.sort();
     out
 }
@@ -346,6 +382,39 @@ pub(crate) mod tests {
         );
         let av = available_features(&[s]);
         assert!(av.contains(&Feature::FractionAbove(6000)) && av.len() == 11);
+    }
+
+    /// The plastic features come from `top.plastic`, only when every summary has it; a
+    /// summary without it names the block and the flag that makes it.
+    #[test]
+    fn plastic_features_need_a_yielding_substrate() {
+        for f in Feature::PLASTIC {
+            assert_eq!(Feature::parse(&f.name()), Some(f));
+        }
+        let elastic = loaded(5.0, 127, 0.19, 4300.0, "a");
+        let e = Feature::FractionAboveYield
+            .value_si(&elastic)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("top.plastic") && e.contains("--substrate"),
+            "{e}"
+        );
+        let mut plastic = loaded(5.0, 127, 0.19, 4300.0, "b");
+        plastic.summary.top.plastic = Some(crate::adhesion::summary::PlasticStats {
+            fraction_above_yield: 0.8,
+            plastic_work_density_j_per_m2_s: 120.0,
+        });
+        assert_eq!(Feature::FractionAboveYield.value_si(&plastic).unwrap(), 0.8);
+        assert_eq!(
+            Feature::PlasticWorkDensityJPerM2S
+                .value_si(&plastic)
+                .unwrap(),
+            120.0
+        );
+        assert!(available_features(std::slice::from_ref(&plastic))
+            .contains(&Feature::FractionAboveYield));
+        assert!(!available_features(&[plastic, elastic]).contains(&Feature::FractionAboveYield));
     }
 
     #[test]

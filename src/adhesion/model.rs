@@ -33,7 +33,8 @@ pub const CIRCULAR_FIT_NOTE: &str = "CIRCULAR FIT: the illustrative adhesion val
 /// Fit settings. `Default` gives the documented defaults.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitOptions {
-    /// Candidate features; empty = [`Feature::DEFAULT_CANDIDATES`] plus `fraction_above_X`
+    /// Candidate features; empty = [`Feature::DEFAULT_CANDIDATES`], the plastic features
+    /// when every summary has them (a yielding substrate), plus `fraction_above_X`
     /// for every threshold that all matched summaries list.
     pub features: Vec<Feature>,
     /// Largest feature set tried (1 = singles, 2 = singles and pairs).
@@ -597,24 +598,23 @@ pub fn fit(
     let features_all = available_features(summaries);
     let points = dem_points(summaries, &features_all)?;
     let matched = match_rows(data, &points, opts)?;
-    let candidates_f: Vec<Feature> = if opts.features.is_empty() {
-        let mut v = Feature::DEFAULT_CANDIDATES.to_vec();
-        v.extend(
-            features_all
-                .iter()
-                .filter(|f| matches!(f, Feature::FractionAbove(_))),
-        );
-        v
-    } else {
-        for f in &opts.features {
-            if !features_all.contains(f) {
-                return Err(Error::Invalid(format!(
-                    "feature {f} is not available in every DEM summary"
-                )));
+    let candidates_f: Vec<Feature> =
+        if opts.features.is_empty() {
+            let mut v = Feature::DEFAULT_CANDIDATES.to_vec();
+            v.extend(features_all.iter().filter(|f| {
+                matches!(f, Feature::FractionAbove(_)) || Feature::PLASTIC.contains(f)
+            }));
+            v
+        } else {
+            for f in &opts.features {
+                if !features_all.contains(f) {
+                    return Err(Error::Invalid(format!(
+                        "feature {f} is not available in every DEM summary"
+                    )));
+                }
             }
-        }
-        opts.features.clone()
-    };
+            opts.features.clone()
+        };
     let y: Vec<f64> = matched.iter().map(|m| m.record.value_si).collect();
     let n = y.len();
     let y_mean = mean(&y);

@@ -69,6 +69,16 @@ pub struct WallStats {
     /// Impacts arriving at >= `min_speed_m_per_s` only (absent in older summaries).
     #[serde(default)]
     pub fast_impacts: Option<FastImpactStats>,
+    /// A yielding substrate's plastic response (top wall; absent when elastic).
+    #[serde(default)]
+    pub plastic: Option<PlasticStats>,
+}
+
+/// `top.plastic`: the statistics the adhesion model can use.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlasticStats {
+    pub fraction_above_yield: f64,
+    pub plastic_work_density_j_per_m2_s: f64,
 }
 
 /// `fast_impacts` block of a wall.

@@ -136,7 +136,7 @@ pub struct SurfaceValue {
 }
 
 fn is_fraction(f: Feature) -> bool {
-    matches!(f, Feature::FractionAbove(_))
+    matches!(f, Feature::FractionAbove(_) | Feature::FractionAboveYield)
 }
 
 /// A statistic that breaks one of the inequalities of [`check_valid`].

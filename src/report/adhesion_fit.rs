@@ -48,6 +48,8 @@ pub fn feature_axis(f: Feature) -> String {
         }
         Feature::UniformityCv => "coefficient of variation of the impact density".into(),
         Feature::CoverageTimeS => "coverage time of the substrate".into(),
+        Feature::PlasticWorkDensityJPerM2S => "plastic work density on the substrate".into(),
+        Feature::FractionAboveYield => "fraction of top impacts that yield the substrate".into(),
     };
     if unit == "1" {
         format!("{what} ({})", f.name())
