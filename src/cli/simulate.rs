@@ -194,6 +194,22 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
                     s.bottom.bottom_impacts_per_s.unwrap_or(0.0),
                     s.ball_ball.impacts_per_s
                 );
+                if let Some(p) = &s.top.plastic {
+                    println!(
+                        "  substrate yields (p_y {:.0} MPa, v_y {:.3} m/s): {:.0} % of impacts, {:.0} % of fast ones; \
+                         mean contact pressure max {:.0} MPa; plastic work {:.3} J/s ({:.3e} J/m^2/s)",
+                        p.yield_pressure_mpa,
+                        p.yield_speed_m_per_s,
+                        100.0 * p.fraction_above_yield,
+                        100.0 * p.fast_fraction_above_yield,
+                        p.peak_mean_pressure_mpa.max,
+                        p.plastic_work_j_per_s,
+                        p.plastic_work_density_j_per_m2_s
+                    );
+                }
+                for w in s.run.warnings.iter().filter(|w| !run.warnings.contains(w)) {
+                    eprintln!("warning: {w}");
+                }
                 println!(
                     "  {} steps, {:.1} s wall, {:.3e} particle-steps/s",
                     s.run.steps, s.run.wall_time_s, s.run.particle_steps_per_s

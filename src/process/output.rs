@@ -63,8 +63,9 @@ pub struct PlasticOut {
     pub yield_pressure_mpa: f64,
     /// Normal approach speed of first yield for this ball on this substrate (Thornton 1997).
     pub yield_speed_m_per_s: f64,
-    /// Impacts that yielded the substrate (their largest overlap passed delta_y), and
-    /// their share of all impacts and of the fast ones.
+    /// Impacts that did plastic work on the substrate (past delta_y and past the
+    /// contact's earlier largest overlap: a re-loading inside a dent left without
+    /// separating does none), and their share of all impacts and of the fast ones.
     pub impacts_above_yield: usize,
     pub fraction_above_yield: f64,
     pub fast_fraction_above_yield: f64,
@@ -295,7 +296,7 @@ fn plastic_out(rec: &WallRecorder, t0: f64, window: f64, c: &PlasticCtx) -> Plas
     let share = |k: usize, n: usize| if n > 0 { k as f64 / n as f64 } else { 0.0 };
     let q =
         |f: fn(&Impact) -> f64| Quantiles::of_sample(&imp.iter().map(|i| f(i)).collect::<Vec<_>>());
-    let work: f64 = imp.iter().map(|i| i.plastic_work_j).sum();
+    let work: f64 = imp.iter().fold(0.0, |a, i| a + i.plastic_work_j);
     let n_above = above(&all);
     PlasticOut {
         yield_pressure_mpa: c.yield_pressure_pa * 1e-6,
@@ -427,6 +428,14 @@ impl ProcessRun {
         let w = pr.window_s;
         let steps = self.world.step;
         let mut warnings = self.warnings.clone();
+        let top_ended = window_impacts(&self.recorder.top, t0).len();
+        if top_ended == 0 && self.recorder.top.samples[0].n > 0 {
+            warnings.push(
+                "no top impact ended in the statistics window while balls stayed pressed against the top: \
+                 the bed is jammed (wedged against the walls; see snapshots.csv) or the window is too short"
+                    .to_string(),
+            );
+        }
         let r = c.chamber.radius_m;
         let substrate = match map {
             Ok(m) => Some(SubstrateOut {
