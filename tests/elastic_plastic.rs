@@ -231,3 +231,42 @@ fn bad_substrate_input_names_the_field() {
     spec.substrate = Some(Substrate::preset(SubstrateKind::TiCp2));
     assert!(run_impact(&spec).unwrap_err().contains("substrate"));
 }
+
+/// From the command line: `bic impact --substrate` reports the elastic–plastic impact
+/// beside its theory, and `bic simulate --preset physical` runs on the yielding CP Ti.
+#[test]
+fn cli_takes_a_substrate_and_presets() {
+    let bin = env!("CARGO_BIN_EXE_bic");
+    let out = std::process::Command::new(bin)
+        .args(["impact", "--substrate", "ti6al4v", "--v", "3", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let e = r["restitution"].as_f64().unwrap();
+    let th = r["theory"]["thornton_restitution"].as_f64().unwrap();
+    assert!(rel(e, th) < 0.01 && th < 0.9, "{e} vs {th}");
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(bin)
+        .args([
+            "simulate", "--preset", "physical", "--d", "5", "--balls", "20",
+        ])
+        .args(["--time", "0.06", "--window", "0.03", "--json", "--out"])
+        .arg(dir.path().join("run"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["condition"]["substrate"]["material"], "ti-cp2");
+    assert_eq!(s["condition"]["substrate"]["law"], "thornton");
+    assert_eq!(s["condition"]["tensile"], "clip");
+    assert!(s["top"]["plastic"]["yield_pressure_mpa"].as_f64().unwrap() == 770.0);
+}
