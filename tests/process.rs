@@ -115,6 +115,38 @@ fn checkpoint_resume_equals_uninterrupted() {
     }
 }
 
+/// The same on a yielding substrate: the contacts' largest overlaps, the recorder's
+/// plastic fields and the substrate travel through the checkpoint (cut mid-vibration).
+#[test]
+fn checkpoint_resume_with_a_yielding_substrate() {
+    use bic::dem::material::{Substrate, SubstrateKind};
+    let run = || {
+        let c = Condition::paper(0.005, Amount::Balls(12)).unwrap();
+        let mut p = Protocol::new(LawConfig::new(LawKind::Hertz));
+        p.vibration_s = 0.08;
+        p.window_s = 0.04;
+        p.substrate = Some(Substrate::preset(SubstrateKind::TiCp2));
+        ProcessRun::new(c, p).unwrap()
+    };
+    let mut a = run();
+    finish(&mut a);
+    assert!(a.summary().top.plastic.unwrap().impacts_above_yield > 0);
+    let mut b = run();
+    let stop = AtomicBool::new(false);
+    while b.phase == Phase::Settle {
+        b.advance(10_000, &stop).unwrap();
+    }
+    b.advance(60_000, &stop).unwrap();
+    assert!(matches!(b.phase, Phase::Vibrate { .. }));
+    assert!(b.world.walls_state.dmax.iter().any(|&d| d > 0.0) || b.recorder.top.impacts.len() > 2);
+    let bytes = bincode::serialize(&b.checkpoint()).unwrap();
+    let c: Checkpoint = bincode::deserialize(&bytes).unwrap();
+    let mut b = ProcessRun::from_checkpoint(c).unwrap();
+    finish(&mut b);
+    assert_eq!(summary_json(&a), summary_json(&b));
+    assert_eq!(a.recorder, b.recorder);
+}
+
 /// A coarser settling step (`settle_steps_per_contact`): the packing still comes to rest
 /// on the KE criterion in the lower half, the vibration then runs at the vibration step
 /// (summary `dt_s`), the settling step is reported and is larger by the contact-duration

@@ -15,7 +15,7 @@ pub struct Material {
     pub friction: f64,
     /// Uniaxial yield stress (Pa) of a material that yields under the balls (the
     /// substrate); `None`: elastic.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub yield_stress_pa: Option<f64>,
 }
 

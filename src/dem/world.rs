@@ -34,7 +34,7 @@ pub struct SimConfig {
     pub ball_material: Material,
     pub wall_material: Material,
     /// The top wall's own material (the substrate being coated); `None`: the chamber's.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub substrate: Option<Substrate>,
     pub gravity: Vec3,
     pub frame: FrameMotion,

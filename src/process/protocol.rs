@@ -49,7 +49,7 @@ pub struct Protocol {
     /// Bins of the substrate map and the coverage-time thresholds.
     pub map: MapOptions,
     /// The top wall's own material (`--substrate`); `None`: the chamber's (the paper's).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub substrate: Option<crate::dem::material::Substrate>,
 }
 

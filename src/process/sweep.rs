@@ -32,15 +32,17 @@ pub enum Outcome {
 pub const CHECKPOINT_MAGIC: &[u8; 4] = b"BICK";
 /// The layout of [`Checkpoint`] (bincode is not self-describing): raised whenever a
 /// field of the run's state, protocol or recorder changes, independently of the crate
-/// version. 2: impact points and footprints, substrate map options (format 1 had no
-/// header).
+/// version. 3: the substrate (protocol, materials' yield stress, the wall state's
+/// largest overlap, the recorder's plastic fields); 2: impact points and footprints,
+/// substrate map options (format 1 had no header). Fields that checkpoints hold never
+/// skip serialization (bincode cannot default a missing field).
 ///
 /// Compatibility: this format alone decides whether a checkpoint resumes. A checkpoint
 /// of the same format resumes under any crate version (the writer's version is kept in
 /// [`Checkpoint::version`] for provenance); one of another format is refused, never
 /// converted (a run restarts in minutes to hours, a converter would have to be kept
 /// and tested for every layout).
-pub const CHECKPOINT_FORMAT: u32 = 2;
+pub const CHECKPOINT_FORMAT: u32 = 3;
 
 pub fn write_checkpoint(run: &ProcessRun, dir: &Path) -> Result<PathBuf, Error> {
     let mut bytes = CHECKPOINT_MAGIC.to_vec();
