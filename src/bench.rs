@@ -166,13 +166,13 @@ fn median(v: &[f64]) -> f64 {
 /// Peak resident set size of this process in kB (Linux `/proc/self/status` VmHWM).
 /// Bits of the dynamic state (positions, velocities, spins, pair histories).
 fn state_bits(r: &ProcessRun) -> Vec<u64> {
-    let p = &r.world.particles;
+    let p = r.world.particles();
     let v3 = |v: &[crate::dem::Vec3]| v.iter().flat_map(|x| [x.x, x.y, x.z]).collect::<Vec<_>>();
     [
         v3(&p.pos),
         v3(&p.vel),
         v3(&p.omega),
-        v3(&r.world.pairs.hist),
+        v3(&r.world.pairs().hist),
     ]
     .concat()
     .into_iter()
@@ -339,7 +339,7 @@ pub fn throughput(
     run.protocol.vibration_s = 1e9;
     run.protocol.window_s = 1.0;
     if win.serial_path {
-        run.world.config.parallel_min_balls = usize::MAX;
+        run.world.set_parallel_min_balls(usize::MAX);
     }
     let dt = run.vibration_dt_s();
     let (mut settle_wall_s, mut settle_steps) = (0.0, 0u64);
@@ -349,20 +349,20 @@ pub fn throughput(
             if let Some(f) = win.settle_dt_factor {
                 run.world.set_dt(dt * f).map_err(Error::Dem)?;
             }
-            let settle_dt = run.world.config.dt_s;
+            let settle_dt = run.world.config().dt_s;
             let t = Instant::now();
             while run.phase == Phase::Settle {
                 run.advance(10_000, &stop)?;
             }
             settle_wall_s = t.elapsed().as_secs_f64();
-            settle_steps = run.world.step;
-            (run.world.time_s, settle_dt)
+            settle_steps = run.world.step_count();
+            (run.world.time_s(), settle_dt)
         }
     };
     // The run's own size and law (a saved run's, whatever was passed).
     let (d_m, balls, law) = (
         run.condition.diameter_m,
-        run.world.particles.len(),
+        run.world.particles().len(),
         run.protocol.law.kind,
     );
     let f_hz = run.condition.vibration.frequency_hz;
@@ -380,8 +380,8 @@ pub fn throughput(
             .map_err(Error::Dem)?;
     }
     run.advance(steps, &stop)?;
-    let timed_from_s = run.world.time_s;
-    let builds_before = run.world.neighbors.builds;
+    let timed_from_s = run.world.time_s();
+    let builds_before = run.world.neighbor_builds();
     if let Some(dir) = &win.save_state {
         // Creates the directory too (`io::atomic_write`).
         crate::process::sweep::write_checkpoint(&run, dir)?;
@@ -451,13 +451,13 @@ pub fn throughput(
     }
     if std::env::var_os("BIC_BENCH_DEBUG").is_some() {
         let w = &run.world;
-        let touching = w.pairs.touching.iter().filter(|&&t| t).count();
-        let wall = w.walls_state.overlap.iter().filter(|&&o| o > 0.0).count();
+        let touching = w.pairs().touching.iter().filter(|&&t| t).count();
+        let wall = w.walls_state().overlap.iter().filter(|&&o| o > 0.0).count();
         let cands: Vec<usize> = (0..w.n_walls())
             .map(|k| w.wall_candidates(k).len())
             .collect();
         // How far apart in index the listed pairs' balls are (locality of the force pass).
-        let mut span: Vec<u32> = (w.neighbors.pair_i.iter().zip(&w.neighbors.pair_j))
+        let mut span: Vec<u32> = (w.neighbors().pair_i.iter().zip(&w.neighbors().pair_j))
             .map(|(&i, &j)| j - i)
             .collect();
         span.sort_unstable();
@@ -468,17 +468,17 @@ pub fn throughput(
         };
         eprintln!(
             "pairs in list {}, touching {touching}, wall contacts {wall}, wall candidates {cands:?}, list builds {}, index span j - i: median {}, 90 % {}, 99 % {}, max {}",
-            w.neighbors.len(),
-            w.neighbors.builds,
+            w.neighbors().len(),
+            w.neighbor_builds(),
             q(0.5),
             q(0.9),
             q(0.99),
             q(1.0)
         );
     }
-    let timed_steps = (run.world.time_s - timed_from_s) / dt;
+    let timed_steps = (run.world.time_s() - timed_from_s) / dt;
     let list_builds_per_simulated_s =
-        (run.world.neighbors.builds - builds_before) as f64 / (timed_steps * dt);
+        (run.world.neighbor_builds() - builds_before) as f64 / (timed_steps * dt);
     // The engine alone (no recording, no protocol bookkeeping), same state.
     let t = Instant::now();
     for _ in 0..steps {
@@ -491,7 +491,7 @@ pub fn throughput(
         d_mm: d_m * 1e3,
         balls,
         dt_s: dt,
-        skin_m: run.world.config.skin_m,
+        skin_m: run.world.config().skin_m,
         list_builds_per_simulated_s,
         settle_s,
         settle_dt_s: settle_dt,
@@ -583,7 +583,7 @@ pub fn paired_run(
         ));
     }
     let pools = thread_pools(thread_counts)?;
-    let balls = run.world.particles.len();
+    let balls = run.world.particles().len();
     let mut out: Vec<PairedThreads> = thread_counts
         .iter()
         .map(|&threads| PairedThreads {
@@ -600,7 +600,7 @@ pub fn paired_run(
         })
         .collect();
     let mut block_ratios: Vec<Vec<f64>> = vec![Vec::new(); thread_counts.len()];
-    let (mut blocks, steps0) = (0usize, run.world.step);
+    let (mut blocks, steps0) = (0usize, run.world.step_count());
     while !run.is_done() && !stop.load(Ordering::Relaxed) {
         let start = run.checkpoint();
         let settling = run.phase == Phase::Settle;
@@ -646,14 +646,14 @@ pub fn paired_run(
         }
         blocks += 1;
         progress(
-            (run.world.time_s / run.planned_end_s()).min(1.0),
-            run.world.time_s,
+            (run.world.time_s() / run.planned_end_s()).min(1.0),
+            run.world.time_s(),
         );
     }
     // The run's own timing = the last thread count's sums (the count it went on with).
     if let Some(o) = out.last() {
         run.settle_stages = o.settle_stages;
-        run.world.stage_times = o.vibration_stages;
+        run.world.set_stage_times(o.vibration_stages);
     }
     let first_total = out[0].settle_wall_s + out[0].vibration_wall_s;
     for (o, r) in out.iter_mut().zip(&block_ratios) {
@@ -670,7 +670,7 @@ pub fn paired_run(
         balls,
         block_steps,
         blocks,
-        steps: run.world.step - steps0,
+        steps: run.world.step_count() - steps0,
         by_threads: out,
     })
 }
@@ -689,7 +689,7 @@ pub fn paired_run_to_dir(
     let p = paired_run(run, thread_counts, block_steps, stop, progress)?;
     if !run.is_done() {
         let checkpoint = sweep::write_checkpoint(run, dir)?;
-        let simulated_s = run.world.time_s;
+        let simulated_s = run.world.time_s();
         return Ok((
             Outcome::Interrupted {
                 checkpoint,
@@ -778,7 +778,7 @@ mod tests {
             run.advance(1000, &stop).unwrap();
         }
         run.advance(10, &stop).unwrap();
-        let (t0, dt) = (run.world.time_s, run.world.config.dt_s);
+        let (t0, dt) = (run.world.time_s(), run.world.config().dt_s);
         write_checkpoint(&run, &dir).unwrap();
         // --d, --balls and --law are the saved run's, whatever is passed.
         let r = throughput(0.001, 1, LawKind::Linear, win.clone()).unwrap();
@@ -793,8 +793,8 @@ mod tests {
         win.save_state = Some(saved.clone());
         let r = throughput(0.001, 1, LawKind::Linear, win.clone()).unwrap();
         let s = read_checkpoint(&saved).unwrap();
-        assert_eq!(s.world.time_s, r.timed_from_s);
-        assert_eq!(s.world.particles.len(), 30);
+        assert_eq!(s.world.time_s(), r.timed_from_s);
+        assert_eq!(s.world.particles().len(), 30);
         win.save_state = None;
         win.from_run = Some(saved);
         let again = throughput(0.001, 1, LawKind::Linear, win).unwrap();
@@ -814,7 +814,7 @@ mod tests {
             p.vibration_s = 0.001;
             p.window_s = 0.0005;
             let mut r = ProcessRun::new(c, p).unwrap();
-            r.world.config.parallel_min_balls = 0;
+            r.world.set_parallel_min_balls(0);
             r
         };
         let stop = AtomicBool::new(false);
@@ -832,13 +832,13 @@ mod tests {
         assert!(run.is_done());
         assert_eq!(state_bits(&run), state_bits(&plain));
         assert_eq!(run.recorder, plain.recorder);
-        assert_eq!(p.steps, plain.world.step);
-        assert_eq!(p.blocks as u64, plain.world.step.div_ceil(4_000));
+        assert_eq!(p.steps, plain.world.step_count());
+        assert_eq!(p.blocks as u64, plain.world.step_count().div_ceil(4_000));
         assert_eq!(calls, p.blocks);
         assert_eq!(p.by_threads.len(), 2);
         for t in &p.by_threads {
             let (s, v) = (&t.settle_stages, &t.vibration_stages);
-            assert_eq!(s.steps + v.steps, plain.world.step);
+            assert_eq!(s.steps + v.steps, plain.world.step_count());
             assert_eq!(v.steps, plain.vibration_steps);
             assert!(s.pairs_s > 0.0 && v.pairs_s > 0.0 && t.settle_wall_s > 0.0);
             assert!(t.vibration_wall_s > 0.0);

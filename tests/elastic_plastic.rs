@@ -189,20 +189,20 @@ fn energy_balance_kinetic_is_elastic_plus_plastic() {
             wp_last = wp;
             worst = worst.max(rel(w.mechanical_energy() + wp, e0));
         }
-        if touched && w.walls_state.dmax[0] == 0.0 {
+        if touched && w.walls_state().dmax[0] == 0.0 {
             break;
         }
     }
     assert!(
-        touched && w.walls_state.dmax[0] == 0.0,
+        touched && w.walls_state().dmax[0] == 0.0,
         "the impact did not end"
     );
     println!("worst energy error {worst:.2e}");
     assert!(worst < 1e-3, "{worst}");
-    let law = w.substrate_law;
-    let th = ThorntonPair::of(&law, r).impact(w.particles.mass[0], v);
+    let law = *w.substrate_law();
+    let th = ThorntonPair::of(&law, r).impact(w.particles().mass[0], v);
     assert!(rel(wp_last, th.plastic.work_j) < 1e-3);
-    let ke = 0.5 * w.particles.mass[0] * w.particles.vel[0].norm_squared();
+    let ke = 0.5 * w.particles().mass[0] * w.particles().vel[0].norm_squared();
     assert!(rel(ke + wp_last, e0) < 1e-3);
 }
 

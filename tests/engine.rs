@@ -98,22 +98,22 @@ fn neighbour_search_equals_brute_force() {
                 continue;
             }
             // The engine's touching set was computed at the current positions.
-            let mut engine: Vec<(u32, u32)> = (0..w.neighbors.len())
-                .filter(|&k| w.pairs.touching[k])
-                .map(|k| (w.neighbors.pair_i[k], w.neighbors.pair_j[k]))
+            let mut engine: Vec<(u32, u32)> = (0..w.neighbors().len())
+                .filter(|&k| w.pairs().touching[k])
+                .map(|k| (w.neighbors().pair_i[k], w.neighbors().pair_j[k]))
                 .collect();
             engine.sort_unstable();
-            let brute = brute_force_contacts(&w.particles.pos, &w.particles.radius);
+            let brute = brute_force_contacts(&w.particles().pos, &w.particles().radius);
             assert_eq!(engine, brute, "seed {seed} step {step}");
             pair_contacts += brute.len();
             let nw = w.n_walls();
             let mut wall_contacts = 0;
-            for i in 0..w.particles.len() {
+            for i in 0..w.particles().len() {
                 for k in 0..nw {
-                    let probe = w.walls()[k].probe(&w.particles.pos[i], w.particles.radius[i]);
+                    let probe = w.walls()[k].probe(&w.particles().pos[i], w.particles().radius[i]);
                     assert_eq!(
                         probe.is_some(),
-                        w.walls_state.overlap[i * nw + k] > 0.0,
+                        w.walls_state().overlap[i * nw + k] > 0.0,
                         "ball {i} wall {k}"
                     );
                     wall_contacts += probe.is_some() as usize;
@@ -124,7 +124,7 @@ fn neighbour_search_equals_brute_force() {
         }
         assert!(pair_contacts > 100, "{pair_contacts}");
         assert!(total_wall > 20, "packing should touch walls: {total_wall}");
-        assert!(w.neighbors.builds > 1, "list must have been rebuilt");
+        assert!(w.neighbor_builds() > 1, "list must have been rebuilt");
         assert!(checked >= 40);
     }
 }
@@ -191,14 +191,14 @@ fn bouncing_ball_conserves_energy() {
         let (mut w, _) = World::new(cfg, floor, p).unwrap();
         w.step().unwrap();
         // Energy measured from the contact level: E = m g h at the start.
-        let e_ref = w.particles.mass[0] * 9.80665 * r;
+        let e_ref = w.particles().mass[0] * 9.80665 * r;
         let e0 = w.mechanical_energy() - e_ref;
         let mut bounces = 0;
         let mut was = false;
         let mut worst: f64 = 0.0;
         for _ in 0..steps {
             w.step().unwrap();
-            let touching = w.walls_state.overlap[0] > 0.0;
+            let touching = w.walls_state().overlap[0] > 0.0;
             if touching && !was {
                 bounces += 1;
             }
@@ -216,7 +216,7 @@ fn bouncing_ball_conserves_energy() {
 }
 
 fn state_bits(w: &World) -> Vec<u64> {
-    let p = &w.particles;
+    let p = w.particles();
     let mut out = Vec::new();
     for i in 0..p.len() {
         for v in [p.pos[i], p.vel[i], p.omega[i], p.force[i]] {
@@ -265,14 +265,14 @@ fn deterministic_across_thread_counts_for(sizes: (f64, f64)) {
             let mut events = Vec::new();
             for _ in 0..3000 {
                 w.step().unwrap();
-                events.push(w.events.ball_ball_onsets as u64);
-                events.push(w.events.ball_ball_onset_ke_j.to_bits());
+                events.push(w.events().ball_ball_onsets as u64);
+                events.push(w.events().ball_ball_onset_ke_j.to_bits());
             }
             assert!(
                 events.iter().step_by(2).sum::<u64>() > 0,
                 "no ball–ball onsets"
             );
-            let np = w.neighbors.pair_i.len();
+            let np = w.neighbors().pair_i.len();
             assert!(np > 512, "{np} listed pairs: fewer than three chunks");
             (state_bits(&w), events)
         })
@@ -330,16 +330,16 @@ fn step_ahead_gives_plain_stepping_bits() {
                 a.step().unwrap();
                 b.step_ahead(k + 1 < steps).unwrap();
                 ahead += b.is_ahead() as usize;
-                assert_eq!(a.time_s.to_bits(), b.time_s.to_bits());
-                assert_eq!(a.walls_state.overlap, b.walls_state.overlap, "step {k}");
-                assert_eq!(a.walls_state.fn_n, b.walls_state.fn_n, "step {k}");
-                assert_eq!(a.events.ball_ball_onsets, b.events.ball_ball_onsets);
-                for i in 0..a.particles.len() {
-                    if (0..nw).any(|w| a.walls_state.overlap[i * nw + w] > 0.0) {
+                assert_eq!(a.time_s().to_bits(), b.time_s().to_bits());
+                assert_eq!(a.walls_state().overlap, b.walls_state().overlap, "step {k}");
+                assert_eq!(a.walls_state().fn_n, b.walls_state().fn_n, "step {k}");
+                assert_eq!(a.events().ball_ball_onsets, b.events().ball_ball_onsets);
+                for i in 0..a.particles().len() {
+                    if (0..nw).any(|w| a.walls_state().overlap[i * nw + w] > 0.0) {
                         on_walls += 1;
-                        let (va, vb) = (a.particles.vel[i], b.step_velocity(i));
+                        let (va, vb) = (a.particles().vel[i], b.step_velocity(i));
                         assert_eq!(va.map(f64::to_bits), vb.map(f64::to_bits), "step {k}");
-                        let (xa, xb) = (a.particles.pos[i], b.step_position(i));
+                        let (xa, xb) = (a.particles().pos[i], b.step_position(i));
                         assert_eq!(xa.map(f64::to_bits), xb.map(f64::to_bits), "step {k}");
                     }
                 }
@@ -349,7 +349,11 @@ fn step_ahead_gives_plain_stepping_bits() {
             }
             assert_eq!(ahead, steps - 1, "{threads} threads: steps taken ahead");
             assert!(on_walls > 10_000, "{on_walls} ball-steps on walls");
-            assert!(a.neighbors.builds > 2, "{} list builds", a.neighbors.builds);
+            assert!(
+                a.neighbor_builds() > 2,
+                "{} list builds",
+                a.neighbor_builds()
+            );
             assert!(!b.is_ahead());
             assert_eq!(
                 state_bits(&a),
@@ -358,6 +362,43 @@ fn step_ahead_gives_plain_stepping_bits() {
             );
         });
     }
+}
+
+/// A world stepped ahead (a parallel step of one size) until its next step.
+fn world_ahead() -> World {
+    let mut cfg = config(LawKind::Hertz, 5e-8);
+    cfg.parallel_min_balls = 0;
+    let p = random_packing(200, 1.0e-3, 1.0e-3, 5);
+    let mut w = World::new(cfg, closed_cylinder(0.02, 0.04), p).unwrap().0;
+    w.step().unwrap();
+    w.step_ahead(true).unwrap();
+    assert!(w.is_ahead());
+    w
+}
+
+#[test]
+#[should_panic(expected = "stepped ahead")]
+fn snapshot_refused_while_ahead() {
+    world_ahead().snapshot();
+}
+
+/// Ahead, the setters refuse; the next step brings the world back, and they work again.
+#[test]
+fn setters_refuse_while_ahead() {
+    let mut w = world_ahead();
+    assert!(w.set_velocity(0, Vec3::zeros()).is_err());
+    assert!(w.set_position(0, Vec3::zeros()).is_err());
+    assert!(w.set_frame(FrameMotion::Static).is_err());
+    assert!(w.set_skin(1e-4).is_err());
+    assert!(w.set_wall_shape(0, w.walls()[0].shape).is_err());
+    w.set_parallel_min_balls(0);
+    w.step().unwrap();
+    assert!(!w.is_ahead());
+    let v = w.particles().vel[0];
+    w.set_velocity(0, v).unwrap();
+    assert!(w.set_velocity(200, v).is_err(), "no ball 200");
+    w.set_frame(FrameMotion::Static).unwrap();
+    w.snapshot();
 }
 
 /// Checkpoint: snapshot -> bytes -> restore -> continue equals never stopping, bit for bit.
@@ -374,7 +415,7 @@ fn checkpoint_round_trip_is_exact() {
         b.step().unwrap();
     }
     assert_eq!(state_bits(&a), state_bits(&b));
-    assert_eq!(a.time_s.to_bits(), b.time_s.to_bits());
+    assert_eq!(a.time_s().to_bits(), b.time_s().to_bits());
 }
 
 /// The paper's time step with the linear law is past the stability bound for ball–ball
@@ -418,7 +459,7 @@ fn unstable_dt_warns_and_blow_up_is_reported() {
     assert!(e.ball < 2);
     // The parallel path stepping ahead checks in its assembly: the same error (step,
     // ball, speed) as the plain step's check.
-    let mut cfg = w.config.clone();
+    let mut cfg = w.config().clone();
     cfg.parallel_min_balls = 0;
     let ahead_err = |ahead: bool| {
         let (mut w, _) = World::new(cfg.clone(), closed_cylinder(0.02, 0.04), p0.clone()).unwrap();
@@ -447,7 +488,7 @@ fn moved_lid_is_seen_at_once() {
     let lid = (0..w.walls().len())
         .find(|&k| w.walls()[k].role == WallRole::Top)
         .unwrap();
-    let lid_z = 0.010 + r + 0.25 * w.config.skin_m;
+    let lid_z = 0.010 + r + 0.25 * w.config().skin_m;
     w.set_wall_shape(
         lid,
         WallShape::HorizontalPlane {
@@ -456,19 +497,19 @@ fn moved_lid_is_seen_at_once() {
         },
     )
     .unwrap();
-    w.particles.vel[0] = Vec3::new(0.0, 0.0, 1.0);
+    w.set_velocity(0, Vec3::new(0.0, 0.0, 1.0)).unwrap();
     for _ in 0..2_000 {
         w.step().unwrap();
-        let gap = lid_z - (w.particles.pos[0].z + r);
+        let gap = lid_z - (w.particles().pos[0].z + r);
         if gap < 0.0 {
             assert!(
-                w.walls_state.overlap[lid] > 0.0, // ball 0: column `lid` of the wall state
+                w.walls_state().overlap[lid] > 0.0, // ball 0: column `lid` of the wall state
                 "the ball overlaps the moved lid by {:.3e} m and no contact is seen",
                 -gap
             );
             // Seen in the first overlapping step: the overlap is at most one step's travel.
             assert!(
-                -gap <= 1.0 * w.config.dt_s * 1.001,
+                -gap <= 1.0 * w.config().dt_s * 1.001,
                 "first overlap {:.3e} m",
                 -gap
             );
@@ -491,12 +532,12 @@ fn set_skin_rebuilds_the_lists_at_once() {
     .unwrap()
     .0;
     w.step().unwrap();
-    let b = w.neighbors.builds;
+    let b = w.neighbor_builds();
     w.step().unwrap();
-    assert_eq!(w.neighbors.builds, b, "no displacement, no build");
-    w.set_skin(2.0 * w.config.skin_m).unwrap();
+    assert_eq!(w.neighbor_builds(), b, "no displacement, no build");
+    w.set_skin(2.0 * w.config().skin_m).unwrap();
     w.step().unwrap();
-    assert_eq!(w.neighbors.builds, b + 1);
+    assert_eq!(w.neighbor_builds(), b + 1);
     w.step().unwrap();
-    assert_eq!(w.neighbors.builds, b + 1);
+    assert_eq!(w.neighbor_builds(), b + 1);
 }

@@ -1,7 +1,7 @@
 //! Process simulation: protocol reaches rest, vibration gives impacts at the 0.05 s period,
 //! checkpoint/resume equals an uninterrupted run, summary schema, CLI errors.
 
-use bic::dem::{LawConfig, LawKind};
+use bic::dem::{LawConfig, LawKind, Vec3};
 use bic::process::condition::{Amount, Condition};
 use bic::process::protocol::{Checkpoint, Phase, ProcessRun, Protocol};
 use std::sync::atomic::AtomicBool;
@@ -32,7 +32,7 @@ fn settles_then_impacts_at_vibration_period() {
     while run.phase == Phase::Settle {
         run.advance(1000, &stop).unwrap();
     }
-    let p = &run.world.particles;
+    let p = run.world.particles();
     let mean_speed = (p.kinetic_energy() * 2.0 / p.mass.iter().sum::<f64>()).sqrt();
     assert!(
         run.settle_end_s < 0.99,
@@ -138,7 +138,9 @@ fn checkpoint_resume_with_a_yielding_substrate() {
     }
     b.advance(60_000, &stop).unwrap();
     assert!(matches!(b.phase, Phase::Vibrate { .. }));
-    assert!(b.world.walls_state.dmax.iter().any(|&d| d > 0.0) || b.recorder.top.impacts.len() > 2);
+    assert!(
+        b.world.walls_state().dmax.iter().any(|&d| d > 0.0) || b.recorder.top.impacts.len() > 2
+    );
     let bytes = bincode::serialize(&b.checkpoint()).unwrap();
     let c: Checkpoint = bincode::deserialize(&bytes).unwrap();
     let mut b = ProcessRun::from_checkpoint(c).unwrap();
@@ -164,8 +166,8 @@ fn coarse_settling_step() {
     };
     let fine = mk(None).unwrap();
     let mut a = mk(Some(10.0)).unwrap();
-    let vib_dt = fine.world.config.dt_s;
-    assert_eq!(a.settle_dt_s, a.world.config.dt_s);
+    let vib_dt = fine.world.config().dt_s;
+    assert_eq!(a.settle_dt_s, a.world.config().dt_s);
     // spc -> 10 steps, and the free-fall speed (~0.9 m/s) instead of 10.9 m/s lengthens the
     // Hertz contact by (10.9 / 0.9)^(1/5) ~ 1.65 (within 20 %).
     let ratio = a.settle_dt_s / vib_dt;
@@ -178,8 +180,8 @@ fn coarse_settling_step() {
     while a.phase == Phase::Settle {
         a.advance(1000, &stop).unwrap();
     }
-    assert_eq!(a.world.config.dt_s, vib_dt);
-    let p = &a.world.particles;
+    assert_eq!(a.world.config().dt_s, vib_dt);
+    let p = a.world.particles();
     let mean_speed = (p.kinetic_energy() * 2.0 / p.mass.iter().sum::<f64>()).sqrt();
     assert!(a.settle_end_s < 0.99, "settle hit the cap");
     assert!(mean_speed < 1.5e-3, "not at rest: {mean_speed} m/s");
@@ -397,7 +399,10 @@ fn status_reports_checkpoint_progress() {
     let msg = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{msg}");
     assert!(msg.contains("8 balls of 5 mm, vibrating since"), "{msg}");
-    assert!(msg.contains(&format!("{} steps", run.world.step)), "{msg}");
+    assert!(
+        msg.contains(&format!("{} steps", run.world.step_count())),
+        "{msg}"
+    );
     let empty = tempfile::tempdir().unwrap();
     let out = std::process::Command::new(bin)
         .args(["status", empty.path().to_str().unwrap()])
@@ -416,7 +421,7 @@ fn status_reports_checkpoint_progress() {
 fn step_ahead_changes_no_result() {
     let run = |ahead: bool, cut: u64| {
         let mut r = small_run(20, 0.1);
-        r.world.config.parallel_min_balls = 0;
+        r.world.set_parallel_min_balls(0);
         r.step_ahead = ahead;
         let stop = AtomicBool::new(false);
         while !r.is_done() {
@@ -673,8 +678,8 @@ fn single_ball_bouncing_hits_one_bin() {
     p.jitter = 0.0;
     let mut run = ProcessRun::new(c, p).unwrap();
     let (x, y) = (6.0e-3, -4.0e-3);
-    run.world.particles.pos[0].x = x;
-    run.world.particles.pos[0].y = y;
+    let z = run.world.particles().pos[0].z;
+    run.world.set_position(0, Vec3::new(x, y, z)).unwrap();
     finish(&mut run);
     let dir = tempfile::tempdir().unwrap();
     let s = run.write_outputs(dir.path()).unwrap();
@@ -752,7 +757,7 @@ fn checkpoint_of_another_format_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let p = write_checkpoint(&run, dir.path()).unwrap();
     let back = read_checkpoint(dir.path()).unwrap();
-    assert_eq!(back.world.step, run.world.step);
+    assert_eq!(back.world.step_count(), run.world.step_count());
     std::fs::write(&p, bincode::serialize(&run.checkpoint()).unwrap()).unwrap();
     let e = read_checkpoint(dir.path())
         .err()
@@ -813,8 +818,8 @@ fn checkpoint_format_decides_not_the_crate_version() {
     bincode::serialize_into(&mut bytes, &c).unwrap();
     std::fs::write(&p, &bytes).unwrap();
     assert_eq!(
-        read_checkpoint(dir.path()).unwrap().world.step,
-        run.world.step
+        read_checkpoint(dir.path()).unwrap().world.step_count(),
+        run.world.step_count()
     );
 }
 

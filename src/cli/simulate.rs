@@ -103,8 +103,8 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
             bail!("invalid --vtk-every = 0: give a number of vibration steps >= 1");
         }
         let vdir = dir.join("vtk");
-        let series = if run.world.time_s > 0.0 && vdir.join("frames.pvd").exists() {
-            bic::process::vtk::VtkSeries::resume(&vdir, "frames", run.world.time_s)?
+        let series = if run.world.time_s() > 0.0 && vdir.join("frames.pvd").exists() {
+            bic::process::vtk::VtkSeries::resume(&vdir, "frames", run.world.time_s())?
         } else {
             bic::process::vtk::VtkSeries::new(&vdir, "frames")?
         };

@@ -9,7 +9,7 @@ pub fn status(dir: &std::path::Path) -> Result<()> {
         return Ok(());
     }
     let run = bic::process::sweep::read_checkpoint(dir)?;
-    let t = run.world.time_s;
+    let t = run.world.time_s();
     let phase = match run.phase {
         Phase::Settle => format!(
             "settling (ends by the KE criterion, at most {} s)",
@@ -29,8 +29,8 @@ pub fn status(dir: &std::path::Path) -> Result<()> {
         run.condition.diameter_m * 1e3,
         run.planned_end_s(),
         100.0 * (t / run.planned_end_s()).min(1.0),
-        run.world.step,
-        run.world.config.dt_s,
+        run.world.step_count(),
+        run.world.config().dt_s,
         run.wall_time_s
     );
     Ok(())

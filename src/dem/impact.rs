@@ -211,25 +211,25 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
     let (_, duration) = world.contact_limits(vn_in);
     let warnings = world.set_dt(spec.dt_s.unwrap_or(duration / spec.steps_per_contact))?;
     let law = match spec.target {
-        Target::Wall => world.substrate_law,
-        Target::Ball => world.ball_law,
+        Target::Wall => *world.substrate_law(),
+        Target::Ball => *world.ball_law(),
     };
     let (r_eff, r_lin, m_eff, share) = match spec.target {
         Target::Wall => {
             let (a, b) = law.radii(r, f64::INFINITY);
-            (a, b, world.particles.mass[0], 1.0)
+            (a, b, world.particles().mass[0], 1.0)
         }
         Target::Ball => {
             let (a, b) = law.radii(r, r);
             (
                 a,
                 b,
-                harmonic(world.particles.mass[0], world.particles.mass[1]),
+                harmonic(world.particles().mass[0], world.particles().mass[1]),
                 0.5,
             )
         }
     };
-    let dt = world.config.dt_s;
+    let dt = world.config().dt_s;
     let max_steps = (200.0 * duration / dt).max(1000.0) as u64;
     let mut ov_hist = [0.0f64; 3];
     let mut f_hist = [0.0f64; 3];
@@ -241,24 +241,24 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
     let mut prev = (0.0f64, 0.0f64); // (overlap, raw force) at the previous step
     let mut t_end = None;
     let mut steps_after = 0;
-    while world.step < max_steps {
+    while world.step_count() < max_steps {
         world.step().map_err(|e| e.to_string())?;
         let (delta, fn_n, vn, dmax) = match spec.target {
             Target::Wall => {
                 // Signed overlap from the geometry (the wall state is 0 when apart).
-                let p = &world.particles;
+                let p = world.particles();
                 let vn = -(p.vel[0].z + p.omega[0].cross(&Vec3::new(0.0, 0.0, r)).z);
-                let ws = &world.walls_state;
+                let ws = world.walls_state();
                 (p.pos[0].z + r, ws.fn_n[0], vn, ws.dmax[0])
             }
             Target::Ball => {
-                let p = &world.particles;
+                let p = world.particles();
                 let dvec = p.pos[1] - p.pos[0];
                 let dist = dvec.norm();
                 let n = -dvec / dist;
                 let vn = (p.vel[0] - p.vel[1]).dot(&n);
-                let k = world.pairs.overlap.first().copied().unwrap_or(0.0);
-                let f = world.pairs.fn_n.first().copied().unwrap_or(0.0);
+                let k = world.pairs().overlap.first().copied().unwrap_or(0.0);
+                let f = world.pairs().fn_n.first().copied().unwrap_or(0.0);
                 let _ = k;
                 (2.0 * r - dist, f, vn, 0.0)
             }
@@ -287,9 +287,9 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
             // The force can vanish before the overlap: clipped tension, or a yielding
             // substrate's permanent indentation.
             let force_ends = spec.law.tensile == TensilePolicy::Clip || law.model().yields();
-            let ended_force = force_ends && raw <= 0.0 && world.step > 1;
+            let ended_force = force_ends && raw <= 0.0 && world.step_count() > 1;
             if ended_geom || ended_force {
-                let t0 = world.time_s - dt;
+                let t0 = world.time_s() - dt;
                 let frac = if ended_geom {
                     prev.0 / (prev.0 - delta)
                 } else {
@@ -307,7 +307,7 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
     }
     let contact_time_s =
         t_end.ok_or_else(|| format!("contact did not end within {max_steps} steps"))?;
-    let p = &world.particles;
+    let p = world.particles();
     let (restitution, e_t, spin) = match spec.target {
         Target::Wall => (
             -p.vel[0].z / vn_in,
@@ -334,7 +334,7 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
         speed_m_per_s: v,
         angle_deg: ang,
         dt_s: dt,
-        steps: world.step,
+        steps: world.step_count(),
         max_overlap_m: max_ov,
         max_force_n: max_f,
         contact_time_s,

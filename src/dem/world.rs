@@ -148,22 +148,27 @@ pub struct WorldSnapshot {
     pub list_ref_pos: Vec<Vec3>,
 }
 
+/// The simulation: particles, walls, contact state and the pipeline that steps them.
+///
+/// Its state is private: read through the accessors, changed through the setters, which
+/// keep the invariants (lists rebuilt where a change invalidates them) and refuse a
+/// change between a step taken ahead and the next one ([`World::step_ahead`]).
 pub struct World {
-    pub config: SimConfig,
+    config: SimConfig,
     /// Changed only through [`World::set_wall_shape`], which refreshes the wall candidates.
     walls: Vec<Wall>,
-    pub particles: Particles,
-    pub time_s: f64,
-    pub step: u64,
-    pub ball_law: ContactLaw,
+    particles: Particles,
+    time_s: f64,
+    step: u64,
+    ball_law: ContactLaw,
     /// The chamber walls' pairing (side and bottom), and the top wall's (the substrate:
     /// the chamber's law and material unless `config.substrate` says otherwise).
-    pub wall_law: ContactLaw,
-    pub substrate_law: ContactLaw,
-    pub neighbors: VerletList,
-    pub pairs: PairState,
-    pub walls_state: WallState,
-    pub events: StepEvents,
+    wall_law: ContactLaw,
+    substrate_law: ContactLaw,
+    neighbors: VerletList,
+    pairs: PairState,
+    walls_state: WallState,
+    events: StepEvents,
     old_i: Vec<u32>,
     old_j: Vec<u32>,
     old_hist: Vec<Vec3>,
@@ -198,7 +203,7 @@ pub struct World {
     /// instead of a team.
     shared_threads: bool,
     /// Wall-clock time per stage since the world was made or restored.
-    pub stage_times: StageTimes,
+    stage_times: StageTimes,
 }
 
 fn check_dt(dt_s: f64) -> Result<(), String> {
@@ -310,6 +315,135 @@ impl World {
         &self.walls
     }
 
+    /// The dynamics' settings (changed only through the setters: [`World::set_dt`],
+    /// [`World::set_skin`], [`World::set_frame`], [`World::set_parallel_min_balls`]).
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// The balls. While the world is ahead ([`World::step_ahead`]) their positions and
+    /// velocities are the next step's, half done.
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// Simulated time, s (after the last step).
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Steps taken since the world was built (a restored world counts on).
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// The ball–ball pairing.
+    pub fn ball_law(&self) -> &ContactLaw {
+        &self.ball_law
+    }
+
+    /// The chamber walls' pairing (side and bottom walls).
+    pub fn wall_law(&self) -> &ContactLaw {
+        &self.wall_law
+    }
+
+    /// The top wall's pairing (the substrate; the chamber's unless `config.substrate`).
+    pub fn substrate_law(&self) -> &ContactLaw {
+        &self.substrate_law
+    }
+
+    /// The Verlet list (pairs within the skin at the last build).
+    pub fn neighbors(&self) -> &VerletList {
+        &self.neighbors
+    }
+
+    /// Neighbour-list builds so far: the wall candidates change only when this does.
+    pub fn neighbor_builds(&self) -> u64 {
+        self.neighbors.builds
+    }
+
+    /// The ball–ball contacts' state, by pair of the Verlet list.
+    pub fn pairs(&self) -> &PairState {
+        &self.pairs
+    }
+
+    /// The ball–wall contacts' state, `n_walls` slots per ball (ball i, wall w: slot
+    /// `i * n_walls + w`).
+    pub fn walls_state(&self) -> &WallState {
+        &self.walls_state
+    }
+
+    /// What happened in the last step (contact onsets).
+    pub fn events(&self) -> &StepEvents {
+        &self.events
+    }
+
+    /// Wall-clock time per stage since the world was made or restored (the team's
+    /// hand-offs as of the last [`World::flush_stage_times`]).
+    pub fn stage_times(&self) -> &StageTimes {
+        &self.stage_times
+    }
+
+    /// The stage times up to now (flushed), and restart them from zero: a caller timing
+    /// phases of a run separately.
+    pub fn take_stage_times(&mut self) -> StageTimes {
+        self.flush_stage_times();
+        std::mem::take(&mut self.stage_times)
+    }
+
+    /// Replace the stage times (a harness reporting its own sums for the run).
+    pub fn set_stage_times(&mut self, t: StageTimes) {
+        self.stage_times = t;
+    }
+
+    /// Move the frame differently from now on (e.g. the vibration starting after
+    /// settling).
+    pub fn set_frame(&mut self, frame: FrameMotion) -> Result<(), String> {
+        if self.ahead {
+            return Err(
+                "the frame motion cannot change between a step taken ahead and the next one".into(),
+            );
+        }
+        self.config.frame = frame;
+        Ok(())
+    }
+
+    /// Take the parallel path from this many balls on (the results are the same either
+    /// way; any time, also while ahead).
+    pub fn set_parallel_min_balls(&mut self, n: usize) {
+        self.config.parallel_min_balls = n;
+    }
+
+    /// Place ball `i` at `pos` (e.g. a test's initial condition). The lists are rebuilt
+    /// before the next force computation; the forces are those of the old position until
+    /// then (the next step's first half kick uses them).
+    pub fn set_position(&mut self, i: usize, pos: Vec3) -> Result<(), String> {
+        self.check_ball_edit(i, "position")?;
+        self.particles.pos[i] = pos;
+        self.lists_stale = true;
+        Ok(())
+    }
+
+    /// Give ball `i` the velocity `vel` (simulation frame; e.g. a test's kick).
+    pub fn set_velocity(&mut self, i: usize, vel: Vec3) -> Result<(), String> {
+        self.check_ball_edit(i, "velocity")?;
+        self.particles.vel[i] = vel;
+        Ok(())
+    }
+
+    fn check_ball_edit(&self, i: usize, what: &str) -> Result<(), String> {
+        let n = self.particles.len();
+        if i >= n {
+            return Err(format!("ball {i}: the world has {n} balls (0..{n})"));
+        }
+        if self.ahead {
+            return Err(format!(
+                "a ball's {what} cannot change between a step taken ahead and the next one"
+            ));
+        }
+        Ok(())
+    }
+
     /// Replace wall `k`'s shape (e.g. the lid closing after settling). The ball–wall
     /// candidates are chosen at list builds from the walls as they were, so the lists
     /// are rebuilt before the next force computation: a ball already within the skin of
@@ -375,8 +509,11 @@ impl World {
         Ok(w)
     }
 
+    /// The full dynamic state, for a checkpoint.
+    ///
+    /// # Panics
+    /// While the world is ahead ([`World::step_ahead`]): not a state to keep.
     pub fn snapshot(&self) -> WorldSnapshot {
-        // Positions and velocities are the next step's, half done: not a state to keep.
         assert!(!self.ahead, "snapshot of a world stepped ahead");
         WorldSnapshot {
             config: self.config.clone(),
@@ -396,12 +533,17 @@ impl World {
     /// Warnings about the time step: above the stability bound of the stiffest pairing,
     /// or fewer than 10 steps across the shortest contact at `v_ref`.
     pub fn dt_warnings(&self, v_ref: f64) -> Vec<String> {
+        self.dt_warnings_for(self.config.dt_s, v_ref)
+    }
+
+    /// [`World::dt_warnings`] for a time step `dt` other than the world's (e.g. a later
+    /// phase's).
+    pub fn dt_warnings_for(&self, dt: f64, v_ref: f64) -> Vec<String> {
         let mut out = Vec::new();
         if self.particles.is_empty() {
             return out;
         }
         let (stable, dur) = self.contact_limits(v_ref);
-        let dt = self.config.dt_s;
         if dt > stable {
             out.push(format!(
                 "dt = {dt:.3e} s exceeds the stability bound {stable:.3e} s of the stiffest contact: expect a blow-up"
@@ -504,10 +646,9 @@ impl World {
     /// threads per step, and a second thread does not make it faster (docs/performance.md).
     ///
     /// The caller promises that the next call is a step and that in between it reads only
-    /// the walls' contact state, the step's events, `time_s`, [`World::step_velocity`] and
-    /// [`World::step_position`]:
-    /// until then `particles.pos` and `vel` hold the next step's drifted values
-    /// ([`World::is_ahead`]).
+    /// the walls' contact state, the step's events, the time, [`World::step_velocity`] and
+    /// [`World::step_position`] (the setters refuse): until then the particles' positions
+    /// and velocities hold the next step's drifted values ([`World::is_ahead`]).
     pub fn step_ahead(&mut self, next_follows: bool) -> Result<(), StepError> {
         let team = self.take_team();
         let exec = match &team {
@@ -640,12 +781,12 @@ impl World {
 
     /// Balls that may touch wall `w` until the next neighbour-list build (every ball
     /// touching it now is among them), in increasing order. Changes only when
-    /// `neighbors.builds` does.
+    /// [`World::neighbor_builds`] does.
     pub fn wall_candidates(&self, w: usize) -> &[u32] {
         self.wall_balls.get(w).map_or(&[], |v| v.as_slice())
     }
 
-    /// Number of walls (for indexing `walls_state`).
+    /// Number of walls (for indexing [`World::walls_state`]).
     pub fn n_walls(&self) -> usize {
         self.walls.len()
     }

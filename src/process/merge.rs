@@ -428,7 +428,7 @@ impl RowState {
 fn checkpoint_progress(stg: &Path) -> Result<String, Error> {
     use super::protocol::Phase;
     let run = read_checkpoint(stg)?;
-    let t = run.world.time_s;
+    let t = run.world.time_s();
     let phase = match run.phase {
         Phase::Settle => "settling".to_string(),
         Phase::Vibrate { start_s } => format!(

@@ -331,7 +331,7 @@ impl ProcessRun {
     /// The map of the impacts from `t0` on, over `window_s`.
     fn substrate_map_since(&self, t0: f64, window_s: f64) -> Result<SubstrateMap, String> {
         let r_reach = self.condition.chamber.radius_m - 0.5 * self.condition.diameter_m;
-        let plastic = self.world.substrate_law.model().yields();
+        let plastic = self.world.substrate_law().model().yields();
         let samples: Vec<ImpactSample> = window_impacts(&self.recorder.top, t0)
             .iter()
             .map(|i| ImpactSample {
@@ -358,7 +358,7 @@ impl ProcessRun {
     /// One VTK frame of the current state: the balls, the chamber at its lab position and
     /// the substrate map of the impacts since the vibration started at `start_s`.
     pub(super) fn write_vtk_frame(&mut self, start_s: f64) -> Result<(), String> {
-        let t = self.world.time_s;
+        let t = self.world.time_s();
         let disc = (t > start_s)
             .then(|| self.substrate_map_since(start_s, t - start_s).ok())
             .flatten()
@@ -391,11 +391,11 @@ impl ProcessRun {
                 }
                 d
             });
-        let frame = self.world.config.frame;
-        let p = &self.world.particles;
+        let frame = self.world.config().frame;
+        let p = self.world.particles();
         let balls = BallsFrame {
             time_s: t,
-            step: self.world.step,
+            step: self.world.step_count(),
             chamber_z_m: frame.displacement(t),
             chamber_vz_m_per_s: frame.velocity(t),
             pos_m: bytemuck::cast_slice(&p.pos),
@@ -426,7 +426,7 @@ impl ProcessRun {
         let pr = &self.protocol;
         let t0 = self.window_start_s();
         let w = pr.window_s;
-        let steps = self.world.step;
+        let steps = self.world.step_count();
         let mut warnings = self.warnings.clone();
         let top_ended = window_impacts(&self.recorder.top, t0).len();
         if top_ended == 0 && self.recorder.top.samples[0].n > 0 {
@@ -466,7 +466,7 @@ impl ProcessRun {
                 restitution: c.material.restitution,
                 friction: c.material.friction,
                 substrate: pr.substrate.map(|s| {
-                    let law = &self.world.substrate_law;
+                    let law = self.world.substrate_law();
                     SubstrateModelOut {
                         material: s.kind.name().to_string(),
                         law: law.kind.name().to_string(),
@@ -479,10 +479,10 @@ impl ProcessRun {
                 }),
             },
             run: RunOut {
-                dt_s: self.world.config.dt_s,
+                dt_s: self.world.config().dt_s,
                 steps,
                 steps_per_contact: pr.steps_per_contact,
-                simulated_s: self.world.time_s,
+                simulated_s: self.world.time_s(),
                 settle_s: self.settle_end_s,
                 settle_dt_s: pr.settle_steps_per_contact.map(|_| self.settle_dt_s),
                 vibration_s: pr.vibration_s,
@@ -523,7 +523,7 @@ impl ProcessRun {
 
     /// The yielding substrate's constants for `top.plastic` (`None`: elastic).
     fn plastic_ctx(&self) -> Option<PlasticCtx> {
-        let law = &self.world.substrate_law;
+        let law = self.world.substrate_law();
         if !law.model().yields() {
             return None;
         }
@@ -533,7 +533,7 @@ impl ProcessRun {
         let reach = c.chamber.radius_m - r;
         Some(PlasticCtx {
             yield_pressure_pa: law.yield_pressure_pa,
-            yield_speed_m_per_s: pair.yield_speed(self.world.particles.mass[0]),
+            yield_speed_m_per_s: pair.yield_speed(self.world.particles().mass[0]),
             reach_area_m2: std::f64::consts::PI * reach * reach,
         })
     }

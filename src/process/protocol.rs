@@ -319,12 +319,12 @@ impl ProcessRun {
             world.set_dt(settle_dt).map_err(Error::Dem)?;
         }
         let settle_skin_m = skin_for(
-            world.config.dt_s,
+            world.config().dt_s,
             settle_speed_limit(column_top),
             condition.diameter_m,
         );
         world.set_skin(settle_skin_m).map_err(Error::Dem)?;
-        let settle_dt_s = world.config.dt_s;
+        let settle_dt_s = world.config().dt_s;
         let n = condition.balls;
         Ok(ProcessRun {
             condition,
@@ -364,13 +364,10 @@ impl ProcessRun {
     }
 
     pub fn from_checkpoint(c: Checkpoint) -> Result<ProcessRun, Error> {
-        let mut world = World::from_snapshot(c.world).map_err(Error::Dem)?;
+        let world = World::from_snapshot(c.world).map_err(Error::Dem)?;
         let v_ref = reference_speed(&c.condition);
         // Warnings are about the vibration step, also when resuming while settling.
-        let dt_now = world.config.dt_s;
-        world.config.dt_s = c.vibration_dt_s;
-        let warnings = world.dt_warnings(v_ref);
-        world.config.dt_s = dt_now;
+        let warnings = world.dt_warnings_for(c.vibration_dt_s, v_ref);
         Ok(ProcessRun {
             condition: c.condition,
             protocol: c.protocol,
@@ -406,8 +403,8 @@ impl ProcessRun {
     /// holds the current phase's; the settling's move aside when the vibration starts).
     pub fn stage_times(&self) -> (StageTimes, StageTimes) {
         match self.phase {
-            Phase::Settle => (self.world.stage_times, StageTimes::default()),
-            _ => (self.settle_stages, self.world.stage_times),
+            Phase::Settle => (*self.world.stage_times(), StageTimes::default()),
+            _ => (self.settle_stages, *self.world.stage_times()),
         }
     }
 
@@ -416,7 +413,7 @@ impl ProcessRun {
     }
 
     fn settled(&self) -> bool {
-        let p = &self.world.particles;
+        let p = self.world.particles();
         let m = p.mass.iter().sum::<f64>() / p.len() as f64;
         let ke = p.kinetic_energy() / p.len() as f64;
         ke < 0.5 * m * self.protocol.settle_speed_m_per_s.powi(2)
@@ -424,7 +421,7 @@ impl ProcessRun {
 
     fn close_lid(&mut self) -> Result<(), Error> {
         let h = self.condition.chamber.height_m;
-        let p = &self.world.particles;
+        let p = self.world.particles();
         let highest = (0..p.len())
             .map(|i| p.pos[i].z + p.radius[i])
             .fold(0.0, f64::max);
@@ -488,39 +485,40 @@ impl ProcessRun {
                     // Not before a settle check or the time-out: they read every ball.
                     let follows = more
                         && t_next < self.protocol.settle_max_s
-                        && !(self.world.step + 1).is_multiple_of(check_every);
+                        && !(self.world.step_count() + 1).is_multiple_of(check_every);
                     self.world
                         .step_ahead(follows)
                         .map_err(|e| Error::Dem(e.to_string()))?;
-                    let t = self.world.time_s;
+                    let t = self.world.time_s();
                     let timed_out = t >= self.protocol.settle_max_s;
                     if timed_out
                         || (t >= settle_min_s
-                            && self.world.step.is_multiple_of(check_every)
+                            && self.world.step_count().is_multiple_of(check_every)
                             && self.settled())
                     {
                         self.close_lid()?;
-                        if self.world.config.dt_s != self.vibration_dt_s {
+                        if self.world.config().dt_s != self.vibration_dt_s {
                             self.world.set_dt(self.vibration_dt_s).map_err(Error::Dem)?;
                         }
                         let skin_m = self.vibration_skin_m();
-                        if self.world.config.skin_m != skin_m {
+                        if self.world.config().skin_m != skin_m {
                             self.world.set_skin(skin_m).map_err(Error::Dem)?;
                         }
-                        let start_s = self.world.time_s;
+                        let start_s = self.world.time_s();
                         self.settle_end_s = start_s;
-                        self.world.flush_stage_times();
-                        self.settle_stages = std::mem::take(&mut self.world.stage_times);
-                        self.world.config.frame = FrameMotion::VerticalSine {
-                            amplitude_m: self.condition.vibration.amplitude_m,
-                            frequency_hz: f,
-                            start_s,
-                        };
+                        self.settle_stages = self.world.take_stage_times();
+                        self.world
+                            .set_frame(FrameMotion::VerticalSine {
+                                amplitude_m: self.condition.vibration.amplitude_m,
+                                frequency_hz: f,
+                                start_s,
+                            })
+                            .map_err(Error::Dem)?;
                         self.phase = Phase::Vibrate { start_s };
                     }
                 }
                 Phase::Vibrate { start_s } => {
-                    let t_prev = self.world.time_s;
+                    let t_prev = self.world.time_s();
                     let end = start_s + self.protocol.vibration_s;
                     // Snapshots over the last full cycle before the end (schedule computed
                     // once per call, not per step).
@@ -541,9 +539,9 @@ impl ProcessRun {
                         .step_ahead(follows)
                         .map_err(|e| Error::Dem(e.to_string()))?;
                     self.vibration_steps += 1;
-                    let t = self.world.time_s;
+                    let t = self.world.time_s();
                     let in_window = t > end - self.protocol.window_s;
-                    let frame = self.world.config.frame;
+                    let frame = self.world.config().frame;
                     let clock = std::time::Instant::now();
                     self.recorder
                         .update(&self.world, frame.velocity(t), in_window);

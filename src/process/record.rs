@@ -79,7 +79,7 @@ pub struct WallRecorder {
     pub impacts: Vec<Impact>,
     /// Per contact per step stress histograms inside the statistics window, per area definition.
     pub samples: Vec<LogHistogram>,
-    /// `World::neighbors.builds` at the last update: between list builds only the world's
+    /// [`World::neighbor_builds`] at the last update: between list builds only the world's
     /// wall candidates can touch the wall or end a contact (0 after a restore: full scan).
     #[serde(skip)]
     seen_builds: SeenBuilds,
@@ -112,11 +112,11 @@ impl WallRecorder {
     /// Feed one step. `frame_vz` is the chamber's lab velocity; `in_window` selects whether
     /// per-step samples enter the histograms.
     pub fn update(&mut self, w: &World, frame_vz: f64, in_window: bool) {
-        let builds = w.neighbors.builds;
+        let builds = w.neighbor_builds();
         if builds != self.seen_builds.0 {
             // The candidate list changed: visit every ball once (same order, same result).
             self.seen_builds = SeenBuilds(builds);
-            for i in 0..w.particles.len() {
+            for i in 0..w.particles().len() {
                 self.update_ball(w, i, frame_vz, in_window);
             }
         } else {
@@ -129,13 +129,13 @@ impl WallRecorder {
     #[inline]
     fn update_ball(&mut self, w: &World, i: usize, frame_vz: f64, in_window: bool) {
         let nw = w.n_walls();
-        let p = &w.particles;
+        let p = w.particles();
         let law = w.wall_law_of(self.wall_index);
         let yields = law.model().yields();
-        let t = w.time_s;
+        let t = w.time_s();
         let k = i * nw + self.wall_index;
-        let delta = w.walls_state.overlap[k];
-        let f = w.walls_state.fn_n[k];
+        let delta = w.walls_state().overlap[k];
+        let f = w.walls_state().fn_n[k];
         let a = &mut self.active[i];
         if delta > 0.0 && f > 0.0 {
             let r = p.radius[i];
@@ -148,7 +148,7 @@ impl WallRecorder {
                 *a = Active {
                     on: true,
                     onset_s: t,
-                    vn: -w.walls_state.vn[k],
+                    vn: -w.walls_state().vn[k],
                     ke_rel: 0.5 * p.mass[i] * v.norm_squared(),
                     ke_lab: 0.5 * p.mass[i] * vl.norm_squared(),
                     peak_f: 0.0,
@@ -157,7 +157,7 @@ impl WallRecorder {
                     y: x.y,
                     peak_delta: 0.0,
                     peak_p: 0.0,
-                    base_dmax: match w.walls_state.dmax[k] {
+                    base_dmax: match w.walls_state().dmax[k] {
                         dm if dm > delta => dm,
                         _ => 0.0,
                     },
@@ -165,7 +165,7 @@ impl WallRecorder {
             }
             if yields {
                 // The mean pressure on the law's contact radius, of its current branch.
-                let dmax = w.walls_state.dmax[k];
+                let dmax = w.walls_state().dmax[k];
                 let ac = law.model().contact_radius(law, delta, dmax, r_eff);
                 if ac > 0.0 {
                     a.peak_p = a.peak_p.max(f / (std::f64::consts::PI * ac * ac));
@@ -262,15 +262,15 @@ impl Recorder {
         self.top.update(w, frame_vz, in_window);
         self.bottom.update(w, frame_vz, in_window);
         if in_window {
-            self.ball_ball_onsets += w.events.ball_ball_onsets as u64;
-            self.ball_ball_ke_j += w.events.ball_ball_onset_ke_j;
+            self.ball_ball_onsets += w.events().ball_ball_onsets as u64;
+            self.ball_ball_ke_j += w.events().ball_ball_onset_ke_j;
         }
     }
 
     pub fn snapshot(&mut self, w: &World, phase: f64, chamber_z_m: f64) {
-        let p = &w.particles;
+        let p = w.particles();
         self.snapshots.push(Snapshot {
-            time_s: w.time_s,
+            time_s: w.time_s(),
             phase,
             chamber_z_m,
             x_m: p.pos.iter().map(|v| v.x).collect(),

@@ -93,14 +93,14 @@ pub fn run_to_dir(
     while !run.is_done() {
         run.advance(chunk, stop)?;
         progress(
-            (run.world.time_s / run.planned_end_s()).min(1.0),
-            run.world.time_s,
+            (run.world.time_s() / run.planned_end_s()).min(1.0),
+            run.world.time_s(),
         );
         if stop.load(Ordering::Relaxed) {
             let checkpoint = write_checkpoint(run, dir)?;
             return Ok(Outcome::Interrupted {
                 checkpoint,
-                simulated_s: run.world.time_s,
+                simulated_s: run.world.time_s(),
             });
         }
         if last.elapsed().as_secs_f64() > checkpoint_every_s {
