@@ -47,7 +47,9 @@ fn whole_step(c: &mut Criterion) {
         }
         run.advance(20_000, &stop).unwrap();
         c.bench_function(&format!("step_125_balls_{}", law.name()), |b| {
-            b.iter(|| run.world.step().unwrap())
+            b.iter(|| {
+                run.world.step().unwrap();
+            })
         });
     }
 }

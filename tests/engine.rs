@@ -298,10 +298,10 @@ fn deterministic_across_thread_counts_for(sizes: (f64, f64)) {
 
 /// Stepping ahead (each step takes the next one's kick and drift inside its force
 /// assembly) gives plain stepping's bits: one size, parallel path, on 1 and 2 threads.
-/// While ahead, the walls' contact state, the events and the time are the plain world's,
-/// and `step_velocity` / `step_position` its velocity and position for every ball
-/// touching a wall; the world refuses
-/// a new dt and takes the drift it did ahead at the next step.
+/// The view a step ahead returns reads what the plain step's view reads: the time, the
+/// walls' contact state, the events, and `step_velocity` / `step_position` of every ball
+/// touching a wall; the world refuses a new dt and takes the drift it did ahead at the
+/// next step.
 #[test]
 fn step_ahead_gives_plain_stepping_bits() {
     for threads in [1, 2] {
@@ -327,23 +327,30 @@ fn step_ahead_gives_plain_stepping_bits() {
             let (steps, nw) = (3000, a.n_walls());
             let (mut ahead, mut on_walls) = (0, 0);
             for k in 0..steps {
-                a.step().unwrap();
-                b.step_ahead(k + 1 < steps).unwrap();
-                ahead += b.is_ahead() as usize;
-                assert_eq!(a.time_s().to_bits(), b.time_s().to_bits());
-                assert_eq!(a.walls_state().overlap, b.walls_state().overlap, "step {k}");
-                assert_eq!(a.walls_state().fn_n, b.walls_state().fn_n, "step {k}");
-                assert_eq!(a.events().ball_ball_onsets, b.events().ball_ball_onsets);
-                for i in 0..a.particles().len() {
-                    if (0..nw).any(|w| a.walls_state().overlap[i * nw + w] > 0.0) {
+                let va = a.step().unwrap();
+                let vb = b.step_ahead(k + 1 < steps).unwrap();
+                assert!(!va.is_ahead());
+                ahead += vb.is_ahead() as usize;
+                assert_eq!(va.time_s().to_bits(), vb.time_s().to_bits());
+                assert_eq!(va.step_count(), vb.step_count());
+                let (wa, wb) = (va.walls_state(), vb.walls_state());
+                assert_eq!(wa.overlap, wb.overlap, "step {k}");
+                assert_eq!(wa.fn_n, wb.fn_n, "step {k}");
+                assert_eq!(wa.dmax, wb.dmax, "step {k}");
+                assert_eq!(va.events().ball_ball_onsets, vb.events().ball_ball_onsets);
+                assert_eq!(va.neighbor_builds(), vb.neighbor_builds());
+                for i in 0..va.n_balls() {
+                    if (0..nw).any(|w| wa.overlap[i * nw + w] > 0.0) {
                         on_walls += 1;
-                        let (va, vb) = (a.particles().vel[i], b.step_velocity(i));
-                        assert_eq!(va.map(f64::to_bits), vb.map(f64::to_bits), "step {k}");
-                        let (xa, xb) = (a.particles().pos[i], b.step_position(i));
+                        // Not ahead, the view reads the particles' values.
+                        let (ua, ub) = (va.step_velocity(i), vb.step_velocity(i));
+                        assert_eq!(ua.map(f64::to_bits), ub.map(f64::to_bits), "step {k}");
+                        let (xa, xb) = (va.step_position(i), vb.step_position(i));
                         assert_eq!(xa.map(f64::to_bits), xb.map(f64::to_bits), "step {k}");
                     }
                 }
                 if k == steps / 2 {
+                    assert_eq!(a.last_step().step_velocity(0), a.particles().vel[0]);
                     assert!(b.set_dt(4e-8).is_err(), "dt changed while ahead");
                 }
             }
@@ -371,15 +378,40 @@ fn world_ahead() -> World {
     let p = random_packing(200, 1.0e-3, 1.0e-3, 5);
     let mut w = World::new(cfg, closed_cylinder(0.02, 0.04), p).unwrap().0;
     w.step().unwrap();
-    w.step_ahead(true).unwrap();
-    assert!(w.is_ahead());
+    assert!(w.step_ahead(true).unwrap().is_ahead());
     w
+}
+
+/// Ahead, the half-stepped state cannot be read outside the step's view.
+#[test]
+#[should_panic(expected = "stepped ahead")]
+fn particles_refused_while_ahead() {
+    world_ahead().particles();
 }
 
 #[test]
 #[should_panic(expected = "stepped ahead")]
 fn snapshot_refused_while_ahead() {
     world_ahead().snapshot();
+}
+
+#[test]
+#[should_panic(expected = "stepped ahead")]
+fn energy_refused_while_ahead() {
+    world_ahead().mechanical_energy();
+}
+
+/// Ahead, the view refuses the full-step state of a ball on no wall (not kept).
+#[test]
+#[should_panic(expected = "touches no wall")]
+fn step_velocity_of_a_ball_off_the_walls_refused_ahead() {
+    let w = world_ahead();
+    let v = w.last_step();
+    let nw = v.n_walls();
+    let free = (0..v.n_balls())
+        .find(|&i| (0..nw).all(|k| v.walls_state().overlap[i * nw + k] == 0.0))
+        .expect("a ball on no wall");
+    v.step_velocity(free);
 }
 
 /// Ahead, the setters refuse; the next step brings the world back, and they work again.
@@ -391,9 +423,10 @@ fn setters_refuse_while_ahead() {
     assert!(w.set_frame(FrameMotion::Static).is_err());
     assert!(w.set_skin(1e-4).is_err());
     assert!(w.set_wall_shape(0, w.walls()[0].shape).is_err());
+    // Refused ahead, allowed (no half-stepped state) in between.
+    assert!(w.time_s() > 0.0 && w.walls_state().overlap.len() == 200 * w.n_walls());
     w.set_parallel_min_balls(0);
-    w.step().unwrap();
-    assert!(!w.is_ahead());
+    assert!(!w.step().unwrap().is_ahead());
     let v = w.particles().vel[0];
     w.set_velocity(0, v).unwrap();
     assert!(w.set_velocity(200, v).is_err(), "no ball 200");

@@ -25,7 +25,10 @@ mod forces;
 mod lists;
 mod pair_pass;
 mod sizes;
+mod view;
 mod wall_pass;
+
+pub use view::StepView;
 
 /// Everything that defines the dynamics, apart from the particles.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -192,9 +195,9 @@ pub struct World {
     /// step's force assembly ([`World::step_ahead`]).
     ahead: bool,
     /// While `ahead`: the full-step velocity of each ball that touched a wall in the last
-    /// step (the others' slots are stale), for [`World::step_velocity`].
+    /// step (the others' slots are stale), for [`StepView::step_velocity`].
     step_vel: Vec<Vec3>,
-    /// While `ahead`: the same balls' full-step positions, for [`World::step_position`].
+    /// While `ahead`: the same balls' full-step positions, for [`StepView::step_position`].
     step_pos: Vec<Vec3>,
     /// Dedicated threads of the parallel path (created at the first parallel step, sized
     /// by the current rayon pool; see dem/team.rs).
@@ -321,9 +324,13 @@ impl World {
         &self.config
     }
 
-    /// The balls. While the world is ahead ([`World::step_ahead`]) their positions and
-    /// velocities are the next step's, half done.
+    /// The balls.
+    ///
+    /// # Panics
+    /// While the world is ahead ([`World::step_ahead`]): positions and velocities are then
+    /// the next step's, half done. Read the last step through its [`StepView`] instead.
     pub fn particles(&self) -> &Particles {
+        self.assert_not_ahead("the particles");
         &self.particles
     }
 
@@ -444,6 +451,15 @@ impl World {
         Ok(())
     }
 
+    /// Panic if the world is ahead: `what` would be the next step's, half done.
+    fn assert_not_ahead(&self, what: &str) {
+        assert!(
+            !self.ahead,
+            "{what} of a world stepped ahead: positions and velocities are the next step's, \
+             half done, until it is taken (read the last step through its StepView)"
+        );
+    }
+
     /// Replace wall `k`'s shape (e.g. the lid closing after settling). The ball–wall
     /// candidates are chosen at list builds from the walls as they were, so the lists
     /// are rebuilt before the next force computation: a ball already within the skin of
@@ -514,7 +530,7 @@ impl World {
     /// # Panics
     /// While the world is ahead ([`World::step_ahead`]): not a state to keep.
     pub fn snapshot(&self) -> WorldSnapshot {
-        assert!(!self.ahead, "snapshot of a world stepped ahead");
+        self.assert_not_ahead("a snapshot");
         WorldSnapshot {
             config: self.config.clone(),
             walls: self.walls.clone(),
@@ -633,8 +649,9 @@ impl World {
         }
     }
 
-    /// Advance one time step.
-    pub fn step(&mut self) -> Result<(), StepError> {
+    /// Advance one time step; the view reads the step's results (the same reads as after
+    /// [`World::step_ahead`], one code path for a recorder). Not ahead afterwards.
+    pub fn step(&mut self) -> Result<StepView<'_>, StepError> {
         self.step_ahead(false)
     }
 
@@ -645,11 +662,15 @@ impl World {
     /// pass of its own, kick + drift is memory traffic and one more hand-off between the
     /// threads per step, and a second thread does not make it faster (docs/performance.md).
     ///
-    /// The caller promises that the next call is a step and that in between it reads only
-    /// the walls' contact state, the step's events, the time, [`World::step_velocity`] and
-    /// [`World::step_position`] (the setters refuse): until then the particles' positions
-    /// and velocities hold the next step's drifted values ([`World::is_ahead`]).
-    pub fn step_ahead(&mut self, next_follows: bool) -> Result<(), StepError> {
+    /// Stepped ahead ([`World::is_ahead`]), the particles' positions and velocities hold
+    /// the next step's drifted values until that step. What may be read in between is
+    /// what the returned [`StepView`] exposes (time, the walls' contact state, the events,
+    /// the full-step velocity and position of the balls on walls, ...); while it lives
+    /// the world is borrowed. Afterwards, until the next step, the readers of the
+    /// half-stepped state ([`World::particles`], [`World::snapshot`],
+    /// [`World::mechanical_energy`]) panic and the setters of the dynamics and the balls
+    /// return an error.
+    pub fn step_ahead(&mut self, next_follows: bool) -> Result<StepView<'_>, StepError> {
         let team = self.take_team();
         let exec = match &team {
             Some(t) => Exec::Team(t),
@@ -662,7 +683,13 @@ impl World {
         if self.step.is_multiple_of(64) || r.is_err() {
             self.flush_stage_times();
         }
-        r
+        r.map(|()| StepView::new(self))
+    }
+
+    /// The last step's view without stepping (what [`World::step`] returned; also while
+    /// ahead).
+    pub fn last_step(&self) -> StepView<'_> {
+        StepView::new(self)
     }
 
     fn step_on(&mut self, exec: Exec, next_follows: bool) -> Result<(), StepError> {
@@ -753,32 +780,6 @@ impl World {
         self.time_s + self.config.dt_s
     }
 
-    /// Ball `i`'s velocity at the end of the last step, for a ball touching a wall in it
-    /// (a recorder's impact energy); also while the world is ahead.
-    pub fn step_velocity(&self, i: usize) -> Vec3 {
-        self.at_step(i, &self.step_vel, &self.particles.vel)
-    }
-
-    /// Ball `i`'s position at the end of the last step, for a ball touching a wall in it
-    /// (a recorder's impact point); also while the world is ahead.
-    pub fn step_position(&self, i: usize) -> Vec3 {
-        self.at_step(i, &self.step_pos, &self.particles.pos)
-    }
-
-    /// `kept[i]` (kept by the assembly for the balls on walls) while ahead, else `now[i]`.
-    fn at_step(&self, i: usize, kept: &[Vec3], now: &[Vec3]) -> Vec3 {
-        if self.ahead {
-            debug_assert!(
-                (0..self.walls.len())
-                    .any(|w| self.walls_state.overlap[i * self.walls.len() + w] > 0.0),
-                "ball {i}'s full-step state read ahead: the ball touches no wall"
-            );
-            kept[i]
-        } else {
-            now[i]
-        }
-    }
-
     /// Balls that may touch wall `w` until the next neighbour-list build (every ball
     /// touching it now is among them), in increasing order. Changes only when
     /// [`World::neighbor_builds`] does.
@@ -808,8 +809,11 @@ impl World {
     /// Total mechanical energy in the simulation frame (kinetic + gravitational potential
     /// along -gravity + elastic energy of the normal springs), J. Used by the energy test
     /// (valid for a static frame). Plastic work is not in it (see [`World::plastic_work`]).
+    ///
+    /// # Panics
+    /// While the world is ahead, as [`World::particles`].
     pub fn mechanical_energy(&self) -> f64 {
-        let p = &self.particles;
+        let p = self.particles();
         let mut e = p.kinetic_energy();
         let nw = self.walls.len();
         for i in 0..p.len() {

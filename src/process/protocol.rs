@@ -486,15 +486,16 @@ impl ProcessRun {
                     let follows = more
                         && t_next < self.protocol.settle_max_s
                         && !(self.world.step_count() + 1).is_multiple_of(check_every);
-                    self.world
-                        .step_ahead(follows)
-                        .map_err(|e| Error::Dem(e.to_string()))?;
-                    let t = self.world.time_s();
+                    let (t, step) = {
+                        let v = self
+                            .world
+                            .step_ahead(follows)
+                            .map_err(|e| Error::Dem(e.to_string()))?;
+                        (v.time_s(), v.step_count())
+                    };
                     let timed_out = t >= self.protocol.settle_max_s;
                     if timed_out
-                        || (t >= settle_min_s
-                            && self.world.step_count().is_multiple_of(check_every)
-                            && self.settled())
+                        || (t >= settle_min_s && step.is_multiple_of(check_every) && self.settled())
                     {
                         self.close_lid()?;
                         if self.world.config().dt_s != self.vibration_dt_s {
@@ -535,16 +536,18 @@ impl ProcessRun {
                             || (v.at_snapshots && !due.is_empty())
                     });
                     let follows = more && t_next < end && due.is_empty() && !vtk_due;
-                    self.world
+                    // (The frame motion does not change in a step.)
+                    let frame = self.world.config().frame;
+                    // Until the next step only the view's reads are the last step's.
+                    let view = self
+                        .world
                         .step_ahead(follows)
                         .map_err(|e| Error::Dem(e.to_string()))?;
                     self.vibration_steps += 1;
-                    let t = self.world.time_s();
+                    let t = view.time_s();
                     let in_window = t > end - self.protocol.window_s;
-                    let frame = self.world.config().frame;
                     let clock = std::time::Instant::now();
-                    self.recorder
-                        .update(&self.world, frame.velocity(t), in_window);
+                    self.recorder.update(&view, frame.velocity(t), in_window);
                     // (`t` is `t_next`, bit for bit.)
                     let k = times.len();
                     for j in due {

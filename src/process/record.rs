@@ -5,6 +5,7 @@
 use super::stats::LogHistogram;
 use crate::dem::stress::AreaDefinition;
 use crate::dem::walls::WallRole;
+use crate::dem::world::StepView;
 use crate::dem::World;
 use serde::{Deserialize, Serialize};
 
@@ -79,7 +80,7 @@ pub struct WallRecorder {
     pub impacts: Vec<Impact>,
     /// Per contact per step stress histograms inside the statistics window, per area definition.
     pub samples: Vec<LogHistogram>,
-    /// [`World::neighbor_builds`] at the last update: between list builds only the world's
+    /// [`StepView::neighbor_builds`] at the last update: between list builds only the world's
     /// wall candidates can touch the wall or end a contact (0 after a restore: full scan).
     #[serde(skip)]
     seen_builds: SeenBuilds,
@@ -109,14 +110,15 @@ impl WallRecorder {
         }
     }
 
-    /// Feed one step. `frame_vz` is the chamber's lab velocity; `in_window` selects whether
-    /// per-step samples enter the histograms.
-    pub fn update(&mut self, w: &World, frame_vz: f64, in_window: bool) {
+    /// Feed one step, read through its view (also a step taken ahead). `frame_vz` is the
+    /// chamber's lab velocity; `in_window` selects whether per-step samples enter the
+    /// histograms.
+    pub fn update(&mut self, w: &StepView, frame_vz: f64, in_window: bool) {
         let builds = w.neighbor_builds();
         if builds != self.seen_builds.0 {
             // The candidate list changed: visit every ball once (same order, same result).
             self.seen_builds = SeenBuilds(builds);
-            for i in 0..w.particles().len() {
+            for i in 0..w.n_balls() {
                 self.update_ball(w, i, frame_vz, in_window);
             }
         } else {
@@ -127,18 +129,17 @@ impl WallRecorder {
     }
 
     #[inline]
-    fn update_ball(&mut self, w: &World, i: usize, frame_vz: f64, in_window: bool) {
+    fn update_ball(&mut self, w: &StepView, i: usize, frame_vz: f64, in_window: bool) {
         let nw = w.n_walls();
-        let p = w.particles();
         let law = w.wall_law_of(self.wall_index);
         let yields = law.model().yields();
         let t = w.time_s();
         let k = i * nw + self.wall_index;
-        let delta = w.walls_state().overlap[k];
-        let f = w.walls_state().fn_n[k];
+        let ws = w.walls_state();
+        let (delta, f) = (ws.overlap[k], ws.fn_n[k]);
         let a = &mut self.active[i];
         if delta > 0.0 && f > 0.0 {
-            let r = p.radius[i];
+            let (r, m) = (w.radius(i), w.mass(i));
             let (r_eff, _) = law.radii(r, f64::INFINITY);
             if !a.on {
                 let v = w.step_velocity(i);
@@ -148,16 +149,16 @@ impl WallRecorder {
                 *a = Active {
                     on: true,
                     onset_s: t,
-                    vn: -w.walls_state().vn[k],
-                    ke_rel: 0.5 * p.mass[i] * v.norm_squared(),
-                    ke_lab: 0.5 * p.mass[i] * vl.norm_squared(),
+                    vn: -ws.vn[k],
+                    ke_rel: 0.5 * m * v.norm_squared(),
+                    ke_lab: 0.5 * m * vl.norm_squared(),
                     peak_f: 0.0,
                     peak_s: [0.0; 3],
                     x: x.x,
                     y: x.y,
                     peak_delta: 0.0,
                     peak_p: 0.0,
-                    base_dmax: match w.walls_state().dmax[k] {
+                    base_dmax: match ws.dmax[k] {
                         dm if dm > delta => dm,
                         _ => 0.0,
                     },
@@ -165,7 +166,7 @@ impl WallRecorder {
             }
             if yields {
                 // The mean pressure on the law's contact radius, of its current branch.
-                let dmax = w.walls_state().dmax[k];
+                let dmax = ws.dmax[k];
                 let ac = law.model().contact_radius(law, delta, dmax, r_eff);
                 if ac > 0.0 {
                     a.peak_p = a.peak_p.max(f / (std::f64::consts::PI * ac * ac));
@@ -190,7 +191,7 @@ impl WallRecorder {
                 }
             }
         } else if a.on {
-            let (r_eff, _) = law.radii(p.radius[i], f64::INFINITY);
+            let (r_eff, _) = law.radii(w.radius(i), f64::INFINITY);
             let (contact_radius_m, peak_mean_pressure_pa, plastic) = if yields {
                 let dm = a.peak_delta.max(a.base_dmax);
                 let mut pl = law.plastic(r_eff, dm);
@@ -258,7 +259,8 @@ impl Recorder {
         }
     }
 
-    pub fn update(&mut self, w: &World, frame_vz: f64, in_window: bool) {
+    /// Feed one step (see [`WallRecorder::update`]).
+    pub fn update(&mut self, w: &StepView, frame_vz: f64, in_window: bool) {
         self.top.update(w, frame_vz, in_window);
         self.bottom.update(w, frame_vz, in_window);
         if in_window {
@@ -267,6 +269,10 @@ impl Recorder {
         }
     }
 
+    /// Keep every ball's position now.
+    ///
+    /// # Panics
+    /// While the world is ahead ([`World::particles`]).
     pub fn snapshot(&mut self, w: &World, phase: f64, chamber_z_m: f64) {
         let p = w.particles();
         self.snapshots.push(Snapshot {
