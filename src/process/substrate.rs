@@ -783,17 +783,14 @@ fn ring_profiles(
     radial_profile
 }
 
-/// The substrate map of the impacts of one statistics window (already restricted to the
-/// window by the caller) on the top disc of radius `disc_radius_m` (the chamber radius),
-/// window length `window_s`, fast impacts at approach >= `fast_min_speed_m_per_s`
-/// (`output::IMPACT_MIN_SPEED_M_PER_S`). Refuses invalid options and non-finite inputs.
-pub fn substrate_map(
+/// The checks of [`substrate_map`]'s arguments: options, finite geometry, every impact.
+fn check_map_input(
     impacts: &[ImpactSample],
     disc_radius_m: f64,
     window_s: f64,
     fast_min_speed_m_per_s: f64,
     opts: &MapOptions,
-) -> Result<SubstrateMap, MapError> {
+) -> Result<(), MapError> {
     opts.validate()?;
     check_input(
         "disc_radius_m",
@@ -816,34 +813,32 @@ pub fn substrate_map(
     for (i, s) in impacts.iter().enumerate() {
         check_impact(i, s)?;
     }
-    let (nr, ns) = (opts.rings, opts.sectors);
-    let nb = nr * ns;
-    let disc_area = PI * disc_radius_m * disc_radius_m;
-    let bin_area = disc_area / nb as f64;
-    let sigma = opts.coverage_stress_pa;
-    let cut = fast_min_speed_m_per_s;
+    Ok(())
+}
 
-    let mut groups: Vec<Group> = (0..nb)
-        .map(|_| Group {
-            members: Vec::new(),
-        })
-        .collect();
-    let mut outside = 0;
-    let mut r_max: f64 = 0.0;
-    for s in impacts {
-        let r = s.x_m.hypot(s.y_m);
-        r_max = r_max.max(r);
-        if r > disc_radius_m {
-            outside += 1;
-        }
-        let (k, j) = bin_of(s.x_m, s.y_m, disc_radius_m, nr, ns);
-        groups[k * ns + j].members.push(s);
-    }
+/// The disc's equal-area bins and the window they count over.
+struct BinGrid {
+    radius_m: f64,
+    rings: usize,
+    sectors: usize,
+    bin_area_m2: f64,
+    window_s: f64,
+}
 
-    let plastic = impacts.iter().any(|s| s.plastic_work_j.is_some());
-    let mut bins = Vec::with_capacity(nb);
-    let mut qual_counts = Vec::with_capacity(nb);
-    let mut qual_footprint = Vec::with_capacity(nb);
+/// One [`MapBin`] per group (ring-major), with each bin's count of impacts above the
+/// coverage stress `sigma` and their mean footprint (the coverage time's inputs).
+fn map_bins(
+    groups: &[Group],
+    disc: &BinGrid,
+    cut: f64,
+    sigma: f64,
+    plastic: bool,
+) -> (Vec<MapBin>, Vec<usize>, Vec<f64>) {
+    let (nr, ns) = (disc.rings, disc.sectors);
+    let (bin_area, window_s) = (disc.bin_area_m2, disc.window_s);
+    let mut bins = Vec::with_capacity(nr * ns);
+    let mut qual_counts = Vec::with_capacity(nr * ns);
+    let mut qual_footprint = Vec::with_capacity(nr * ns);
     for k in 0..nr {
         for j in 0..ns {
             let g = &groups[k * ns + j];
@@ -854,8 +849,8 @@ pub fn substrate_map(
             qual_counts.push(nq);
             qual_footprint.push(if nq > 0 { fsum / nq as f64 } else { 0.0 });
             bins.push(MapBin {
-                r_inner_m: ring_edge_m(disc_radius_m, nr, k),
-                r_outer_m: ring_edge_m(disc_radius_m, nr, k + 1),
+                r_inner_m: ring_edge_m(disc.radius_m, nr, k),
+                r_outer_m: ring_edge_m(disc.radius_m, nr, k + 1),
                 theta_lo_rad: sector_edge_rad(ns, j),
                 theta_hi_rad: sector_edge_rad(ns, j + 1),
                 area_m2: bin_area,
@@ -879,6 +874,60 @@ pub fn substrate_map(
             });
         }
     }
+    (bins, qual_counts, qual_footprint)
+}
+
+/// The substrate map of the impacts of one statistics window (already restricted to the
+/// window by the caller) on the top disc of radius `disc_radius_m` (the chamber radius),
+/// window length `window_s`, fast impacts at approach >= `fast_min_speed_m_per_s`
+/// (`output::IMPACT_MIN_SPEED_M_PER_S`). Refuses invalid options and non-finite inputs.
+pub fn substrate_map(
+    impacts: &[ImpactSample],
+    disc_radius_m: f64,
+    window_s: f64,
+    fast_min_speed_m_per_s: f64,
+    opts: &MapOptions,
+) -> Result<SubstrateMap, MapError> {
+    check_map_input(
+        impacts,
+        disc_radius_m,
+        window_s,
+        fast_min_speed_m_per_s,
+        opts,
+    )?;
+    let (nr, ns) = (opts.rings, opts.sectors);
+    let nb = nr * ns;
+    let disc_area = PI * disc_radius_m * disc_radius_m;
+    let bin_area = disc_area / nb as f64;
+    let cut = fast_min_speed_m_per_s;
+
+    let mut groups: Vec<Group> = (0..nb)
+        .map(|_| Group {
+            members: Vec::new(),
+        })
+        .collect();
+    let mut outside = 0;
+    let mut r_max: f64 = 0.0;
+    for s in impacts {
+        let r = s.x_m.hypot(s.y_m);
+        r_max = r_max.max(r);
+        if r > disc_radius_m {
+            outside += 1;
+        }
+        let (k, j) = bin_of(s.x_m, s.y_m, disc_radius_m, nr, ns);
+        groups[k * ns + j].members.push(s);
+    }
+
+    let plastic = impacts.iter().any(|s| s.plastic_work_j.is_some());
+    let disc = BinGrid {
+        radius_m: disc_radius_m,
+        rings: nr,
+        sectors: ns,
+        bin_area_m2: bin_area,
+        window_s,
+    };
+    let (bins, qual_counts, qual_footprint) =
+        map_bins(&groups, &disc, cut, opts.coverage_stress_pa, plastic);
 
     let radial_profile = ring_profiles(&bins, &groups, opts, disc_radius_m, window_s, cut);
 
