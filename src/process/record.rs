@@ -3,6 +3,7 @@
 //! collision, histograms, and ball snapshots for the motion figure.
 
 use super::stats::LogHistogram;
+use crate::dem::law::ContactLaw;
 use crate::dem::stress::AreaDefinition;
 use crate::dem::walls::WallRole;
 use crate::dem::world::StepView;
@@ -71,6 +72,16 @@ struct Active {
     peak_p: f64,
 }
 
+/// What every ball's update of one step shares: the wall's law, whether it yields, the
+/// chamber's lab velocity, whether the step is in the statistics window.
+#[derive(Clone, Copy)]
+struct StepIn<'a> {
+    law: &'a ContactLaw,
+    yields: bool,
+    frame_vz: f64,
+    in_window: bool,
+}
+
 /// Recorder for one wall.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WallRecorder {
@@ -114,25 +125,37 @@ impl WallRecorder {
     /// chamber's lab velocity; `in_window` selects whether per-step samples enter the
     /// histograms.
     pub fn update(&mut self, w: &StepView, frame_vz: f64, in_window: bool) {
+        // The wall's law once per step, not per candidate.
+        let law = *w.wall_law_of(self.wall_index);
+        let step = StepIn {
+            law: &law,
+            yields: law.model().yields(),
+            frame_vz,
+            in_window,
+        };
         let builds = w.neighbor_builds();
         if builds != self.seen_builds.0 {
             // The candidate list changed: visit every ball once (same order, same result).
             self.seen_builds = SeenBuilds(builds);
             for i in 0..w.n_balls() {
-                self.update_ball(w, i, frame_vz, in_window);
+                self.update_ball(w, i, &step);
             }
         } else {
             for &i in w.wall_candidates(self.wall_index) {
-                self.update_ball(w, i as usize, frame_vz, in_window);
+                self.update_ball(w, i as usize, &step);
             }
         }
     }
 
     #[inline]
-    fn update_ball(&mut self, w: &StepView, i: usize, frame_vz: f64, in_window: bool) {
+    fn update_ball(&mut self, w: &StepView, i: usize, step: &StepIn) {
+        let StepIn {
+            law,
+            yields,
+            frame_vz,
+            in_window,
+        } = *step;
         let nw = w.n_walls();
-        let law = w.wall_law_of(self.wall_index);
-        let yields = law.model().yields();
         let t = w.time_s();
         let k = i * nw + self.wall_index;
         let ws = w.walls_state();
