@@ -4,7 +4,7 @@
 # row is skipped, an interrupted one resumes from its checkpoint, so rerun this script
 # after any stop. The binary is pinned to one commit (COMMIT below) so that every row,
 # resumed or not, comes from the same code; it is rebuilt in a worktree when missing.
-#   usage: nohup bench/design/run.sh [ROWS] &      ROWS: all (default) | no1mm
+#   usage: nohup bench/design/run.sh [ROWS] &      ROWS: all (default) | no1mm | no2mm
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 COMMIT=fc585014
@@ -24,6 +24,12 @@ if [ "$rows" = no1mm ]; then
   # surface's 34 nodes fill first; the full file then adds only the 1 mm rows.
   grep -v '^d1_' "$csv" >target/sweep/design_no1mm.csv
   csv=target/sweep/design_no1mm.csv
+elif [ "$rows" = no2mm ]; then
+  # Also without the 2 mm rows (1,047-4,607 balls, hours each on one core): the 3-20 mm
+  # nodes cost about two hours in all, so the surface's shape is there first. A row's
+  # result does not depend on which file lists it (one pinned binary, one row each).
+  grep -v '^d[12]_' "$csv" >target/sweep/design_no2mm.csv
+  csv=target/sweep/design_no2mm.csv
 fi
 export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
 exec nice -n 10 "$bin" sweep "$csv" --out data/dem/design >>target/sweep/sweep.log 2>&1
