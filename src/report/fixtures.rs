@@ -215,17 +215,21 @@ pub fn substrate_tree(root: &Path) {
         chamber_radius_m: wall,
         rim_share_never_hit: 1.0 - (disc / wall).powi(2),
     };
-    let summary = json!({
-        "condition": {"d_mm": 5.0, "balls": 125, "ff": ff_of(5.0, 125), "law": "hertz",
-            "area_definition": "force_hertz", "chamber_radius_m": wall},
-        "run": {"window_s": window, "version": "0.1.0", "seed": 1},
-        "substrate": sub,
-    });
-    fs::write(
-        dir.join("summary.json"),
-        serde_json::to_string_pretty(&summary).unwrap(),
-    )
-    .unwrap();
+    // A whole summary (the run's blocks from `condition_in`) with the map's block.
+    condition_in(
+        root,
+        super::inputs::SUBSTRATE_RUN,
+        "hertz",
+        5.0,
+        125,
+        4300.0,
+        1,
+    );
+    let p = dir.join("summary.json");
+    let mut summary: serde_json::Value = serde_json::from_slice(&fs::read(&p).unwrap()).unwrap();
+    summary["run"]["window_s"] = json!(window);
+    summary["substrate"] = serde_json::to_value(&sub).unwrap();
+    fs::write(&p, serde_json::to_string_pretty(&summary).unwrap()).unwrap();
 }
 
 /// [`dem_tree`] plus an illustrative adhesion CSV, `models/adhesion.json` and

@@ -60,12 +60,35 @@ pub struct ConditionExtra {
     pub chamber_height_m: Option<f64>,
 }
 
+/// The `substrate` keys the report uses beyond the adhesion module's struct.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+pub struct SubstrateExtra {
+    #[serde(default)]
+    pub uniformity_cv_rings: Option<f64>,
+    #[serde(default)]
+    pub coverage_time_s: Option<CoverageBounds>,
+}
+
+/// `substrate.coverage_time_s` bounds from the window length (s), and the share of the
+/// disc that can be covered at all (bins without a qualifying impact never are).
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+pub struct CoverageBounds {
+    #[serde(default)]
+    pub attainable_share: Option<f64>,
+    #[serde(default)]
+    pub lower: Option<f64>,
+    #[serde(default)]
+    pub upper: Option<f64>,
+}
+
 #[derive(Default, Deserialize)]
 struct RawSummary {
     #[serde(default)]
     condition: ConditionExtra,
     #[serde(default)]
     run: RunExtra,
+    #[serde(default)]
+    substrate: Option<SubstrateExtra>,
 }
 
 /// One simulated condition: its directory and summary.
@@ -78,6 +101,7 @@ pub struct Run {
     pub loaded: LoadedSummary,
     pub extra: RunExtra,
     pub chamber: ConditionExtra,
+    pub substrate: SubstrateExtra,
 }
 
 impl Run {
@@ -181,6 +205,7 @@ pub fn load_runs(root: &Path, rel: &str) -> Result<Vec<Run>> {
                 loaded: l,
                 extra: raw.run,
                 chamber: raw.condition,
+                substrate: raw.substrate.unwrap_or_default(),
             }
         })
         .collect();

@@ -21,6 +21,7 @@ pub mod stress_distribution;
 pub mod stress_vs;
 pub mod style;
 pub mod substrate_map;
+pub mod substrate_vs;
 
 #[cfg(test)]
 pub(crate) mod fixtures;
@@ -170,7 +171,7 @@ impl Ctx {
 type ChartFn = fn(&Ctx, &Path) -> Result<Rendered>;
 
 /// Every chart: output file name and the function drawing it.
-pub const CHARTS: [(&str, ChartFn); 10] = [
+pub const CHARTS: [(&str, ChartFn); 12] = [
     (motion_cycle::FILE, motion_cycle::render),
     (ke_at_collision::FILE, ke_at_collision::render),
     (stress_distribution::FILE_FF, stress_distribution::render_ff),
@@ -180,6 +181,8 @@ pub const CHARTS: [(&str, ChartFn); 10] = [
     (adhesion_fit::FILE, adhesion_fit::render),
     (adhesion_map::FILE, adhesion_map::render),
     (substrate_map::FILE, substrate_map::render),
+    (substrate_vs::FILE_D, substrate_vs::render_d),
+    (substrate_vs::FILE_FF, substrate_vs::render_ff),
     (convergence::FILE, convergence::render),
 ];
 
