@@ -18,12 +18,13 @@ cases=(
   "linear|d5_n125|--d 5 --balls 125 --time 0.3 --window 0.2"
   "linear|d3_n590|--d 3 --balls 590 --time 0.15 --window 0.1"
 )
-# Law by law (hertz first: it sets the default the design sweep runs at), then seed by seed.
+# Law by law (hertz first: it sets the default the design sweep runs at), then condition
+# by condition in the order above (the cheap 5 mm bed's three seeds first), seed by seed.
 for want in hertz linear; do
- for seed in $seeds; do
-  for c in "${cases[@]}"; do
-    IFS='|' read -r law name args <<<"$c"
-    [ "$law" = "$want" ] || continue
+ for c in "${cases[@]}"; do
+  IFS='|' read -r law name args <<<"$c"
+  [ "$law" = "$want" ] || continue
+  for seed in $seeds; do
     for spc in $spcs; do
       dir="$root/$law/${name}_spc${spc}_seed${seed}"
       if [ -f "$dir/summary.json" ]; then continue; fi
