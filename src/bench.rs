@@ -347,7 +347,7 @@ pub fn throughput(
         Some(start_s) => (start_s, dt),
         None => {
             if let Some(f) = win.settle_dt_factor {
-                run.world.set_dt(dt * f).map_err(Error::Dem)?;
+                run.world.set_dt(dt * f)?;
             }
             let settle_dt = run.world.config().dt_s;
             let t = Instant::now();
@@ -375,9 +375,7 @@ pub fn throughput(
                 "skin-d = {k}: allowed range is (0, 1] (a fraction of d)"
             )));
         }
-        run.world
-            .set_skin(k * run.condition.diameter_m)
-            .map_err(Error::Dem)?;
+        run.world.set_skin(k * run.condition.diameter_m)?;
     }
     run.advance(steps, &stop)?;
     let timed_from_s = run.world.time_s();
@@ -482,7 +480,7 @@ pub fn throughput(
     // The engine alone (no recording, no protocol bookkeeping), same state.
     let t = Instant::now();
     for _ in 0..steps {
-        run.world.step().map_err(|e| Error::Dem(e.to_string()))?;
+        run.world.step()?;
     }
     let engine_only = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
     let median_rate = median(&rates);

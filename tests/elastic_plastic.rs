@@ -2,6 +2,7 @@
 //! against its closed forms, with the tolerances stated per test: restitution, peak force
 //! and contact time vs impact speed, the elastic limit, and the energy balance.
 
+use bic::dem;
 use bic::dem::impact::{run_impact, ImpactResult, ImpactSpec, Target};
 use bic::dem::law::thornton::{thornton_restitution, ThorntonPair};
 use bic::dem::law::{ContactLaw, LawConfig, LawKind};
@@ -214,22 +215,45 @@ fn bad_substrate_input_names_the_field() {
     let mut s = Substrate::preset(SubstrateKind::Ti6al4v);
     s.yield_pressure_pa = Some(0.0);
     let e = ContactLaw::substrate(&cfg, &ball, &s).unwrap_err();
-    assert!(e.contains("yield-pressure") && e.contains("> 0"), "{e}");
+    assert!(matches!(e, dem::Error::YieldPressure { .. }), "{e:?}");
+    assert_eq!(
+        e.to_string(),
+        "yield-pressure = 0.0000 MPa must be > 0 (the substrate's limiting contact pressure)"
+    );
     s.yield_pressure_pa = Some(2e11);
     let e = ContactLaw::substrate(&cfg, &ball, &s).unwrap_err();
-    assert!(e.contains("yield-pressure") && e.contains("E*"), "{e}");
+    assert!(matches!(e, dem::Error::YieldPressureAboveModulus { .. }));
+    let e = e.to_string();
+    assert!(
+        e.starts_with("yield-pressure = 200000.0000 MPa must be below the ball–substrate E* = ")
+    );
     s = Substrate::preset(SubstrateKind::TiCp2);
     s.material.yield_stress_pa = Some(-1.0);
-    let e = ContactLaw::substrate(&cfg, &ball, &s).unwrap_err();
-    assert!(e.contains("yield_stress_pa"), "{e}");
+    let e = ContactLaw::substrate(&cfg, &ball, &s)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "yield_stress_pa = -1 must be > 0 (a finite yield stress, Pa)"
+    );
     let e = ContactLaw::new(&LawConfig::new(LawKind::Thornton), &ball, &ball, false).unwrap_err();
-    assert!(
-        e.contains("law = thornton") && e.contains("--substrate"),
-        "{e}"
+    assert!(matches!(
+        e,
+        dem::Error::SubstrateOnlyLaw {
+            law: LawKind::Thornton
+        }
+    ));
+    assert_eq!(
+        e.to_string(),
+        "law = thornton: the elastic–plastic law is the substrate's; choose it with \
+         --substrate ti-cp2 | ti6al4v (balls and chamber walls use linear or hertz)"
     );
     let mut spec = ImpactSpec::new(0.005, 1.0, Target::Ball, LawKind::Hertz);
     spec.substrate = Some(Substrate::preset(SubstrateKind::TiCp2));
-    assert!(run_impact(&spec).unwrap_err().contains("substrate"));
+    assert_eq!(
+        run_impact(&spec).unwrap_err().to_string(),
+        "substrate applies to --target wall only (the wall is the substrate)"
+    );
 }
 
 /// From the command line: `bic impact --substrate` reports the elastic–plastic impact

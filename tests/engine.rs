@@ -418,18 +418,33 @@ fn step_velocity_of_a_ball_off_the_walls_refused_ahead() {
 #[test]
 fn setters_refuse_while_ahead() {
     let mut w = world_ahead();
-    assert!(w.set_velocity(0, Vec3::zeros()).is_err());
-    assert!(w.set_position(0, Vec3::zeros()).is_err());
-    assert!(w.set_frame(FrameMotion::Static).is_err());
-    assert!(w.set_skin(1e-4).is_err());
-    assert!(w.set_wall_shape(0, w.walls()[0].shape).is_err());
+    let ahead = |r: Result<_, bic::dem::Error>, what: &str| {
+        let e = r.unwrap_err();
+        assert!(matches!(e, bic::dem::Error::Ahead { .. }), "{e:?}");
+        let msg = format!("{what} cannot change between a step taken ahead and the next one");
+        assert_eq!(e.to_string(), msg);
+    };
+    ahead(w.set_velocity(0, Vec3::zeros()), "a ball's velocity");
+    ahead(w.set_position(0, Vec3::zeros()), "a ball's position");
+    ahead(w.set_frame(FrameMotion::Static), "the frame motion");
+    ahead(w.set_skin(1e-4), "the skin");
+    ahead(w.set_wall_shape(0, w.walls()[0].shape), "a wall");
+    ahead(w.set_dt(1e-7).map(|_| ()), "dt");
     // Refused ahead, allowed (no half-stepped state) in between.
     assert!(w.time_s() > 0.0 && w.walls_state().overlap.len() == 200 * w.n_walls());
     w.set_parallel_min_balls(0);
     assert!(!w.step().unwrap().is_ahead());
     let v = w.particles().vel[0];
     w.set_velocity(0, v).unwrap();
-    assert!(w.set_velocity(200, v).is_err(), "no ball 200");
+    let e = w.set_velocity(200, v).unwrap_err();
+    assert!(matches!(
+        e,
+        bic::dem::Error::NoBall {
+            index: 200,
+            len: 200
+        }
+    ));
+    assert_eq!(e.to_string(), "ball 200: the world has 200 balls (0..200)");
     w.set_frame(FrameMotion::Static).unwrap();
     w.snapshot();
 }

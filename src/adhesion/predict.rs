@@ -431,9 +431,10 @@ fn predict_with_id(
 /// The default protocol under the model's law and area definition: what
 /// `bic predict --simulate` runs.
 pub fn simulation_protocol(model: &AdhesionModel) -> Result<Protocol> {
-    let law = LawConfig::new(model.dem.law.parse().map_err(Error::Invalid)?);
+    let invalid = |e: crate::dem::ParseError| Error::Invalid(e.to_string());
+    let law = LawConfig::new(model.dem.law.parse().map_err(invalid)?);
     let mut protocol = Protocol::new(law);
-    protocol.area = model.dem.area_definition.parse().map_err(Error::Invalid)?;
+    protocol.area = model.dem.area_definition.parse().map_err(invalid)?;
     Ok(protocol)
 }
 

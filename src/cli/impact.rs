@@ -66,13 +66,12 @@ pub fn impact(a: ImpactArgs) -> Result<()> {
             &spec.material,
             &spec.material,
             false,
-        )
-        .map_err(anyhow::Error::msg)?;
+        )?;
         let kn = linear.linear_kn(spec.diameter_m / 4.0);
         let m = bic::dem::material::sphere_mass(spec.diameter_m, spec.material.density_kg_per_m3);
         spec.dt_s = Some(bic::dem::timestep::paper_dt(m, kn));
     }
-    let r = run_impact(&spec).map_err(anyhow::Error::msg)?;
+    let r = run_impact(&spec)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
         return Ok(());

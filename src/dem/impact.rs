@@ -1,6 +1,7 @@
 //! Single-impact calculator: one ball against the flat top wall or an identical ball at
 //! rest. It is both a quick tool (`bic impact`) and the verification driver of the tests.
 
+use super::error::{Error, ParseError};
 use super::law::{LawConfig, LawKind, TensilePolicy};
 use super::material::{harmonic, Material, Substrate};
 use super::state::{Particles, Vec3};
@@ -19,12 +20,16 @@ pub enum Target {
 }
 
 impl std::str::FromStr for Target {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> Result<Self, ParseError> {
         match s {
             "wall" => Ok(Target::Wall),
             "ball" => Ok(Target::Ball),
-            _ => Err(format!("target = {s:?}: allowed values are wall, ball")),
+            _ => Err(ParseError {
+                field: "target",
+                value: s.to_string(),
+                allowed: "wall, ball".to_string(),
+            }),
         }
     }
 }
@@ -129,33 +134,38 @@ fn refine_peak(a: f64, b: f64, c: f64) -> f64 {
     b - 0.25 * (a - c) * x
 }
 
-pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
+pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
+    let check = |field, value: f64, ok: bool, unit, allowed| {
+        if value.is_finite() && ok {
+            Ok(())
+        } else {
+            Err(Error::OutOfRange {
+                field,
+                value,
+                unit,
+                allowed,
+            })
+        }
+    };
     let d = spec.diameter_m;
-    if !d.is_finite() || d <= 0.0 {
-        return Err(format!("d = {d} m must be > 0"));
-    }
+    check("d", d, d > 0.0, "m", "must be > 0")?;
     let v = spec.speed_m_per_s;
-    if !v.is_finite() || v <= 0.0 {
-        return Err(format!("v = {v} m/s must be > 0"));
-    }
+    check("v", v, v > 0.0, "m/s", "must be > 0")?;
     let ang = spec.angle_deg;
-    if !ang.is_finite() || !(0.0..90.0).contains(&ang) {
-        return Err(format!("angle-deg = {ang} must be in [0, 90)"));
-    }
+    let in_range = (0.0..90.0).contains(&ang);
+    check("angle-deg", ang, in_range, "", "must be in [0, 90)")?;
     if spec.target == Target::Ball && spec.substrate.is_some() {
-        return Err("substrate applies to --target wall only (the wall is the substrate)".into());
-    }
-    if spec.target == Target::Ball && ang != 0.0 {
-        return Err(
-            "angle-deg applies to --target wall only (ball–ball impacts are head-on)".into(),
-        );
-    }
-    if !spec.steps_per_contact.is_finite() || spec.steps_per_contact < 1.0 {
-        return Err(format!(
-            "steps-per-contact = {} must be >= 1",
-            spec.steps_per_contact
+        return Err(Error::Invalid(
+            "substrate applies to --target wall only (the wall is the substrate)".into(),
         ));
     }
+    if spec.target == Target::Ball && ang != 0.0 {
+        return Err(Error::Invalid(
+            "angle-deg applies to --target wall only (ball–ball impacts are head-on)".into(),
+        ));
+    }
+    let n = spec.steps_per_contact;
+    check("steps-per-contact", n, n >= 1.0, "", "must be >= 1")?;
     spec.material.validate()?;
     let r = 0.5 * d;
     let th = ang.to_radians();
@@ -242,7 +252,7 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
     let mut t_end = None;
     let mut steps_after = 0;
     while world.step_count() < max_steps {
-        world.step().map_err(|e| e.to_string())?;
+        world.step()?;
         let (delta, fn_n, vn, dmax) = match spec.target {
             Target::Wall => {
                 // Signed overlap from the geometry (the wall state is 0 when apart).
@@ -305,8 +315,7 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, String> {
         }
         prev = (delta, raw);
     }
-    let contact_time_s =
-        t_end.ok_or_else(|| format!("contact did not end within {max_steps} steps"))?;
+    let contact_time_s = t_end.ok_or(Error::ContactNotEnded { max_steps })?;
     let p = world.particles();
     let (restitution, e_t, spin) = match spec.target {
         Target::Wall => (

@@ -1,5 +1,6 @@
 //! Material parameters and the effective (pair) quantities that contact laws use.
 
+use super::error::Error;
 use crate::consts;
 use serde::{Deserialize, Serialize};
 
@@ -38,35 +39,33 @@ impl Material {
     }
 
     /// Check every field; the message names the field and its allowed range.
-    pub fn validate(&self) -> Result<(), String> {
-        let ok = |v: f64| v.is_finite();
-        if !ok(self.young_pa) || self.young_pa <= 0.0 {
-            return Err(format!("young_pa = {} must be > 0", self.young_pa));
-        }
-        if !ok(self.poisson) || self.poisson <= -1.0 || self.poisson >= 0.5 {
-            return Err(format!("poisson = {} must be in (-1, 0.5)", self.poisson));
-        }
-        if !ok(self.density_kg_per_m3) || self.density_kg_per_m3 <= 0.0 {
-            return Err(format!(
-                "density_kg_per_m3 = {} must be > 0",
-                self.density_kg_per_m3
-            ));
-        }
-        if !ok(self.restitution) || self.restitution <= 0.0 || self.restitution > 1.0 {
-            return Err(format!(
-                "restitution = {} must be in (0, 1]",
-                self.restitution
-            ));
-        }
-        if !ok(self.friction) || self.friction < 0.0 {
-            return Err(format!("friction = {} must be >= 0", self.friction));
-        }
-        if let Some(y) = self.yield_stress_pa {
-            if !ok(y) || y <= 0.0 {
-                return Err(format!(
-                    "yield_stress_pa = {y} must be > 0 (a finite yield stress, Pa)"
-                ));
+    pub fn validate(&self) -> Result<(), Error> {
+        let check = |field, value: f64, ok: bool, allowed| {
+            if value.is_finite() && ok {
+                Ok(())
+            } else {
+                Err(Error::OutOfRange {
+                    field,
+                    value,
+                    unit: "",
+                    allowed,
+                })
             }
+        };
+        let (e, nu, rho) = (self.young_pa, self.poisson, self.density_kg_per_m3);
+        check("young_pa", e, e > 0.0, "must be > 0")?;
+        check("poisson", nu, nu > -1.0 && nu < 0.5, "must be in (-1, 0.5)")?;
+        check("density_kg_per_m3", rho, rho > 0.0, "must be > 0")?;
+        let (r, mu) = (self.restitution, self.friction);
+        check("restitution", r, r > 0.0 && r <= 1.0, "must be in (0, 1]")?;
+        check("friction", mu, mu >= 0.0, "must be >= 0")?;
+        if let Some(y) = self.yield_stress_pa {
+            check(
+                "yield_stress_pa",
+                y,
+                y > 0.0,
+                "must be > 0 (a finite yield stress, Pa)",
+            )?;
         }
         Ok(())
     }
@@ -151,22 +150,18 @@ impl Substrate {
 
     /// Check the material and p_y against the pairing with `ball`: 0 < p_y < E* (above
     /// E* the contact would never yield before the overlap exceeds the radius).
-    pub fn validate(&self, ball: &Material) -> Result<(), String> {
+    pub fn validate(&self, ball: &Material) -> Result<(), Error> {
         self.material.validate()?;
         if let Some(p) = self.yield_pressure_pa {
             let e_star = effective_young(ball, &self.material);
             if !p.is_finite() || p <= 0.0 {
-                return Err(format!(
-                    "yield-pressure = {:.4} MPa must be > 0 (the substrate's limiting contact pressure)",
-                    p * 1e-6
-                ));
+                return Err(Error::YieldPressure { pressure_pa: p });
             }
             if p >= e_star {
-                return Err(format!(
-                    "yield-pressure = {:.4} MPa must be below the ball–substrate E* = {:.1} MPa",
-                    p * 1e-6,
-                    e_star * 1e-6
-                ));
+                return Err(Error::YieldPressureAboveModulus {
+                    pressure_pa: p,
+                    e_star_pa: e_star,
+                });
             }
         }
         Ok(())
@@ -220,9 +215,11 @@ mod tests {
     fn validate_names_field() {
         let mut m = Material::zro2();
         m.restitution = 1.5;
-        assert!(m.validate().unwrap_err().contains("restitution"));
+        let e = m.validate().unwrap_err().to_string();
+        assert_eq!(e, "restitution = 1.5 must be in (0, 1]");
         m = Material::zro2();
         m.poisson = f64::NAN;
-        assert!(m.validate().unwrap_err().contains("poisson"));
+        let e = m.validate().unwrap_err().to_string();
+        assert_eq!(e, "poisson = NaN must be in (-1, 0.5)");
     }
 }

@@ -2,6 +2,7 @@
 //! integration. Knows nothing about coating, recording or adhesion.
 
 pub mod contact_state;
+pub mod error;
 pub mod frame;
 pub mod impact;
 pub mod integrate;
@@ -19,6 +20,7 @@ pub mod timestep;
 pub mod walls;
 pub mod world;
 
+pub use error::{Error, ParseError};
 pub use law::{DampingRule, LawConfig, LawKind, TensilePolicy};
 pub use material::Material;
 pub use state::{Particles, Vec3};

@@ -89,15 +89,15 @@ impl AreaDefinition {
 }
 
 impl std::str::FromStr for AreaDefinition {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = super::error::ParseError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         AreaDefinition::ALL
             .into_iter()
             .find(|a| a.name() == s)
-            .ok_or_else(|| {
-                format!(
-                    "area = {s:?}: allowed values are hertz_overlap, geometric_cap, force_hertz"
-                )
+            .ok_or_else(|| super::error::ParseError {
+                field: "area",
+                value: s.to_string(),
+                allowed: "hertz_overlap, geometric_cap, force_hertz".to_string(),
             })
     }
 }

@@ -5,6 +5,7 @@
 //! Integration is velocity Verlet (kick-drift-kick) for translation and rotation; velocity
 //! dependent forces use the half-step velocity, as LIGGGHTS does.
 
+use super::error::Error;
 use super::integrate;
 use super::law::{ContactLaw, LawCoefs, LawConfig};
 use super::material::{Material, Substrate};
@@ -209,9 +210,22 @@ pub struct World {
     stage_times: StageTimes,
 }
 
-fn check_dt(dt_s: f64) -> Result<(), String> {
+fn check_dt(dt_s: f64) -> Result<(), Error> {
     if !dt_s.is_finite() || dt_s <= 0.0 {
-        return Err(format!("dt = {dt_s} s must be > 0"));
+        return Err(Error::TimeStep { dt_s });
+    }
+    Ok(())
+}
+
+/// A Verlet skin must be finite and > 0.
+fn check_skin(skin_m: f64) -> Result<(), Error> {
+    if !skin_m.is_finite() || skin_m <= 0.0 {
+        return Err(Error::OutOfRange {
+            field: "skin",
+            value: skin_m,
+            unit: "m",
+            allowed: "must be > 0",
+        });
     }
     Ok(())
 }
@@ -238,11 +252,9 @@ impl World {
         config: SimConfig,
         walls: Vec<Wall>,
         particles: Particles,
-    ) -> Result<(World, Vec<String>), String> {
+    ) -> Result<(World, Vec<String>), Error> {
         check_dt(config.dt_s)?;
-        if !config.skin_m.is_finite() || config.skin_m <= 0.0 {
-            return Err(format!("skin = {} m must be > 0", config.skin_m));
-        }
+        check_skin(config.skin_m)?;
         let ball_law = ContactLaw::new(
             &config.law,
             &config.ball_material,
@@ -304,11 +316,9 @@ impl World {
 
     /// Change the time step (e.g. once the contact scales of the built world are known);
     /// returns the same warnings as [`World::new`].
-    pub fn set_dt(&mut self, dt_s: f64) -> Result<Vec<String>, String> {
+    pub fn set_dt(&mut self, dt_s: f64) -> Result<Vec<String>, Error> {
         check_dt(dt_s)?;
-        if self.ahead {
-            return Err("dt cannot change between a step taken ahead and the next one".into());
-        }
+        self.check_not_ahead("dt")?;
         self.config.dt_s = dt_s;
         Ok(self.dt_warnings(10.0))
     }
@@ -405,12 +415,8 @@ impl World {
 
     /// Move the frame differently from now on (e.g. the vibration starting after
     /// settling).
-    pub fn set_frame(&mut self, frame: FrameMotion) -> Result<(), String> {
-        if self.ahead {
-            return Err(
-                "the frame motion cannot change between a step taken ahead and the next one".into(),
-            );
-        }
+    pub fn set_frame(&mut self, frame: FrameMotion) -> Result<(), Error> {
+        self.check_not_ahead("the frame motion")?;
         self.config.frame = frame;
         Ok(())
     }
@@ -424,29 +430,32 @@ impl World {
     /// Place ball `i` at `pos` (e.g. a test's initial condition). The lists are rebuilt
     /// before the next force computation; the forces are those of the old position until
     /// then (the next step's first half kick uses them).
-    pub fn set_position(&mut self, i: usize, pos: Vec3) -> Result<(), String> {
-        self.check_ball_edit(i, "position")?;
+    pub fn set_position(&mut self, i: usize, pos: Vec3) -> Result<(), Error> {
+        self.check_ball_edit(i, "a ball's position")?;
         self.particles.pos[i] = pos;
         self.lists_stale = true;
         Ok(())
     }
 
     /// Give ball `i` the velocity `vel` (simulation frame; e.g. a test's kick).
-    pub fn set_velocity(&mut self, i: usize, vel: Vec3) -> Result<(), String> {
-        self.check_ball_edit(i, "velocity")?;
+    pub fn set_velocity(&mut self, i: usize, vel: Vec3) -> Result<(), Error> {
+        self.check_ball_edit(i, "a ball's velocity")?;
         self.particles.vel[i] = vel;
         Ok(())
     }
 
-    fn check_ball_edit(&self, i: usize, what: &str) -> Result<(), String> {
-        let n = self.particles.len();
-        if i >= n {
-            return Err(format!("ball {i}: the world has {n} balls (0..{n})"));
+    fn check_ball_edit(&self, i: usize, what: &'static str) -> Result<(), Error> {
+        let len = self.particles.len();
+        if i >= len {
+            return Err(Error::NoBall { index: i, len });
         }
+        self.check_not_ahead(what)
+    }
+
+    /// Refuse to change `what` while ahead: the next step is half taken with the old one.
+    fn check_not_ahead(&self, what: &'static str) -> Result<(), Error> {
         if self.ahead {
-            return Err(format!(
-                "a ball's {what} cannot change between a step taken ahead and the next one"
-            ));
+            return Err(Error::Ahead { what });
         }
         Ok(())
     }
@@ -464,15 +473,13 @@ impl World {
     /// candidates are chosen at list builds from the walls as they were, so the lists
     /// are rebuilt before the next force computation: a ball already within the skin of
     /// the new shape is a candidate at once (test: `moved_lid_is_seen_at_once`).
-    pub fn set_wall_shape(&mut self, k: usize, shape: WallShape) -> Result<(), String> {
-        if self.ahead {
-            return Err("a wall cannot change between a step taken ahead and the next one".into());
-        }
-        let n = self.walls.len();
+    pub fn set_wall_shape(&mut self, k: usize, shape: WallShape) -> Result<(), Error> {
+        self.check_not_ahead("a wall")?;
+        let len = self.walls.len();
         let w = self
             .walls
             .get_mut(k)
-            .ok_or_else(|| format!("wall {k}: the world has {n} walls (0..{n})"))?;
+            .ok_or(Error::NoWall { index: k, len })?;
         w.shape = shape;
         self.lists_stale = true;
         Ok(())
@@ -480,15 +487,9 @@ impl World {
 
     /// Change the Verlet skin (e.g. with the step: [`skin_for`](super::neighbors::skin_for)); the lists are
     /// rebuilt before the next force computation, so they are valid for the new skin.
-    pub fn set_skin(&mut self, skin_m: f64) -> Result<(), String> {
-        if !skin_m.is_finite() || skin_m <= 0.0 {
-            return Err(format!("skin = {skin_m} m must be > 0"));
-        }
-        if self.ahead {
-            return Err(
-                "the skin cannot change between a step taken ahead and the next one".into(),
-            );
-        }
+    pub fn set_skin(&mut self, skin_m: f64) -> Result<(), Error> {
+        check_skin(skin_m)?;
+        self.check_not_ahead("the skin")?;
         self.config.skin_m = skin_m;
         self.neighbors.skin_m = skin_m;
         self.lists_stale = true;
@@ -496,7 +497,7 @@ impl World {
     }
 
     /// Restore from a checkpoint snapshot; continuing gives the same bits as never stopping.
-    pub fn from_snapshot(s: WorldSnapshot) -> Result<World, String> {
+    pub fn from_snapshot(s: WorldSnapshot) -> Result<World, Error> {
         let (mut w, _) = World::new(s.config, s.walls, s.particles)?;
         w.time_s = s.time_s;
         w.step = s.step;
@@ -508,10 +509,7 @@ impl World {
         // per-pair state. Forces and torques come from the snapshot: no recomputation.
         w.neighbors.build(&s.list_ref_pos, &w.particles.radius);
         if w.neighbors.pair_i != s.pair_i || w.neighbors.pair_j != s.pair_j {
-            return Err(
-                "checkpoint is inconsistent: the neighbour list does not rebuild identically"
-                    .into(),
-            );
+            return Err(Error::SnapshotMismatch);
         }
         w.old_i = s.pair_i;
         w.old_j = s.pair_j;

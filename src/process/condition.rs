@@ -157,7 +157,9 @@ impl Condition {
             ));
         }
         positive("frequency", vibration.frequency_hz, "Hz")?;
-        material.validate().map_err(|m| err("material", m))?;
+        material
+            .validate()
+            .map_err(|m| err("material", m.to_string()))?;
         let v_ball = std::f64::consts::PI / 6.0 * diameter_m.powi(3);
         let m_ball = sphere_mass(diameter_m, material.density_kg_per_m3);
         let v_ref = consts::FF_REFERENCE_VOLUME_M3;

@@ -1,5 +1,6 @@
 //! The process layer's error type. The variants a caller may act on are typed (a file, a
-//! checkpoint's format, the engine, a condition, feasibility, the substrate map); the rest
+//! checkpoint's format, the engine, a VTK frame, a condition, feasibility, the substrate
+//! map); the rest
 //! carry the message the user reads, which names the field or file and what is allowed.
 
 use std::path::{Path, PathBuf};
@@ -24,15 +25,25 @@ pub enum Error {
         found: u32,
         expected: u32,
     },
-    /// The engine refused (its errors are text).
-    #[error("{0}")]
-    Dem(String),
+    /// The engine refused: bad engine input, or a step that blew up.
+    #[error(transparent)]
+    Dem(#[from] crate::dem::Error),
+    /// Writing a VTK frame of the run at `time_s`.
+    #[error("VTK frame at t = {time_s} s: {err}")]
+    Vtk { time_s: f64, err: std::io::Error },
     #[error(transparent)]
     Condition(#[from] super::condition::ConditionError),
     #[error(transparent)]
     Infeasible(#[from] super::feasibility::Infeasible),
     #[error(transparent)]
     Map(#[from] super::substrate::MapError),
+}
+
+/// A step that blew up is the engine's error.
+impl From<crate::dem::world::StepError> for Error {
+    fn from(e: crate::dem::world::StepError) -> Error {
+        Error::Dem(e.into())
+    }
 }
 
 impl Error {

@@ -1,6 +1,7 @@
 //! Run summary (`summary.json`, keys per shared/design.md) and the CSV outputs.
 
 use super::condition::FF_CONVENTION;
+use super::error::Error;
 use super::impact_histogram::{
     self, as_printed_fixed9, as_printed_sci6, ImpactHistogram, ImpactValues,
 };
@@ -8,7 +9,7 @@ use super::protocol::{Phase, ProcessRun};
 use super::record::{Impact, WallRecorder};
 use super::stats::Quantiles;
 use super::substrate::{
-    substrate_map, write_map_csv, ImpactSample, SubstrateMap, SubstrateSummary,
+    substrate_map, write_map_csv, ImpactSample, MapError, SubstrateMap, SubstrateSummary,
 };
 use super::vtk::{BallsFrame, ChamberGeometry, DiscBin, DiscCells};
 use crate::dem::stress::AreaDefinition;
@@ -323,13 +324,13 @@ impl ProcessRun {
     }
 
     /// The substrate map of the top wall's impacts in the statistics window, over the disc
-    /// the contact points can reach.
-    pub fn substrate_map(&self) -> Result<SubstrateMap, String> {
+    /// the contact points can reach; the summary turns a refusal into a warning.
+    pub fn substrate_map(&self) -> Result<SubstrateMap, MapError> {
         self.substrate_map_since(self.window_start_s(), self.protocol.window_s)
     }
 
     /// The map of the impacts from `t0` on, over `window_s`.
-    fn substrate_map_since(&self, t0: f64, window_s: f64) -> Result<SubstrateMap, String> {
+    fn substrate_map_since(&self, t0: f64, window_s: f64) -> Result<SubstrateMap, MapError> {
         let r_reach = self.condition.chamber.radius_m - 0.5 * self.condition.diameter_m;
         let plastic = self.world.substrate_law().model().yields();
         let samples: Vec<ImpactSample> = window_impacts(&self.recorder.top, t0)
@@ -352,12 +353,11 @@ impl ProcessRun {
             IMPACT_MIN_SPEED_M_PER_S,
             &self.protocol.map,
         )
-        .map_err(|e| format!("no substrate map: {e}"))
     }
 
     /// One VTK frame of the current state: the balls, the chamber at its lab position and
     /// the substrate map of the impacts since the vibration started at `start_s`.
-    pub(super) fn write_vtk_frame(&mut self, start_s: f64) -> Result<(), String> {
+    pub(super) fn write_vtk_frame(&mut self, start_s: f64) -> Result<(), Error> {
         let t = self.world.time_s();
         let disc = (t > start_s)
             .then(|| self.substrate_map_since(start_s, t - start_s).ok())
@@ -414,14 +414,14 @@ impl ProcessRun {
         v.series
             .write_frame(&balls, &chamber, disc.as_ref())
             .map(|_| ())
-            .map_err(|e| format!("VTK frame at t = {t} s: {e}"))
+            .map_err(|err| Error::Vtk { time_s: t, err })
     }
 
     pub fn summary(&self) -> Summary {
         self.summary_with(self.substrate_map())
     }
 
-    fn summary_with(&self, map: Result<SubstrateMap, String>) -> Summary {
+    fn summary_with(&self, map: Result<SubstrateMap, MapError>) -> Summary {
         let c = &self.condition;
         let pr = &self.protocol;
         let t0 = self.window_start_s();
@@ -444,7 +444,7 @@ impl ProcessRun {
                 rim_share_never_hit: 1.0 - ((r - 0.5 * c.diameter_m) / r).powi(2),
             }),
             Err(e) => {
-                warnings.push(e);
+                warnings.push(format!("no substrate map: {e}"));
                 None
             }
         };

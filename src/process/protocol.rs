@@ -293,12 +293,12 @@ impl ProcessRun {
         };
         let v_ref = reference_speed(&condition);
         // Build once with a placeholder step, then set the step from its contact scales.
-        let (mut world, _) = World::new(cfg, walls, particles).map_err(Error::Dem)?;
+        let (mut world, _) = World::new(cfg, walls, particles)?;
         let (_, duration) = world.contact_limits(v_ref);
         let vibration_dt_s = protocol
             .dt_s
             .unwrap_or(duration / protocol.steps_per_contact);
-        world.set_dt(vibration_dt_s).map_err(Error::Dem)?;
+        world.set_dt(vibration_dt_s)?;
         let mut warnings = world.dt_warnings(v_ref);
         if let Some(n) = protocol.settle_steps_per_contact {
             let v_fall = settle_speed_limit(column_top);
@@ -316,14 +316,14 @@ impl ProcessRun {
                     "settling step {settle_dt:.3e} s is finer than the vibration step {vibration_dt_s:.3e} s"
                 ));
             }
-            world.set_dt(settle_dt).map_err(Error::Dem)?;
+            world.set_dt(settle_dt)?;
         }
         let settle_skin_m = skin_for(
             world.config().dt_s,
             settle_speed_limit(column_top),
             condition.diameter_m,
         );
-        world.set_skin(settle_skin_m).map_err(Error::Dem)?;
+        world.set_skin(settle_skin_m)?;
         let settle_dt_s = world.config().dt_s;
         let n = condition.balls;
         Ok(ProcessRun {
@@ -364,7 +364,7 @@ impl ProcessRun {
     }
 
     pub fn from_checkpoint(c: Checkpoint) -> Result<ProcessRun, Error> {
-        let world = World::from_snapshot(c.world).map_err(Error::Dem)?;
+        let world = World::from_snapshot(c.world)?;
         let v_ref = reference_speed(&c.condition);
         // Warnings are about the vibration step, also when resuming while settling.
         let warnings = world.dt_warnings_for(c.vibration_dt_s, v_ref);
@@ -448,7 +448,7 @@ impl ProcessRun {
                 z_m: h,
                 facing_up: false,
             };
-            self.world.set_wall_shape(k, lid).map_err(Error::Dem)?;
+            self.world.set_wall_shape(k, lid)?;
         }
         self.lid_z_m = h;
         Ok(())
@@ -487,10 +487,7 @@ impl ProcessRun {
                         && t_next < self.protocol.settle_max_s
                         && !(self.world.step_count() + 1).is_multiple_of(check_every);
                     let (t, step) = {
-                        let v = self
-                            .world
-                            .step_ahead(follows)
-                            .map_err(|e| Error::Dem(e.to_string()))?;
+                        let v = self.world.step_ahead(follows)?;
                         (v.time_s(), v.step_count())
                     };
                     let timed_out = t >= self.protocol.settle_max_s;
@@ -499,22 +496,20 @@ impl ProcessRun {
                     {
                         self.close_lid()?;
                         if self.world.config().dt_s != self.vibration_dt_s {
-                            self.world.set_dt(self.vibration_dt_s).map_err(Error::Dem)?;
+                            self.world.set_dt(self.vibration_dt_s)?;
                         }
                         let skin_m = self.vibration_skin_m();
                         if self.world.config().skin_m != skin_m {
-                            self.world.set_skin(skin_m).map_err(Error::Dem)?;
+                            self.world.set_skin(skin_m)?;
                         }
                         let start_s = self.world.time_s();
                         self.settle_end_s = start_s;
                         self.settle_stages = self.world.take_stage_times();
-                        self.world
-                            .set_frame(FrameMotion::VerticalSine {
-                                amplitude_m: self.condition.vibration.amplitude_m,
-                                frequency_hz: f,
-                                start_s,
-                            })
-                            .map_err(Error::Dem)?;
+                        self.world.set_frame(FrameMotion::VerticalSine {
+                            amplitude_m: self.condition.vibration.amplitude_m,
+                            frequency_hz: f,
+                            start_s,
+                        })?;
                         self.phase = Phase::Vibrate { start_s };
                     }
                 }
@@ -539,10 +534,7 @@ impl ProcessRun {
                     // (The frame motion does not change in a step.)
                     let frame = self.world.config().frame;
                     // Until the next step only the view's reads are the last step's.
-                    let view = self
-                        .world
-                        .step_ahead(follows)
-                        .map_err(|e| Error::Dem(e.to_string()))?;
+                    let view = self.world.step_ahead(follows)?;
                     self.vibration_steps += 1;
                     let t = view.time_s();
                     let in_window = t > end - self.protocol.window_s;
@@ -558,7 +550,7 @@ impl ProcessRun {
                         );
                     }
                     if vtk_due {
-                        self.write_vtk_frame(start_s).map_err(Error::Invalid)?;
+                        self.write_vtk_frame(start_s)?;
                     }
                     self.record_s += clock.elapsed().as_secs_f64();
                     if t >= end {

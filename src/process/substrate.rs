@@ -143,21 +143,25 @@ impl Default for MapOptions {
     }
 }
 
-/// A refused option or input: names the CLI flag or the field, the value and what is allowed.
+/// A refused option or input: names the CLI flag or the field, the value and what is
+/// allowed; or a coverage time that cannot be solved for (a note of the map, not a refusal).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, thiserror::Error)]
 pub enum MapError {
+    /// A CLI option outside what is allowed.
     #[error("invalid {flag} = {value}: allowed {allowed}")]
     Flag {
         flag: String,
         value: String,
         allowed: String,
     },
+    /// An input of the map (window, reach, speed) outside what is allowed.
     #[error("invalid {field} = {value}: allowed {allowed}")]
     Input {
         field: String,
         value: String,
         allowed: String,
     },
+    /// An impact sample with a field outside what is allowed.
     #[error("invalid impact {index}: {field} = {value}: allowed {allowed}")]
     Impact {
         index: usize,
@@ -165,6 +169,19 @@ pub enum MapError {
         value: String,
         allowed: String,
     },
+    /// The bins that no qualifying impact reaches hold more than 1 - `share` of the disc:
+    /// the covered share never exceeds `attainable`.
+    #[error(
+        "bins holding {:.1} % of the disc area have no qualifying impact (rate 0), more \
+         than 1 - share = {:.1} %: the covered share never exceeds {:.1} %",
+        100.0 * (1.0 - .attainable),
+        100.0 * (1.0 - .share),
+        100.0 * .attainable
+    )]
+    Unattainable { attainable: f64, share: f64 },
+    /// The coverage time is beyond what an f64 represents (or below it).
+    #[error("the covered share is not reached in a representable time")]
+    Unrepresentable,
 }
 
 fn flag_err(flag: &str, value: impl std::fmt::Display, allowed: &str) -> MapError {
@@ -481,27 +498,20 @@ fn attainable_share(mu: &[f64]) -> f64 {
 
 /// Solves covered share(t) = share over equal-area bins with rates `mu`; Err(reason)
 /// when it is never reached.
-fn coverage_solve(mu: &[f64], k: u32, share: f64) -> Result<f64, String> {
+fn coverage_solve(mu: &[f64], k: u32, share: f64) -> Result<f64, MapError> {
     let attainable = attainable_share(mu);
     if attainable <= share {
-        return Err(format!(
-            "bins holding {:.1} % of the disc area have no qualifying impact (rate 0), more \
-             than 1 - share = {:.1} %: the covered share never exceeds {:.1} %",
-            100.0 * (1.0 - attainable),
-            100.0 * (1.0 - share),
-            100.0 * attainable
-        ));
+        return Err(MapError::Unattainable { attainable, share });
     }
     let mu_max = mu.iter().cloned().fold(0.0, f64::max);
     let c = |t: f64| covered_share(mu, k, t);
-    let not_reached = || "the covered share is not reached in a representable time".to_string();
     let mut hi = k as f64 / mu_max;
     let mut n = 0;
     while c(hi) < share {
         hi *= 2.0;
         n += 1;
         if !hi.is_finite() || n > 4000 {
-            return Err(not_reached());
+            return Err(MapError::Unrepresentable);
         }
     }
     let mut lo = hi;
@@ -510,7 +520,7 @@ fn coverage_solve(mu: &[f64], k: u32, share: f64) -> Result<f64, String> {
         lo *= 0.5;
         n += 1;
         if lo == 0.0 || n > 4000 {
-            return Err(not_reached());
+            return Err(MapError::Unrepresentable);
         }
     }
     // c(lo) < share <= c(hi): bisection on log t.

@@ -611,3 +611,19 @@ fn csv_has_the_design_columns_first() {
         .to_string_lossy()
         .ends_with(".tmp")));
 }
+
+/// The coverage notes read as they did before they were typed.
+#[test]
+fn coverage_refusals_read_as_before() {
+    let e = coverage_solve(&[1.0, 0.0, 0.0, 0.0, 0.0], 1, 0.95).unwrap_err();
+    assert!(matches!(e, MapError::Unattainable { .. }), "{e:?}");
+    assert_eq!(
+        e.to_string(),
+        "bins holding 80.0 % of the disc area have no qualifying impact (rate 0), more than \
+         1 - share = 5.0 %: the covered share never exceeds 20.0 %"
+    );
+    assert_eq!(
+        MapError::Unrepresentable.to_string(),
+        "the covered share is not reached in a representable time"
+    );
+}

@@ -5,6 +5,7 @@
 
 use super::{bisect, formula_beta, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs};
 use super::{LawConst, Normal, TensilePolicy};
+use crate::dem::error::Error;
 use crate::dem::impact::ImpactTheory;
 use crate::dem::lane::Lane;
 use crate::dem::timestep::ContactScales;
@@ -32,7 +33,7 @@ impl ContactModel for Hertz {
         "hertz"
     }
 
-    fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, String> {
+    fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, Error> {
         match rule {
             DampingRule::Formula => Ok(formula_beta(e)),
             DampingRule::Calibrated => calibrate_hertz(e, tensile),
@@ -184,7 +185,7 @@ fn integrate_hertz_dimensionless(beta: f64, tensile: TensilePolicy) -> (f64, f64
 }
 
 /// |beta| that gives restitution `e` for the Hertz–Tsuji law under `tensile`.
-pub fn calibrate_hertz(e: f64, tensile: TensilePolicy) -> Result<f64, String> {
+pub fn calibrate_hertz(e: f64, tensile: TensilePolicy) -> Result<f64, Error> {
     if e >= 1.0 {
         return Ok(0.0);
     }

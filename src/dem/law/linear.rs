@@ -4,6 +4,7 @@
 
 use super::{bisect, formula_beta, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs};
 use super::{LawConst, Normal, TensilePolicy};
+use crate::dem::error::Error;
 use crate::dem::impact::ImpactTheory;
 use crate::dem::lane::Lane;
 use crate::dem::timestep::ContactScales;
@@ -16,7 +17,7 @@ impl ContactModel for Linear {
         "linear"
     }
 
-    fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, String> {
+    fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, Error> {
         match rule {
             DampingRule::Formula => Ok(formula_beta(e)),
             DampingRule::Calibrated => calibrate_linear(e, tensile),
@@ -127,7 +128,7 @@ pub fn linear_duration(zeta: f64, tensile: TensilePolicy) -> f64 {
 }
 
 /// Damping ratio that gives restitution `e` for the linear law under `tensile`.
-pub fn calibrate_linear(e: f64, tensile: TensilePolicy) -> Result<f64, String> {
+pub fn calibrate_linear(e: f64, tensile: TensilePolicy) -> Result<f64, Error> {
     if e >= 1.0 {
         return Ok(0.0);
     }

@@ -18,6 +18,7 @@ pub mod thornton;
 pub use hertz::{calibrate_hertz, hertz_dimensionless};
 pub use linear::{calibrate_linear, linear_duration, linear_restitution};
 
+use super::error::{Error, ParseError};
 use super::impact::ImpactTheory;
 use super::lane::{Lane, F4, LANES, V3};
 use super::material::{effective_shear, effective_young, harmonic, Material, Substrate};
@@ -77,15 +78,19 @@ impl LawKind {
 }
 
 impl std::str::FromStr for LawKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> Result<Self, ParseError> {
         LawKind::ALL
             .iter()
             .copied()
             .find(|k| k.name() == s)
             .ok_or_else(|| {
                 let names: Vec<&str> = LawKind::ALL.iter().map(|k| k.name()).collect();
-                format!("law = {s:?}: allowed values are {}", names.join(", "))
+                ParseError {
+                    field: "law",
+                    value: s.to_string(),
+                    allowed: names.join(", "),
+                }
             })
     }
 }
@@ -103,7 +108,7 @@ pub trait ContactModel: Sync + 'static {
     /// The registered name.
     fn name(&self) -> &'static str;
     /// The damping parameter the law's coefficients use, for restitution `e`.
-    fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, String>;
+    fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, Error>;
     /// Coefficients of one pairing, computed once per pairing (not per contact).
     fn coefs(&self, law: &ContactLaw, r_eff: f64, r_lin: f64, m_eff: f64) -> LawCoefs;
     /// Elastic potential energy stored in the normal spring at overlap `delta > 0` (J),
@@ -339,13 +344,9 @@ pub struct ContactOutput {
 }
 
 impl ContactLaw {
-    pub fn new(cfg: &LawConfig, a: &Material, b: &Material, is_wall: bool) -> Result<Self, String> {
+    pub fn new(cfg: &LawConfig, a: &Material, b: &Material, is_wall: bool) -> Result<Self, Error> {
         if cfg.kind.model().yields() {
-            return Err(format!(
-                "law = {}: the elastic–plastic law is the substrate's; choose it with \
-                 --substrate ti-cp2 | ti6al4v (balls and chamber walls use linear or hertz)",
-                cfg.kind.name()
-            ));
+            return Err(Error::SubstrateOnlyLaw { law: cfg.kind });
         }
         a.validate()?;
         b.validate()?;
@@ -353,7 +354,12 @@ impl ContactLaw {
         let nu = 0.5 * (a.poisson + b.poisson);
         if let Some(k) = cfg.linear_kn_override {
             if !k.is_finite() || k <= 0.0 {
-                return Err(format!("kn = {k} N/m must be > 0"));
+                return Err(Error::OutOfRange {
+                    field: "kn",
+                    value: k,
+                    unit: "N/m",
+                    allowed: "must be > 0",
+                });
             }
         }
         Ok(ContactLaw {
@@ -374,7 +380,7 @@ impl ContactLaw {
     /// The ball–substrate pairing (the top wall): the run's law on the substrate's
     /// material, or Thornton's elastic–plastic law when the substrate has a limiting
     /// contact pressure (its restitution then follows from p_y, not from a dashpot).
-    pub fn substrate(cfg: &LawConfig, ball: &Material, s: &Substrate) -> Result<Self, String> {
+    pub fn substrate(cfg: &LawConfig, ball: &Material, s: &Substrate) -> Result<Self, Error> {
         s.validate(ball)?;
         let mut law = ContactLaw::new(cfg, ball, &s.material, true)?;
         if let Some(py) = s.yield_pressure_pa {
@@ -572,20 +578,21 @@ pub fn formula_beta(e: f64) -> f64 {
 }
 
 /// The argument in [lo, hi] where the decreasing `f` (more damping, less restitution)
-/// equals `target`, by bisection.
+/// equals `target`, by bisection; `what` names the law in the error.
 pub(crate) fn bisect(
     target: f64,
     lo: f64,
     hi: f64,
     f: impl Fn(f64) -> f64,
-    what: &str,
-) -> Result<f64, String> {
+    what: &'static str,
+) -> Result<f64, Error> {
     let (mut a, mut b) = (lo, hi);
     if f(b) > target {
-        return Err(format!(
-            "restitution = {target} is below what the {what} law can reach (min {:.3}); use a larger e",
-            f(b)
-        ));
+        return Err(Error::UnreachableRestitution {
+            restitution: target,
+            law: what,
+            min: f(b),
+        });
     }
     for _ in 0..60 {
         let m = 0.5 * (a + b);

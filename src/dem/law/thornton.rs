@@ -24,6 +24,7 @@
 use super::hertz::HERTZ_DURATION_INTEGRAL;
 use super::TensilePolicy;
 use super::{Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs, LawConst, Normal, Plastic};
+use crate::dem::error::Error;
 use crate::dem::impact::ImpactTheory;
 use crate::dem::lane::Lane;
 use crate::dem::timestep::ContactScales;
@@ -228,7 +229,7 @@ impl ContactModel for Thornton {
     }
 
     /// No dashpot: the restitution follows from p_y.
-    fn damping(&self, _: f64, _: DampingRule, _: TensilePolicy) -> Result<f64, String> {
+    fn damping(&self, _: f64, _: DampingRule, _: TensilePolicy) -> Result<f64, Error> {
         Ok(0.0)
     }
 
