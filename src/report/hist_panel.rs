@@ -5,6 +5,8 @@
 
 use super::style::{self, font, Area, HouseMesh, PlotResult};
 use crate::process::impact_histogram::{edge, Slot, BINS_PER_DECADE};
+use plotters::coord::combinators::LogCoord;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// A chart's bins: `bins` bins of 1/BINS_PER_DECADE decade from edge(`lo_k`); values below
@@ -151,6 +153,24 @@ pub struct Line {
     pub band: Option<Vec<(f64, f64)>>,
 }
 
+impl Line {
+    /// The shares and the band's upper ends: what the y axis has to reach.
+    pub fn heights(&self) -> impl Iterator<Item = f64> + '_ {
+        self.shares
+            .iter()
+            .copied()
+            .chain(self.band.iter().flatten().map(|b| b.1))
+    }
+}
+
+/// The highest share or band top of `lines`, % (at least 1).
+pub fn y_max<'a>(lines: impl IntoIterator<Item = &'a Line>) -> f64 {
+    lines
+        .into_iter()
+        .flat_map(Line::heights)
+        .fold(1.0, f64::max)
+}
+
 /// Pooled shares of several seeds' rows (impacts summed) and their per-bin range.
 pub fn pooled(range: &Range, seeds: &[&[(Slot, u64)]]) -> (Vec<f64>, Option<Vec<(f64, f64)>>) {
     let all: Vec<(Slot, u64)> = seeds.iter().flat_map(|r| r.iter().copied()).collect();
@@ -220,7 +240,26 @@ pub fn draw(area: &Area, ax: &Axes, lines: &[Line]) -> anyhow::Result<Vec<String
         ))
         .plot()?;
     }
-    let r = ax.range;
+    draw_lines(&mut ch, ax.range, lines)?;
+    texts.extend(lines.iter().map(|l| l.label.clone()));
+    if !lines.is_empty() {
+        ch.configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.9))
+            .border_style(style::GREY)
+            .label_font(font(ax.legend_size))
+            .draw()
+            .plot()?;
+    }
+    Ok(texts)
+}
+
+/// The seed bands (underneath), then the lines with their legend entries.
+fn draw_lines<'a>(
+    ch: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<LogCoord<f64>, RangedCoordf64>>,
+    r: Range,
+    lines: &[Line],
+) -> anyhow::Result<()> {
     for l in lines {
         if let Some(band) = &l.band {
             let mut poly: Vec<(f64, f64)> = (0..r.bins).map(|j| (r.centre(j), band[j].1)).collect();
@@ -254,18 +293,8 @@ pub fn draw(area: &Area, ax: &Axes, lines: &[Line]) -> anyhow::Result<Vec<String
                 PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3))
             });
         }
-        texts.push(l.label.clone());
     }
-    if !lines.is_empty() {
-        ch.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(style::GREY)
-            .label_font(font(ax.legend_size))
-            .draw()
-            .plot()?;
-    }
-    Ok(texts)
+    Ok(())
 }
 
 #[cfg(test)]
