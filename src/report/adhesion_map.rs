@@ -4,7 +4,8 @@
 //! ILLUSTRATIVE label when the model was fitted to generated data.
 
 use super::style::{
-    self, font, frame, legend_panel, text_box, Area, Footer, Frame, Heading, Mark, PlotResult,
+    self, font, frame, legend_panel, text_box, Area, Footer, Frame, Heading, LogXChart, Mark,
+    PlotResult,
 };
 use super::{Ctx, Rendered};
 use crate::adhesion::surface::{Bounds, SurfaceIndex};
@@ -13,8 +14,6 @@ use crate::adhesion::{
 };
 use crate::process::condition::{Amount, Condition};
 use anyhow::Result;
-use plotters::coord::combinators::{LogCoord, WithKeyPoints};
-use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
@@ -194,9 +193,6 @@ fn footer(model: &AdhesionModel, surface: &DemSurface) -> Footer {
     }
 }
 
-type Chart<'a, 'b> =
-    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<WithKeyPoints<LogCoord<f64>>, RangedCoordf64>>;
-
 /// The map in `main`: the heat map, the DEM nodes, the 15 MPa contour and the numbered
 /// top conditions. Returns the legend entries.
 fn draw_map(
@@ -236,7 +232,7 @@ fn draw_map(
 }
 
 /// The map's axes (log d, ff) with their descriptions.
-fn map_chart<'a, 'b>(fr: &mut Frame, main: &'a Area<'b>, map: &Map) -> Result<Chart<'a, 'b>> {
+fn map_chart<'a, 'b>(fr: &mut Frame, main: &'a Area<'b>, map: &Map) -> Result<LogXChart<'a, 'b>> {
     let ((d0, d1), (f0, f1)) = (map.d, map.ff);
     let xd = "ball diameter d, mm (log scale)";
     let yd = "filling fraction ff, % (bic convention)";
@@ -268,7 +264,7 @@ fn map_chart<'a, 'b>(fr: &mut Frame, main: &'a Area<'b>, map: &Map) -> Result<Ch
 }
 
 /// The heat map: one rectangle per cell, blank (light) where there is no prediction.
-fn draw_cells(ch: &mut Chart, map: &Map) -> Result<()> {
+fn draw_cells(ch: &mut LogXChart, map: &Map) -> Result<()> {
     let ((d0, d1), (f0, f1), (vmin, vmax)) = (map.d, map.ff, map.v);
     let grid = map.grid;
     let norm = |v: f64| (v - vmin) / (vmax - vmin);
@@ -291,7 +287,7 @@ fn draw_cells(ch: &mut Chart, map: &Map) -> Result<()> {
 
 /// The ISO 13779-2 15 MPa contour where it crosses the predicted range; its legend
 /// entry (or why it is not drawn; none for a model not in MPa).
-fn draw_iso(ch: &mut Chart, map: &Map) -> Result<Option<(Mark, String)>> {
+fn draw_iso(ch: &mut LogXChart, map: &Map) -> Result<Option<(Mark, String)>> {
     let ((d0, d1), (f0, f1), (vmin, vmax)) = (map.d, map.ff, map.v);
     if map.iso_inside() {
         let segs = contour(map.grid, ISO_MPA);

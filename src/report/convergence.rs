@@ -5,12 +5,10 @@
 //! step size was chosen.
 
 use super::inputs::{self, rel_path};
-use super::style::{self, font, frame, Footer, Frame, Heading, HouseMesh, PlotResult};
+use super::style::{self, font, frame, Footer, Frame, Heading, HouseMesh, LogXChart, PlotResult};
 use super::{Ctx, Rendered};
 use crate::dem::law::LawKind;
 use anyhow::{bail, Context, Result};
-use plotters::coord::combinators::{LogCoord, WithKeyPoints};
-use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::collections::BTreeMap;
@@ -425,9 +423,6 @@ fn draw(samples: &[Sample], out: &Path) -> Result<Rendered> {
     })
 }
 
-type Chart<'a, 'b> =
-    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<WithKeyPoints<LogCoord<f64>>, RangedCoordf64>>;
-
 /// x range (log) covering the settings and the default, and the tick values.
 fn x_axis(pts: &[Point], default: Option<f64>) -> (f64, f64, Vec<f64>) {
     let mut ticks: Vec<f64> = pts.iter().map(|q| q.spc as f64).chain(default).collect();
@@ -495,7 +490,7 @@ fn draw_panel(fr: &mut Frame, cell: &style::Area, p: &Panel, pts: &[Point]) -> R
 /// The ±1 % band, the zero line and the default step size.
 fn draw_guides(
     fr: &mut Frame,
-    ch: &mut Chart,
+    ch: &mut LogXChart,
     (x0, x1): (f64, f64),
     (y0, y1): (f64, f64),
     default: Option<f64>,
@@ -552,7 +547,7 @@ fn marker(area: &style::Area, k: usize, (x, y): (i32, i32)) -> Result<()> {
 }
 
 /// One line with markers and whiskers per statistic.
-fn draw_stats(ch: &mut Chart, pts: &[Point]) -> Result<()> {
+fn draw_stats(ch: &mut LogXChart, pts: &[Point]) -> Result<()> {
     for k in 0..NS {
         let c = style::color(k);
         let x = |q: &Point| q.spc as f64 * 10f64.powf(DODGE_DEC * (k as f64 - 2.0));

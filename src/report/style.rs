@@ -6,6 +6,8 @@
 //! table, so charts render the same on a machine with no system fonts.
 
 use anyhow::{anyhow, Result};
+use plotters::coord::combinators::{LogCoord, WithKeyPoints};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -20,6 +22,14 @@ pub const FONT: &str = "sans-serif";
 
 /// Drawing area of a bitmap chart.
 pub type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+/// A chart with linear f64 axes, for the functions that draw into one.
+pub type LinearChart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A chart with a log x axis on chosen key points and a linear y axis.
+pub type LogXChart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<WithKeyPoints<LogCoord<f64>>, RangedCoordf64>>;
 
 /// Default chart size, pixels.
 pub const SIZE: (u32, u32) = (1400, 900);
