@@ -5,8 +5,8 @@
 //! several seeds of a condition are pooled and their range drawn as a band.
 
 use super::hist_panel::{self, Axes, Line, Range};
-use super::inputs::{self, load_histogram, series_gaps, Run, SeriesKind};
-use super::style::{self, frame, Footer, Heading};
+use super::inputs::{self, load_histogram, series_gaps, Dem, Run, SeriesKind};
+use super::style::{self, frame, Footer, Frame, Heading};
 use super::{Ctx, Rendered, Table};
 use crate::process::impact_histogram::{self, ImpactHistogram, Slot, BINS_PER_DECADE};
 use anyhow::{bail, Result};
@@ -106,8 +106,59 @@ pub fn group_label(g: &Group) -> String {
     format!("{} ({s})", g.first().label())
 }
 
+/// The chart of one series: one panel per law, one line per condition.
 fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
     let dem = ctx.dem()?;
+    let laws = laws_on(dem, kind)?;
+    let extra = extra_runs(&ctx.root)?;
+    let gaps = series_gaps(&ctx.root, dem, kind);
+    let mut missing = gaps.missing.clone();
+    let mut per_law: Vec<(String, Vec<Group>)> = vec![];
+    for law in &laws {
+        let (g, m) = groups(&dem.series(kind, law), &extra)?;
+        missing.extend(m);
+        per_law.push((law.clone(), g));
+    }
+    let range = stress_range(&per_law, kind, &missing)?;
+    let keys = condition_keys(&per_law, kind);
+    let panels = panel_lines(&per_law, &range, &keys);
+    let empty_panels = panels
+        .iter()
+        .filter(|(_, lines)| lines.is_empty())
+        .map(|(law, _)| format!("{law} law"))
+        .collect();
+    let title = format!(
+        "Per-impact peak contact stress on the top surface — {}",
+        series_title(kind)
+    );
+    let subtitle = format!(
+        "Share of the top-surface impacts of the statistics window per 1/{BINS_PER_DECADE}-decade stress bin (impacts below {} MPa in the first bin); stress = peak over each impact of normal force / instant contact area; one panel per contact law; several seeds pooled, band = their range",
+        style::fmt_num(range.lo())
+    );
+    let heading = Heading {
+        title: &title,
+        subtitle: &subtitle,
+        illustrative: false,
+    };
+    let footer = footer(&per_law, &laws, gaps.note(), missing);
+    let mut fr = frame(out, style::SIZE, &heading, &footer)?;
+    draw_panels(&mut fr, &panels, range)?;
+    let texts = fr.finish()?;
+    Ok(Rendered {
+        file: out.to_path_buf(),
+        title,
+        explanation: format!(
+            "How the per-impact peak stress on the substrate is distributed for each condition of the {}, on a log stress axis, one panel per contact law (from each run's compact impact_histogram_top.csv; several seeds pooled, band = their range).",
+            series_words(kind)
+        ),
+        texts,
+        numbers: numbers(&per_law),
+        empty_panels,
+    })
+}
+
+/// The laws with runs on the series (an error naming the sweep when none has).
+fn laws_on(dem: &Dem, kind: SeriesKind) -> Result<Vec<String>> {
     let laws: Vec<String> = dem
         .laws()
         .into_iter()
@@ -120,20 +171,27 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
             inputs::SWEEP_CMD
         );
     }
+    Ok(laws)
+}
+
+/// The runs under [`inputs::EXTRA_HIST_DIRS`] (folders that exist).
+fn extra_runs(root: &Path) -> Result<Vec<Run>> {
     let mut extra = vec![];
     for d in inputs::EXTRA_HIST_DIRS {
-        if ctx.root.join(d).is_dir() {
-            extra.extend(inputs::load_runs(&ctx.root, d)?);
+        if root.join(d).is_dir() {
+            extra.extend(inputs::load_runs(root, d)?);
         }
     }
-    let gaps = series_gaps(&ctx.root, dem, kind);
-    let mut missing = gaps.missing.clone();
-    let mut per_law: Vec<(String, Vec<Group>)> = vec![];
-    for law in &laws {
-        let (g, m) = groups(&dem.series(kind, law), &extra)?;
-        missing.extend(m);
-        per_law.push((law.clone(), g));
-    }
+    Ok(extra)
+}
+
+/// The chart's stress bins: from the decade of the smallest 1st percentile (at least
+/// [`FLOOR_MPA`]) past the paper's maximum; an error when no condition has a histogram.
+fn stress_range(
+    per_law: &[(String, Vec<Group>)],
+    kind: SeriesKind,
+    missing: &[String],
+) -> Result<Range> {
     let all_rows: Vec<&[(Slot, u64)]> = per_law
         .iter()
         .flat_map(|(_, gs)| gs.iter().flat_map(|g| g.stress_rows()))
@@ -147,8 +205,12 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
         );
     }
     let floor_k = (FLOOR_MPA.log10() * BINS_PER_DECADE as f64).round() as i32;
-    let range = Range::covering(&all_rows, floor_k, PAPER_MPA[1] * 1.05);
-    // One colour per condition across the panels.
+    Ok(Range::covering(&all_rows, floor_k, PAPER_MPA[1] * 1.05))
+}
+
+/// The conditions (d, balls) of every panel in the series' order: one colour each,
+/// the same across the panels.
+fn condition_keys(per_law: &[(String, Vec<Group>)], kind: SeriesKind) -> Vec<(f64, usize)> {
     let mut keys: Vec<(f64, usize)> = per_law
         .iter()
         .flat_map(|(_, gs)| gs.iter().map(|g| (g.first().d_mm(), g.first().balls())))
@@ -158,12 +220,114 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
         SeriesKind::D => a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)),
     });
     keys.dedup();
+    keys
+}
+
+/// Each law's lines, one per condition (pooled shares, seed band), coloured by `keys`.
+fn panel_lines(
+    per_law: &[(String, Vec<Group>)],
+    range: &Range,
+    keys: &[(f64, usize)],
+) -> Vec<(String, Vec<Line>)> {
     let colour_of = |r: &Run| {
         keys.iter()
             .position(|k| k.0 == r.d_mm() && k.1 == r.balls())
             .unwrap_or(0)
     };
+    per_law
+        .iter()
+        .map(|(law, gs)| {
+            let lines = gs
+                .iter()
+                .map(|g| {
+                    let (shares, band) = hist_panel::pooled(range, &g.stress_rows());
+                    Line {
+                        label: group_label(g),
+                        colour: style::color(colour_of(g.first())),
+                        dashed: false,
+                        shares,
+                        band,
+                    }
+                })
+                .collect();
+            (law.clone(), lines)
+        })
+        .collect()
+}
+
+/// The provenance footer: every run's summary and histogram, the runs from outside the
+/// paper's cross, the series' gaps and what is missing.
+fn footer(
+    per_law: &[(String, Vec<Group>)],
+    laws: &[String],
+    gaps_note: Option<String>,
+    missing: Vec<String>,
+) -> Footer {
     let (mut files, mut areas, mut others) = (vec![], vec![], vec![]);
+    for (r, _) in per_law
+        .iter()
+        .flat_map(|(_, gs)| gs.iter().flat_map(|g| &g.runs))
+    {
+        files.push(r.summary_file());
+        files.push(r.file(impact_histogram::FILE));
+        if !areas.iter().any(|a| a == r.area()) {
+            areas.push(r.area().to_string());
+        }
+        if !r.rel.starts_with(inputs::DEM_DIR) {
+            others.push(format!(
+                "{}/seed {}",
+                r.rel,
+                r.extra.seed.map_or("?".into(), |s| s.to_string())
+            ));
+        }
+    }
+    let mut notes = vec![
+        "Dashed verticals: the paper's 5 mm / 19 % values, mean 4,300 MPa and maximum 14,000 MPa"
+            .to_string(),
+    ];
+    notes.extend(gaps_note);
+    if !others.is_empty() {
+        notes.push(format!(
+            "Runs from outside {} (extra seeds; reruns with a later engine of runs whose per-impact tables were not kept; data/dem/PROVENANCE.md): {}",
+            inputs::DEM_DIR,
+            style::compress_paths(&others).join("; ")
+        ));
+    }
+    Footer {
+        files,
+        law: laws.join(", "),
+        area: areas.join(", "),
+        notes,
+        missing,
+    }
+}
+
+/// One panel per law side by side, on a shared stress axis and share scale.
+fn draw_panels(fr: &mut Frame, panels: &[(String, Vec<Line>)], range: Range) -> Result<()> {
+    let y_max = hist_panel::y_max(panels.iter().flat_map(|(_, lines)| lines));
+    let cells = fr.body.split_evenly((1, panels.len()));
+    for ((law, lines), cell) in panels.iter().zip(&cells) {
+        let caption = format!("{law} law");
+        let ax = Axes {
+            caption: &caption,
+            range,
+            y_max,
+            x_desc: "per-impact peak contact stress, MPa (log scale)",
+            y_desc: "share of impacts per bin, %",
+            refs: &PAPER_MPA,
+            x_tick: style::fmt_log_tick,
+            caption_size: 22.0,
+            legend_size: 15.0,
+        };
+        for t in hist_panel::draw(cell, &ax, lines)? {
+            fr.note(t);
+        }
+    }
+    Ok(())
+}
+
+/// The README table: each condition's seeds, impacts, median bin and high-stress shares.
+fn numbers(per_law: &[(String, Vec<Group>)]) -> Table {
     let mut numbers = Table::new(&[
         "law",
         "d, mm",
@@ -175,32 +339,9 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
         "≥ 1,000 MPa, %",
         "≥ 10,000 MPa, %",
     ]);
-    let mut panels: Vec<(String, Vec<Line>)> = vec![];
-    let mut empty_panels = vec![];
-    let mut y_max: f64 = 1.0;
-    for (law, gs) in &per_law {
-        let mut lines = vec![];
+    for (law, gs) in per_law {
         for g in gs {
-            for (r, _) in &g.runs {
-                files.push(r.summary_file());
-                files.push(r.file(impact_histogram::FILE));
-                if !areas.iter().any(|a| a == r.area()) {
-                    areas.push(r.area().to_string());
-                }
-                if !r.rel.starts_with(inputs::DEM_DIR) {
-                    others.push(format!(
-                        "{}/seed {}",
-                        r.rel,
-                        r.extra.seed.map_or("?".into(), |s| s.to_string())
-                    ));
-                }
-            }
-            let rows = g.stress_rows();
-            let (shares, band) = hist_panel::pooled(&range, &rows);
-            for s in shares.iter().chain(band.iter().flatten().map(|b| &b.1)) {
-                y_max = y_max.max(*s);
-            }
-            let pooled_rows: Vec<(Slot, u64)> = pool(&rows);
+            let pooled_rows: Vec<(Slot, u64)> = pool(&g.stress_rows());
             let q = impact_histogram::stress_quantity(g.first().area())
                 .unwrap_or(&impact_histogram::QUANTITIES[2]);
             let r0 = g.first();
@@ -221,82 +362,9 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
                 format!("{:.1}", hist_panel::share_at_least(&pooled_rows, 30)),
                 format!("{:.2}", hist_panel::share_at_least(&pooled_rows, 40)),
             ]);
-            lines.push(Line {
-                label: group_label(g),
-                colour: style::color(colour_of(r0)),
-                dashed: false,
-                shares,
-                band,
-            });
-        }
-        if lines.is_empty() {
-            empty_panels.push(format!("{law} law"));
-        }
-        panels.push((law.clone(), lines));
-    }
-    let title = format!(
-        "Per-impact peak contact stress on the top surface — {}",
-        series_title(kind)
-    );
-    let subtitle = format!(
-        "Share of the top-surface impacts of the statistics window per 1/{BINS_PER_DECADE}-decade stress bin (impacts below {} MPa in the first bin); stress = peak over each impact of normal force / instant contact area; one panel per contact law; several seeds pooled, band = their range",
-        style::fmt_num(range.lo())
-    );
-    let mut notes = vec![
-        "Dashed verticals: the paper's 5 mm / 19 % values, mean 4,300 MPa and maximum 14,000 MPa"
-            .to_string(),
-    ];
-    notes.extend(gaps.note());
-    if !others.is_empty() {
-        notes.push(format!(
-            "Runs from outside {} (extra seeds; reruns with a later engine of runs whose per-impact tables were not kept; data/dem/PROVENANCE.md): {}",
-            inputs::DEM_DIR,
-            style::compress_paths(&others).join("; ")
-        ));
-    }
-    let footer = Footer {
-        files,
-        law: laws.join(", "),
-        area: areas.join(", "),
-        notes,
-        missing,
-    };
-    let heading = Heading {
-        title: &title,
-        subtitle: &subtitle,
-        illustrative: false,
-    };
-    let mut fr = frame(out, style::SIZE, &heading, &footer)?;
-    let cells = fr.body.split_evenly((1, panels.len()));
-    for ((law, lines), cell) in panels.iter().zip(&cells) {
-        let caption = format!("{law} law");
-        let ax = Axes {
-            caption: &caption,
-            range,
-            y_max,
-            x_desc: "per-impact peak contact stress, MPa (log scale)",
-            y_desc: "share of impacts per bin, %",
-            refs: &PAPER_MPA,
-            x_tick: style::fmt_log_tick,
-            caption_size: 22.0,
-            legend_size: 15.0,
-        };
-        for t in hist_panel::draw(cell, &ax, lines)? {
-            fr.note(t);
         }
     }
-    let texts = fr.finish()?;
-    Ok(Rendered {
-        file: out.to_path_buf(),
-        title,
-        explanation: format!(
-            "How the per-impact peak stress on the substrate is distributed for each condition of the {}, on a log stress axis, one panel per contact law (from each run's compact impact_histogram_top.csv; several seeds pooled, band = their range).",
-            series_words(kind)
-        ),
-        texts,
-        numbers,
-        empty_panels,
-    })
+    numbers
 }
 
 /// The rows of several seeds summed slot by slot (ascending).
