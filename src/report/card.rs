@@ -165,6 +165,7 @@ pub fn redraw_existing(root: &Path, out: &Path) -> Vec<(PathBuf, Result<Rendered
         .collect()
 }
 
+/// The card of `runs` (the first for motion and map) with the prediction `p`.
 fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Result<Rendered> {
     let first = &runs[0];
     let hists: Vec<ImpactHistogram> = runs.iter().map(load_histogram).collect::<Result<_>>()?;
@@ -189,6 +190,59 @@ fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Res
         style::fmt_num(d_mm),
         first.balls()
     );
+    let heading = Heading {
+        title: &title,
+        subtitle: &subtitle,
+        illustrative,
+    };
+    let mut fr = frame(out, SIZE, &heading, &footer(runs, p, &seeds))?;
+    let (bw, bh) = fr.body.dim_in_pixel();
+    let (top, bottom) = fr.body.split_vertically(bh * 47 / 100);
+    let (motion, map) = top.split_horizontally(bw * 64 / 100);
+    let cells = bottom.split_evenly((1, 3));
+    let mut texts = vec![];
+    // Ball motion.
+    let m_cap = "Ball motion over one vibration cycle (side view, chamber at its lab position)";
+    texts.push(m_cap.to_string());
+    texts.extend(motion_cycle::draw_phases(
+        &cap(&motion, m_cap)?,
+        first,
+        &snaps,
+    )?);
+    // Substrate map.
+    let s_cap = format!(
+        "Where the substrate is hit (CV {} over the bins)",
+        style::fmt_num(sub.summary.uniformity_cv)
+    );
+    texts.push(s_cap.clone());
+    texts.extend(substrate_map::draw_density(&cap(&map, &s_cap)?, &sub)?);
+    texts.extend(draw_ke_panel(&cells[0], first, &hists)?);
+    let (stress_texts, share_1000) = draw_stress_panel(&cells[1], runs, &hists)?;
+    texts.extend(stress_texts);
+    texts.extend(adhesion_panel(&cells[2], p)?);
+    for t in texts {
+        fr.note(t);
+    }
+    let fr_texts = fr.finish()?;
+    Ok(Rendered {
+        file: out.to_path_buf(),
+        title,
+        explanation: format!(
+            "One page for {} ({law} law): ball motion, KE at collision, per-impact peak stress, substrate impact map and the predicted adhesion with its interval and the ISO 13779-2 verdict{}.",
+            first.label(),
+            if illustrative { " (ILLUSTRATIVE model)" } else { "" }
+        ),
+        texts: fr_texts,
+        numbers: numbers(&seeds, &hists, first, share_1000, &sub, p),
+        empty_panels: vec![],
+    })
+}
+
+/// The provenance footer: every seed's summary and histogram, the first run's snapshots
+/// and map, the model and surface; the condition, the DEM runs and the prediction.
+fn footer(runs: &[Run], p: &Prediction, seeds: &[String]) -> Footer {
+    let first = &runs[0];
+    let law = first.law();
     let mut files = vec![];
     for r in runs {
         files.push(r.summary_file());
@@ -230,62 +284,39 @@ fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Res
             p.test_method,
             if p.dem.at_node == Some(true) { "at a simulated node" } else { "interpolated between nodes" },
             p.dem.law,
-            if illustrative {
+            if p.data_is_illustrative {
                 "; ILLUSTRATIVE: fitted to generated, not measured, adhesion data"
             } else {
                 ""
             }
         ),
     ];
-    let footer = Footer {
+    Footer {
         files,
         law: law.into(),
         area: first.area().into(),
         notes,
         missing: vec![],
-    };
-    let heading = Heading {
-        title: &title,
-        subtitle: &subtitle,
-        illustrative,
-    };
-    let mut fr = frame(out, SIZE, &heading, &footer)?;
-    let (bw, bh) = fr.body.dim_in_pixel();
-    let (top, bottom) = fr.body.split_vertically(bh * 47 / 100);
-    let (motion, map) = top.split_horizontally(bw * 64 / 100);
-    let cells = bottom.split_evenly((1, 3));
-    let mut texts = vec![];
-    // Ball motion.
-    let m_cap = "Ball motion over one vibration cycle (side view, chamber at its lab position)";
-    texts.push(m_cap.to_string());
-    texts.extend(motion_cycle::draw_phases(
-        &cap(&motion, m_cap)?,
-        first,
-        &snaps,
-    )?);
-    // Substrate map.
-    let s_cap = format!(
-        "Where the substrate is hit (CV {} over the bins)",
-        style::fmt_num(sub.summary.uniformity_cv)
-    );
-    texts.push(s_cap.clone());
-    texts.extend(substrate_map::draw_density(&cap(&map, &s_cap)?, &sub)?);
-    // KE at collision.
+    }
+}
+
+/// The KE-at-collision panel (lab and relative, seeds pooled) with the per-second sums
+/// in its caption; returns the strings drawn.
+fn draw_ke_panel(cell: &Area, first: &Run, hists: &[ImpactHistogram]) -> Result<Vec<String>> {
     let hrefs: Vec<&ImpactHistogram> = hists.iter().collect();
     let (ke_range, ke_lines) = ke_at_collision::lines(&hrefs);
-    let ke_max = ke_lines.iter().flat_map(max_share).fold(1.0, f64::max);
     let top_s = &first.loaded.summary.top;
     let ke_cap = format!(
         "KE at collision (Σ {} J/s lab, {} J/s relative)",
         style::fmt_num(top_s.ke_at_collision_lab_j_per_s),
         style::fmt_num(top_s.ke_at_collision_rel_j_per_s)
     );
-    texts.extend(hist_panel::draw(
-        &cells[0],
+    hist_panel::draw(
+        cell,
         &Axes {
             caption: &ke_cap,
             range: ke_range,
-            y_max: ke_max,
+            y_max: hist_panel::y_max(&ke_lines),
             x_desc: ke_at_collision::X_DESC,
             y_desc: ke_at_collision::Y_DESC,
             refs: &[],
@@ -294,8 +325,17 @@ fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Res
             legend_size: 14.0,
         },
         &ke_lines,
-    )?);
-    // Peak stress.
+    )
+}
+
+/// The per-impact peak stress panel (seeds pooled, band = their range, the paper's
+/// values dashed); returns the strings drawn and the share of impacts ≥ 1,000 MPa (%).
+fn draw_stress_panel(
+    cell: &Area,
+    runs: &[Run],
+    hists: &[ImpactHistogram],
+) -> Result<(Vec<String>, f64)> {
+    let first = &runs[0];
     let q = impact_histogram::stress_quantity(first.area()).context("unknown area definition")?;
     let rows: Vec<_> = hists.iter().map(|h| h.of(q.name)).collect();
     let floor_k = (stress_distribution::FLOOR_MPA.log10() * 10.0).round() as i32;
@@ -314,23 +354,19 @@ fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Res
                 String::new()
             }
         ),
-        colour: style::law_color(law),
+        colour: style::law_color(first.law()),
         dashed: false,
         shares,
         band,
     };
-    let st_max = max_share(&line).fold(1.0, f64::max);
-    let pooled = stress_distribution::pool(&rows);
-    let st_cap = format!(
-        "Per-impact peak stress ({:.1} % ≥ 1,000 MPa)",
-        hist_panel::share_at_least(&pooled, 30)
-    );
-    texts.extend(hist_panel::draw(
-        &cells[1],
+    let share_1000 = hist_panel::share_at_least(&stress_distribution::pool(&rows), 30);
+    let st_cap = format!("Per-impact peak stress ({share_1000:.1} % ≥ 1,000 MPa)");
+    let texts = hist_panel::draw(
+        cell,
         &Axes {
             caption: &st_cap,
             range,
-            y_max: st_max,
+            y_max: hist_panel::y_max([&line]),
             x_desc: "per-impact peak contact stress, MPa (log scale)",
             y_desc: "share of impacts per bin, %",
             refs: &stress_distribution::PAPER_MPA,
@@ -339,22 +375,31 @@ fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Res
             legend_size: 14.0,
         },
         std::slice::from_ref(&line),
-    )?);
-    // Adhesion.
-    texts.extend(adhesion_panel(&cells[2], p)?);
-    for t in texts {
-        fr.note(t);
-    }
-    let fr_texts = fr.finish()?;
+    )?;
+    Ok((texts, share_1000))
+}
+
+/// The README table: seeds, impacts, KE sums, high-stress share, uniformity, the
+/// predicted adhesion and its ISO 13779-2 verdict.
+fn numbers(
+    seeds: &[String],
+    hists: &[ImpactHistogram],
+    first: &Run,
+    share_1000: f64,
+    sub: &inputs::Substrate,
+    p: &Prediction,
+) -> super::Table {
+    let n: u64 = hists.iter().map(|h| h.impacts).sum();
+    let top_s = &first.loaded.summary.top;
     let (lo, mean, hi) = p.bounds();
     let unit = p.interval_parts.unit.clone();
-    let tag = if illustrative {
+    let tag = if p.data_is_illustrative {
         " (ILLUSTRATIVE, NOT MEASURED)"
     } else {
         ""
     };
     let row = |k: &str, v: String| vec![k.to_string(), v];
-    let numbers = super::Table {
+    super::Table {
         header: vec!["quantity".into(), "value".into()],
         rows: vec![
             row("seeds", seeds.join(", ")),
@@ -370,10 +415,7 @@ fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Res
                     style::fmt_num(top_s.ke_at_collision_rel_j_per_s)
                 ),
             ),
-            row(
-                "impacts ≥ 1,000 MPa, %",
-                format!("{:.1}", hist_panel::share_at_least(&pooled, 30)),
-            ),
+            row("impacts ≥ 1,000 MPa, %", format!("{share_1000:.1}")),
             row(
                 "uniformity CV (bins)",
                 style::fmt_num(sub.summary.uniformity_cv),
@@ -389,19 +431,7 @@ fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Res
             ),
             row("ISO 13779-2 (≥ 15 MPa)", verdict(p)),
         ],
-    };
-    Ok(Rendered {
-        file: out.to_path_buf(),
-        title,
-        explanation: format!(
-            "One page for {} ({law} law): ball motion, KE at collision, per-impact peak stress, substrate impact map and the predicted adhesion with its interval and the ISO 13779-2 verdict{}.",
-            first.label(),
-            if illustrative { " (ILLUSTRATIVE model)" } else { "" }
-        ),
-        texts: fr_texts,
-        numbers,
-        empty_panels: vec![],
-    })
+    }
 }
 
 /// Draw a caption at the top of `a`; the area below it.
@@ -410,13 +440,6 @@ fn cap<'a>(a: &Area<'a>, s: &str) -> Result<Area<'a>> {
     a.draw_text(s, &st, (a.dim_in_pixel().0 as i32 / 2, 2))
         .plot()?;
     Ok(a.split_vertically(30).1)
-}
-
-fn max_share(l: &Line) -> impl Iterator<Item = f64> + '_ {
-    l.shares
-        .iter()
-        .copied()
-        .chain(l.band.iter().flatten().map(|b| b.1))
 }
 
 /// The ISO 13779-2 verdict as `bic predict` words it.
@@ -436,15 +459,34 @@ pub fn verdict(p: &Prediction) -> String {
 /// The predicted adhesion: the interval as a bar with the mean, the 15 MPa line, and the
 /// numbers and verdict in words.
 fn adhesion_panel(area: &Area, p: &Prediction) -> Result<Vec<String>> {
+    let (_, h) = area.dim_in_pixel();
+    let (plot, words) = area.split_vertically(h * 45 / 100);
+    let mut texts = draw_interval(&plot, p)?;
+    let lines = interval_words(p);
+    let red = style::BANNER_RED;
+    let st = font(17.0);
+    for (k, l) in lines.iter().enumerate() {
+        let s = if k == 2 || (p.data_is_illustrative && k == lines.len() - 1) {
+            st.clone().color(&red)
+        } else {
+            st.clone()
+        };
+        words.draw_text(l, &s, (24, 10 + 30 * k as i32)).plot()?;
+    }
+    texts.extend(lines);
+    Ok(texts)
+}
+
+/// The interval bar with the mean and, in MPa, the 15 MPa line on an adhesion axis;
+/// returns the strings drawn (caption, axis).
+fn draw_interval(plot: &Area, p: &Prediction) -> Result<Vec<String>> {
     let (lo, mean, hi) = p.bounds();
     let unit = p.interval_parts.unit.clone();
     let iso = crate::consts::ISO_13779_ADHESION_PA / 1e6;
     let caption = "Predicted coating adhesion (bic predict)";
-    let (_, h) = area.dim_in_pixel();
-    let (plot, words) = area.split_vertically(h * 45 / 100);
     let x1 = hi.max(iso) * 1.25;
     let x0 = lo.min(0.0);
-    let mut ch = ChartBuilder::on(&plot)
+    let mut ch = ChartBuilder::on(plot)
         .margin(16)
         .margin_right(40)
         .caption(caption, font(20.0))
@@ -478,17 +520,23 @@ fn adhesion_panel(area: &Area, p: &Prediction) -> Result<Vec<String>> {
         BLACK.stroke_width(4),
     )))
     .plot()?;
-    let red = style::BANNER_RED;
     if unit == "MPa" {
         ch.draw_series(DashedLineSeries::new(
             vec![(iso, 0.05), (iso, 0.95)],
             8,
             6,
-            red.stroke_width(3),
+            style::BANNER_RED.stroke_width(3),
         ))
         .plot()?;
     }
-    let mut texts = vec![caption.to_string(), xd.clone()];
+    Ok(vec![caption.to_string(), xd])
+}
+
+/// The prediction in words: value and interval, the half-widths, the verdict, the test
+/// method, and the illustrative warning when the model is.
+fn interval_words(p: &Prediction) -> Vec<String> {
+    let (lo, mean, hi) = p.bounds();
+    let unit = p.interval_parts.unit.clone();
     let ip = &p.interval_parts;
     let mut lines = vec![
         format!(
@@ -513,17 +561,7 @@ fn adhesion_panel(area: &Area, p: &Prediction) -> Result<Vec<String>> {
             crate::adhesion::ILLUSTRATIVE_BANNER
         ));
     }
-    let st = font(17.0);
-    for (k, l) in lines.iter().enumerate() {
-        let s = if k == 2 || (p.data_is_illustrative && k == lines.len() - 1) {
-            st.clone().color(&red)
-        } else {
-            st.clone()
-        };
-        words.draw_text(l, &s, (24, 10 + 30 * k as i32)).plot()?;
-    }
-    texts.extend(lines);
-    Ok(texts)
+    lines
 }
 
 #[cfg(test)]
