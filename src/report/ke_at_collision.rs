@@ -76,10 +76,6 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
     let hist = load_histogram(run)?;
     let c = &run.loaded.summary.condition;
     let (range, lines) = lines(&[&hist]);
-    let y_max = lines
-        .iter()
-        .flat_map(|l| l.shares.iter())
-        .fold(1.0f64, |a, &b| a.max(b));
     let title = format!(
         "Kinetic energy of balls at collision with the top surface — {} ({} law)",
         run.label(),
@@ -91,31 +87,16 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
         run.extra.window_s.map_or("n/a".into(), style::fmt_num),
         style::fmt_num(c.frequency_hz)
     );
-    let top = &run.loaded.summary.top;
-    let mut notes = vec![];
-    if let Some(v) = &run.extra.version {
-        notes.push(format!(
-            "DEM run by bic {v}, seed {}; sums per second over the statistics window from summary.json",
-            run.extra.seed.map_or("n/a".into(), |s| s.to_string()),
-        ));
-    }
-    let footer = Footer {
-        files: vec![run.summary_file(), run.file(impact_histogram::FILE)],
-        law: run.law().into(),
-        area: run.area().into(),
-        notes,
-        missing: vec![],
-    };
     let heading = Heading {
         title: &title,
         subtitle: &subtitle,
         illustrative: false,
     };
-    let mut fr = frame(out, style::SIZE, &heading, &footer)?;
+    let mut fr = frame(out, style::SIZE, &heading, &footer(run))?;
     let ax = Axes {
         caption: "",
         range,
-        y_max,
+        y_max: hist_panel::y_max(&lines),
         x_desc: X_DESC,
         y_desc: Y_DESC,
         refs: &[],
@@ -128,12 +109,43 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
             fr.note(t);
         }
     }
-    let median = |name: &str| {
-        let q = impact_histogram::quantity(name).expect("a KE quantity");
-        hist_panel::median_bin(hist.of(name), q)
-            .map_or("n/a".into(), |(a, b)| format!("{a:.3e} – {b:.3e} J"))
-    };
-    let text = vec![
+    text_box(&mut fr, &sums_lines(run), (120, 30), 16.0)?;
+    let texts = fr.finish()?;
+    Ok(Rendered {
+        file: out.to_path_buf(),
+        title,
+        explanation: format!(
+            "How much kinetic energy the balls bring into their impacts on the top surface ({}; all impacts of the statistics window), lab frame and relative to the wall, with the per-second sums the paper compares (94 J in 1 s).",
+            run.label()
+        ),
+        texts,
+        numbers: numbers(run, &hist),
+        empty_panels: vec![],
+    })
+}
+
+/// The provenance footer: the run's summary and histogram, its bic version and seed.
+fn footer(run: &Run) -> Footer {
+    let mut notes = vec![];
+    if let Some(v) = &run.extra.version {
+        notes.push(format!(
+            "DEM run by bic {v}, seed {}; sums per second over the statistics window from summary.json",
+            run.extra.seed.map_or("n/a".into(), |s| s.to_string()),
+        ));
+    }
+    Footer {
+        files: vec![run.summary_file(), run.file(impact_histogram::FILE)],
+        law: run.law().into(),
+        area: run.area().into(),
+        notes,
+        missing: vec![],
+    }
+}
+
+/// The box of per-second sums (lab, relative), the impact rate and the paper's 94 J.
+fn sums_lines(run: &Run) -> Vec<String> {
+    let top = &run.loaded.summary.top;
+    vec![
         format!(
             "Σ KE at collision, lab frame: {} J/s",
             style::fmt_num(top.ke_at_collision_lab_j_per_s)
@@ -146,28 +158,38 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
             "top impacts: {} /s; paper (5 mm, 19 %): 94 J in 1 s",
             style::fmt_num(top.impacts_per_s)
         ),
-    ];
-    text_box(&mut fr, &text, (120, 30), 16.0)?;
-    let texts = fr.finish()?;
-    Ok(Rendered {
-        file: out.to_path_buf(),
-        title,
-        explanation: format!(
-            "How much kinetic energy the balls bring into their impacts on the top surface ({}; all impacts of the statistics window), lab frame and relative to the wall, with the per-second sums the paper compares (94 J in 1 s).",
-            run.label()
-        ),
-        texts,
-        numbers: super::Table {
-            header: vec!["quantity".into(), "value".into()],
-            rows: vec![
-                vec!["Σ KE at collision, lab frame, J/s".into(), style::fmt_num(top.ke_at_collision_lab_j_per_s)],
-                vec!["Σ KE at collision, relative, J/s".into(), style::fmt_num(top.ke_at_collision_rel_j_per_s)],
-                vec!["top impacts per s".into(), style::fmt_num(top.impacts_per_s)],
-                vec!["impacts in the window (histogram)".into(), style::fmt_num(hist.impacts as f64)],
-                vec!["median bin, lab frame".into(), median("ke_lab")],
-                vec!["median bin, relative".into(), median("ke_rel")],
+    ]
+}
+
+/// The README table: the sums, the impact rate and count, and the median bins.
+fn numbers(run: &Run, hist: &ImpactHistogram) -> super::Table {
+    let top = &run.loaded.summary.top;
+    let median = |name: &str| {
+        let q = impact_histogram::quantity(name).expect("a KE quantity");
+        hist_panel::median_bin(hist.of(name), q)
+            .map_or("n/a".into(), |(a, b)| format!("{a:.3e} – {b:.3e} J"))
+    };
+    super::Table {
+        header: vec!["quantity".into(), "value".into()],
+        rows: vec![
+            vec![
+                "Σ KE at collision, lab frame, J/s".into(),
+                style::fmt_num(top.ke_at_collision_lab_j_per_s),
             ],
-        },
-        empty_panels: vec![],
-    })
+            vec![
+                "Σ KE at collision, relative, J/s".into(),
+                style::fmt_num(top.ke_at_collision_rel_j_per_s),
+            ],
+            vec![
+                "top impacts per s".into(),
+                style::fmt_num(top.impacts_per_s),
+            ],
+            vec![
+                "impacts in the window (histogram)".into(),
+                style::fmt_num(hist.impacts as f64),
+            ],
+            vec!["median bin, lab frame".into(), median("ke_lab")],
+            vec!["median bin, relative".into(), median("ke_rel")],
+        ],
+    }
 }
