@@ -5,7 +5,7 @@
 //! uniformity and coverage time from `summary.json` `substrate`.
 
 use super::inputs::{self, Substrate, SubstrateBin};
-use super::style::{self, font, frame, Footer, Heading, PlotResult};
+use super::style::{self, font, frame, Footer, Frame, Heading, LinearChart, PlotResult};
 use super::{Ctx, Rendered};
 use anyhow::Result;
 use plotters::prelude::*;
@@ -136,7 +136,6 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
 fn draw(sub: &Substrate, out: &Path) -> Result<Rendered> {
     let s = &sub.summary;
     let c = &sub.condition;
-    let (disc_mm, wall_mm) = (s.disc_radius_m * 1e3, s.chamber_radius_m * 1e3);
     let label = format!(
         "d = {} mm, {} ball{}, ff = {:.1} %",
         style::fmt_num(c.d_mm),
@@ -148,22 +147,81 @@ fn draw(sub: &Substrate, out: &Path) -> Result<Rendered> {
         "Where the substrate is hit — top surface seen from above, {label}, {} law",
         c.law
     );
+    let subtitle = subtitle(s);
+    let heading = Heading {
+        title: &title,
+        subtitle: &subtitle,
+        illustrative: false,
+    };
+    let mut fr = frame(out, SIZE, &heading, &footer(sub))?;
+    let (_, bh) = fr.body.dim_in_pixel();
+    let (panels, legend) = fr.body.split_vertically(bh.saturating_sub(LEGEND_H));
+    let halves = panels.split_evenly((1, 2));
+    let specs = [
+        DENSITY,
+        Panel {
+            caption: "Mean per-impact peak stress",
+            bar_desc: "mean peak stress, MPa",
+            value: |b| b.stress_peak_mean_mpa,
+        },
+    ];
+    for (half, spec) in halves.iter().zip(&specs) {
+        for t in draw_disc(half, spec, sub)? {
+            fr.note(t);
+        }
+    }
+    draw_legend_strip(&mut fr, &legend, sub)?;
+    let texts = fr.finish()?;
+    Ok(Rendered {
+        file: out.to_path_buf(),
+        title,
+        explanation: format!(
+            "Top surface seen from above ({label}, {} law): impact density and mean per-impact peak stress per bin of the substrate map, the reachable disc r ≤ R − d/2, the chamber wall and the never-hit rim; uniformity CV {} (bins) / {} (rings), {}.",
+            c.law,
+            style::fmt_num(s.uniformity_cv),
+            style::fmt_num(s.uniformity_cv_rings),
+            coverage_text(s)
+        ),
+        texts,
+        numbers: super::Table {
+            header: vec!["quantity".into(), "value".into()],
+            rows: vec![
+                vec!["uniformity CV (bins)".into(), style::fmt_num(s.uniformity_cv)],
+                vec!["uniformity CV (rings)".into(), style::fmt_num(s.uniformity_cv_rings)],
+                vec!["centre-to-edge density ratio".into(), s.centre_to_edge_ratio.map_or("n/a".into(), style::fmt_num)],
+                vec!["rim never hit, % of the top surface".into(), format!("{:.1}", s.rim_share_never_hit * 100.0)],
+                vec!["coverage time".into(), coverage_text(s)],
+            ],
+        },
+        empty_panels: vec![],
+    })
+}
+
+/// The subtitle: impacts and density, the bins, uniformity and coverage time.
+fn subtitle(s: &inputs::SubstrateBlock) -> String {
     let centre_edge = match s.centre_to_edge_ratio {
         Some(r) => style::fmt_num(r),
         None => "n/a (outer ring never hit)".into(),
     };
-    let subtitle = format!(
+    format!(
         "{} top impacts in the {} s statistics window (mean density {} per s and mm²), {} equal-area rings × {} sectors over the reachable disc r ≤ R − d/2 = {} mm. Uniformity of the impact density: CV over the bins {}, over the rings {}; centre-to-edge density ratio {centre_edge}; {}.",
         style::fmt_num(s.impacts as f64),
         style::fmt_num(s.window_s),
         style::fmt_num(s.impacts_per_s_per_m2 * 1e-6),
         s.rings,
         s.sectors,
-        style::fmt_num(disc_mm),
+        style::fmt_num(s.disc_radius_m * 1e3),
         style::fmt_num(s.uniformity_cv),
         style::fmt_num(s.uniformity_cv_rings),
         coverage_text(s)
-    );
+    )
+}
+
+/// The provenance footer: the run's version and seed, the impacts counted in the outer
+/// ring, the coverage note; a bin count unlike the summary's is missing.
+fn footer(sub: &Substrate) -> Footer {
+    let s = &sub.summary;
+    let c = &sub.condition;
     let mut notes = vec![format!(
         "DEM bic {}{}; stress: per-impact peak, {} area; coverage model: {}",
         sub.run.version.as_deref().unwrap_or("?"),
@@ -182,14 +240,13 @@ fn draw(sub: &Substrate, out: &Path) -> Result<Rendered> {
         notes.push(format!(
             "{} impacts at r > {} mm (farthest {}) are counted in the outer ring",
             style::fmt_num(n as f64),
-            style::fmt_num(disc_mm),
+            style::fmt_num(s.disc_radius_m * 1e3),
             opt(s.impact_radius_max_m.map(|r| r * 1e3), " mm")
         ));
     }
     if let Some(n) = &s.coverage_time_s.note {
         notes.push(format!("Coverage note: {n}"));
     }
-    let empty = sub.bins.iter().filter(|b| b.impacts == 0).count();
     let mut missing = vec![];
     if sub.bins.len() != s.rings * s.sectors {
         missing.push(format!(
@@ -200,36 +257,21 @@ fn draw(sub: &Substrate, out: &Path) -> Result<Rendered> {
             s.sectors
         ));
     }
-    let footer = Footer {
+    Footer {
         files: vec![sub.file("substrate_map.csv"), sub.file("summary.json")],
         law: c.law.clone(),
         area: c.area_definition.clone(),
         notes,
         missing,
-    };
-    let heading = Heading {
-        title: &title,
-        subtitle: &subtitle,
-        illustrative: false,
-    };
-    let mut fr = frame(out, SIZE, &heading, &footer)?;
-    let (bw, bh) = fr.body.dim_in_pixel();
-    let (panels, legend) = fr.body.split_vertically(bh.saturating_sub(LEGEND_H));
-    let halves = panels.split_evenly((1, 2));
-    let specs = [
-        DENSITY,
-        Panel {
-            caption: "Mean per-impact peak stress",
-            bar_desc: "mean peak stress, MPa",
-            value: |b| b.stress_peak_mean_mpa,
-        },
-    ];
-    for (half, spec) in halves.iter().zip(&specs) {
-        for t in draw_disc(half, spec, sub)? {
-            fr.note(t);
-        }
     }
-    // Legend strip.
+}
+
+/// The legend strip under the panels, centred: reachable disc, wall, never-hit rim and
+/// (when any) the bins with no impact.
+fn draw_legend_strip(fr: &mut Frame, legend: &style::Area, sub: &Substrate) -> Result<()> {
+    let s = &sub.summary;
+    let (disc_mm, wall_mm) = (s.disc_radius_m * 1e3, s.chamber_radius_m * 1e3);
+    let empty = sub.bins.iter().filter(|b| b.impacts == 0).count();
     let st = font(15.0).pos(Pos::new(HPos::Left, VPos::Center));
     let cy = (LEGEND_H / 2) as i32;
     let mut entries: Vec<(String, Key)> = vec![
@@ -265,53 +307,27 @@ fn draw(sub: &Substrate, out: &Path) -> Result<Rendered> {
         .collect();
     let gap = 36;
     let total: u32 = widths.iter().sum::<u32>() + gap * (widths.len() as u32 - 1);
+    let (bw, _) = fr.body.dim_in_pixel();
     let mut x = (bw as i32 - total as i32).max(0) / 2;
     for ((t, mark), w) in entries.iter().zip(&widths) {
-        mark.draw(&legend, x, cy)?;
+        mark.draw(legend, x, cy)?;
         legend.draw_text(t, &st, (x + 46, cy)).plot()?;
         fr.note(t.clone());
         x += (*w + gap) as i32;
     }
-    let texts = fr.finish()?;
-    Ok(Rendered {
-        file: out.to_path_buf(),
-        title,
-        explanation: format!(
-            "Top surface seen from above ({label}, {} law): impact density and mean per-impact peak stress per bin of the substrate map, the reachable disc r ≤ R − d/2, the chamber wall and the never-hit rim; uniformity CV {} (bins) / {} (rings), {}.",
-            c.law,
-            style::fmt_num(s.uniformity_cv),
-            style::fmt_num(s.uniformity_cv_rings),
-            coverage_text(s)
-        ),
-        texts,
-        numbers: super::Table {
-            header: vec!["quantity".into(), "value".into()],
-            rows: vec![
-                vec!["uniformity CV (bins)".into(), style::fmt_num(s.uniformity_cv)],
-                vec!["uniformity CV (rings)".into(), style::fmt_num(s.uniformity_cv_rings)],
-                vec!["centre-to-edge density ratio".into(), s.centre_to_edge_ratio.map_or("n/a".into(), style::fmt_num)],
-                vec!["rim never hit, % of the top surface".into(), format!("{:.1}", s.rim_share_never_hit * 100.0)],
-                vec!["coverage time".into(), coverage_text(s)],
-            ],
-        },
-        empty_panels: vec![],
-    })
+    Ok(())
 }
 
 /// One disc heat map with its caption and colour bar into `half`; returns the strings
 /// drawn.
 fn draw_disc(half: &style::Area, spec: &Panel, sub: &Substrate) -> Result<Vec<String>> {
-    let s = &sub.summary;
-    let (disc_mm, wall_mm) = (s.disc_radius_m * 1e3, s.chamber_radius_m * 1e3);
-    let lim = wall_mm * 1.06;
-    let mut texts = vec![];
+    let lim = sub.summary.chamber_radius_m * 1e3 * 1.06;
     let (hw, hh) = half.dim_in_pixel();
     let (cap, below) = half.split_vertically(CAPTION_H);
     let cs = font(20.0).pos(Pos::new(HPos::Center, VPos::Center));
     let sq = (hh - CAPTION_H).min(hw.saturating_sub(BAR_W));
     cap.draw_text(spec.caption, &cs, (sq as i32 / 2, CAPTION_H as i32 / 2))
         .plot()?;
-    texts.push(String::from(spec.caption));
     let (row, _) = below.split_vertically(sq);
     let (disc_area, rest) = row.split_horizontally(sq);
     let (bar, _) = rest.split_horizontally(BAR_W.min(rest.dim_in_pixel().0));
@@ -336,8 +352,27 @@ fn draw_disc(half: &style::Area, spec: &Panel, sub: &Substrate) -> Result<Vec<St
         .axis_desc_style(font(16.0))
         .draw()
         .plot()?;
-    texts.push(String::from(xd));
-    texts.push(String::from(yd));
+    let vr = range(&sub.bins, spec.value);
+    draw_bins(&mut ch, spec, sub, vr)?;
+    draw_colour_bar(&bar, spec.bar_desc, vr)?;
+    Ok(vec![
+        String::from(spec.caption),
+        String::from(xd),
+        String::from(yd),
+        String::from(spec.bar_desc),
+    ])
+}
+
+/// The disc in mm: the never-hit rim, each bin coloured by `spec.value` over `vr` (white
+/// when not hit) with its edges, the reachable disc and the wall.
+fn draw_bins(
+    ch: &mut LinearChart,
+    spec: &Panel,
+    sub: &Substrate,
+    vr: Option<(f64, f64)>,
+) -> Result<()> {
+    let s = &sub.summary;
+    let (disc_mm, wall_mm) = (s.disc_radius_m * 1e3, s.chamber_radius_m * 1e3);
     // Never-hit rim between the reachable disc and the wall.
     let rim = 72;
     ch.draw_series((0..rim).map(|k| {
@@ -351,40 +386,32 @@ fn draw_disc(half: &style::Area, spec: &Panel, sub: &Substrate) -> Result<Vec<St
         )
     }))
     .plot()?;
-    let vr = range(&sub.bins, spec.value);
     let colour = |b: &SubstrateBin| match vr {
         Some((lo, hi)) if b.impacts > 0 => {
             style::viridis(((spec.value)(b) - lo) / (hi - lo)).filled()
         }
         _ => WHITE.filled(),
     };
-    ch.draw_series(sub.bins.iter().map(|b| {
-        Polygon::new(
-            sector_polygon(
-                b.r_inner_m * 1e3,
-                b.r_outer_m * 1e3,
-                b.theta_lo_rad,
-                b.theta_hi_rad,
-            ),
-            colour(b),
+    let polygon = |b: &SubstrateBin| {
+        sector_polygon(
+            b.r_inner_m * 1e3,
+            b.r_outer_m * 1e3,
+            b.theta_lo_rad,
+            b.theta_hi_rad,
         )
-    }))
-    .plot()?;
+    };
+    ch.draw_series(sub.bins.iter().map(|b| Polygon::new(polygon(b), colour(b))))
+        .plot()?;
     // Bin edges.
     ch.draw_series(sub.bins.iter().map(|b| {
         PathElement::new(
-            sector_polygon(
-                b.r_inner_m * 1e3,
-                b.r_outer_m * 1e3,
-                b.theta_lo_rad,
-                b.theta_hi_rad,
-            )
-            .into_iter()
-            .chain(std::iter::once((
-                b.r_outer_m * 1e3 * b.theta_lo_rad.cos(),
-                b.r_outer_m * 1e3 * b.theta_lo_rad.sin(),
-            )))
-            .collect::<Vec<_>>(),
+            polygon(b)
+                .into_iter()
+                .chain(std::iter::once((
+                    b.r_outer_m * 1e3 * b.theta_lo_rad.cos(),
+                    b.r_outer_m * 1e3 * b.theta_lo_rad.sin(),
+                )))
+                .collect::<Vec<_>>(),
             WHITE.mix(0.7).stroke_width(1),
         )
     }))
@@ -399,7 +426,12 @@ fn draw_disc(half: &style::Area, spec: &Panel, sub: &Substrate) -> Result<Vec<St
         style::GREY.stroke_width(4),
     )))
     .plot()?;
-    // Colour bar.
+    Ok(())
+}
+
+/// The colour bar of `vr` (viridis) with its axis words `desc` (an empty bar on 0–1
+/// when no bin was hit).
+fn draw_colour_bar(bar: &style::Area, desc: &str, vr: Option<(f64, f64)>) -> Result<()> {
     let mut cb = ChartBuilder::on(&bar.margin(14, 14 + 64, 10, 40))
         .y_label_area_size(70)
         .build_cartesian_2d(0.0..1.0, {
@@ -410,17 +442,16 @@ fn draw_disc(half: &style::Area, spec: &Panel, sub: &Substrate) -> Result<Vec<St
     cb.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
-        .y_desc(spec.bar_desc)
+        .y_desc(desc)
         .y_label_formatter(&|v| style::fmt_num(*v))
         .label_style(font(15.0))
         .axis_desc_style(font(16.0))
         .draw()
         .plot()?;
-    texts.push(String::from(spec.bar_desc));
     if let Some((lo, hi)) = vr {
         cb.draw_series(style::viridis_bar(lo, hi)).plot()?;
     }
-    Ok(texts)
+    Ok(())
 }
 
 /// The impact-density disc of a run's map into `area` (the condition card's panel).
