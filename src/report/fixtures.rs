@@ -83,6 +83,27 @@ pub fn condition_in(
         serde_json::to_string_pretty(&summary).unwrap(),
     )
     .unwrap();
+    fs::write(
+        dir.join("impacts_top.csv"),
+        impacts_top(balls, stress_mean, seed, (settle, vib)),
+    )
+    .unwrap();
+    fs::write(
+        dir.join("histogram_top.csv"),
+        "bin_lo_mpa,bin_hi_mpa,samples_hertz_overlap,samples_geometric_cap,samples_force_hertz\n1.0,1.03,3,4,5\n",
+    )
+    .unwrap();
+    fs::write(
+        dir.join("snapshots.csv"),
+        snapshots(d_mm, balls, (settle, vib)),
+    )
+    .unwrap();
+    crate::process::impact_histogram::derive_in(&dir).unwrap();
+}
+
+/// A run's `impacts_top.csv`: 600 impacts over the vibration of (settle, vibration) s,
+/// log-normal stress about `stress_mean`, drawn from the seed.
+fn impacts_top(balls: usize, stress_mean: f64, seed: u64, (settle, vib): (f64, f64)) -> String {
     let mut rng = Lcg(seed.wrapping_mul(7919) + balls as u64);
     let mut s = String::from("ball,onset_s,vn_onset_m_per_s,ke_rel_j,ke_lab_j,peak_force_n,peak_stress_hertz_overlap_mpa,peak_stress_geometric_cap_mpa,peak_stress_force_hertz_mpa,duration_s\n");
     for k in 0..600 {
@@ -102,12 +123,12 @@ pub fn condition_in(
             2e-5
         );
     }
-    fs::write(dir.join("impacts_top.csv"), s).unwrap();
-    fs::write(
-        dir.join("histogram_top.csv"),
-        "bin_lo_mpa,bin_hi_mpa,samples_hertz_overlap,samples_geometric_cap,samples_force_hertz\n1.0,1.03,3,4,5\n",
-    )
-    .unwrap();
+    s
+}
+
+/// A run's `snapshots.csv`: 8 phases of the last cycle, the bed rising and falling in
+/// layers of 16 balls (at most 200 balls).
+fn snapshots(d_mm: f64, balls: usize, (settle, vib): (f64, f64)) -> String {
     let mut s = String::from("time_s,phase,chamber_z_m,ball,x_m,y_m,z_m\n");
     let r_ball = d_mm * 5e-4;
     for ph in 0..8 {
@@ -131,8 +152,7 @@ pub fn condition_in(
             );
         }
     }
-    fs::write(dir.join("snapshots.csv"), s).unwrap();
-    crate::process::impact_histogram::derive_in(&dir).unwrap();
+    s
 }
 
 /// Two seeds of 5 mm / 125 balls (hertz) in the decision design's folder, each complete

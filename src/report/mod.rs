@@ -678,32 +678,9 @@ mod tests {
     #[test]
     fn committed_charts_regenerate_byte_for_byte_and_are_complete() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let ls = std::process::Command::new("git")
-            .arg("-C")
-            .arg(root)
-            .args(["ls-files", "-z", "--", "data", "models", "reports"])
-            .output();
-        let Some(ls) = ls.ok().filter(|o| o.status.success()) else {
-            panic!(
-                "git ls-files failed in {}: this test needs the git checkout",
-                root.display()
-            );
-        };
         let tmp = tempfile::tempdir().unwrap();
         let clone = tmp.path().join("clone");
-        let mut committed = vec![];
-        for f in ls.stdout.split(|&b| b == 0).filter(|f| !f.is_empty()) {
-            let rel = String::from_utf8_lossy(f).into_owned();
-            let (from, to) = (root.join(&rel), clone.join(&rel));
-            if !from.is_file() {
-                continue; // deleted in the working tree
-            }
-            std::fs::create_dir_all(to.parent().unwrap()).unwrap();
-            std::fs::copy(&from, &to).unwrap();
-            if rel.starts_with("reports/") {
-                committed.push(rel);
-            }
-        }
+        let committed = clone_committed(root, &clone);
         let out = clone.join("reports");
         let r = render_available(&clone, &out).unwrap();
         assert!(r.skipped.is_empty(), "{:?}", r.skipped);
@@ -743,6 +720,41 @@ mod tests {
                 "{rel} does not regenerate byte for byte: run `bic report`"
             );
         }
+        assert_distribution_panels_coloured(&out);
+    }
+
+    /// Copy the tracked files of data/, models/ and reports/ (as `git ls-files` lists
+    /// them, present in the working tree) from `root` to `clone`; returns the reports'.
+    fn clone_committed(root: &Path, clone: &Path) -> Vec<String> {
+        let ls = std::process::Command::new("git")
+            .arg("-C")
+            .arg(root)
+            .args(["ls-files", "-z", "--", "data", "models", "reports"])
+            .output();
+        let Some(ls) = ls.ok().filter(|o| o.status.success()) else {
+            panic!(
+                "git ls-files failed in {}: this test needs the git checkout",
+                root.display()
+            );
+        };
+        let mut committed = vec![];
+        for f in ls.stdout.split(|&b| b == 0).filter(|f| !f.is_empty()) {
+            let rel = String::from_utf8_lossy(f).into_owned();
+            let (from, to) = (root.join(&rel), clone.join(&rel));
+            if !from.is_file() {
+                continue; // deleted in the working tree
+            }
+            std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+            std::fs::copy(&from, &to).unwrap();
+            if rel.starts_with("reports/") {
+                committed.push(rel);
+            }
+        }
+        committed
+    }
+
+    /// Both panels of each distribution chart under `out` carry coloured lines.
+    fn assert_distribution_panels_coloured(out: &Path) {
         for name in [stress_distribution::FILE_FF, stress_distribution::FILE_D] {
             let img = image::open(out.join(name)).unwrap().to_rgb8();
             let (w, h) = img.dimensions();
