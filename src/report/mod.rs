@@ -13,6 +13,7 @@ pub mod adhesion_fit;
 pub mod adhesion_map;
 pub mod card;
 pub mod convergence;
+pub mod error;
 pub mod hist_panel;
 pub mod inputs;
 pub mod ke_at_collision;
@@ -27,6 +28,7 @@ pub(crate) mod fixtures;
 
 use crate::adhesion::{AdhesionModel, DemSurface};
 use anyhow::{bail, Context, Result};
+pub use error::Error;
 use std::cell::OnceCell;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -95,27 +97,27 @@ pub struct Report {
 /// Inputs shared by the charts, loaded once on first use.
 pub struct Ctx {
     pub root: PathBuf,
-    dem: OnceCell<Result<inputs::Dem, String>>,
-    model: OnceCell<Result<AdhesionModel, String>>,
-    surface: OnceCell<Result<DemSurface, String>>,
+    dem: OnceCell<Result<inputs::Dem, Error>>,
+    model: OnceCell<Result<AdhesionModel, Error>>,
+    surface: OnceCell<Result<DemSurface, Error>>,
 }
 
+/// Load the artifact `rel` (under `root`) with `load`; absent, the error names the
+/// commands that write it.
 fn load_artifact<T>(
     root: &Path,
-    rel: &str,
-    what: &str,
+    rel: &'static str,
+    what: &'static str,
     load: impl Fn(&Path) -> crate::adhesion::Result<T>,
-) -> Result<T, String> {
+) -> Result<T, Error> {
     let p = root.join(rel);
     if !p.is_file() {
-        return Err(format!(
-            "{rel} ({what}) not found: run `{}` to produce it (after `{}`)",
-            inputs::FIT_CMD,
-            inputs::SWEEP_CMD
-        ));
+        return Err(Error::MissingArtifact { rel, what });
     }
-    // Through anyhow, so that `{:#}` prints the cause too (the JSON or I/O error).
-    load(&p).map_err(|e| format!("{rel}: {:#}", anyhow::Error::new(e)))
+    load(&p).map_err(|e| Error::Artifact {
+        rel,
+        source: e.into(),
+    })
 }
 
 impl Ctx {
@@ -129,15 +131,15 @@ impl Ctx {
     }
 
     /// DEM results under `data/dem`.
-    pub fn dem(&self) -> Result<&inputs::Dem> {
+    pub fn dem(&self) -> Result<&inputs::Dem, Error> {
         self.dem
-            .get_or_init(|| inputs::load_dem(&self.root).map_err(|e| format!("{e:#}")))
+            .get_or_init(|| inputs::load_dem(&self.root).map_err(Error::dem))
             .as_ref()
-            .map_err(|e| anyhow::anyhow!("{e}"))
+            .map_err(Clone::clone)
     }
 
     /// `models/adhesion.json`.
-    pub fn model(&self) -> Result<&AdhesionModel> {
+    pub fn model(&self) -> Result<&AdhesionModel, Error> {
         self.model
             .get_or_init(|| {
                 load_artifact(
@@ -148,11 +150,11 @@ impl Ctx {
                 )
             })
             .as_ref()
-            .map_err(|e| anyhow::anyhow!("{e}"))
+            .map_err(Clone::clone)
     }
 
     /// `models/dem_surface.json`.
-    pub fn surface(&self) -> Result<&DemSurface> {
+    pub fn surface(&self) -> Result<&DemSurface, Error> {
         self.surface
             .get_or_init(|| {
                 load_artifact(
@@ -163,7 +165,7 @@ impl Ctx {
                 )
             })
             .as_ref()
-            .map_err(|e| anyhow::anyhow!("{e}"))
+            .map_err(Clone::clone)
     }
 }
 

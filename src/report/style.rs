@@ -35,14 +35,13 @@ pub type LogXChart<'a, 'b> =
 pub const SIZE: (u32, u32) = (1400, 900);
 
 /// Register the bundled font once (idempotent, thread-safe).
-pub fn ensure_font() -> Result<()> {
-    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
+pub fn ensure_font() -> Result<(), super::Error> {
+    static DONE: OnceLock<Result<(), super::Error>> = OnceLock::new();
     DONE.get_or_init(|| {
         plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES)
-            .map_err(|_| "the bundled font assets/fonts/DejaVuSans.ttf is not a valid TTF".into())
+            .map_err(|_| super::Error::Font)
     })
     .clone()
-    .map_err(|e| anyhow!(e))
 }
 
 /// Convert a plotters error (which is not always `Send + Sync`) into anyhow.
