@@ -13,6 +13,7 @@ pub mod adhesion_fit;
 pub mod adhesion_map;
 pub mod card;
 pub mod convergence;
+pub mod error;
 pub mod hist_panel;
 pub mod inputs;
 pub mod ke_at_collision;
@@ -28,6 +29,7 @@ pub(crate) mod fixtures;
 
 use crate::adhesion::{AdhesionModel, DemSurface};
 use anyhow::{bail, Context, Result};
+pub use error::Error;
 use std::cell::OnceCell;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -96,27 +98,27 @@ pub struct Report {
 /// Inputs shared by the charts, loaded once on first use.
 pub struct Ctx {
     pub root: PathBuf,
-    dem: OnceCell<Result<inputs::Dem, String>>,
-    model: OnceCell<Result<AdhesionModel, String>>,
-    surface: OnceCell<Result<DemSurface, String>>,
+    dem: OnceCell<Result<inputs::Dem, Error>>,
+    model: OnceCell<Result<AdhesionModel, Error>>,
+    surface: OnceCell<Result<DemSurface, Error>>,
 }
 
+/// Load the artifact `rel` (under `root`) with `load`; absent, the error names the
+/// commands that write it.
 fn load_artifact<T>(
     root: &Path,
-    rel: &str,
-    what: &str,
+    rel: &'static str,
+    what: &'static str,
     load: impl Fn(&Path) -> crate::adhesion::Result<T>,
-) -> Result<T, String> {
+) -> Result<T, Error> {
     let p = root.join(rel);
     if !p.is_file() {
-        return Err(format!(
-            "{rel} ({what}) not found: run `{}` to produce it (after `{}`)",
-            inputs::FIT_CMD,
-            inputs::SWEEP_CMD
-        ));
+        return Err(Error::MissingArtifact { rel, what });
     }
-    // Through anyhow, so that `{:#}` prints the cause too (the JSON or I/O error).
-    load(&p).map_err(|e| format!("{rel}: {:#}", anyhow::Error::new(e)))
+    load(&p).map_err(|e| Error::Artifact {
+        rel,
+        source: e.into(),
+    })
 }
 
 impl Ctx {
@@ -130,15 +132,15 @@ impl Ctx {
     }
 
     /// DEM results under `data/dem`.
-    pub fn dem(&self) -> Result<&inputs::Dem> {
+    pub fn dem(&self) -> Result<&inputs::Dem, Error> {
         self.dem
-            .get_or_init(|| inputs::load_dem(&self.root).map_err(|e| format!("{e:#}")))
+            .get_or_init(|| inputs::load_dem(&self.root).map_err(Error::dem))
             .as_ref()
-            .map_err(|e| anyhow::anyhow!("{e}"))
+            .map_err(Clone::clone)
     }
 
     /// `models/adhesion.json`.
-    pub fn model(&self) -> Result<&AdhesionModel> {
+    pub fn model(&self) -> Result<&AdhesionModel, Error> {
         self.model
             .get_or_init(|| {
                 load_artifact(
@@ -149,11 +151,11 @@ impl Ctx {
                 )
             })
             .as_ref()
-            .map_err(|e| anyhow::anyhow!("{e}"))
+            .map_err(Clone::clone)
     }
 
     /// `models/dem_surface.json`.
-    pub fn surface(&self) -> Result<&DemSurface> {
+    pub fn surface(&self) -> Result<&DemSurface, Error> {
         self.surface
             .get_or_init(|| {
                 load_artifact(
@@ -164,7 +166,7 @@ impl Ctx {
                 )
             })
             .as_ref()
-            .map_err(|e| anyhow::anyhow!("{e}"))
+            .map_err(Clone::clone)
     }
 }
 
@@ -681,32 +683,9 @@ mod tests {
     #[test]
     fn committed_charts_regenerate_byte_for_byte_and_are_complete() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let ls = std::process::Command::new("git")
-            .arg("-C")
-            .arg(root)
-            .args(["ls-files", "-z", "--", "data", "models", "reports"])
-            .output();
-        let Some(ls) = ls.ok().filter(|o| o.status.success()) else {
-            panic!(
-                "git ls-files failed in {}: this test needs the git checkout",
-                root.display()
-            );
-        };
         let tmp = tempfile::tempdir().unwrap();
         let clone = tmp.path().join("clone");
-        let mut committed = vec![];
-        for f in ls.stdout.split(|&b| b == 0).filter(|f| !f.is_empty()) {
-            let rel = String::from_utf8_lossy(f).into_owned();
-            let (from, to) = (root.join(&rel), clone.join(&rel));
-            if !from.is_file() {
-                continue; // deleted in the working tree
-            }
-            std::fs::create_dir_all(to.parent().unwrap()).unwrap();
-            std::fs::copy(&from, &to).unwrap();
-            if rel.starts_with("reports/") {
-                committed.push(rel);
-            }
-        }
+        let committed = clone_committed(root, &clone);
         let out = clone.join("reports");
         let r = render_available(&clone, &out).unwrap();
         assert!(r.skipped.is_empty(), "{:?}", r.skipped);
@@ -746,6 +725,41 @@ mod tests {
                 "{rel} does not regenerate byte for byte: run `bic report`"
             );
         }
+        assert_distribution_panels_coloured(&out);
+    }
+
+    /// Copy the tracked files of data/, models/ and reports/ (as `git ls-files` lists
+    /// them, present in the working tree) from `root` to `clone`; returns the reports'.
+    fn clone_committed(root: &Path, clone: &Path) -> Vec<String> {
+        let ls = std::process::Command::new("git")
+            .arg("-C")
+            .arg(root)
+            .args(["ls-files", "-z", "--", "data", "models", "reports"])
+            .output();
+        let Some(ls) = ls.ok().filter(|o| o.status.success()) else {
+            panic!(
+                "git ls-files failed in {}: this test needs the git checkout",
+                root.display()
+            );
+        };
+        let mut committed = vec![];
+        for f in ls.stdout.split(|&b| b == 0).filter(|f| !f.is_empty()) {
+            let rel = String::from_utf8_lossy(f).into_owned();
+            let (from, to) = (root.join(&rel), clone.join(&rel));
+            if !from.is_file() {
+                continue; // deleted in the working tree
+            }
+            std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+            std::fs::copy(&from, &to).unwrap();
+            if rel.starts_with("reports/") {
+                committed.push(rel);
+            }
+        }
+        committed
+    }
+
+    /// Both panels of each distribution chart under `out` carry coloured lines.
+    fn assert_distribution_panels_coloured(out: &Path) {
         for name in [stress_distribution::FILE_FF, stress_distribution::FILE_D] {
             let img = image::open(out.join(name)).unwrap().to_rgb8();
             let (w, h) = img.dimensions();
