@@ -26,7 +26,7 @@ pub const DIR: &str = "cards";
 /// Where a card's runs are looked for, in order: the decision design, runs made for a
 /// card, the substrate-map run, the paper's cross.
 pub const RUN_DIRS: [&str; 4] = [
-    "data/dem/design",
+    inputs::DESIGN_DIR,
     "data/dem/card",
     inputs::SUBSTRATE_DIR,
     inputs::DEM_DIR,

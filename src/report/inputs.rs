@@ -219,6 +219,39 @@ pub fn load_runs(root: &Path, rel: &str) -> Result<Vec<Run>> {
     Ok(runs)
 }
 
+/// The decision design's runs (issue 20, `bench/design/run.sh`): `<law>/<row>/`, three
+/// seeds per condition.
+pub const DESIGN_DIR: &str = "data/dem/design";
+/// The command that fills [`DESIGN_DIR`] (resumable, in the background).
+pub const DESIGN_CMD: &str = "bench/design/run.sh";
+/// The timed sweep of the paper's cross, the only one holding the 1 mm run:
+/// `<law>/<condition>/`.
+pub const TIMED_SWEEP_DIR: &str = "data/dem/timed-sweep";
+
+/// Every run under `root/rel`, or none when the folder is absent.
+pub fn load_runs_if_any(root: &Path, rel: &str) -> Result<Vec<Run>> {
+    if !root.join(rel).is_dir() {
+        return Ok(vec![]);
+    }
+    load_runs(root, rel)
+}
+
+/// Runs grouped by condition (same d and ball count: the seeds of one node), in the
+/// order of their first run.
+pub fn group_by_condition<'a>(runs: impl IntoIterator<Item = &'a Run>) -> Vec<Vec<&'a Run>> {
+    let mut groups: Vec<Vec<&Run>> = vec![];
+    for r in runs {
+        match groups
+            .iter_mut()
+            .find(|g| g[0].balls() == r.balls() && g[0].d_mm() == r.d_mm())
+        {
+            Some(g) => g.push(r),
+            None => groups.push(vec![r]),
+        }
+    }
+    groups
+}
+
 /// Folders whose runs stand in for, or add seeds to, the paper's cross in the
 /// distribution charts when they carry an impact histogram: extra seeds, and reruns of
 /// committed runs whose per-impact tables were not kept (data/dem/PROVENANCE.md).

@@ -332,7 +332,7 @@ mod tests {
         for row in [
             "| uniformity CV (bins) |",
             "| Σ KE at collision, lab frame, J/s |",
-            "| law | d, mm | balls | ff | mean, MPa |",
+            "| law | d, mm | balls | ff | seeds | mean, MPa |",
             "| law | condition | steps per contact | seeds |",
             "(ILLUSTRATIVE, NOT MEASURED) | sd,",
             "| phase | t, s | chamber z, mm |",

@@ -3,7 +3,7 @@
 //! log d) and against filling fraction (d = 5 mm), each contact law present, with the
 //! paper's reported values as reference markers.
 
-use super::inputs::{series_gaps, Dem, Run, SeriesGaps, SeriesKind};
+use super::inputs::{self, series_gaps, Dem, Run, SeriesGaps, SeriesKind};
 use super::style::HouseMesh;
 use super::style::{self, font, frame, legend_panel, Area, Footer, Heading, Mark, PlotResult};
 use super::{Ctx, Rendered, Table};
@@ -30,12 +30,17 @@ pub fn render_ff(ctx: &Ctx, out: &Path) -> Result<Rendered> {
     draw(ctx, SeriesKind::Ff, out)
 }
 
-/// One statistic of one law: (x, MPa) along the series.
+/// One statistic of one law: (x, MPa) along the series, the seed mean of each node, and
+/// (x, lowest seed, mean, highest seed) where a node has several seeds.
 struct Curve {
     law: String,
     stat: &'static str,
     points: Vec<(f64, f64)>,
+    bars: Vec<Bar>,
 }
+
+/// A node's seed range: (x, lowest seed, mean, highest seed).
+type Bar = (f64, f64, f64, f64);
 
 /// "fast mean": mean over impacts arriving at >= 1 m/s (summary `fast_impacts`), the
 /// statistic closest to the paper's (docs/reproduction.md).
@@ -50,19 +55,26 @@ fn stat_color(stat: &str) -> RGBColor {
     }
 }
 
-/// The curves of one series with their provenance: every law that has runs on it.
-struct Series {
+/// The curves of one series with their provenance: every law that has runs on it, its
+/// nodes (the seeds of each condition) and where they came from.
+struct Series<'a> {
     curves: Vec<Curve>,
     files: Vec<String>,
     areas: Vec<String>,
     laws: Vec<String>,
+    nodes: Vec<(String, Vec<Vec<&'a Run>>)>,
+    sources: Vec<String>,
+    /// Laws drawn from the design, whose gaps against the paper's table do not apply.
+    from_design: Vec<String>,
 }
 
 /// The chart of one series: the curves in the body, the legend in a side panel.
 fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
     let dem = ctx.dem()?;
-    let gaps = series_gaps(&ctx.root, dem, kind);
-    let series = gather(dem, kind);
+    let design = inputs::load_runs_if_any(&ctx.root, inputs::DESIGN_DIR)?;
+    let timed = inputs::load_runs_if_any(&ctx.root, inputs::TIMED_SWEEP_DIR)?;
+    let series = gather(dem, &design, &timed, kind);
+    let gaps = gaps_of(&ctx.root, dem, &series, kind);
     if series.laws.is_empty() {
         bail!(
             "no DEM result on the {} under data/dem: run `{}`",
@@ -98,67 +110,170 @@ fn draw(ctx: &Ctx, kind: SeriesKind, out: &Path) -> Result<Rendered> {
             SeriesKind::Ff => "Mean, p99 and maximum per-impact peak stress on the substrate against filling fraction at d = 5 mm, for each contact law, against the paper's 4,300 / 14,000 MPa at 19 %.".into(),
         },
         texts,
-        numbers: numbers(dem, kind, &series.laws),
+        numbers: numbers(&series),
         empty_panels: vec![],
     })
 }
 
-/// Each law's curves along the series (one per statistic), with the files and area
-/// definitions they come from; laws without a run on the series are left out.
-fn gather(dem: &Dem, kind: SeriesKind) -> Series {
+/// Each law's nodes on the series and their curves (one per statistic), with the files
+/// and area definitions they come from. A law's nodes are the design's (seeds grouped)
+/// once it has at least as many on the series as the paper's cross, else the cross's;
+/// on the d series a missing 1 mm node comes from the timed sweep. Laws without a run on
+/// the series are left out.
+fn gather<'a>(dem: &'a Dem, design: &'a [Run], timed: &'a [Run], kind: SeriesKind) -> Series<'a> {
     let mut s = Series {
         curves: vec![],
         files: vec![],
         areas: vec![],
         laws: vec![],
+        nodes: vec![],
+        sources: vec![],
+        from_design: vec![],
     };
-    for law in dem.laws() {
-        let runs = dem.series(kind, &law);
-        if runs.is_empty() {
+    let mut laws = dem.laws();
+    laws.extend(design.iter().map(|r| r.law().to_string()));
+    laws.sort();
+    laws.dedup();
+    for law in laws {
+        let Some((mut nodes, source)) = law_nodes(dem, design, &law, kind) else {
             continue;
+        };
+        if source == inputs::DESIGN_DIR {
+            s.from_design.push(law.clone());
+        }
+        s.sources.push(format!("{law}: {source}"));
+        if kind == SeriesKind::D && !nodes.iter().any(|g| g[0].d_mm() < 1.5) {
+            let one = timed
+                .iter()
+                .filter(|r| r.law() == law && r.d_mm() < 1.5 && kind.contains(r.d_mm(), r.ff()));
+            if let Some(r) = one.min_by(|a, b| a.d_mm().total_cmp(&b.d_mm())) {
+                s.sources.push(format!(
+                    "{law} 1 mm: {} (one seed, {} s of vibration, statistics over the last {} s)",
+                    r.rel,
+                    style::fmt_num(r.extra.vibration_s.unwrap_or(f64::NAN)),
+                    style::fmt_num(r.extra.window_s.unwrap_or(f64::NAN))
+                ));
+                nodes.insert(0, vec![r]);
+            }
         }
         s.laws.push(law.clone());
-        for r in &runs {
+        for r in nodes.iter().flatten() {
             s.files.push(r.summary_file());
             if !s.areas.iter().any(|a| a == r.area()) {
                 s.areas.push(r.area().to_string());
             }
         }
         for stat in STATS {
+            let (points, bars) = stat_points(&nodes, kind, stat);
             s.curves.push(Curve {
                 law: law.clone(),
                 stat,
-                points: stat_points(&runs, kind, stat),
+                points,
+                bars,
             });
         }
+        s.nodes.push((law, nodes));
     }
     s
 }
 
-/// (x, MPa) of one statistic along the runs: x is d in mm or ff in %; points without
-/// a positive finite value are dropped (log axis).
-fn stat_points(runs: &[&Run], kind: SeriesKind, stat: &str) -> Vec<(f64, f64)> {
-    let x = |r: &Run| match kind {
-        SeriesKind::D => r.d_mm(),
-        SeriesKind::Ff => r.ff() * 100.0,
+/// One law's nodes on the series, ordered along it, and the folder they come from.
+fn law_nodes<'a>(
+    dem: &'a Dem,
+    design: &'a [Run],
+    law: &str,
+    kind: SeriesKind,
+) -> Option<(Vec<Vec<&'a Run>>, &'static str)> {
+    let on = |r: &&Run| r.law() == law && kind.contains(r.d_mm(), r.ff());
+    let mut ours = inputs::group_by_condition(design.iter().filter(on));
+    let cross: Vec<Vec<&Run>> = dem.series(kind, law).into_iter().map(|r| vec![r]).collect();
+    let x = |g: &Vec<&Run>| match kind {
+        SeriesKind::D => g[0].d_mm(),
+        SeriesKind::Ff => g[0].ff(),
     };
-    runs.iter()
-        .map(|r| {
-            let top = &r.loaded.summary.top;
-            let s = &top.stress_peak_mpa;
-            let v = match stat {
-                "mean" => s.mean,
-                "fast mean" => top
-                    .fast_impacts
-                    .as_ref()
-                    .map_or(f64::NAN, |f| f.stress_peak_mpa.mean),
-                "p99" => s.p99,
-                _ => s.max,
-            };
-            (x(r), v)
-        })
-        .filter(|p| p.1.is_finite() && p.1 > 0.0)
-        .collect()
+    ours.sort_by(|a, b| x(a).total_cmp(&x(b)));
+    if !ours.is_empty() && ours.len() >= cross.len() {
+        Some((ours, inputs::DESIGN_DIR))
+    } else if !cross.is_empty() {
+        Some((cross, inputs::DEM_DIR))
+    } else {
+        None
+    }
+}
+
+/// One statistic's seed means along the nodes (x is d in mm or ff in %) and the seed
+/// range of nodes with several seeds; a node without a positive finite value in every
+/// seed is dropped (log axis).
+fn stat_points(nodes: &[Vec<&Run>], kind: SeriesKind, stat: &str) -> (Vec<(f64, f64)>, Vec<Bar>) {
+    let (mut points, mut bars) = (vec![], vec![]);
+    for g in nodes {
+        let v: Vec<f64> = g.iter().map(|r| stat_value(r, stat)).collect();
+        if !v.iter().all(|v| v.is_finite() && *v > 0.0) {
+            continue;
+        }
+        let x = match kind {
+            SeriesKind::D => g[0].d_mm(),
+            SeriesKind::Ff => g[0].ff() * 100.0,
+        };
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        points.push((x, mean));
+        if v.len() > 1 {
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            bars.push((x, lo, mean, hi));
+        }
+    }
+    (points, bars)
+}
+
+/// One run's value of a statistic, MPa (NaN when the summary lacks it).
+fn stat_value(r: &Run, stat: &str) -> f64 {
+    let top = &r.loaded.summary.top;
+    let s = &top.stress_peak_mpa;
+    match stat {
+        "mean" => s.mean,
+        "fast mean" => top
+            .fast_impacts
+            .as_ref()
+            .map_or(f64::NAN, |f| f.stress_peak_mpa.mean),
+        "p99" => s.p99,
+        _ => s.max,
+    }
+}
+
+/// The series' gaps against the paper's table, for the laws drawn from the cross only
+/// (the design has its own plan), and without the 1 mm node once the timed sweep's is
+/// drawn.
+fn gaps_of(root: &Path, dem: &Dem, series: &Series, kind: SeriesKind) -> SeriesGaps {
+    let mut gaps = series_gaps(root, dem, kind);
+    for law in &series.from_design {
+        let mine = |g: &String| g.starts_with(&format!("{law} "));
+        gaps.missing.retain(|g| !mine(g));
+        gaps.not_simulated.retain(|g| !mine(g));
+    }
+    for (law, nodes) in &series.nodes {
+        if nodes.iter().any(|g| g[0].d_mm() < 1.5) {
+            let prefix = format!("{law} ");
+            gaps.not_simulated = (gaps.not_simulated.iter())
+                .filter_map(|g| match g.starts_with(&prefix) {
+                    true => without_1mm(g),
+                    false => Some(g.clone()),
+                })
+                .collect();
+        }
+    }
+    gaps
+}
+
+/// A "not simulated" entry (`law name, name, ...`) without its 1 mm conditions (None:
+/// nothing left).
+fn without_1mm(entry: &str) -> Option<String> {
+    let (law, names) = entry.split_once(' ')?;
+    let left: Vec<&str> = names
+        .split(", ")
+        .filter(|n| !n.starts_with("d1_"))
+        .collect();
+    (!left.is_empty()).then(|| format!("{law} {}", left.join(", ")))
 }
 
 /// Title, subtitle and x-axis words of a series' chart.
@@ -191,6 +306,10 @@ fn footer(series: &Series, gaps: SeriesGaps) -> Footer {
                 .collect::<Vec<_>>()
                 .join(", ")
         ))
+        .chain(std::iter::once(format!(
+            "Nodes: {}; points are seed means, bars the seeds' range",
+            series.sources.join("; ")
+        )))
         .chain(gaps.note())
         .collect(),
         missing: gaps.missing,
@@ -255,32 +374,41 @@ fn draw_panel(
     }
 }
 
-/// The README table: each law's runs on the series with their statistics.
-fn numbers(dem: &Dem, kind: SeriesKind, laws: &[String]) -> Table {
+/// The README table: each law's nodes on the series with their seed means.
+fn numbers(series: &Series) -> Table {
     let mut numbers = Table::new(&[
         "law",
         "d, mm",
         "balls",
         "ff",
+        "seeds",
         "mean, MPa",
         "fast mean, MPa",
         "p99, MPa",
         "max, MPa",
     ]);
-    for law in laws {
-        for r in dem.series(kind, law) {
-            let top = &r.loaded.summary.top;
-            let s = &top.stress_peak_mpa;
-            let fast = top.fast_impacts.as_ref().map(|f| f.stress_peak_mpa.mean);
+    for (law, nodes) in &series.nodes {
+        for g in nodes {
+            let r = g[0];
+            let mean = |stat| {
+                let v: Vec<f64> = g.iter().map(|r| stat_value(r, stat)).collect();
+                v.iter().sum::<f64>() / v.len() as f64
+            };
+            let fast = mean("fast mean");
             numbers.rows.push(vec![
                 law.clone(),
                 style::fmt_num(r.d_mm()),
                 r.balls().to_string(),
                 format!("{:.3}", r.ff()),
-                style::fmt_num(s.mean),
-                fast.map_or("n/a".into(), style::fmt_num),
-                style::fmt_num(s.p99),
-                style::fmt_num(s.max),
+                g.len().to_string(),
+                style::fmt_num(mean("mean")),
+                if fast.is_finite() {
+                    style::fmt_num(fast)
+                } else {
+                    "n/a".into()
+                },
+                style::fmt_num(mean("p99")),
+                style::fmt_num(mean("max")),
             ]);
         }
     }
@@ -353,6 +481,10 @@ where
         ))
         .plot()?;
     }
+    ch.draw_series(c.bars.iter().map(|&(x, lo, mean, hi)| {
+        ErrorBar::new_vertical(x, lo, mean, hi, col.stroke_width(2), 12)
+    }))
+    .plot()?;
     if solid {
         ch.draw_series(c.points.iter().map(|&p| Circle::new(p, 6, col.filled())))
             .plot()?;
@@ -416,4 +548,85 @@ where
         legend.push((Mark::Thick(black), l2));
     }
     Ok(legend)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::fixtures;
+
+    fn texts(r: &Rendered) -> String {
+        r.texts.join("\n")
+    }
+
+    /// The fixture cross (hertz ff series: 64, 125, 188, 250 balls of 5 mm) plus design
+    /// runs of hertz at 5 mm: `counts` conditions, two seeds each (stress 3000 and 5000).
+    fn tree(root: &Path, counts: &[usize]) {
+        fixtures::dem_tree(root);
+        for &n in counts {
+            for (seed, stress) in [(1, 3000.0), (2, 5000.0)] {
+                let rel = format!("data/dem/design/hertz/d5_n{n}_s{seed}");
+                fixtures::condition_in(root, &rel, "hertz", 5.0, n, stress, seed);
+            }
+        }
+    }
+
+    #[test]
+    fn the_design_replaces_the_cross_once_it_has_as_many_nodes() {
+        let dir = tempfile::tempdir().unwrap();
+        tree(dir.path(), &[64, 125, 188, 250]);
+        let r = render_ff(&Ctx::new(dir.path()), &dir.path().join("ff.png")).unwrap();
+        fixtures::assert_png_drawn(&r.file);
+        let hertz: Vec<&Vec<String>> = r.numbers.rows.iter().filter(|r| r[0] == "hertz").collect();
+        assert_eq!(hertz.len(), 4);
+        // Seeds averaged: the fixture's mean stress is the one asked for.
+        assert!(
+            hertz.iter().all(|r| r[4] == "2" && r[5] == "4,000"),
+            "{hertz:?}"
+        );
+        let t = texts(&r);
+        assert!(
+            t.contains("hertz: data/dem/design") && t.contains("linear: data/dem/paper-cross"),
+            "{t}"
+        );
+        assert!(t.contains("data/dem/design/hertz/{d5_n64_s1"), "{t}");
+    }
+
+    #[test]
+    fn a_design_with_fewer_nodes_leaves_the_cross() {
+        let dir = tempfile::tempdir().unwrap();
+        tree(dir.path(), &[125]);
+        let r = render_ff(&Ctx::new(dir.path()), &dir.path().join("ff.png")).unwrap();
+        let hertz: Vec<&Vec<String>> = r.numbers.rows.iter().filter(|r| r[0] == "hertz").collect();
+        assert_eq!(hertz.len(), 4);
+        assert!(hertz.iter().all(|r| r[4] == "1"), "{hertz:?}");
+        assert!(texts(&r).contains("hertz: data/dem/paper-cross"));
+    }
+
+    #[test]
+    fn the_1mm_node_comes_from_the_timed_sweep_and_leaves_the_gaps() {
+        let dir = tempfile::tempdir().unwrap();
+        tree(dir.path(), &[]);
+        let ctx = Ctx::new(dir.path());
+        let t = texts(&render_d(&ctx, &dir.path().join("d0.png")).unwrap());
+        assert!(t.contains("not simulated: hertz d1_n15921"), "{t}");
+        let rel = "data/dem/timed-sweep/hertz/d1_n15921";
+        fixtures::condition_in(dir.path(), rel, "hertz", 1.0, 15921, 1000.0, 1);
+        let r = render_d(&Ctx::new(dir.path()), &dir.path().join("d.png")).unwrap();
+        assert_eq!(r.numbers.rows[0][..3], ["hertz", "1", "15921"]);
+        let t = texts(&r);
+        assert!(t.contains(&format!("hertz 1 mm: {rel} (one seed")), "{t}");
+        let planned = t.lines().find(|l| l.starts_with("Planned")).unwrap();
+        let want = "not simulated: linear d3_n590, d10_n16, d1_n15921";
+        assert!(planned.ends_with(want), "{planned}");
+    }
+
+    #[test]
+    fn a_not_simulated_entry_loses_only_its_1mm_names() {
+        assert_eq!(without_1mm("hertz d1_n15921"), None);
+        assert_eq!(
+            without_1mm("linear d1_n15921, d2_n1990").as_deref(),
+            Some("linear d2_n1990")
+        );
+    }
 }

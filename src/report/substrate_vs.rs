@@ -6,7 +6,7 @@
 //! Runs per law: the decision design's (`data/dem/design/<law>`) where it has any with a
 //! substrate block, else the reruns and the substrate-map run (one seed each).
 
-use super::inputs::{self, Run, SeriesKind};
+use super::inputs::{self, Run, SeriesKind, DESIGN_CMD, DESIGN_DIR};
 use super::style::{self, frame, legend_panel, Footer, Heading, HouseMesh, Mark};
 use super::style::{Area, PlotResult};
 use super::{Ctx, Rendered, Table};
@@ -17,12 +17,8 @@ use std::path::Path;
 
 pub const FILE_D: &str = "substrate_vs_d.png";
 pub const FILE_FF: &str = "substrate_vs_ff.png";
-/// The decision design's runs (issue 20), preferred for every law they cover.
-pub const DESIGN_DIR: &str = "data/dem/design";
 /// Where a law's runs come from when the design has none of it.
 pub const FALLBACK_DIRS: [&str; 2] = [inputs::RERUN_DIR, inputs::SUBSTRATE_DIR];
-/// The command that fills [`DESIGN_DIR`] (resumable, in the background).
-pub const DESIGN_CMD: &str = "bench/design/run.sh";
 
 pub fn render_d(ctx: &Ctx, out: &Path) -> Result<Rendered> {
     draw(ctx, SeriesKind::D, out)
@@ -81,16 +77,11 @@ pub struct Node<'a> {
 /// The nodes of one series from `runs` (one law, each with a substrate block), grouped by
 /// (d, balls), ordered along the series.
 pub fn nodes<'a>(runs: &[&'a Run], kind: SeriesKind) -> Vec<Node<'a>> {
-    let mut groups: Vec<Vec<&Run>> = vec![];
-    for &r in runs.iter().filter(|r| kind.contains(r.d_mm(), r.ff())) {
-        match groups
-            .iter_mut()
-            .find(|g| g[0].balls() == r.balls() && g[0].d_mm() == r.d_mm())
-        {
-            Some(g) => g.push(r),
-            None => groups.push(vec![r]),
-        }
-    }
+    let on = runs
+        .iter()
+        .copied()
+        .filter(|r| kind.contains(r.d_mm(), r.ff()));
+    let groups = inputs::group_by_condition(on);
     let mut out: Vec<Node> = groups.into_iter().filter_map(|g| node(g, kind)).collect();
     out.sort_by(|a, b| a.x.total_cmp(&b.x));
     out
@@ -153,10 +144,7 @@ pub struct Sources {
 impl Sources {
     pub fn load(root: &Path) -> Result<Sources> {
         let load = |rel: &str| -> Result<Vec<Run>> {
-            if !root.join(rel).is_dir() {
-                return Ok(vec![]);
-            }
-            let runs = inputs::load_runs(root, rel)?;
+            let runs = inputs::load_runs_if_any(root, rel)?;
             Ok(runs
                 .into_iter()
                 .filter(|r| r.loaded.summary.substrate.is_some())
