@@ -9,9 +9,11 @@ use super::pair_pass::{Contributions, PairScratch, PAIR_CHUNK, PART_BALLS};
 use super::sizes::Sizes;
 use super::wall_pass::{wall_range, Bodies, Candidates, Pending, WallSlices};
 use super::{bad_ball, Kicked, World};
+use crate::dem::contact_state::WallState;
 use crate::dem::integrate;
 use crate::dem::state::{Particles, Vec3};
 use crate::dem::team::{Exec, MaxF64, Parts};
+use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// What a parallel part does after its sums: nothing, the second half kick (h / m,
@@ -76,117 +78,215 @@ impl World {
         let n = self.particles.len();
         let nw = self.walls.len();
         let acc = self.body_acceleration(self.time_s);
-        let dt = self.config.dt_s;
         let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
-        let drift = matches!(kick, PartKick::KickDrift(..));
-        // The velocities and spins, taken out to be kicked in place (the particles are
-        // only read from here on); with the drift, the positions too.
-        let kicks = !matches!(kick, PartKick::None);
-        let take = |v: &mut Vec<Vec3>, on: bool| if on { std::mem::take(v) } else { Vec::new() };
-        let mut vel = take(&mut self.particles.vel, kicks);
-        let mut omega = take(&mut self.particles.omega, kicks);
-        let mut pos = take(&mut self.particles.pos, drift);
-        if drift {
-            self.step_vel.resize(n, Vec3::zeros());
-            self.step_pos.resize(n, Vec3::zeros());
-        }
-        let mut step_vel = take(&mut self.step_vel, drift);
-        let mut step_pos = take(&mut self.step_pos, drift);
-        let p = &self.particles;
+        let mut taken = Taken::take(self, kick);
         let nl = &self.neighbors;
-        let cand = Candidates {
-            walls: &self.walls,
-            by_wall: &self.wall_balls,
-            chamber: self.wall_law.kind,
-            substrate: self.substrate_law.kind,
-        };
-        let contrib = &sc.contrib;
-        let nchunks = sc.chunk_events.len();
-        // Parts of PART_BALLS balls (not one per thread): the bottom of a bed holds more
-        // contacts than its top, and small parts let the threads even out.
-        let cb = PART_BALLS;
-        // Wall arrays of a part: `cb * nw` slots (at least 1: empty arrays without walls).
-        let cw = (cb * nw).max(1);
-        let ws = &mut self.walls_state;
-        let (fs, ts) = (Parts::new(force, cb), Parts::new(torque, cb));
-        let (whs, wos) = (
-            Parts::new(&mut ws.hist, cw),
-            Parts::new(&mut ws.overlap, cw),
-        );
-        let (wfs, wvs) = (Parts::new(&mut ws.fn_n, cw), Parts::new(&mut ws.vn, cw));
-        let wds = Parts::new(&mut ws.dmax, cw);
-        let bufs = Parts::new(sized(&mut self.wall_buf, n * nw), cw);
-        // Empty (unused) without the kick, or without the drift.
-        let (vos, oms) = (Parts::new(&mut vel, cb), Parts::new(&mut omega, cb));
-        let (xs, svs) = (Parts::new(&mut pos, cb), Parts::new(&mut step_vel, cb));
-        let sps = Parts::new(&mut step_pos, cb);
-        let (worst, bad) = (MaxF64::new(), AtomicBool::new(false));
-        // The drift's largest displacement; the first offending ball (`usize::MAX`: none).
-        let (moved, first_bad) = (MaxF64::new(), AtomicUsize::new(usize::MAX));
         let refs = nl.ref_positions();
         let ctx = PartCtx {
             z,
-            p,
-            cand,
-            contrib,
+            p: &self.particles,
+            cand: Candidates {
+                walls: &self.walls,
+                by_wall: &self.wall_balls,
+                chamber: self.wall_law.kind,
+                substrate: self.substrate_law.kind,
+            },
+            contrib: &sc.contrib,
             pair_i: &nl.pair_i,
-            nchunks,
+            nchunks: sc.chunk_events.len(),
             acc,
-            dt,
+            dt: self.config.dt_s,
             vlim2,
             refs: (refs.len() == n).then_some(refs),
             kick,
         };
-        exec.for_each(n.div_ceil(cb), |q| {
+        let buf = sized(&mut self.wall_buf, n * nw);
+        let views = PartViews::new(force, torque, &mut self.walls_state, buf, &mut taken, nw);
+        let tally = Tally::new();
+        exec.for_each(n.div_ceil(PART_BALLS), |q| {
             // SAFETY: task q takes part q of each array, once (empty parts without the
             // kick or the drift).
-            let a = unsafe {
-                PartArrays {
-                    force: fs.get(q),
-                    torque: ts.get(q),
-                    walls: WallSlices {
-                        hist: whs.get(q),
-                        overlap: wos.get(q),
-                        fn_n: wfs.get(q),
-                        vn: wvs.get(q),
-                        dmax: wds.get(q),
-                    },
-                    buf: bufs.get(q),
-                    vel: vos.get(q),
-                    omega: oms.get(q),
-                    pos: xs.get(q),
-                    step_vel: svs.get(q),
-                    step_pos: sps.get(q),
-                }
-            };
-            match assemble_part::<Z>(&ctx, q, a) {
-                PartOut::Summed => {}
-                PartOut::Kicked(v2, z) => {
-                    worst.add(v2);
-                    if z {
-                        bad.store(true, Ordering::Relaxed);
-                    }
-                }
-                PartOut::Drifted(d2) => moved.add(d2),
-                PartOut::Bad(i) => {
-                    first_bad.fetch_min(i, Ordering::Relaxed);
+            let a = unsafe { views.get(q) };
+            tally.add(assemble_part::<Z>(&ctx, q, a));
+        });
+        taken.put_back(self);
+        tally.finish(self, kick)
+    }
+}
+
+/// The arrays the parts kick or drift in place, taken out of the world for the phase (the
+/// particles are only read meanwhile): the velocities and spins with the kick; with the
+/// drift, the positions and the full-step copies too. Empty where unused.
+struct Taken {
+    kick: PartKick,
+    vel: Vec<Vec3>,
+    omega: Vec<Vec3>,
+    pos: Vec<Vec3>,
+    step_vel: Vec<Vec3>,
+    step_pos: Vec<Vec3>,
+}
+
+impl Taken {
+    fn take(w: &mut World, kick: PartKick) -> Taken {
+        let (kicks, drift) = Taken::what(kick);
+        let n = w.particles.len();
+        if drift {
+            w.step_vel.resize(n, Vec3::zeros());
+            w.step_pos.resize(n, Vec3::zeros());
+        }
+        let take = |v: &mut Vec<Vec3>, on: bool| if on { std::mem::take(v) } else { Vec::new() };
+        Taken {
+            kick,
+            vel: take(&mut w.particles.vel, kicks),
+            omega: take(&mut w.particles.omega, kicks),
+            pos: take(&mut w.particles.pos, drift),
+            step_vel: take(&mut w.step_vel, drift),
+            step_pos: take(&mut w.step_pos, drift),
+        }
+    }
+
+    /// Back into the world, the arrays that were taken.
+    fn put_back(self, w: &mut World) {
+        let (kicks, drift) = Taken::what(self.kick);
+        if kicks {
+            w.particles.vel = self.vel;
+            w.particles.omega = self.omega;
+        }
+        if drift {
+            w.particles.pos = self.pos;
+            w.step_vel = self.step_vel;
+            w.step_pos = self.step_pos;
+        }
+    }
+
+    /// Whether `kick` kicks, and whether it drifts.
+    fn what(kick: PartKick) -> (bool, bool) {
+        let kicks = !matches!(kick, PartKick::None);
+        (kicks, matches!(kick, PartKick::KickDrift(..)))
+    }
+}
+
+/// The phase's arrays, handed out by part: `PART_BALLS` balls each, with their walls'
+/// `PART_BALLS * nw` slots (at least 1: empty arrays without walls).
+struct PartViews<'a> {
+    force: Parts<'a, Vec3>,
+    torque: Parts<'a, Vec3>,
+    hist: Parts<'a, Vec3>,
+    overlap: Parts<'a, f64>,
+    fn_n: Parts<'a, f64>,
+    vn: Parts<'a, f64>,
+    dmax: Parts<'a, f64>,
+    buf: Parts<'a, Pending>,
+    vel: Parts<'a, Vec3>,
+    omega: Parts<'a, Vec3>,
+    pos: Parts<'a, Vec3>,
+    step_vel: Parts<'a, Vec3>,
+    step_pos: Parts<'a, Vec3>,
+}
+
+impl<'a> PartViews<'a> {
+    fn new(
+        force: &'a mut [Vec3],
+        torque: &'a mut [Vec3],
+        ws: &'a mut WallState,
+        buf: &'a mut [Pending],
+        t: &'a mut Taken,
+        nw: usize,
+    ) -> Self {
+        // Parts of PART_BALLS balls (not one per thread): the bottom of a bed holds more
+        // contacts than its top, and small parts let the threads even out.
+        let (cb, cw) = (PART_BALLS, (PART_BALLS * nw).max(1));
+        PartViews {
+            force: Parts::new(force, cb),
+            torque: Parts::new(torque, cb),
+            hist: Parts::new(&mut ws.hist, cw),
+            overlap: Parts::new(&mut ws.overlap, cw),
+            fn_n: Parts::new(&mut ws.fn_n, cw),
+            vn: Parts::new(&mut ws.vn, cw),
+            dmax: Parts::new(&mut ws.dmax, cw),
+            buf: Parts::new(buf, cw),
+            vel: Parts::new(&mut t.vel, cb),
+            omega: Parts::new(&mut t.omega, cb),
+            pos: Parts::new(&mut t.pos, cb),
+            step_vel: Parts::new(&mut t.step_vel, cb),
+            step_pos: Parts::new(&mut t.step_pos, cb),
+        }
+    }
+
+    /// Part q of each array.
+    ///
+    /// # Safety
+    /// As [`Parts::get`]: once per q, by the task of index q.
+    #[inline]
+    unsafe fn get(&self, q: usize) -> PartArrays<'a> {
+        PartArrays {
+            walls: WallSlices {
+                hist: self.hist.get(q),
+                overlap: self.overlap.get(q),
+                fn_n: self.fn_n.get(q),
+                vn: self.vn.get(q),
+                dmax: self.dmax.get(q),
+            },
+            buf: self.buf.get(q),
+            m: PartMotion {
+                force: self.force.get(q),
+                torque: self.torque.get(q),
+                vel: self.vel.get(q),
+                omega: self.omega.get(q),
+                pos: self.pos.get(q),
+                step_vel: self.step_vel.get(q),
+                step_pos: self.step_pos.get(q),
+            },
+        }
+    }
+}
+
+/// The parts' reports, reduced across tasks (exact in any order).
+struct Tally {
+    /// The kick's largest squared speed bound, and whether anything is non-finite.
+    worst: MaxF64,
+    bad: AtomicBool,
+    /// The drift's largest displacement; the first offending ball (`usize::MAX`: none).
+    moved: MaxF64,
+    first_bad: AtomicUsize,
+}
+
+impl Tally {
+    fn new() -> Tally {
+        Tally {
+            worst: MaxF64::new(),
+            bad: AtomicBool::new(false),
+            moved: MaxF64::new(),
+            first_bad: AtomicUsize::new(usize::MAX),
+        }
+    }
+
+    #[inline]
+    fn add(&self, out: PartOut) {
+        match out {
+            PartOut::Summed => {}
+            PartOut::Kicked(v2, z) => {
+                self.worst.add(v2);
+                if z {
+                    self.bad.store(true, Ordering::Relaxed);
                 }
             }
-        });
-        if kicks {
-            self.particles.vel = vel;
-            self.particles.omega = omega;
+            PartOut::Drifted(d2) => self.moved.add(d2),
+            PartOut::Bad(i) => {
+                self.first_bad.fetch_min(i, Ordering::Relaxed);
+            }
         }
+    }
+
+    /// What `kick` found; after the drift, the world is ahead, with its displacement.
+    fn finish(self, w: &mut World, kick: PartKick) -> Kicked {
         match kick {
             PartKick::None => Kicked::No,
-            PartKick::Kick(..) => Kicked::Bound(worst.get(), bad.into_inner()),
+            PartKick::Kick(..) => Kicked::Bound(self.worst.get(), self.bad.into_inner()),
             PartKick::KickDrift(..) => {
-                self.particles.pos = pos;
-                self.step_vel = step_vel;
-                self.step_pos = step_pos;
-                self.displacement2_since_build = moved.get();
-                self.ahead = true;
-                let first = first_bad.into_inner();
+                w.displacement2_since_build = self.moved.get();
+                w.ahead = true;
+                let first = self.first_bad.into_inner();
                 Kicked::Checked((first != usize::MAX).then_some(first))
             }
         }
@@ -210,13 +310,18 @@ struct PartCtx<'a, Z> {
     kick: PartKick,
 }
 
-/// One part's arrays; the velocities and spins are empty without the kick, the positions
-/// and full-step copies without the drift.
+/// One part's arrays.
 struct PartArrays<'a> {
-    force: &'a mut [Vec3],
-    torque: &'a mut [Vec3],
     walls: WallSlices<'a>,
     buf: &'a mut [Pending],
+    m: PartMotion<'a>,
+}
+
+/// One part's sums and own state: the velocities and spins are empty without the kick,
+/// the positions and full-step copies without the drift.
+struct PartMotion<'a> {
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
     vel: &'a mut [Vec3],
     omega: &'a mut [Vec3],
     pos: &'a mut [Vec3],
@@ -236,22 +341,93 @@ enum PartOut {
     Bad(usize),
 }
 
-/// Part q: its pair sums (its bucket of each chunk, chunk by chunk), its walls, the body
-/// force; then the kick, or the kick, the exact velocity check and the drift.
+/// The balls of a part on walls (offsets, once per wall each touches), the first
+/// `2 * PART_BALLS` of them; `m` counts them all.
+struct Touched {
+    ids: [u16; 2 * PART_BALLS],
+    m: usize,
+}
+
+impl Touched {
+    #[inline(always)]
+    fn new() -> Touched {
+        Touched {
+            ids: [0u16; 2 * PART_BALLS],
+            m: 0,
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, o: usize) {
+        if self.m < self.ids.len() {
+            self.ids[self.m] = o as u16;
+        }
+        self.m += 1;
+    }
+
+    /// The full-step velocity `v` and position `x` of the touched balls into `sv`, `sp`
+    /// (their impact energy and point); all of the part's if more touched than it holds.
+    #[inline]
+    fn keep(&self, v: &[Vec3], x: &[Vec3], sv: &mut [Vec3], sp: &mut [Vec3]) {
+        if self.m <= self.ids.len() {
+            for &o in &self.ids[..self.m] {
+                sv[o as usize] = v[o as usize];
+                sp[o as usize] = x[o as usize];
+            }
+        } else {
+            sv.copy_from_slice(v);
+            sp.copy_from_slice(x);
+        }
+    }
+}
+
+/// Part q: its pair sums, its walls, the body force; then the kick, or the kick, the
+/// exact velocity check and the drift.
 fn assemble_part<Z: Sizes>(c: &PartCtx<Z>, q: usize, a: PartArrays) -> PartOut {
-    let PartArrays {
-        force: fo,
-        torque: to,
-        walls: st,
-        buf,
-        vel: vq,
-        omega: wq,
-        pos: xq,
-        step_vel: sv,
-        step_pos: sp,
-    } = a;
+    let PartArrays { walls, buf, m } = a;
     let p = c.p;
-    let r = q * PART_BALLS..q * PART_BALLS + fo.len();
+    let r = q * PART_BALLS..q * PART_BALLS + m.force.len();
+    add_pair_buckets(c, q, &r, m.force, m.torque);
+    let (x, v, w): (&[Vec3], &[Vec3], &[Vec3]) = match c.kick {
+        PartKick::None => (&p.pos[r.clone()], &p.vel[r.clone()], &p.omega[r.clone()]),
+        PartKick::Kick(..) => (&p.pos[r.clone()], m.vel, m.omega),
+        PartKick::KickDrift(..) => (m.pos, m.vel, m.omega),
+    };
+    // Balls on walls, each once per wall it touches.
+    let mut touched = Touched::new();
+    let bodies = Bodies {
+        lo: r.start,
+        x,
+        v,
+        w,
+        force: &mut *m.force,
+        torque: &mut *m.torque,
+    };
+    wall_range::<Z, _>(c.z, c.cand, p, bodies, walls, buf, |o| touched.push(o));
+    for (f, &mass) in m.force.iter_mut().zip(&p.mass[r.clone()]) {
+        *f += c.acc * mass;
+    }
+    match c.kick {
+        PartKick::None => PartOut::Summed,
+        PartKick::Kick(cv, cw) => {
+            let (v2, z) =
+                integrate::kick_part(m.vel, m.omega, &p.pos[r], m.force, m.torque, cv, cw);
+            PartOut::Kicked(v2, z)
+        }
+        PartKick::KickDrift(cv, cw) => kick_check_drift(c, r, m, &touched, cv, cw),
+    }
+}
+
+/// Zeroes the sums of part q (balls `r`) and adds its pair forces: its bucket of each
+/// chunk, chunk by chunk, up to the first chunk past the part.
+#[inline]
+fn add_pair_buckets<Z>(
+    c: &PartCtx<Z>,
+    q: usize,
+    r: &Range<usize>,
+    fo: &mut [Vec3],
+    to: &mut [Vec3],
+) {
     fo.fill(Vec3::zeros());
     to.fill(Vec3::zeros());
     for k in 0..c.nchunks {
@@ -263,61 +439,30 @@ fn assemble_part<Z: Sizes>(c: &PartCtx<Z>, q: usize, a: PartArrays) -> PartOut {
             e.add_to(r.start, fo, to);
         }
     }
-    let (x, v, w): (&[Vec3], &[Vec3], &[Vec3]) = match c.kick {
-        PartKick::None => (&p.pos[r.clone()], &p.vel[r.clone()], &p.omega[r.clone()]),
-        PartKick::Kick(..) => (&p.pos[r.clone()], vq, wq),
-        PartKick::KickDrift(..) => (xq, vq, wq),
-    };
-    // Balls on walls, each once per wall it touches.
-    let mut touched = [0u16; 2 * PART_BALLS];
-    let mut m = 0usize;
-    let bodies = Bodies {
-        lo: r.start,
-        x,
-        v,
-        w,
-        force: &mut *fo,
-        torque: &mut *to,
-    };
-    wall_range::<Z, _>(c.z, c.cand, p, bodies, st, buf, |o| {
-        if m < touched.len() {
-            touched[m] = o as u16;
-        }
-        m += 1;
-    });
-    for (f, &mass) in fo.iter_mut().zip(&p.mass[r.clone()]) {
-        *f += c.acc * mass;
-    }
-    match c.kick {
-        PartKick::None => PartOut::Summed,
-        PartKick::Kick(cv, cw) => {
-            let (v2, z) = integrate::kick_part(vq, wq, &p.pos[r], fo, to, cv, cw);
-            PartOut::Kicked(v2, z)
-        }
-        PartKick::KickDrift(cv, cw) => {
-            let (v2, z) = integrate::kick_part(vq, wq, xq, fo, to, cv, cw);
-            if z || v2 > c.vlim2 {
-                // Rare: the exact check (World::step's), on the full step's values.
-                if let Some(o) = (0..xq.len()).find(|&o| bad_ball(xq, vq, o, c.vlim2)) {
-                    return PartOut::Bad(r.start + o);
-                }
-            }
-            // The full-step velocity and position of the balls on walls (their impact
-            // energy and point); all of the part's if more contacts touched than the list
-            // holds.
-            if m <= touched.len() {
-                for &o in &touched[..m] {
-                    sv[o as usize] = vq[o as usize];
-                    sp[o as usize] = xq[o as usize];
-                }
-            } else {
-                sv.copy_from_slice(vq);
-                sp.copy_from_slice(xq);
-            }
-            let rq = c.refs.map(|refs| &refs[r]);
-            PartOut::Drifted(integrate::kick_drift_part(
-                xq, vq, wq, fo, to, rq, cv, cw, c.dt,
-            ))
+}
+
+/// The part `r`'s second half kick, the exact velocity check, the touched balls'
+/// full-step state kept, and the next step's first half kick and drift.
+#[inline]
+fn kick_check_drift<Z>(
+    c: &PartCtx<Z>,
+    r: Range<usize>,
+    m: PartMotion,
+    touched: &Touched,
+    cv: f64,
+    cw: f64,
+) -> PartOut {
+    let (xq, vq, wq) = (m.pos, m.vel, m.omega);
+    let (v2, z) = integrate::kick_part(vq, wq, xq, m.force, m.torque, cv, cw);
+    if z || v2 > c.vlim2 {
+        // Rare: the exact check (World::step's), on the full step's values.
+        if let Some(o) = (0..xq.len()).find(|&o| bad_ball(xq, vq, o, c.vlim2)) {
+            return PartOut::Bad(r.start + o);
         }
     }
+    touched.keep(vq, xq, m.step_vel, m.step_pos);
+    let rq = c.refs.map(|refs| &refs[r]);
+    PartOut::Drifted(integrate::kick_drift_part(
+        xq, vq, wq, m.force, m.torque, rq, cv, cw, c.dt,
+    ))
 }
