@@ -37,13 +37,16 @@ pub struct VerletList {
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
     scratch_j: Vec<u32>,
-    /// Parallel build: per block of balls its pairs (i, j) and candidate scratch.
-    blocks: Vec<(Vec<u32>, Vec<u32>, Vec<u32>)>,
+    /// Parallel build: per block of balls its pairs and candidate scratch.
+    blocks: Vec<Block>,
     pub builds: u64,
 }
 
 /// Balls per task of the parallel list build.
 const BUILD_BLOCK: usize = 1024;
+
+/// One block's pairs (i, j) and candidate scratch, in the parallel build.
+type Block = (Vec<u32>, Vec<u32>, Vec<u32>);
 
 /// The cell grid of one build (counting-sorted ball indices per cell).
 struct Grid<'a> {
@@ -52,6 +55,36 @@ struct Grid<'a> {
     dims: [usize; 3],
     cell_start: &'a [u32],
     cell_items: &'a [u32],
+}
+
+impl Grid<'static> {
+    /// The grid over the balls' bounding box, its cells not filled yet (`pos` not empty):
+    /// cells of the largest diameter + skin, at most 128 a side.
+    fn over(pos: &[Vec3], radius: &[f64], skin: f64) -> Self {
+        let rmax = radius.iter().cloned().fold(0.0, f64::max);
+        let mut lo = pos[0];
+        let mut hi = pos[0];
+        for p in pos {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let mut cell = 2.0 * rmax + skin;
+        // Cap the grid at 128 cells a side (only matters for very sparse systems).
+        let ext = hi - lo;
+        cell = cell.max(ext.max() / 128.0).max(1e-12);
+        let dims = [
+            (ext.x / cell).floor() as usize + 1,
+            (ext.y / cell).floor() as usize + 1,
+            (ext.z / cell).floor() as usize + 1,
+        ];
+        Grid {
+            lo,
+            cell,
+            dims,
+            cell_start: &[],
+            cell_items: &[],
+        }
+    }
 }
 
 impl Grid<'_> {
@@ -119,6 +152,28 @@ impl Grid<'_> {
             }
         }
     }
+
+    /// [`Grid::pairs_of`] of all the balls, block b (`BUILD_BLOCK` balls) into `blocks[b]`,
+    /// the blocks as tasks on `exec`.
+    fn pairs_by_blocks(
+        &self,
+        pos: &[Vec3],
+        radius: &[f64],
+        skin: f64,
+        blocks: &mut [Block],
+        exec: Exec,
+    ) {
+        let (n, nblocks) = (pos.len(), blocks.len());
+        let blocks = Parts::new(blocks, 1);
+        exec.for_each(nblocks, |b| {
+            // SAFETY: task b takes block b, once.
+            let (pi, pj, scratch) = &mut unsafe { blocks.get(b) }[0];
+            pi.clear();
+            pj.clear();
+            let range = b * BUILD_BLOCK..((b + 1) * BUILD_BLOCK).min(n);
+            self.pairs_of(pos, radius, skin, range, scratch, pi, pj);
+        });
+    }
 }
 
 impl VerletList {
@@ -146,64 +201,12 @@ impl VerletList {
         if n == 0 {
             return;
         }
-        let rmax = radius.iter().cloned().fold(0.0, f64::max);
-        let mut lo = pos[0];
-        let mut hi = pos[0];
-        for p in pos {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
-        let mut cell = 2.0 * rmax + self.skin_m;
-        // Cap the grid at 128 cells a side (only matters for very sparse systems).
-        let ext = hi - lo;
-        cell = cell.max(ext.max() / 128.0).max(1e-12);
-        let dims = [
-            (ext.x / cell).floor() as usize + 1,
-            (ext.y / cell).floor() as usize + 1,
-            (ext.z / cell).floor() as usize + 1,
-        ];
-        let ncell = dims[0] * dims[1] * dims[2];
-        let cells = Grid {
-            lo,
-            cell,
-            dims,
-            cell_start: &[],
-            cell_items: &[],
-        };
-        let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
-        // Counting sort of balls into cells.
-        self.cell_start.clear();
-        self.cell_start.resize(ncell + 1, 0);
-        self.cell_of.clear();
-        for p in pos {
-            let c = flat(cells.cidx(p)) as u32;
-            self.cell_of.push(c);
-            self.cell_start[c as usize + 1] += 1;
-        }
-        for c in 0..ncell {
-            self.cell_start[c + 1] += self.cell_start[c];
-        }
-        self.cell_items.clear();
-        self.cell_items.resize(n, 0);
-        {
-            // Fill using a running cursor stored temporarily in scratch_j.
-            self.scratch_j.clear();
-            self.scratch_j.extend_from_slice(&self.cell_start[..ncell]);
-            for (i, &c) in self.cell_of.iter().enumerate() {
-                let slot = &mut self.scratch_j[c as usize];
-                self.cell_items[*slot as usize] = i as u32;
-                *slot += 1;
-            }
-        }
-        // Candidates of each ball (j > i, sorted): independent per ball, so fixed blocks
-        // of balls run in parallel into their own buffers, joined in block order (the
-        // same list as one pass).
+        let shape = Grid::over(pos, radius, self.skin_m);
+        self.sort_into_cells(&shape, pos);
         let grid = Grid {
-            lo,
-            cell,
-            dims,
             cell_start: &self.cell_start,
             cell_items: &self.cell_items,
+            ..shape
         };
         let skin = self.skin_m;
         let nblocks = n.div_ceil(BUILD_BLOCK);
@@ -219,21 +222,46 @@ impl VerletList {
             );
             return;
         }
+        // Candidates of each ball (j > i, sorted): independent per ball, so fixed blocks
+        // of balls run in parallel into their own buffers, joined in block order (the
+        // same list as one pass).
         if self.blocks.len() < nblocks {
             self.blocks.resize_with(nblocks, Default::default);
         }
-        let blocks = Parts::new(&mut self.blocks[..nblocks], 1);
-        exec.for_each(nblocks, |b| {
-            // SAFETY: task b takes block b, once.
-            let (pi, pj, scratch) = &mut unsafe { blocks.get(b) }[0];
-            pi.clear();
-            pj.clear();
-            let range = b * BUILD_BLOCK..((b + 1) * BUILD_BLOCK).min(n);
-            grid.pairs_of(pos, radius, skin, range, scratch, pi, pj);
-        });
+        let blocks = &mut self.blocks[..nblocks];
+        grid.pairs_by_blocks(pos, radius, skin, blocks, exec);
         for (pi, pj, _) in &self.blocks[..nblocks] {
             self.pair_i.extend_from_slice(pi);
             self.pair_j.extend_from_slice(pj);
+        }
+    }
+
+    /// Counting sort of the balls into the cells of `grid`: `cell_items` holds the balls
+    /// of cell c, increasing, from `cell_start[c]` to `cell_start[c + 1]`.
+    fn sort_into_cells(&mut self, grid: &Grid, pos: &[Vec3]) {
+        let dims = grid.dims;
+        let ncell = dims[0] * dims[1] * dims[2];
+        let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        self.cell_of.clear();
+        for p in pos {
+            let c = flat(grid.cidx(p)) as u32;
+            self.cell_of.push(c);
+            self.cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.cell_items.clear();
+        self.cell_items.resize(pos.len(), 0);
+        // Fill using a running cursor stored temporarily in scratch_j.
+        self.scratch_j.clear();
+        self.scratch_j.extend_from_slice(&self.cell_start[..ncell]);
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            let slot = &mut self.scratch_j[c as usize];
+            self.cell_items[*slot as usize] = i as u32;
+            *slot += 1;
         }
     }
 
