@@ -2,7 +2,7 @@
 //! rest. It is both a quick tool (`bic impact`) and the verification driver of the tests.
 
 use super::error::{Error, ParseError};
-use super::law::{LawConfig, LawKind, TensilePolicy};
+use super::law::{ContactLaw, LawConfig, LawKind, TensilePolicy};
 use super::material::{harmonic, Material, Substrate};
 use super::state::{Particles, Vec3};
 use super::stress::AreaDefinition;
@@ -134,7 +134,78 @@ fn refine_peak(a: f64, b: f64, c: f64) -> f64 {
     b - 0.25 * (a - c) * x
 }
 
+/// One impact, stepped to two steps past the end of contact, and its closed forms.
 pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
+    validate(spec)?;
+    let (d, v, ang) = (spec.diameter_m, spec.speed_m_per_s, spec.angle_deg);
+    let r = 0.5 * d;
+    let th = ang.to_radians();
+    let (vn_in, vt_in) = (v * th.cos(), v * th.sin());
+    let (particles, walls) = impact_bodies(spec, r, vn_in, vt_in);
+    // Build once with a placeholder step, then set the step from its contact scales.
+    let (mut world, _) = World::new(impact_config(spec), walls, particles)?;
+    let (_, duration) = world.contact_limits(vn_in);
+    let warnings = world.set_dt(spec.dt_s.unwrap_or(duration / spec.steps_per_contact))?;
+    let c = Contact::of(&world, spec.target, r);
+    let dt = world.config().dt_s;
+    let max_steps = (200.0 * duration / dt).max(1000.0) as u64;
+    // The force can vanish before the overlap: clipped tension, or a yielding substrate's
+    // permanent indentation.
+    let force_ends = spec.law.tensile == TensilePolicy::Clip || c.law.model().yields();
+    let mut track = Track::new();
+    while world.step_count() < max_steps {
+        world.step()?;
+        let s = Sample::of(&world, spec.target, r);
+        let raw = c.raw_force(&s);
+        if track.t_end.is_none() {
+            let delta = s.delta.max(0.0);
+            track.peaks(delta, s.fn_n);
+            track.stresses(&c, delta, s.fn_n);
+            let ended_geom = delta <= 0.0;
+            let ended_force = force_ends && raw <= 0.0 && world.step_count() > 1;
+            if ended_geom || ended_force {
+                track.end(ended_geom, s.delta, raw, world.time_s() - dt, dt);
+            }
+        } else {
+            track.steps_after += 1;
+            if track.steps_after >= 2 {
+                break;
+            }
+        }
+        track.prev = (s.delta, raw);
+    }
+    let contact_time_s = track.t_end.ok_or(Error::ContactNotEnded { max_steps })?;
+    let p = world.particles();
+    let (restitution, e_t, spin) = match spec.target {
+        Target::Wall => (
+            -p.vel[0].z / vn_in,
+            (vt_in > 0.0).then(|| p.vel[0].x / vt_in),
+            -p.omega[0].y,
+        ),
+        Target::Ball => ((p.vel[1].z - p.vel[0].z) / v, None, p.omega[0].norm()),
+    };
+    Ok(ImpactResult {
+        law: spec.law.kind,
+        target: spec.target,
+        diameter_m: d,
+        speed_m_per_s: v,
+        angle_deg: ang,
+        dt_s: dt,
+        steps: world.step_count(),
+        max_overlap_m: track.max_ov,
+        max_force_n: track.max_f,
+        contact_time_s,
+        restitution,
+        restitution_tangential: e_t,
+        rebound_spin_rad_per_s: spin,
+        peak_stress_pa: track.peak,
+        warnings,
+        theory: impact_theory(spec, &c, vn_in, th),
+    })
+}
+
+/// The spec's values in range, and its options only where they apply.
+fn validate(spec: &ImpactSpec) -> Result<(), Error> {
     let check = |field, value: f64, ok: bool, unit, allowed| {
         if value.is_finite() && ok {
             Ok(())
@@ -167,9 +238,13 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
     let n = spec.steps_per_contact;
     check("steps-per-contact", n, n >= 1.0, "", "must be >= 1")?;
     spec.material.validate()?;
-    let r = 0.5 * d;
-    let th = ang.to_radians();
-    let (vn_in, vt_in) = (v * th.cos(), v * th.sin());
+    Ok(())
+}
+
+/// The ball (radius `r`) just touching its target: the top wall at z = 0, approached at
+/// `vn_in` along its normal and `vt_in` along it, or an identical ball at rest, head-on.
+fn impact_bodies(spec: &ImpactSpec, r: f64, vn_in: f64, vt_in: f64) -> (Particles, Vec<Wall>) {
+    let rho = spec.material.density_kg_per_m3;
     let mut particles = Particles::with_capacity(2);
     let mut walls = Vec::new();
     match spec.target {
@@ -186,25 +261,21 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
                 Vec3::new(0.0, 0.0, -r),
                 Vec3::new(vt_in, 0.0, vn_in),
                 r,
-                spec.material.density_kg_per_m3,
+                rho,
             );
         }
         Target::Ball => {
-            particles.push(
-                Vec3::zeros(),
-                Vec3::new(0.0, 0.0, v),
-                r,
-                spec.material.density_kg_per_m3,
-            );
-            particles.push(
-                Vec3::new(0.0, 0.0, d),
-                Vec3::zeros(),
-                r,
-                spec.material.density_kg_per_m3,
-            );
+            let v = spec.speed_m_per_s;
+            particles.push(Vec3::zeros(), Vec3::new(0.0, 0.0, v), r, rho);
+            particles.push(Vec3::new(0.0, 0.0, spec.diameter_m), Vec3::zeros(), r, rho);
         }
     }
-    let config = SimConfig {
+    (particles, walls)
+}
+
+/// No gravity, a static frame, the serial path; the step is set once the world is built.
+fn impact_config(spec: &ImpactSpec) -> SimConfig {
+    SimConfig {
         law: spec.law,
         ball_material: spec.material,
         wall_material: spec.material,
@@ -212,146 +283,176 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
         gravity: Vec3::zeros(),
         frame: FrameMotion::Static,
         dt_s: 1.0,
-        skin_m: 0.1 * d,
+        skin_m: 0.1 * spec.diameter_m,
         parallel_min_balls: usize::MAX,
-        v_limit_m_per_s: 100.0 * v,
-    };
-    // Build once with a placeholder step, then set the step from its contact scales.
-    let (mut world, _) = World::new(config, walls, particles)?;
-    let (_, duration) = world.contact_limits(vn_in);
-    let warnings = world.set_dt(spec.dt_s.unwrap_or(duration / spec.steps_per_contact))?;
-    let law = match spec.target {
-        Target::Wall => *world.substrate_law(),
-        Target::Ball => *world.ball_law(),
-    };
-    let (r_eff, r_lin, m_eff, share) = match spec.target {
-        Target::Wall => {
-            let (a, b) = law.radii(r, f64::INFINITY);
-            (a, b, world.particles().mass[0], 1.0)
-        }
-        Target::Ball => {
-            let (a, b) = law.radii(r, r);
-            (
-                a,
-                b,
-                harmonic(world.particles().mass[0], world.particles().mass[1]),
-                0.5,
-            )
-        }
-    };
-    let dt = world.config().dt_s;
-    let max_steps = (200.0 * duration / dt).max(1000.0) as u64;
-    let mut ov_hist = [0.0f64; 3];
-    let mut f_hist = [0.0f64; 3];
-    let (mut max_ov, mut max_f) = (0.0f64, 0.0f64);
-    let mut peak: BTreeMap<String, f64> = AreaDefinition::ALL
-        .iter()
-        .map(|a| (a.name().to_string(), 0.0))
-        .collect();
-    let mut prev = (0.0f64, 0.0f64); // (overlap, raw force) at the previous step
-    let mut t_end = None;
-    let mut steps_after = 0;
-    while world.step_count() < max_steps {
-        world.step()?;
-        let (delta, fn_n, vn, dmax) = match spec.target {
+        v_limit_m_per_s: 100.0 * spec.speed_m_per_s,
+    }
+}
+
+/// The impact's contact: its law, the effective radii (Hertz, linear) and mass, and the
+/// ball's share of the overlap (the stress areas).
+struct Contact {
+    law: ContactLaw,
+    r: f64,
+    r_eff: f64,
+    r_lin: f64,
+    m_eff: f64,
+    share: f64,
+}
+
+impl Contact {
+    fn of(world: &World, target: Target, r: f64) -> Contact {
+        let mass = &world.particles().mass;
+        let (law, (r_eff, r_lin), m_eff, share) = match target {
             Target::Wall => {
-                // Signed overlap from the geometry (the wall state is 0 when apart).
-                let p = world.particles();
-                let vn = -(p.vel[0].z + p.omega[0].cross(&Vec3::new(0.0, 0.0, r)).z);
-                let ws = world.walls_state();
-                (p.pos[0].z + r, ws.fn_n[0], vn, ws.dmax[0])
+                let law = *world.substrate_law();
+                (law, law.radii(r, f64::INFINITY), mass[0], 1.0)
             }
             Target::Ball => {
-                let p = world.particles();
+                let law = *world.ball_law();
+                (law, law.radii(r, r), harmonic(mass[0], mass[1]), 0.5)
+            }
+        };
+        Contact {
+            law,
+            r,
+            r_eff,
+            r_lin,
+            m_eff,
+            share,
+        }
+    }
+
+    /// The law's normal force before any tensile clipping, at the sample.
+    fn raw_force(&self, s: &Sample) -> f64 {
+        let (law, d) = (&self.law, s.delta.max(0.0));
+        law.normal_force_raw(d, s.vn, s.dmax, self.r_eff, self.r_lin, self.m_eff)
+    }
+}
+
+/// The contact after a step: signed overlap from the geometry, the engine's normal force,
+/// the normal approach speed and the law's normal state.
+struct Sample {
+    delta: f64,
+    fn_n: f64,
+    vn: f64,
+    dmax: f64,
+}
+
+impl Sample {
+    fn of(world: &World, target: Target, r: f64) -> Sample {
+        let p = world.particles();
+        match target {
+            Target::Wall => {
+                // Signed overlap from the geometry (the wall state is 0 when apart).
+                let vn = -(p.vel[0].z + p.omega[0].cross(&Vec3::new(0.0, 0.0, r)).z);
+                let ws = world.walls_state();
+                Sample {
+                    delta: p.pos[0].z + r,
+                    fn_n: ws.fn_n[0],
+                    vn,
+                    dmax: ws.dmax[0],
+                }
+            }
+            Target::Ball => {
                 let dvec = p.pos[1] - p.pos[0];
                 let dist = dvec.norm();
                 let n = -dvec / dist;
-                let vn = (p.vel[0] - p.vel[1]).dot(&n);
-                let k = world.pairs().overlap.first().copied().unwrap_or(0.0);
-                let f = world.pairs().fn_n.first().copied().unwrap_or(0.0);
-                let _ = k;
-                (2.0 * r - dist, f, vn, 0.0)
-            }
-        };
-        let raw = law.normal_force_raw(delta.max(0.0), vn, dmax, r_eff, r_lin, m_eff);
-        let signed = delta;
-        if t_end.is_none() {
-            ov_hist = [ov_hist[1], ov_hist[2], delta.max(0.0)];
-            f_hist = [f_hist[1], f_hist[2], fn_n];
-            if ov_hist[1] >= ov_hist[0] && ov_hist[1] > ov_hist[2] {
-                max_ov = max_ov.max(refine_peak(ov_hist[0], ov_hist[1], ov_hist[2]));
-            }
-            if f_hist[1] >= f_hist[0] && f_hist[1] > f_hist[2] {
-                max_f = max_f.max(refine_peak(f_hist[0], f_hist[1], f_hist[2]));
-            }
-            let delta = delta.max(0.0);
-            if delta > 0.0 && fn_n > 0.0 {
-                for a in AreaDefinition::ALL {
-                    let s = a.stress(delta, fn_n, r, r_eff, share * delta, law.e_star_pa);
-                    let e = peak.get_mut(a.name()).expect("all definitions present");
-                    *e = e.max(s);
+                Sample {
+                    delta: 2.0 * r - dist,
+                    fn_n: world.pairs().fn_n.first().copied().unwrap_or(0.0),
+                    vn: (p.vel[0] - p.vel[1]).dot(&n),
+                    dmax: 0.0,
                 }
             }
-            let ended_geom = delta <= 0.0;
-            let delta = signed;
-            // The force can vanish before the overlap: clipped tension, or a yielding
-            // substrate's permanent indentation.
-            let force_ends = spec.law.tensile == TensilePolicy::Clip || law.model().yields();
-            let ended_force = force_ends && raw <= 0.0 && world.step_count() > 1;
-            if ended_geom || ended_force {
-                let t0 = world.time_s() - dt;
-                let frac = if ended_geom {
-                    prev.0 / (prev.0 - delta)
-                } else {
-                    prev.1 / (prev.1 - raw)
-                };
-                t_end = Some(t0 + frac.clamp(0.0, 1.0) * dt);
-            }
-        } else {
-            steps_after += 1;
-            if steps_after >= 2 {
-                break;
+        }
+    }
+}
+
+/// The contact followed step by step: the last three overlaps and forces, their refined
+/// peaks, the peak stresses, the previous step's (signed overlap, raw force), the end.
+struct Track {
+    ov_hist: [f64; 3],
+    f_hist: [f64; 3],
+    max_ov: f64,
+    max_f: f64,
+    peak: BTreeMap<String, f64>,
+    prev: (f64, f64),
+    t_end: Option<f64>,
+    steps_after: u32,
+}
+
+impl Track {
+    fn new() -> Track {
+        Track {
+            ov_hist: [0.0; 3],
+            f_hist: [0.0; 3],
+            max_ov: 0.0,
+            max_f: 0.0,
+            peak: AreaDefinition::ALL
+                .iter()
+                .map(|a| (a.name().to_string(), 0.0))
+                .collect(),
+            prev: (0.0, 0.0),
+            t_end: None,
+            steps_after: 0,
+        }
+    }
+
+    /// Takes the step's overlap `delta` (>= 0) and force; a local maximum of either
+    /// (the middle of the last three) raises its peak, refined between the three.
+    fn peaks(&mut self, delta: f64, fn_n: f64) {
+        let (o, f) = (self.ov_hist, self.f_hist);
+        self.ov_hist = [o[1], o[2], delta];
+        self.f_hist = [f[1], f[2], fn_n];
+        let (o, f) = (self.ov_hist, self.f_hist);
+        if o[1] >= o[0] && o[1] > o[2] {
+            self.max_ov = self.max_ov.max(refine_peak(o[0], o[1], o[2]));
+        }
+        if f[1] >= f[0] && f[1] > f[2] {
+            self.max_f = self.max_f.max(refine_peak(f[0], f[1], f[2]));
+        }
+    }
+
+    /// Raises each area definition's peak stress with the step's (overlap `delta` >= 0).
+    fn stresses(&mut self, c: &Contact, delta: f64, fn_n: f64) {
+        if delta > 0.0 && fn_n > 0.0 {
+            for a in AreaDefinition::ALL {
+                let s = a.stress(delta, fn_n, c.r, c.r_eff, c.share * delta, c.law.e_star_pa);
+                let e = self
+                    .peak
+                    .get_mut(a.name())
+                    .expect("all definitions present");
+                *e = e.max(s);
             }
         }
-        prev = (delta, raw);
     }
-    let contact_time_s = t_end.ok_or(Error::ContactNotEnded { max_steps })?;
-    let p = world.particles();
-    let (restitution, e_t, spin) = match spec.target {
-        Target::Wall => (
-            -p.vel[0].z / vn_in,
-            (vt_in > 0.0).then(|| p.vel[0].x / vt_in),
-            -p.omega[0].y,
-        ),
-        Target::Ball => ((p.vel[1].z - p.vel[0].z) / v, None, p.omega[0].norm()),
-    };
+
+    /// The end of contact in the step from `t0` (interpolated where the overlap, or with
+    /// `!geom` the raw force, crossed zero).
+    fn end(&mut self, geom: bool, delta: f64, raw: f64, t0: f64, dt: f64) {
+        let frac = if geom {
+            self.prev.0 / (self.prev.0 - delta)
+        } else {
+            self.prev.1 / (self.prev.1 - raw)
+        };
+        self.t_end = Some(t0 + frac.clamp(0.0, 1.0) * dt);
+    }
+}
+
+/// The closed forms for the impact (the law's; rigid-body sliding on an oblique wall).
+fn impact_theory(spec: &ImpactSpec, c: &Contact, vn_in: f64, th: f64) -> ImpactTheory {
+    let law = &c.law;
     let mut theory = ImpactTheory::default();
     law.model()
-        .theory(&law, r_eff, r_lin, m_eff, vn_in, &mut theory);
+        .theory(law, c.r_eff, c.r_lin, c.m_eff, vn_in, &mut theory);
     let e_in = theory
         .thornton_restitution
         .unwrap_or(spec.material.restitution);
     if spec.target == Target::Wall && th > 0.0 {
         let mu = law.friction;
         theory.sliding_restitution_tangential = Some(1.0 - mu * (1.0 + e_in) / th.tan());
-        theory.sliding_spin_rad_per_s = Some(5.0 * mu * (1.0 + e_in) * vn_in / (2.0 * r));
+        theory.sliding_spin_rad_per_s = Some(5.0 * mu * (1.0 + e_in) * vn_in / (2.0 * c.r));
     }
-    Ok(ImpactResult {
-        law: spec.law.kind,
-        target: spec.target,
-        diameter_m: d,
-        speed_m_per_s: v,
-        angle_deg: ang,
-        dt_s: dt,
-        steps: world.step_count(),
-        max_overlap_m: max_ov,
-        max_force_n: max_f,
-        contact_time_s,
-        restitution,
-        restitution_tangential: e_t,
-        rebound_spin_rad_per_s: spin,
-        peak_stress_pa: peak,
-        warnings,
-        theory,
-    })
+    theory
 }
