@@ -830,7 +830,8 @@ fn checkpoint_format_decides_not_the_crate_version() {
 fn design_rows_start_under_the_default_protocol() {
     use bic::process::sweep::{read_conditions, row_condition};
     let rows = read_conditions(std::path::Path::new("data/conditions/design.csv")).unwrap();
-    assert_eq!(rows.len(), 105); // 35 conditions, 3 seeds each
+    // 35 conditions less the two whose fill jams (design.csv header), 3 seeds each.
+    assert_eq!(rows.len(), 99);
     for row in &rows {
         let c = row_condition(row).unwrap();
         let p = Protocol::new(LawConfig::new(LawKind::Hertz));
