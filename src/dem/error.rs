@@ -73,6 +73,28 @@ pub enum Error {
     ContactNotEnded { max_steps: u64 },
 }
 
+impl Error {
+    /// `Ok` when `value` is finite and `ok`, else [`Error::OutOfRange`] naming the field.
+    pub fn check(
+        field: &'static str,
+        value: f64,
+        ok: bool,
+        unit: &'static str,
+        allowed: &'static str,
+    ) -> Result<(), Error> {
+        if value.is_finite() && ok {
+            Ok(())
+        } else {
+            Err(Error::OutOfRange {
+                field,
+                value,
+                unit,
+                allowed,
+            })
+        }
+    }
+}
+
 /// `" unit"`, or nothing for a value without a unit.
 fn with_space(unit: &str) -> String {
     if unit.is_empty() {

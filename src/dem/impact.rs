@@ -206,18 +206,7 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
 
 /// The spec's values in range, and its options only where they apply.
 fn validate(spec: &ImpactSpec) -> Result<(), Error> {
-    let check = |field, value: f64, ok: bool, unit, allowed| {
-        if value.is_finite() && ok {
-            Ok(())
-        } else {
-            Err(Error::OutOfRange {
-                field,
-                value,
-                unit,
-                allowed,
-            })
-        }
-    };
+    let check = Error::check;
     let d = spec.diameter_m;
     check("d", d, d > 0.0, "m", "must be > 0")?;
     let v = spec.speed_m_per_s;

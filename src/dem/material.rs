@@ -40,18 +40,7 @@ impl Material {
 
     /// Check every field; the message names the field and its allowed range.
     pub fn validate(&self) -> Result<(), Error> {
-        let check = |field, value: f64, ok: bool, allowed| {
-            if value.is_finite() && ok {
-                Ok(())
-            } else {
-                Err(Error::OutOfRange {
-                    field,
-                    value,
-                    unit: "",
-                    allowed,
-                })
-            }
-        };
+        let check = |field, value, ok, allowed| Error::check(field, value, ok, "", allowed);
         let (e, nu, rho) = (self.young_pa, self.poisson, self.density_kg_per_m3);
         check("young_pa", e, e > 0.0, "must be > 0")?;
         check("poisson", nu, nu > -1.0 && nu < 0.5, "must be in (-1, 0.5)")?;
