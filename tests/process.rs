@@ -830,8 +830,9 @@ fn checkpoint_format_decides_not_the_crate_version() {
 fn design_rows_start_under_the_default_protocol() {
     use bic::process::sweep::{read_conditions, row_condition};
     let rows = read_conditions(std::path::Path::new("data/conditions/design.csv")).unwrap();
-    // 35 conditions less the two whose fill jams (design.csv header), 3 seeds each.
-    assert_eq!(rows.len(), 99);
+    // 35 conditions less the two whose fill jams (design.csv header), plus 1 x 25 mm,
+    // 3 seeds each.
+    assert_eq!(rows.len(), 102);
     for row in &rows {
         let c = row_condition(row).unwrap();
         let p = Protocol::new(LawConfig::new(LawKind::Hertz));

@@ -4,7 +4,9 @@
 # row is skipped, an interrupted one resumes from its checkpoint, so rerun this script
 # after any stop. The binary is pinned to one commit (COMMIT below) so that every row,
 # resumed or not, comes from the same code; it is rebuilt in a worktree when missing.
-#   usage: nohup bench/design/run.sh [ROWS] &      ROWS: all (default) | no1mm | no2mm
+#   usage: nohup bench/design/run.sh [ROWS] &   ROWS: all (default) | no1mm | no2mm | small
+# Two stages may run at once, one per core (`small` beside `no1mm`): each row has its own
+# lock, so no row is run twice, and the two stages' cost orders meet only at their end.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 COMMIT=fc585014
@@ -30,6 +32,11 @@ elif [ "$rows" = no2mm ]; then
   # result does not depend on which file lists it (one pinned binary, one row each).
   grep -v '^d[12]_' "$csv" >target/sweep/design_no2mm.csv
   csv=target/sweep/design_no2mm.csv
+elif [ "$rows" = small ]; then
+  # Everything but 1 mm and the 2 mm rows above 2,000 balls: beside `no1mm` on the other
+  # core it takes the cheap 2 mm rows from the far end of that stage's cost order.
+  grep -v -E '^d1_|^d2_n(2932|3874|4607)_' "$csv" >target/sweep/design_small.csv
+  csv=target/sweep/design_small.csv
 fi
 export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
 exec nice -n 10 "$bin" sweep "$csv" --out data/dem/design >>target/sweep/sweep.log 2>&1

@@ -3,11 +3,15 @@
 //! Each node is one simulated condition (its seeds averaged, `features::dem_points`).
 //! Between nodes the surface uses natural-neighbour (Sibson) interpolation in the plane
 //! u = ln d, v = ff, each axis scaled to [0, 1] over the nodes (spade's Delaunay
-//! triangulation). Sibson weights are >= 0 and sum to 1, so every answer is a convex
-//! combination of node values: any linear inequality that holds at every node holds
-//! everywhere (p50 <= p90 <= p99 <= max, fractions in [0, 1], rates >= 0), and the
-//! nodes are checked for exactly those when the surface is built. Outside the convex
-//! hull of the nodes the surface refuses and names the nearest node.
+//! triangulation). Sibson weights are >= 0 and sum to 1. Fractions are interpolated as
+//! the weighted mean of the node values, every statistic that is > 0 at all nodes
+//! (stresses, rates, energies, times) as their weighted geometric mean (log space: they
+//! span decades over the design). Both are monotone in each node value, so any
+//! inequality between two statistics that holds at every node holds everywhere
+//! (p50 <= p90 <= p99 <= max, mean <= max), and values stay within the nodes' range
+//! (fractions in [0, 1], rates >= 0); the nodes are checked for exactly those when the
+//! surface is built. Outside the convex hull of the nodes the surface refuses and names
+//! the nearest node.
 //!
 //! The interpolation error is measured by leaving each node out in turn (only nodes
 //! inside the hull of the others can be predicted) and kept per statistic (`loo`).
@@ -99,6 +103,10 @@ pub struct DemSurface {
     pub nodes: Vec<SurfaceNode>,
     pub bounds: Bounds,
     pub interpolation: String,
+    /// Statistics interpolated in log space (weighted geometric mean of the node values);
+    /// the others linearly. Absent in older artifacts: all linear.
+    #[serde(default)]
+    pub log_features: Vec<Feature>,
     pub loo: BTreeMap<Feature, LooError>,
     /// Pooled relative seed sd per statistic over the nodes with >= 2 seeds (absolute
     /// for fractions); stands in for the spread at one-seed nodes.
@@ -250,6 +258,29 @@ fn combine(nodes: &[SurfaceNode], w: &[(usize, f64)], pick: impl Fn(&SurfaceNode
     w.iter().map(|(i, x)| x * pick(&nodes[*i])).sum()
 }
 
+/// Whether `f` is interpolated in log space: a statistic other than a fraction whose
+/// value is > 0 at every node (stresses, rates, energies, times span decades over the
+/// design; a fraction, or a statistic that is 0 somewhere, stays linear).
+fn log_space(nodes: &[SurfaceNode], f: Feature) -> bool {
+    !is_fraction(f) && nodes.iter().all(|n| n.values_si[&f] > 0.0)
+}
+
+/// The interpolated value of `f`: the weighted mean of the node values, or in log space
+/// their weighted geometric mean. With weights >= 0 summing to 1 both are monotone in
+/// every node value, so an inequality between two statistics that holds at every node
+/// (p50 <= p90, mean <= max) holds at every query, and values stay within the nodes'
+/// range.
+fn interpolate(nodes: &[SurfaceNode], w: &[(usize, f64)], f: Feature, log: bool) -> f64 {
+    if let [(i, _)] = w {
+        // At a node: its own value, bit for bit (exp(ln v) may differ in the last bit).
+        nodes[*i].values_si[&f]
+    } else if log {
+        combine(nodes, w, |n| n.values_si[&f].ln()).exp()
+    } else {
+        combine(nodes, w, |n| n.values_si[&f])
+    }
+}
+
 /// Build the surface from summaries (all of one law, area definition and vibration).
 pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
     let (law, area_definition) = common_law(summaries)?;
@@ -311,6 +342,11 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
             bounds.ff_max
         )));
     }
+    let log_features: Vec<Feature> = features
+        .iter()
+        .copied()
+        .filter(|f| log_space(&nodes, *f))
+        .collect();
     // Leave each node out; predict it from the others where it is inside their hull.
     let mut errs: BTreeMap<Feature, Vec<f64>> = features.iter().map(|f| (*f, vec![])).collect();
     for i in 0..nodes.len() {
@@ -332,7 +368,7 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
             continue;
         }
         for f in &features {
-            let pred = combine(&others, &w, |n| n.values_si[f]);
+            let pred = interpolate(&others, &w, *f, log_features.contains(f));
             let actual = nodes[i].values_si[f];
             let e = if is_fraction(*f) || actual == 0.0 {
                 pred - actual
@@ -401,7 +437,8 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
         multi_seed_nodes: multi.len(),
         nodes,
         bounds,
-        interpolation: "natural-neighbour (Sibson) interpolation in (ln d, ff), each axis scaled to [0, 1] over the nodes; weights >= 0 summing to 1, so values are convex combinations of node values; refused outside the convex hull of the nodes".into(),
+        interpolation: "natural-neighbour (Sibson) interpolation in (ln d, ff), each axis scaled to [0, 1] over the nodes; weights >= 0 summing to 1; fractions (and any statistic that is 0 at a node) as weighted means, every other statistic as the weighted geometric mean (log space, log_features); both keep node inequalities and stay within the nodes' range; refused outside the convex hull of the nodes".into(),
+        log_features,
         loo,
         pooled_seed_sd,
         summaries: summaries.iter().map(|s| s.reference()).collect(),
@@ -496,7 +533,7 @@ impl SurfaceIndex<'_> {
         let mut interpolation_sd_si = FeatureValues::new();
         let one_seed = w.iter().any(|(i, _)| s.nodes[*i].seeds() < 2);
         for (f, loo) in &s.loo {
-            let v = combine(&s.nodes, &w, |n| n.values_si[f]);
+            let v = interpolate(&s.nodes, &w, *f, s.log_features.contains(f));
             let pooled = s.pooled_seed_sd[f];
             let se = combine(&s.nodes, &w, |n| {
                 let sd = if n.seeds() >= 2 {

@@ -100,27 +100,40 @@ fn every_answer_is_valid_over_a_dense_grid() {
 /// Sibson coordinates reproduce linear functions exactly, so a statistic linear in the
 /// scaled (ln d, ff) has zero leave-one-out error at every interior node.
 #[test]
-fn linear_field_is_interpolated_exactly_and_loo_counts_interior_nodes() {
+fn log_linear_and_linear_fields_are_interpolated_exactly_and_loo_counts_interior_nodes() {
+    // Positive statistics are interpolated in log space, fractions linearly: a field
+    // exp(linear in (ln d, ff)) resp. linear in (ln d, ff) is reproduced exactly.
+    let field = |d_mm: f64, ff: f64| (7.0 + 0.3 * d_mm.ln() - 1.5 * ff).exp();
+    let frac = |d_mm: f64, ff: f64| 0.2 + 0.1 * d_mm.ln() + 0.5 * ff;
     let mut sums = random_design(7);
     for l in &mut sums {
         let c = &l.summary.condition;
-        let v = 1000.0 + 300.0 * c.d_mm.ln() - 1500.0 * c.ff;
+        let v = field(c.d_mm, c.ff);
         let sp = &mut l.summary.top.stress_peak_mpa;
         sp.max = sp.max.max(v);
         sp.mean = v;
+        let fr = frac(c.d_mm, c.ff);
+        for (t, x) in l.summary.top.fraction_peak_above_mpa.iter_mut() {
+            *x = if t == "1000" { fr } else { x.min(fr) };
+        }
     }
     let s = build_surface(&sums).unwrap();
+    assert!(s.log_features.contains(&Feature::StressPeakMeanMpa));
+    assert!(!s.log_features.contains(&Feature::FractionAbove(1000)));
     let loo = &s.loo[&Feature::StressPeakMeanMpa];
     // 6 x 5 grid: every node but the 4 corners stays inside (or on an edge of) the hull
     // of the others when left out.
     assert_eq!(loo.nodes, 26);
     assert!(loo.rms < 1e-9, "{loo:?}");
+    assert!(s.loo[&Feature::FractionAbove(1000)].rms < 1e-9);
     // A random field has a real error.
     assert!(s.loo[&Feature::StressPeakP50Mpa].rms > 0.05);
     let ix = s.index().unwrap();
     let v = ix.query(4e-3, 0, 0.23).unwrap();
-    let exact = 1000.0 + 300.0 * 4f64.ln() - 1500.0 * 0.23;
-    assert!((v.values_si[&Feature::StressPeakMeanMpa] / 1e6 - exact).abs() < 1e-6 * exact);
+    let exact = field(4.0, 0.23);
+    assert!((v.values_si[&Feature::StressPeakMeanMpa] / 1e6 - exact).abs() < 1e-9 * exact);
+    let fr = v.values_si[&Feature::FractionAbove(1000)];
+    assert!((fr - frac(4.0, 0.23)).abs() < 1e-12, "{fr}");
     assert!(v.at_node.is_none());
     let sd = v.interpolation_sd_si[&Feature::StressPeakP50Mpa];
     let rel = s.loo[&Feature::StressPeakP50Mpa].rms;
