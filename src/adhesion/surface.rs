@@ -285,18 +285,7 @@ fn interpolate(nodes: &[SurfaceNode], w: &[(usize, f64)], f: Feature, log: bool)
 pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
     let (law, area_definition) = common_law(summaries)?;
     let features = available_features(summaries);
-    for l in summaries {
-        let v: FeatureValues = features
-            .iter()
-            .map(|f| Ok((*f, f.value_si(l)?)))
-            .collect::<Result<_>>()?;
-        check_valid(&v).map_err(|e| {
-            Error::Summary(format!(
-                "{} is not a valid distribution summary: {e}",
-                l.path.display()
-            ))
-        })?;
-    }
+    check_summaries(summaries, &features)?;
     let points = dem_points(summaries, &features)?;
     let p0 = &points[0];
     if let Some(p) = points.iter().find(|p| {
@@ -319,15 +308,7 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
             ))
         })?;
     }
-    let fold = |f: fn(f64, f64) -> f64, init: f64, g: fn(&SurfaceNode) -> f64| {
-        nodes.iter().map(g).fold(init, f)
-    };
-    let bounds = Bounds {
-        d_min_m: fold(f64::min, f64::INFINITY, |n| n.d_m),
-        d_max_m: fold(f64::max, f64::NEG_INFINITY, |n| n.d_m),
-        ff_min: fold(f64::min, f64::INFINITY, |n| n.ff),
-        ff_max: fold(f64::max, f64::NEG_INFINITY, |n| n.ff),
-    };
+    let bounds = bounds_of(&nodes);
     let pos: Vec<Point2<f64>> = nodes.iter().map(|n| scaled(&bounds, n.d_m, n.ff)).collect();
     if bounds.d_max_m <= bounds.d_min_m
         || bounds.ff_max <= bounds.ff_min
@@ -347,7 +328,66 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
         .copied()
         .filter(|f| log_space(&nodes, *f))
         .collect();
-    // Leave each node out; predict it from the others where it is inside their hull.
+    let loo = leave_one_out(&nodes, &pos, &features, &log_features);
+    let multi_seed_nodes = nodes.iter().filter(|n| n.seeds() >= 2).count();
+    let pooled_seed_sd = pooled_seed_sd(&nodes, &features);
+    Ok(DemSurface {
+        schema: SURFACE_SCHEMA.into(),
+        crate_version: env!("CARGO_PKG_VERSION").into(),
+        law,
+        area_definition,
+        amplitude_m: p0.amplitude_m,
+        frequency_hz: p0.frequency_hz,
+        multi_seed_nodes,
+        nodes,
+        bounds,
+        interpolation: "natural-neighbour (Sibson) interpolation in (ln d, ff), each axis scaled to [0, 1] over the nodes; weights >= 0 summing to 1; fractions (and any statistic that is 0 at a node) as weighted means, every other statistic as the weighted geometric mean (log space, log_features); both keep node inequalities and stay within the nodes' range; refused outside the convex hull of the nodes".into(),
+        log_features,
+        loo,
+        pooled_seed_sd,
+        summaries: summaries.iter().map(|s| s.reference()).collect(),
+        coverage: common_coverage(summaries),
+    })
+}
+
+/// Every summary is a valid distribution summary ([`check_valid`]) in every feature.
+fn check_summaries(summaries: &[LoadedSummary], features: &[Feature]) -> Result<()> {
+    for l in summaries {
+        let v: FeatureValues = features
+            .iter()
+            .map(|f| Ok((*f, f.value_si(l)?)))
+            .collect::<Result<_>>()?;
+        check_valid(&v).map_err(|e| {
+            Error::Summary(format!(
+                "{} is not a valid distribution summary: {e}",
+                l.path.display()
+            ))
+        })?;
+    }
+    Ok(())
+}
+
+/// The range of the nodes in d and ff.
+fn bounds_of(nodes: &[SurfaceNode]) -> Bounds {
+    let fold = |f: fn(f64, f64) -> f64, init: f64, g: fn(&SurfaceNode) -> f64| {
+        nodes.iter().map(g).fold(init, f)
+    };
+    Bounds {
+        d_min_m: fold(f64::min, f64::INFINITY, |n| n.d_m),
+        d_max_m: fold(f64::max, f64::NEG_INFINITY, |n| n.d_m),
+        ff_min: fold(f64::min, f64::INFINITY, |n| n.ff),
+        ff_max: fold(f64::max, f64::NEG_INFINITY, |n| n.ff),
+    }
+}
+
+/// Leave each node out and predict it from the others where it is inside their hull:
+/// the RMS and largest error per statistic (absolute for fractions, else relative).
+fn leave_one_out(
+    nodes: &[SurfaceNode],
+    pos: &[Point2<f64>],
+    features: &[Feature],
+    log_features: &[Feature],
+) -> BTreeMap<Feature, LooError> {
     let mut errs: BTreeMap<Feature, Vec<f64>> = features.iter().map(|f| (*f, vec![])).collect();
     for i in 0..nodes.len() {
         let others: Vec<SurfaceNode> = nodes
@@ -367,7 +407,7 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
         if w.is_empty() {
             continue;
         }
-        for f in &features {
+        for f in features {
             let pred = interpolate(&others, &w, *f, log_features.contains(f));
             let actual = nodes[i].values_si[f];
             let e = if is_fraction(*f) || actual == 0.0 {
@@ -378,8 +418,7 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
             errs.get_mut(f).unwrap().push(e);
         }
     }
-    let loo = errs
-        .into_iter()
+    errs.into_iter()
         .map(|(f, e)| {
             let rms = if e.is_empty() {
                 0.0
@@ -401,9 +440,14 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
                 },
             )
         })
-        .collect();
+        .collect()
+}
+
+/// Pooled seed sd per statistic over the nodes with >= 2 seeds: relative (RMS of sd /
+/// value), absolute for fractions; 0 without such nodes.
+fn pooled_seed_sd(nodes: &[SurfaceNode], features: &[Feature]) -> BTreeMap<Feature, f64> {
     let multi: Vec<&SurfaceNode> = nodes.iter().filter(|n| n.seeds() >= 2).collect();
-    let pooled_seed_sd = features
+    features
         .iter()
         .map(|f| {
             let rel: Vec<f64> = multi
@@ -426,24 +470,7 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
                 },
             )
         })
-        .collect();
-    Ok(DemSurface {
-        schema: SURFACE_SCHEMA.into(),
-        crate_version: env!("CARGO_PKG_VERSION").into(),
-        law,
-        area_definition,
-        amplitude_m: p0.amplitude_m,
-        frequency_hz: p0.frequency_hz,
-        multi_seed_nodes: multi.len(),
-        nodes,
-        bounds,
-        interpolation: "natural-neighbour (Sibson) interpolation in (ln d, ff), each axis scaled to [0, 1] over the nodes; weights >= 0 summing to 1; fractions (and any statistic that is 0 at a node) as weighted means, every other statistic as the weighted geometric mean (log space, log_features); both keep node inequalities and stay within the nodes' range; refused outside the convex hull of the nodes".into(),
-        log_features,
-        loo,
-        pooled_seed_sd,
-        summaries: summaries.iter().map(|s| s.reference()).collect(),
-        coverage: common_coverage(summaries),
-    })
+        .collect()
 }
 
 /// Load summaries under each of `dem_dirs`, build the surface and write it atomically.
