@@ -71,5 +71,22 @@ pub const FF_REFERENCE_VOLUME_M3: f64 = 0.050 / (0.19 * ZRO2_DENSITY_KG_PER_M3);
 /// nothing has been simulated or validated, and the balls no longer fly as a group.
 pub const MIN_FREE_HEIGHT_FRACTION: f64 = 0.25;
 
+/// The free-fall fill model of `process::feasibility::fill`: bic's settled fill (balls
+/// dropped from a jittered grid, friction on, settled by the kinetic-energy criterion)
+/// stands h_fill = FILL_BULK_FACTOR h_rcp + FILL_TOP_PER_D d above the floor when it has
+/// more than one layer, h_rcp being the random-close-packing bed of the room check. A
+/// least-squares fit to the median settled top of 41 multi-layer conditions (3-20 mm,
+/// 148 fills, seeds 1-6; `bench/fill/run.sh`, data/dem/fill/fills.csv): the frictional
+/// fill packs looser than random close packing (bulk ~0.5 against Dixon's ~0.59) and its
+/// top ball stands about half a diameter above the mean surface.
+pub const FILL_BULK_FACTOR: f64 = 1.183;
+/// See [`FILL_BULK_FACTOR`].
+pub const FILL_TOP_PER_D: f64 = 0.478;
+/// RMS error of that fit (m): the estimated fill must stay this far under the lid. Every
+/// probed condition this refuses jammed above the lid in at least a third of its seeds
+/// (but 1,800 x 3 mm, 0 of 2, which the room check refuses too); of those it passes only
+/// 9 x 15 mm jammed, in 1 of 6 seeds.
+pub const FILL_CLEARANCE_M: f64 = 1.77e-3;
+
 /// ISO 13779-2 minimum tensile adhesion of HAp coatings on implants, Pa.
 pub const ISO_13779_ADHESION_PA: f64 = 15.0e6;

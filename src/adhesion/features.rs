@@ -302,8 +302,37 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * a.abs().max(b.abs())
 }
 
+/// The seeds of one node must share the protocol: the statistics window and the step
+/// (where the summaries record them). A node averaging runs of different protocols (e.g.
+/// a short timed run and a full one of the same condition) would mix two quantities.
+fn same_protocol(g: &[&LoadedSummary]) -> Result<()> {
+    let r0 = &g[0].summary.run;
+    let differs = |a: Option<f64>, b: Option<f64>| match (a, b) {
+        (Some(a), Some(b)) => !close(a, b, 1e-9),
+        _ => false,
+    };
+    let show = |x: Option<f64>| x.map_or("unrecorded".to_string(), |v| format!("{v:.4e}"));
+    for s in &g[1..] {
+        let r = &s.summary.run;
+        if differs(r0.window_s, r.window_s) || differs(r0.dt_s, r.dt_s) {
+            return Err(Error::Incompatible(format!(
+                "{} and {} are one condition (d = {} mm, {} balls) under different protocols (window {} s vs {} s, dt {} s vs {} s): a node averages seeds of one protocol; keep one of the two directories",
+                g[0].path.display(),
+                s.path.display(),
+                s.summary.condition.d_mm,
+                s.summary.condition.balls,
+                show(r0.window_s),
+                show(r.window_s),
+                show(r0.dt_s),
+                show(r.dt_s)
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Group summaries by condition (d, balls, amplitude, frequency; equal to 1e-6) in path
-/// order and average `features` over each group.
+/// order and average `features` over each group (its runs must share one protocol).
 pub fn dem_points(summaries: &[LoadedSummary], features: &[Feature]) -> Result<Vec<DemPoint>> {
     let mut groups: Vec<Vec<&LoadedSummary>> = Vec::new();
     for s in summaries {
@@ -319,6 +348,9 @@ pub fn dem_points(summaries: &[LoadedSummary], features: &[Feature]) -> Result<V
             Some(g) => g.push(s),
             None => groups.push(vec![s]),
         }
+    }
+    for g in &groups {
+        same_protocol(g)?;
     }
     groups
         .into_iter()

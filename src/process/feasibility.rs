@@ -33,7 +33,9 @@ use std::f64::consts::PI;
 use std::fmt;
 
 mod construct;
+mod fill;
 use construct::{best_construction, Geo};
+pub use fill::{layer_capacity, Fill};
 
 /// Relative tolerance of "touching": centres at distance >= d (1 - TOUCH_TOL) do not
 /// overlap, and a centre up to TOUCH_TOL d outside the centre region counts as inside.
@@ -261,14 +263,18 @@ pub struct Feasibility {
     pub input_error: Option<InputError>,
     pub fit: Option<FitVerdict>,
     pub room: Option<Room>,
+    /// Whether bic's free-fall fill settles under the lid (None with `input_error`).
+    #[serde(default)]
+    pub fill: Option<Fill>,
 }
 
 impl Feasibility {
-    /// Valid input, shown to fit, and room to move.
+    /// Valid input, shown to fit, room to move, and a fill that settles under the lid.
     pub fn is_feasible(&self) -> bool {
         self.input_error.is_none()
             && matches!(self.fit, Some(FitVerdict::Fits { .. }))
             && self.room.is_some_and(|r| r.ok)
+            && self.fill.is_some_and(|f| f.ok)
     }
 
     /// The field to blame when infeasible: the input's, else "d" when no count of this d
@@ -282,7 +288,12 @@ impl Feasibility {
         }
         let fit_none = matches!(self.fit, Some(FitVerdict::DoesNotFit { max_balls: 0, .. }));
         let room_none = self.room.is_some_and(|r| !r.ok && r.max_balls == 0);
-        Some(if fit_none || room_none { "d" } else { "balls" })
+        let fill_none = self.fill.is_some_and(|f| !f.ok && f.max_balls == 0);
+        Some(if fit_none || room_none || fill_none {
+            "d"
+        } else {
+            "balls"
+        })
     }
 
     /// Why the condition is refused (numbers in mm), None when feasible.
@@ -310,6 +321,9 @@ impl Feasibility {
         if let Some(r) = self.room.as_ref().filter(|_| !no_ball) {
             if !r.ok {
                 parts.push(room_refusal(self.d_m, self.balls, &self.chamber, r));
+            } else if let Some(f) = self.fill.as_ref().filter(|f| !f.ok) {
+                // Only when the room passes: a bed without room says enough.
+                parts.push(fill_refusal(self.d_m, self.balls, &self.chamber, f));
             }
         }
         Some(parts.join("; also, "))
@@ -323,14 +337,21 @@ impl fmt::Display for Feasibility {
         if !self.is_feasible() {
             return write!(f, "infeasible: {}", self.refusal().unwrap_or_default());
         }
-        let (Some(FitVerdict::Fits { method, .. }), Some(r)) = (&self.fit, &self.room) else {
+        let (Some(FitVerdict::Fits { method, .. }), Some(r), Some(fl)) =
+            (&self.fit, &self.room, &self.fill)
+        else {
             return write!(f, "feasible");
+        };
+        let (max, max_ff) = if fl.max_balls < r.max_balls {
+            (fl.max_balls, fl.max_ff)
+        } else {
+            (r.max_balls, r.max_ff)
         };
         write!(
             f,
             "feasible: {} placed by construction ({}); the bed at random packing (phi = {:.3}, \
-             Dixon 1988) stands {:.1} mm and leaves {:.1} mm of {:.1} mm free (needs >= {:.1} mm; \
-             at most {}, ff <= {:.3})",
+             Dixon 1988) stands {:.1} mm and leaves {:.1} mm of {:.1} mm free (needs >= {:.1} mm); \
+             a free-fall fill stands about {:.1} mm (at most {}, ff <= {:.3})",
             balls_of(self.balls, self.d_m),
             method.as_str(),
             r.phi,
@@ -338,8 +359,9 @@ impl fmt::Display for Feasibility {
             r.free_height_m * 1e3,
             self.chamber.height_m * 1e3,
             r.required_free_height_m * 1e3,
-            balls_of(r.max_balls, self.d_m),
-            r.max_ff
+            fl.height_m * 1e3,
+            balls_of(max, self.d_m),
+            max_ff
         )
     }
 }
@@ -375,13 +397,16 @@ pub fn check(d_m: f64, balls: usize, chamber: &Chamber) -> Feasibility {
         input_error: None,
         fit: None,
         room: None,
+        fill: None,
     };
     if let Some(e) = input_error(d_m, balls, chamber) {
         out.input_error = Some(e);
         return out;
     }
     out.fit = Some(fit(d_m, balls, chamber));
-    out.room = Some(room(d_m, balls, chamber));
+    let r = room(d_m, balls, chamber);
+    out.fill = Some(fill::fill(d_m, balls, chamber, &r));
+    out.room = Some(r);
     out
 }
 
@@ -399,13 +424,14 @@ pub fn require(c: &Condition) -> Result<Feasibility, Infeasible> {
 }
 
 /// The largest feasible ball count of diameter `d_m` (0 when none is, or the input is
-/// invalid): the smaller of the room's limit and the largest constructed placement.
-/// Feasibility is monotone in N, so every count up to it is feasible.
+/// invalid): the smallest of the room's limit, the fill's and the largest constructed
+/// placement. Feasibility is monotone in N, so every count up to it is feasible.
 pub fn max_feasible_balls(d_m: f64, chamber: &Chamber) -> usize {
     if input_error(d_m, 1, chamber).is_some() {
         return 0;
     }
-    let k = room(d_m, 1, chamber).max_balls;
+    let r = room(d_m, 1, chamber);
+    let k = r.max_balls.min(fill::fill(d_m, 1, chamber, &r).max_balls);
     if k == 0 {
         return 0;
     }
@@ -691,6 +717,33 @@ fn room_refusal(d_m: f64, n: usize, c: &Chamber, r: &Room) -> String {
         )
     };
     format!("{body} ({limit})")
+}
+
+fn fill_refusal(d_m: f64, n: usize, c: &Chamber, f: &Fill) -> String {
+    let limit = if f.max_balls == 0 {
+        format!("no count of {} mm balls settles low enough", mm(d_m))
+    } else {
+        format!(
+            "at most {} ball{}, ff <= {:.3}",
+            f.max_balls,
+            if f.max_balls == 1 { "" } else { "s" },
+            f.max_ff
+        )
+    };
+    let place = if f.clearance_m < 0.0 {
+        format!("{:.1} mm above", -f.clearance_m * 1e3)
+    } else {
+        format!("only {:.1} mm under", f.clearance_m * 1e3)
+    };
+    format!(
+        "a free-fall fill of {} (bic's settling, as fitted to 148 of its DEM fills; \
+         docs/process.md) would stand about {:.1} mm high, {place} the {:.1} mm lid; it must \
+         stay >= {:.1} mm under it, or it jams above the lid in a share of seeds ({limit})",
+        balls_of(n, d_m),
+        f.height_m * 1e3,
+        c.height_m * 1e3,
+        f.required_clearance_m * 1e3
+    )
 }
 
 fn input_error(d_m: f64, balls: usize, c: &Chamber) -> Option<InputError> {

@@ -80,7 +80,8 @@ enum Fit {
 fn verdict_table() {
     use Fit::*;
     let nan = f64::NAN;
-    // (d mm, balls, fit, room ok (None: not asserted), field, texts of the refusal)
+    // (d mm, balls, fit, room ok (None: not asserted), field ("": feasible), texts of
+    // the refusal)
     #[allow(clippy::type_complexity)]
     let cases: &[(f64, usize, Fit, Option<bool>, &str, &[&str])] = &[
         (
@@ -120,7 +121,30 @@ fn verdict_table() {
             "balls",
             &["22 mm", "9 mm", "12.649 mm", "18 mm", "at most 2"],
         ),
-        (20.0, 4, Yes, Some(true), "", &[]),
+        // Constructed and room at random packing, but bic's fill jams (4 of 4 seeds).
+        (
+            20.0,
+            4,
+            Yes,
+            Some(true),
+            "balls",
+            &[
+                "free-fall fill",
+                "43.0 mm high",
+                "3.0 mm above",
+                "at most 3",
+            ],
+        ),
+        (20.0, 3, Yes, Some(true), "", &[]),
+        (
+            15.0,
+            11,
+            Yes,
+            Some(true),
+            "balls",
+            &["free-fall fill", "42.1 mm high", "at most 9 balls"],
+        ),
+        (15.0, 9, Yes, Some(true), "", &[]),
         (
             20.0,
             5,
@@ -166,7 +190,8 @@ fn verdict_table() {
         if want_room.is_some() {
             assert_eq!(room_ok, want_room, "{d_mm} mm x {n}: {f:?}");
         }
-        let feasible = want_fit == Yes && want_room == Some(true);
+        let feasible = field.is_empty();
+        assert!(!feasible || (want_fit == Yes && want_room == Some(true)));
         assert_eq!(f.is_feasible(), feasible, "{d_mm} mm x {n}");
         if feasible {
             assert!(f.refusal().is_none());
@@ -494,4 +519,96 @@ fn max_feasible_table() {
         "largest feasible ff: {:.3} ({} balls of {:.1} mm); of the table: {:.3} at {} mm",
         top.2, top.1, top.0, best_ff.1, best_ff.0
     );
+}
+
+/// The fill model against the DEM fills it was fitted to (data/dem/fill/fills.csv,
+/// `bench/fill/run.sh`): refitting the two coefficients by least squares on the median
+/// settled top of every multi-layer condition gives the constants, and the check refuses
+/// every condition whose fill jammed in at least half its seeds while passing every one
+/// that never jammed (where the room at random packing passes).
+#[test]
+fn fill_model_reproduces_the_dem_fills() {
+    use std::collections::BTreeMap;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/dem/fill/fills.csv");
+    let text = std::fs::read_to_string(path).unwrap();
+    // (d in um, balls) -> (tops in mm, jammed seeds)
+    let mut by: BTreeMap<(u64, usize), (Vec<f64>, usize)> = BTreeMap::new();
+    for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let d_mm: f64 = f[0].parse().unwrap();
+        let e = by
+            .entry(((d_mm * 1e3).round() as u64, f[1].parse().unwrap()))
+            .or_default();
+        e.0.push(f[3].parse().unwrap());
+        e.1 += (f[4] == "1") as usize;
+    }
+    assert!(by.len() >= 40, "{} conditions", by.len());
+    let median = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        let m = v.len() / 2;
+        if v.len() % 2 == 1 {
+            v[m]
+        } else {
+            0.5 * (v[m - 1] + v[m])
+        }
+    };
+    // Least squares of median top = a h_rcp + b d over the multi-layer conditions.
+    let (mut s11, mut s12, mut s22, mut t1, mut t2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut rows = Vec::new();
+    for (&(d_um, n), (tops, _)) in &by {
+        let d = d_um as f64 * 1e-6;
+        let med = median(tops) * MM;
+        if med <= d * (1.0 + 1e-6) {
+            continue;
+        }
+        let h = room(d, n, &ch()).bed_height_m;
+        (s11, s12, s22) = (s11 + h * h, s12 + h * d, s22 + d * d);
+        (t1, t2) = (t1 + h * med, t2 + d * med);
+        rows.push((h, d, med));
+    }
+    let det = s11 * s22 - s12 * s12;
+    let a = (t1 * s22 - t2 * s12) / det;
+    let b = (s11 * t2 - s12 * t1) / det;
+    let rms = (rows
+        .iter()
+        .map(|(h, d, m)| (m - a * h - b * d).powi(2))
+        .sum::<f64>()
+        / rows.len() as f64)
+        .sqrt();
+    println!(
+        "{} multi-layer conditions: a = {a:.4}, b = {b:.4}, rms {:.3} mm",
+        rows.len(),
+        rms / MM
+    );
+    assert!((a - consts::FILL_BULK_FACTOR).abs() < 1e-3, "a = {a}");
+    assert!((b - consts::FILL_TOP_PER_D).abs() < 1e-3, "b = {b}");
+    assert!(
+        (rms - consts::FILL_CLEARANCE_M).abs() < 0.01e-3,
+        "rms = {rms}"
+    );
+    for (&(d_um, n), (tops, jams)) in &by {
+        let d = d_um as f64 * 1e-6;
+        let c = check(d, n, &ch());
+        let fill = c.fill.unwrap();
+        println!(
+            "{:>5} mm x {n:>5}: median top {:5.1} mm, jammed {jams}/{}, fill estimate {:5.1} mm, feasible {}",
+            d / MM,
+            median(tops),
+            tops.len(),
+            fill.height_m / MM,
+            c.is_feasible()
+        );
+        if 2 * jams >= tops.len() {
+            assert!(
+                !c.is_feasible(),
+                "{} mm x {n} jammed {jams}/{}",
+                d / MM,
+                tops.len()
+            );
+        }
+        if *jams == 0 && c.room.unwrap().ok {
+            assert!(fill.ok, "{} mm x {n} never jammed", d / MM);
+        }
+    }
 }
