@@ -831,8 +831,8 @@ fn design_rows_start_under_the_default_protocol() {
     use bic::process::sweep::{read_conditions, row_condition};
     let rows = read_conditions(std::path::Path::new("data/conditions/design.csv")).unwrap();
     // 35 conditions less the two whose fill jams (design.csv header), plus 1 x 25 mm,
-    // 3 seeds each.
-    assert_eq!(rows.len(), 102);
+    // 3 seeds each but one seed of 1 mm.
+    assert_eq!(rows.len(), 100);
     for row in &rows {
         let c = row_condition(row).unwrap();
         let p = Protocol::new(LawConfig::new(LawKind::Hertz));

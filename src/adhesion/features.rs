@@ -215,6 +215,39 @@ fn substrate_value(f: Feature, s: &LoadedSummary) -> Result<f64> {
     }
 }
 
+/// Substrate statistics some summaries give but not all (a run from before the substrate
+/// map, or a coverage share never reached): the response surface carries them where its
+/// nodes have them ([`dem_points`]' `optional`); never regression candidates.
+pub fn optional_features(summaries: &[LoadedSummary]) -> Vec<Feature> {
+    let all = available_features(summaries);
+    let mut out = Vec::new();
+    if summaries.iter().any(|s| s.summary.substrate.is_some()) {
+        out.push(Feature::UniformityCv);
+    }
+    if partial_coverage(summaries).is_some() {
+        out.push(Feature::CoverageTimeS);
+    }
+    out.retain(|f| !all.contains(f));
+    out
+}
+
+/// The coverage definition every summary with a coverage block shares, when at least one
+/// has a coverage time under it (those without a time lack the statistic).
+pub fn partial_coverage(summaries: &[LoadedSummary]) -> Option<CoverageDef> {
+    let blocks: Vec<_> = summaries
+        .iter()
+        .filter_map(|s| s.summary.substrate.as_ref()?.coverage_time_s.as_ref())
+        .collect();
+    let def = |c: &&super::summary::CoverageStat| CoverageDef {
+        k_impacts: c.k_impacts,
+        stress_threshold_mpa: c.stress_threshold_mpa,
+        area_share: c.area_share,
+    };
+    let first = def(blocks.first()?);
+    let timed = blocks.iter().any(|c| c.value.is_some_and(f64::is_finite));
+    (timed && blocks.iter().all(|c| def(c) == first)).then_some(first)
+}
+
 /// The coverage definition all summaries share, if each has a coverage time under it.
 pub fn common_coverage(summaries: &[LoadedSummary]) -> Option<CoverageDef> {
     let defs: Vec<CoverageDef> = summaries
@@ -296,6 +329,9 @@ pub struct DemPoint {
     pub values_si: FeatureValues,
     /// Sample standard deviation over seeds (0 for one seed).
     pub seed_sd_si: FeatureValues,
+    /// The statistics window of its runs (s), where recorded.
+    #[serde(default)]
+    pub window_s: Option<f64>,
 }
 
 fn close(a: f64, b: f64, rel: f64) -> bool {
@@ -332,8 +368,13 @@ fn same_protocol(g: &[&LoadedSummary]) -> Result<()> {
 }
 
 /// Group summaries by condition (d, balls, amplitude, frequency; equal to 1e-6) in path
-/// order and average `features` over each group (its runs must share one protocol).
-pub fn dem_points(summaries: &[LoadedSummary], features: &[Feature]) -> Result<Vec<DemPoint>> {
+/// order and average `features` over each group (its runs must share one protocol); an
+/// `optional` feature enters a group only when every one of its runs gives it.
+pub fn dem_points(
+    summaries: &[LoadedSummary],
+    features: &[Feature],
+    optional: &[Feature],
+) -> Result<Vec<DemPoint>> {
     let mut groups: Vec<Vec<&LoadedSummary>> = Vec::new();
     for s in summaries {
         let c = &s.summary.condition;
@@ -363,6 +404,12 @@ pub fn dem_points(summaries: &[LoadedSummary], features: &[Feature]) -> Result<V
                 values_si.insert(f, super::stats::mean(&v));
                 seed_sd_si.insert(f, super::stats::sample_sd(&v));
             }
+            for &f in optional {
+                if let Ok(v) = g.iter().map(|s| f.value_si(s)).collect::<Result<Vec<_>>>() {
+                    values_si.insert(f, super::stats::mean(&v));
+                    seed_sd_si.insert(f, super::stats::sample_sd(&v));
+                }
+            }
             Ok(DemPoint {
                 d_m: c.d_mm * 1e-3,
                 balls: c.balls,
@@ -372,6 +419,7 @@ pub fn dem_points(summaries: &[LoadedSummary], features: &[Feature]) -> Result<V
                 summaries: g.iter().map(|s| s.reference()).collect(),
                 values_si,
                 seed_sd_si,
+                window_s: g[0].summary.run.window_s,
             })
         })
         .collect()
@@ -456,7 +504,7 @@ pub(crate) mod tests {
             loaded(5.0, 127, 0.19, 5000.0, "b"),
             loaded(1.0, 15921, 0.19, 3000.0, "c"),
         ];
-        let p = dem_points(&all, &[Feature::StressPeakMeanMpa]).unwrap();
+        let p = dem_points(&all, &[Feature::StressPeakMeanMpa], &[]).unwrap();
         assert_eq!(p.len(), 2);
         assert_eq!(p[0].summaries.len(), 2);
         assert_eq!(p[0].values_si[&Feature::StressPeakMeanMpa], 4.5e9);

@@ -26,9 +26,11 @@ pub const MODEL_SCHEMA: &str = "bic.adhesion_model/1";
 
 /// Printed under the illustrative banner by the model summary (`bic fit`): a fit to the
 /// illustrative data is circular (docs/adhesion.md §10).
-pub const CIRCULAR_FIT_NOTE: &str = "CIRCULAR FIT: the illustrative adhesion values were generated \
-     (bic illustrative-data) from the same DEM statistics this model is fitted on, so the \
-     selected feature and R^2 only reflect the generating law; they prove nothing about real coatings";
+pub const CIRCULAR_FIT_NOTE: &str =
+    "CIRCULAR FIT: the illustrative adhesion values were generated \
+     (bic illustrative-data) from DEM statistics of the same conditions this model takes its \
+     features from (the same runs, or reruns differing by DEM noise), so the selected feature \
+     and R^2 only reflect the generating law; they prove nothing about real coatings";
 
 /// Fit settings. `Default` gives the documented defaults.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -596,7 +598,7 @@ pub fn fit(
     let method = single_method(data)?;
     let (law, area_definition) = common_law(summaries)?;
     let features_all = available_features(summaries);
-    let points = dem_points(summaries, &features_all)?;
+    let points = dem_points(summaries, &features_all, &[])?;
     let matched = match_rows(data, &points, opts)?;
     let candidates_f: Vec<Feature> =
         if opts.features.is_empty() {

@@ -804,14 +804,7 @@ pub fn recommend(
             .then(a.condition.d_mm.total_cmp(&b.condition.d_mm))
             .then(a.condition.balls.cmp(&b.condition.balls))
     });
-    let mut warnings: Vec<String> = Vec::new();
-    for p in &out {
-        for w in &p.warnings {
-            if !warnings.contains(w) {
-                warnings.push(w.clone());
-            }
-        }
-    }
+    let warnings = unique_warnings(&out);
     Ok(Recommendation {
         criterion: format!(
             "lower bound of the {:.0} % combined interval (regression, seed spread, interpolation), then the mean",
@@ -835,6 +828,27 @@ pub fn recommend(
             })
             .collect(),
     })
+}
+
+/// The warnings of `predictions`, each once, in order of first appearance.
+fn unique_warnings<'a>(predictions: impl IntoIterator<Item = &'a Prediction>) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for p in predictions {
+        for w in &p.warnings {
+            if !out.contains(w) {
+                out.push(w.clone());
+            }
+        }
+    }
+    out
+}
+
+impl Recommendation {
+    /// Keep the best `top` conditions, and only their warnings.
+    pub fn truncate(&mut self, top: usize) {
+        self.ranked.truncate(top);
+        self.warnings = unique_warnings(self.ranked.iter().map(|r| &r.prediction));
+    }
 }
 
 impl fmt::Display for Recommendation {
@@ -897,8 +911,16 @@ impl fmt::Display for Recommendation {
                 fv.join("  ")
             )?;
         }
+        // Each warning once, with the ranks it concerns.
         for w in &self.warnings {
-            writeln!(f, "warning: {w}")?;
+            let ranks: Vec<String> = self
+                .ranked
+                .iter()
+                .filter(|r| r.prediction.warnings.contains(w))
+                .map(|r| r.rank.to_string())
+                .collect();
+            let rank_word = if ranks.len() == 1 { "rank" } else { "ranks" };
+            writeln!(f, "warning ({rank_word} {}): {w}", ranks.join(", "))?;
         }
         write!(f, "model {}", &self.model[..12.min(self.model.len())])?;
         if self.data_is_illustrative {

@@ -243,7 +243,7 @@ fn recommend_ranks_feasible_buyable_conditions_by_lower_bound() {
     assert_eq!(r.ranked[0].rank, 1);
     let text = r.to_string();
     assert!(text.starts_with("*** ILLUSTRATIVE DATA"), "{text}");
-    assert!(text.contains("warning:"), "{text}");
+    assert!(text.contains("warning (rank"), "{text}");
     let bad = RecommendOptions {
         min_balls: 10,
         max_balls: 5,

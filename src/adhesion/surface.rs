@@ -17,7 +17,8 @@
 //! inside the hull of the others can be predicted) and kept per statistic (`loo`).
 
 use super::features::{
-    available_features, common_coverage, dem_points, DemPoint, Feature, FeatureValues,
+    available_features, common_coverage, dem_points, optional_features, partial_coverage, DemPoint,
+    Feature, FeatureValues,
 };
 use super::stats::mean;
 use super::summary::{common_law, load_summaries, CoverageDef, LoadedSummary, SummaryRef};
@@ -51,6 +52,9 @@ pub struct SurfaceNode {
     pub values_si: FeatureValues,
     /// Sample sd over the seeds (0 for one seed), SI.
     pub seed_sd_si: FeatureValues,
+    /// The statistics window of its runs (s), where recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_s: Option<f64>,
 }
 
 impl SurfaceNode {
@@ -217,6 +221,7 @@ fn node(p: &DemPoint) -> SurfaceNode {
         summaries: p.summaries.clone(),
         values_si: p.values_si.clone(),
         seed_sd_si: p.seed_sd_si.clone(),
+        window_s: p.window_s,
     }
 }
 
@@ -262,31 +267,40 @@ fn combine(nodes: &[SurfaceNode], w: &[(usize, f64)], pick: impl Fn(&SurfaceNode
 /// value is > 0 at every node (stresses, rates, energies, times span decades over the
 /// design; a fraction, or a statistic that is 0 somewhere, stays linear).
 fn log_space(nodes: &[SurfaceNode], f: Feature) -> bool {
-    !is_fraction(f) && nodes.iter().all(|n| n.values_si[&f] > 0.0)
+    !is_fraction(f)
+        && nodes
+            .iter()
+            .filter_map(|n| n.values_si.get(&f))
+            .all(|v| *v > 0.0)
 }
 
 /// The interpolated value of `f`: the weighted mean of the node values, or in log space
 /// their weighted geometric mean. With weights >= 0 summing to 1 both are monotone in
 /// every node value, so an inequality between two statistics that holds at every node
 /// (p50 <= p90, mean <= max) holds at every query, and values stay within the nodes'
-/// range.
-fn interpolate(nodes: &[SurfaceNode], w: &[(usize, f64)], f: Feature, log: bool) -> f64 {
-    if let [(i, _)] = w {
-        // At a node: its own value, bit for bit (exp(ln v) may differ in the last bit).
-        nodes[*i].values_si[&f]
-    } else if log {
-        combine(nodes, w, |n| n.values_si[&f].ln()).exp()
-    } else {
-        combine(nodes, w, |n| n.values_si[&f])
+/// range. None when a weighted node lacks `f` (an optional substrate statistic).
+fn interpolate(nodes: &[SurfaceNode], w: &[(usize, f64)], f: Feature, log: bool) -> Option<f64> {
+    let mut acc = 0.0;
+    for (i, x) in w {
+        let v = *nodes[*i].values_si.get(&f)?;
+        if let [_] = w {
+            // At a node: its own value, bit for bit (exp(ln v) may differ in the last bit).
+            return Some(v);
+        }
+        acc += x * if log { v.ln() } else { v };
     }
+    Some(if log { acc.exp() } else { acc })
 }
 
 /// Build the surface from summaries (all of one law, area definition and vibration).
 pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
     let (law, area_definition) = common_law(summaries)?;
-    let features = available_features(summaries);
-    check_summaries(summaries, &features)?;
-    let points = dem_points(summaries, &features)?;
+    let required = available_features(summaries);
+    let optional = optional_features(summaries);
+    check_summaries(summaries, &required)?;
+    let points = dem_points(summaries, &required, &optional)?;
+    let mut features = [required, optional].concat();
+    features.sort();
     let p0 = &points[0];
     if let Some(p) = points.iter().find(|p| {
         (p.amplitude_m - p0.amplitude_m).abs() > 1e-9
@@ -346,7 +360,7 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
         loo,
         pooled_seed_sd,
         summaries: summaries.iter().map(|s| s.reference()).collect(),
-        coverage: common_coverage(summaries),
+        coverage: common_coverage(summaries).or_else(|| partial_coverage(summaries)),
     })
 }
 
@@ -408,8 +422,12 @@ fn leave_one_out(
             continue;
         }
         for f in features {
-            let pred = interpolate(&others, &w, *f, log_features.contains(f));
-            let actual = nodes[i].values_si[f];
+            let (Some(&actual), Some(pred)) = (
+                nodes[i].values_si.get(f),
+                interpolate(&others, &w, *f, log_features.contains(f)),
+            ) else {
+                continue;
+            };
             let e = if is_fraction(*f) || actual == 0.0 {
                 pred - actual
             } else {
@@ -452,6 +470,7 @@ fn pooled_seed_sd(nodes: &[SurfaceNode], features: &[Feature]) -> BTreeMap<Featu
         .map(|f| {
             let rel: Vec<f64> = multi
                 .iter()
+                .filter(|n| n.values_si.contains_key(f))
                 .map(|n| {
                     let (sd, v) = (n.seed_sd_si[f], n.values_si[f]);
                     if is_fraction(*f) || v == 0.0 {
@@ -515,6 +534,18 @@ impl DemSurface {
         })
     }
 
+    /// The statistics window most nodes share (s), when recorded.
+    pub fn common_window_s(&self) -> Option<f64> {
+        let mut counts: Vec<(f64, usize)> = Vec::new();
+        for w in self.nodes.iter().filter_map(|n| n.window_s) {
+            match counts.iter_mut().find(|(v, _)| (v - w).abs() <= 1e-9 * w) {
+                Some(c) => c.1 += 1,
+                None => counts.push((w, 1)),
+            }
+        }
+        counts.into_iter().max_by_key(|c| c.1).map(|c| c.0)
+    }
+
     /// The node simulated at exactly this d and ball count.
     pub fn node_at(&self, d_m: f64, balls: usize) -> Option<usize> {
         self.nodes
@@ -560,7 +591,10 @@ impl SurfaceIndex<'_> {
         let mut interpolation_sd_si = FeatureValues::new();
         let one_seed = w.iter().any(|(i, _)| s.nodes[*i].seeds() < 2);
         for (f, loo) in &s.loo {
-            let v = interpolate(&s.nodes, &w, *f, s.log_features.contains(f));
+            // An optional statistic some node used here lacks: left out at this condition.
+            let Some(v) = interpolate(&s.nodes, &w, *f, s.log_features.contains(f)) else {
+                continue;
+            };
             let pooled = s.pooled_seed_sd[f];
             let se = combine(&s.nodes, &w, |n| {
                 let sd = if n.seeds() >= 2 {
@@ -581,6 +615,21 @@ impl SurfaceIndex<'_> {
             seed_se_si.insert(*f, se);
             interpolation_sd_si.insert(*f, interp);
         }
+        if let Some(common) = s.common_window_s() {
+            for (i, x) in &w {
+                let n = &s.nodes[*i];
+                match n.window_s {
+                    Some(win) if *x > 0.0 && (win - common).abs() > 1e-9 * common => {
+                        warnings.push(format!(
+                            "the node {} comes from runs with a {win} s statistics window, most nodes from {common} s (a shorter window is noisier; {})",
+                            n.label(),
+                            n.summaries[0].path
+                        ))
+                    }
+                    _ => {}
+                }
+            }
+        }
         if one_seed {
             warnings.push(if s.multi_seed_nodes > 0 {
                 format!(
@@ -591,7 +640,11 @@ impl SurfaceIndex<'_> {
                 "the DEM nodes used here have one seed each and no node has several: the seed spread is unknown (counted as 0)".into()
             });
         }
-        if at_node.is_none() && s.loo.values().any(|l| l.nodes == 0) {
+        if at_node.is_none()
+            && s.loo
+                .iter()
+                .any(|(f, l)| l.nodes == 0 && values_si.contains_key(f))
+        {
             warnings.push("no node of the design could be left out (all on the hull): the interpolation error is unknown (counted as 0)".into());
         }
         Ok(SurfaceValue {

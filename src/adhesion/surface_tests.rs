@@ -210,3 +210,93 @@ fn artifact_round_trips() {
         b.query(4e-3, 0, 0.3).unwrap()
     );
 }
+
+/// Substrate statistics that some nodes lack (a run from before the substrate map, a
+/// coverage share never reached) are carried where the nodes have them: a query gives one
+/// exactly when every node it weights has it, and never fails for it.
+#[test]
+fn optional_substrate_statistics_only_where_every_weighted_node_has_them() {
+    use crate::adhesion::summary::{CoverageStat, SubstrateStats};
+    let mut sums = random_design(11);
+    for (i, s) in sums.iter_mut().enumerate() {
+        let node = i / 3;
+        s.summary.substrate = (node != 0).then(|| SubstrateStats {
+            uniformity_cv: 0.3 + 0.01 * node as f64,
+            coverage_time_s: Some(CoverageStat {
+                // Node 7 never covers its share.
+                value: (node != 7).then_some(10.0 + node as f64),
+                k_impacts: 1,
+                stress_threshold_mpa: 1000.0,
+                area_share: 0.95,
+            }),
+        });
+    }
+    let s = build_surface(&sums).unwrap();
+    assert!(s.loo.contains_key(&Feature::UniformityCv));
+    assert!(s.loo.contains_key(&Feature::CoverageTimeS));
+    assert!(s.coverage.is_some());
+    assert!(!s.nodes[0].values_si.contains_key(&Feature::UniformityCv));
+    assert!(!s.nodes[7].values_si.contains_key(&Feature::CoverageTimeS));
+    assert!(s.nodes[7].values_si.contains_key(&Feature::UniformityCv));
+    let ix = s.index().unwrap();
+    let (mut with, mut without) = (0, 0);
+    for i in 0..=20 {
+        for j in 0..=20 {
+            let d = (2f64.ln() + (15f64.ln() - 2f64.ln()) * i as f64 / 20.0).exp() * 1e-3;
+            let ff = 0.10 + 0.34 * j as f64 / 20.0;
+            let Ok(v) = ix.query(d, 0, ff) else { continue };
+            let has = |f: Feature| {
+                v.weights
+                    .iter()
+                    .all(|(k, _)| s.nodes[*k].values_si.contains_key(&f))
+            };
+            for f in [Feature::UniformityCv, Feature::CoverageTimeS] {
+                assert_eq!(
+                    v.values_si.contains_key(&f),
+                    has(f),
+                    "{f} at d {d}, ff {ff}"
+                );
+                assert_eq!(v.seed_se_si.contains_key(&f), has(f));
+            }
+            if has(Feature::UniformityCv) {
+                with += 1;
+            } else {
+                without += 1;
+            }
+            assert!(check_valid(&v.values_si).is_ok());
+        }
+    }
+    assert!(with > 0 && without > 0, "{with} with, {without} without");
+}
+
+/// Seeds of one condition under different protocols are refused; a node whose runs have
+/// another statistics window than most is named in a warning where it is used.
+#[test]
+fn mixed_protocols_are_refused_per_node_and_named_across_nodes() {
+    let mut sums = random_design(5);
+    sums[1].summary.run.window_s = Some(0.15);
+    let e = build_surface(&sums).unwrap_err().to_string();
+    assert!(
+        e.contains("different protocols") && e.contains("1.5000e-1"),
+        "{e}"
+    );
+    let mut sums = random_design(5);
+    for s in &mut sums[..3] {
+        s.summary.run.window_s = Some(0.15);
+    }
+    let s = build_surface(&sums).unwrap();
+    assert_eq!(s.common_window_s(), Some(5.0));
+    let ix = s.index().unwrap();
+    let n = &s.nodes[0];
+    let at = ix.query(n.d_m, n.balls, n.ff).unwrap();
+    assert!(
+        at.warnings
+            .iter()
+            .any(|w| w.contains("0.15 s statistics window")),
+        "{:?}",
+        at.warnings
+    );
+    let far = &s.nodes[s.nodes.len() - 1];
+    let v = ix.query(far.d_m, far.balls, far.ff).unwrap();
+    assert!(!v.warnings.iter().any(|w| w.contains("statistics window")));
+}

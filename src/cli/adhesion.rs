@@ -144,7 +144,7 @@ pub fn recommend(a: RecommendArgs) -> Result<()> {
         ..Default::default()
     };
     let mut r = ad::recommend(&m, &s.index()?, &opts)?;
-    r.ranked.truncate(a.top);
+    r.truncate(a.top);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
