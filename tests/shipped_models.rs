@@ -3,8 +3,8 @@
 
 use bic::adhesion::predict::{paper_condition, RecommendOptions};
 use bic::adhesion::{
-    load_model, load_models, load_summaries, load_surface, parse_summary, predict,
-    predict_from_summary, recommend,
+    load_model, load_models, load_summaries, load_surface, predict, predict_from_summary,
+    recommend,
 };
 use bic::process::condition::Amount;
 use std::path::Path;
@@ -61,25 +61,33 @@ fn predict_on_shipped_models() {
     assert!(e.contains("--simulate"), "{e}");
 }
 
-/// At a DEM node (5 mm, 188 balls) the surface gives that run's statistics, so predicting
-/// from the surface equals predicting from the committed summary itself.
+/// At a DEM node (5 mm, 188 balls: three seeds of the decision design) the surface gives
+/// the mean of its seeds' statistics, so predicting from the surface equals the model
+/// applied to the seed means of the committed summaries.
 #[test]
-fn surface_prediction_equals_node_summary() {
+fn surface_prediction_equals_node_seed_means() {
     let (m, s, _) = load_models(None).unwrap();
-    let sums = load_summaries(&root().join("data/dem/paper-cross/hertz")).unwrap();
-    let node = sums
+    let sums = load_summaries(&root().join("data/dem/design/hertz")).unwrap();
+    let node: Vec<_> = sums
         .iter()
-        .find(|x| x.path.to_string_lossy().contains("d5_n188"))
-        .expect("d5_n188 summary is shipped");
-    let bytes = std::fs::read(&node.path).unwrap();
-    let ds = parse_summary(&bytes, "d5_n188").unwrap();
-    let from_summary = predict_from_summary(&ds, None, &m).unwrap();
-    let c = paper_condition(ds.condition.d_mm * 1e-3, Amount::Balls(ds.condition.balls)).unwrap();
+        .filter(|x| x.path.to_string_lossy().contains("/d5_n188_s"))
+        .collect();
+    assert_eq!(node.len(), 3, "three seeds of 5 mm / 188 are shipped");
+    let mut means = bic::adhesion::features::FeatureValues::new();
+    for f in m.features.iter().map(|d| d.name) {
+        let v: Vec<f64> = node.iter().map(|x| f.value_si(x).unwrap()).collect();
+        means.insert(f, v.iter().sum::<f64>() / v.len() as f64);
+    }
+    let (from_means, _) = m.predict_values(&means).unwrap();
+    let c = paper_condition(5e-3, Amount::Balls(188)).unwrap();
     let from_surface = predict(&c, &m, &s.index().unwrap()).unwrap();
     assert_eq!(from_surface.dem.at_node, Some(true));
-    let a = from_summary.adhesion_mpa.unwrap().mean;
+    let a = from_means.mean_si / 1e6;
     let b = from_surface.adhesion_mpa.unwrap().mean;
-    assert!((a - b).abs() < 1e-6 * a.abs().max(1.0), "{a} vs {b}");
+    assert!((a - b).abs() < 1e-9 * a.abs().max(1.0), "{a} vs {b}");
+    // And one summary alone is one seed, not the node.
+    let one = predict_from_summary(&node[0].summary, None, &m).unwrap();
+    assert!(one.adhesion_mpa.unwrap().mean.is_finite());
 }
 
 /// The shipped recommendation never ranks a condition that does not fit the chamber
