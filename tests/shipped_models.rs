@@ -3,8 +3,7 @@
 
 use bic::adhesion::predict::{paper_condition, RecommendOptions};
 use bic::adhesion::{
-    load_model, load_models, load_summaries, load_surface, predict, predict_from_summary,
-    recommend,
+    load_model, load_models, load_summaries, load_surface, predict, predict_from_summary, recommend,
 };
 use bic::process::condition::Amount;
 use std::path::Path;

@@ -600,23 +600,7 @@ pub fn fit(
     let features_all = available_features(summaries);
     let points = dem_points(summaries, &features_all, &[])?;
     let matched = match_rows(data, &points, opts)?;
-    let candidates_f: Vec<Feature> =
-        if opts.features.is_empty() {
-            let mut v = Feature::DEFAULT_CANDIDATES.to_vec();
-            v.extend(features_all.iter().filter(|f| {
-                matches!(f, Feature::FractionAbove(_)) || Feature::PLASTIC.contains(f)
-            }));
-            v
-        } else {
-            for f in &opts.features {
-                if !features_all.contains(f) {
-                    return Err(Error::Invalid(format!(
-                        "feature {f} is not available in every DEM summary"
-                    )));
-                }
-            }
-            opts.features.clone()
-        };
+    let candidates_f = candidate_features(&features_all, opts)?;
     let y: Vec<f64> = matched.iter().map(|m| m.record.value_si).collect();
     let n = y.len();
     let y_mean = mean(&y);
@@ -626,16 +610,7 @@ pub fn fit(
             "all {n} adhesion values are equal: nothing to regress"
         )));
     }
-    let mut methods = vec![Method::Ols];
-    for &l1_ratio in &opts.l1_ratios {
-        for &alpha in &opts.alphas {
-            methods.push(if l1_ratio == 0.0 {
-                Method::Ridge { alpha }
-            } else {
-                Method::ElasticNet { alpha, l1_ratio }
-            });
-        }
-    }
+    let methods = methods_of(opts);
     // Every candidate feature of every matched row (columns: candidates_f).
     let xall: Vec<Vec<f64>> = matched
         .iter()
@@ -671,10 +646,6 @@ pub fn fit(
     } else {
         Some(loo_rmse_si)
     };
-    let selection_factor = match selection_loo_rmse_si {
-        Some(r) if loo_rmse_si > 0.0 => (r / loo_rmse_si).max(1.0),
-        _ => 1.0,
-    };
     let metrics = Metrics {
         n,
         r2: 1.0 - rss / ss_tot,
@@ -683,59 +654,9 @@ pub fn fit(
         loo_r2: 1.0 - press / ss_tot,
         selection_loo_rmse_si,
     };
-    let p = fs.len();
-    let interval = match best.method {
-        Method::Ols => {
-            let (_, _, z) = standardise(&x)?;
-            let dof = n - p - 1;
-            IntervalSpec {
-                method: "ols_t".into(),
-                level: opts.level,
-                dof,
-                t_quantile: t_quantile(0.5 + opts.level / 2.0, dof as f64)?,
-                scale_si: (rss / dof as f64).sqrt(),
-                xtx_inv: xtx_inverse(&z).map(|m| m.outer_iter().map(|r| r.to_vec()).collect()),
-                selection_factor,
-            }
-        }
-        Method::Ridge { .. } | Method::ElasticNet { .. } => IntervalSpec {
-            method: "loo_residual_t".into(),
-            level: opts.level,
-            dof: n - 1,
-            t_quantile: t_quantile(0.5 + opts.level / 2.0, (n - 1) as f64)?,
-            scale_si: metrics.loo_rmse_si,
-            xtx_inv: None,
-            selection_factor,
-        },
-    };
+    let interval = interval_spec(best.method, &x, &metrics, rss, fs.len(), opts)?;
     let unit = method.unit();
-    let features: Vec<FeatureDef> = fs
-        .iter()
-        .enumerate()
-        .map(|(j, f)| FeatureDef {
-            name: *f,
-            description: f.description(),
-            si_unit: f.si_unit().into(),
-            mean_si: fitted.mean[j],
-            sd_si: fitted.sd[j],
-            min_si: x.iter().map(|r| r[j]).fold(f64::INFINITY, f64::min),
-            max_si: x.iter().map(|r| r[j]).fold(f64::NEG_INFINITY, f64::max),
-        })
-        .collect();
-    let coefficients: Vec<Coefficient> = fs
-        .iter()
-        .enumerate()
-        .map(|(j, f)| {
-            let per_si = fitted.coef[j] / fitted.sd[j];
-            let (ku, kf) = f.key_unit();
-            Coefficient {
-                feature: *f,
-                per_sd_si: fitted.coef[j],
-                per_si_unit: per_si,
-                display: format!("{:.6} {unit} per {ku}", per_si * kf / unit.to_si()),
-            }
-        })
-        .collect();
+    let p = fs.len();
     let intercept_raw_si = fitted.intercept
         - (0..p)
             .map(|j| fitted.coef[j] * fitted.mean[j] / fitted.sd[j])
@@ -762,8 +683,8 @@ pub fn fit(
         data_unit: unit,
         target_si_unit: unit.si_unit().into(),
         method: best.method,
-        features,
-        coefficients,
+        features: feature_defs(&fs, &fitted, &x),
+        coefficients: coefficients_of(&fs, &fitted, unit),
         intercept_si: fitted.intercept,
         intercept_raw_si,
         metrics,
@@ -782,6 +703,117 @@ pub fn fit(
         data_is_illustrative: data.iter().flat_map(|d| &d.records).any(|r| r.is_illustrative),
         options: opts.clone(),
     })
+}
+
+/// The regression candidates: the defaults plus every shared `fraction_above_X` and
+/// plastic statistic, or the user's list (each must be in every summary).
+fn candidate_features(features_all: &[Feature], opts: &FitOptions) -> Result<Vec<Feature>> {
+    if opts.features.is_empty() {
+        let mut v = Feature::DEFAULT_CANDIDATES.to_vec();
+        v.extend(
+            features_all
+                .iter()
+                .filter(|f| matches!(f, Feature::FractionAbove(_)) || Feature::PLASTIC.contains(f)),
+        );
+        return Ok(v);
+    }
+    for f in &opts.features {
+        if !features_all.contains(f) {
+            return Err(Error::Invalid(format!(
+                "feature {f} is not available in every DEM summary"
+            )));
+        }
+    }
+    Ok(opts.features.clone())
+}
+
+/// OLS, then ridge and elastic net over the option grid.
+fn methods_of(opts: &FitOptions) -> Vec<Method> {
+    let mut methods = vec![Method::Ols];
+    for &l1_ratio in &opts.l1_ratios {
+        for &alpha in &opts.alphas {
+            methods.push(if l1_ratio == 0.0 {
+                Method::Ridge { alpha }
+            } else {
+                Method::ElasticNet { alpha, l1_ratio }
+            });
+        }
+    }
+    methods
+}
+
+/// The prediction interval of the selected model (docs/adhesion.md section 6), widened by
+/// the selection factor max(1, selection LOO RMSE / LOO RMSE).
+fn interval_spec(
+    method: Method,
+    x: &[Vec<f64>],
+    metrics: &Metrics,
+    rss: f64,
+    p: usize,
+    opts: &FitOptions,
+) -> Result<IntervalSpec> {
+    let n = metrics.n;
+    let selection_factor = match metrics.selection_loo_rmse_si {
+        Some(r) if metrics.loo_rmse_si > 0.0 => (r / metrics.loo_rmse_si).max(1.0),
+        _ => 1.0,
+    };
+    Ok(match method {
+        Method::Ols => {
+            let (_, _, z) = standardise(x)?;
+            let dof = n - p - 1;
+            IntervalSpec {
+                method: "ols_t".into(),
+                level: opts.level,
+                dof,
+                t_quantile: t_quantile(0.5 + opts.level / 2.0, dof as f64)?,
+                scale_si: (rss / dof as f64).sqrt(),
+                xtx_inv: xtx_inverse(&z).map(|m| m.outer_iter().map(|r| r.to_vec()).collect()),
+                selection_factor,
+            }
+        }
+        Method::Ridge { .. } | Method::ElasticNet { .. } => IntervalSpec {
+            method: "loo_residual_t".into(),
+            level: opts.level,
+            dof: n - 1,
+            t_quantile: t_quantile(0.5 + opts.level / 2.0, (n - 1) as f64)?,
+            scale_si: metrics.loo_rmse_si,
+            xtx_inv: None,
+            selection_factor,
+        },
+    })
+}
+
+/// Each selected feature with its training mean, sd and range.
+fn feature_defs(fs: &[Feature], fitted: &Fitted, x: &[Vec<f64>]) -> Vec<FeatureDef> {
+    fs.iter()
+        .enumerate()
+        .map(|(j, f)| FeatureDef {
+            name: *f,
+            description: f.description(),
+            si_unit: f.si_unit().into(),
+            mean_si: fitted.mean[j],
+            sd_si: fitted.sd[j],
+            min_si: x.iter().map(|r| r[j]).fold(f64::INFINITY, f64::min),
+            max_si: x.iter().map(|r| r[j]).fold(f64::NEG_INFINITY, f64::max),
+        })
+        .collect()
+}
+
+/// The coefficients per sd, per SI unit and in human form.
+fn coefficients_of(fs: &[Feature], fitted: &Fitted, unit: AdhesionUnit) -> Vec<Coefficient> {
+    fs.iter()
+        .enumerate()
+        .map(|(j, f)| {
+            let per_si = fitted.coef[j] / fitted.sd[j];
+            let (ku, kf) = f.key_unit();
+            Coefficient {
+                feature: *f,
+                per_sd_si: fitted.coef[j],
+                per_si_unit: per_si,
+                display: format!("{:.6} {unit} per {ku}", per_si * kf / unit.to_si()),
+            }
+        })
+        .collect()
 }
 
 /// Load data files and the DEM summaries under `dem_dir`, fit, and write the model to
