@@ -561,24 +561,8 @@ pub fn room(d_m: f64, balls: usize, chamber: &Chamber) -> Room {
     let required = (0.5 * d_m).max(consts::MIN_FREE_HEIGHT_FRACTION * h_ch);
     let bed = |n: usize| d_m.max(n as f64 * v_ball / (phi * area));
     let ok = |n: usize| h_ch - bed(n) >= required;
-    let max_balls = if !ok(1) {
-        0
-    } else {
-        // The closed form, then a few steps to agree with the predicate at its edge (a
-        // bounded number: beyond 2^53 balls consecutive counts are the same float).
-        let mut k = to_count(((h_ch - required) * phi * area / v_ball).floor()).max(1);
-        for _ in 0..16 {
-            if k > 1 && !ok(k) {
-                k -= 1;
-            }
-        }
-        for _ in 0..16 {
-            if k < usize::MAX && ok(k + 1) {
-                k += 1;
-            }
-        }
-        k
-    };
+    let guess = to_count(((h_ch - required) * phi * area / v_ball).floor());
+    let max_balls = largest_count(guess, ok);
     let bed_height_m = bed(balls);
     Room {
         phi,
@@ -590,6 +574,28 @@ pub fn room(d_m: f64, balls: usize, chamber: &Chamber) -> Room {
         max_ff: max_balls as f64 * v_ball / consts::FF_REFERENCE_VOLUME_M3,
         ok: ok(balls),
     }
+}
+
+/// The largest count N with `ok(N)` for a predicate monotone in N (0 when `ok(1)` is
+/// false), from a closed-form `guess`: a few steps each way to agree with the predicate
+/// at its edge (a bounded number: beyond 2^53 balls consecutive counts are the same
+/// float, and the closed forms are exact to within a few counts below that).
+fn largest_count(guess: usize, ok: impl Fn(usize) -> bool) -> usize {
+    if !ok(1) {
+        return 0;
+    }
+    let mut k = guess.max(1);
+    for _ in 0..16 {
+        if k > 1 && !ok(k) {
+            k -= 1;
+        }
+    }
+    for _ in 0..16 {
+        if k < usize::MAX && ok(k + 1) {
+            k += 1;
+        }
+    }
+    k
 }
 
 // ---------------------------------------------------------------------------------------

@@ -80,10 +80,7 @@ enum Fit {
 fn verdict_table() {
     use Fit::*;
     let nan = f64::NAN;
-    // (d mm, balls, fit, room ok (None: not asserted), field ("": feasible), texts of
-    // the refusal)
-    #[allow(clippy::type_complexity)]
-    let cases: &[(f64, usize, Fit, Option<bool>, &str, &[&str])] = &[
+    assert_verdicts(&[
         (
             25.0,
             2,
@@ -121,6 +118,38 @@ fn verdict_table() {
             "balls",
             &["22 mm", "9 mm", "12.649 mm", "18 mm", "at most 2"],
         ),
+        (
+            20.0,
+            5,
+            Unknown,
+            Some(false),
+            "balls",
+            &["could not show that 5 balls", "found only 4"],
+        ),
+        (0.0, 1, Invalid, None, "d", &["0 mm"]),
+        (nan, 1, Invalid, None, "d", &["NaN"]),
+        (-3.0, 1, Invalid, None, "d", &["-3 mm"]),
+        (f64::INFINITY, 1, Invalid, None, "d", &["inf"]),
+        (5.0, 0, Invalid, None, "balls", &["0"]),
+        (40.0, 1, Yes, Some(false), "d", &["40 mm", "0.0 mm"]),
+        (
+            45.0,
+            1,
+            No,
+            None,
+            "d",
+            &["45 mm", "40.0 mm x 40.0 mm", "<= 40 mm"],
+        ),
+        (1e3, 10, No, None, "d", &["1000 mm"]),
+    ]);
+}
+
+/// Few large balls: constructed and with room at random packing, but bic's free-fall fill
+/// decides (the design's jammed conditions and their neighbours that ran).
+#[test]
+fn verdict_table_large_balls() {
+    use Fit::*;
+    assert_verdicts(&[
         // Constructed and room at random packing, but bic's fill jams (4 of 4 seeds).
         (
             20.0,
@@ -145,30 +174,16 @@ fn verdict_table() {
             &["free-fall fill", "42.1 mm high", "at most 9 balls"],
         ),
         (15.0, 9, Yes, Some(true), "", &[]),
-        (
-            20.0,
-            5,
-            Unknown,
-            Some(false),
-            "balls",
-            &["could not show that 5 balls", "found only 4"],
-        ),
-        (0.0, 1, Invalid, None, "d", &["0 mm"]),
-        (nan, 1, Invalid, None, "d", &["NaN"]),
-        (-3.0, 1, Invalid, None, "d", &["-3 mm"]),
-        (f64::INFINITY, 1, Invalid, None, "d", &["inf"]),
-        (5.0, 0, Invalid, None, "balls", &["0"]),
-        (40.0, 1, Yes, Some(false), "d", &["40 mm", "0.0 mm"]),
-        (
-            45.0,
-            1,
-            No,
-            None,
-            "d",
-            &["45 mm", "40.0 mm x 40.0 mm", "<= 40 mm"],
-        ),
-        (1e3, 10, No, None, "d", &["1000 mm"]),
-    ];
+    ]);
+}
+
+/// (d mm, balls, fit, room ok (None: not asserted), field ("": feasible), texts of the
+/// refusal)
+type Case<'a> = (f64, usize, Fit, Option<bool>, &'a str, &'a [&'a str]);
+
+/// Check each case's verdict, field and refusal texts.
+fn assert_verdicts(cases: &[Case]) {
+    use Fit::*;
     for &(d_mm, n, want_fit, want_room, field, texts) in cases {
         let f = check(d_mm * MM, n, &ch());
         let got = if f.input_error.is_some() {

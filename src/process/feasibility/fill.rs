@@ -5,7 +5,7 @@
 //! design met it at 11 x 15 mm and 4 x 20 mm). This estimates the fill's height from the
 //! room's bed with the model fitted to bic's own fills (`consts::FILL_BULK_FACTOR`).
 
-use super::{to_count, Room};
+use super::{largest_count, to_count, Room};
 use crate::consts;
 use crate::process::condition::Chamber;
 use serde::{Deserialize, Serialize};
@@ -82,25 +82,9 @@ pub fn fill(d_m: f64, balls: usize, chamber: &Chamber, room: &Room) -> Fill {
         }
     };
     let ok = |n: usize| h_ch - height(n) >= need;
-    let max_balls = if !ok(1) {
-        0
-    } else {
-        // The multi-layer branch's closed form (at least the one layer, which fits as
-        // ok(1) does), then a few steps to agree with the predicate at its edge.
-        let h_rcp = (h_ch - need - consts::FILL_TOP_PER_D * d_m) / consts::FILL_BULK_FACTOR;
-        let mut k = to_count((h_rcp / per_ball).floor()).max(cap).max(1);
-        for _ in 0..16 {
-            if k > 1 && !ok(k) {
-                k -= 1;
-            }
-        }
-        for _ in 0..16 {
-            if k < usize::MAX && ok(k + 1) {
-                k += 1;
-            }
-        }
-        k
-    };
+    // The multi-layer branch's closed form, at least the one layer.
+    let h_rcp = (h_ch - need - consts::FILL_TOP_PER_D * d_m) / consts::FILL_BULK_FACTOR;
+    let max_balls = largest_count(to_count((h_rcp / per_ball).floor()).max(cap), ok);
     let h = height(balls);
     Fill {
         layer_capacity: cap,
