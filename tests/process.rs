@@ -556,8 +556,9 @@ fn cli_predict_and_recommend_refusals() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // The top 3's warnings, each with the ranks it concerns.
     assert!(
-        text.contains("warning:") && text.contains("ILLUSTRATIVE"),
+        text.contains("warning (rank") && text.contains("ILLUSTRATIVE"),
         "{text}"
     );
     assert!(!text.contains("NaN"), "{text}");

@@ -67,69 +67,13 @@ pub struct SimulateArgs {
 }
 
 pub fn simulate(a: SimulateArgs) -> Result<()> {
-    use bic::process::condition::Condition;
-    use bic::process::protocol::ProcessRun;
-    use bic::process::sweep::{read_checkpoint, run_to_dir, Outcome};
-    let (mut run, dir) = if let Some(dir) = a.resume {
-        (read_checkpoint(&dir)?, dir)
-    } else {
-        let amount = a.amount.amount()?;
-        let chamber = bic::process::condition::Chamber {
-            radius_m: a.chamber_radius_mm * 1e-3,
-            height_m: a.chamber_height_mm * 1e-3,
-        };
-        let vibration = bic::process::condition::Vibration {
-            amplitude_m: a.amplitude_mm * 1e-3,
-            frequency_hz: a.frequency_hz,
-        };
-        let material = bic::dem::Material {
-            young_pa: a.young_gpa * 1e9,
-            poisson: a.poisson,
-            density_kg_per_m3: a.density,
-            restitution: a.e,
-            friction: a.mu,
-            yield_stress_pa: None,
-        };
-        let c = Condition::new(a.d * 1e-3, amount, chamber, vibration, material)?;
-        bic::process::feasibility::require(&c)?;
-        let dir = a
-            .out
-            .clone()
-            .unwrap_or_else(|| format!("runs/d{}_n{}", a.d, c.balls).into());
-        (ProcessRun::new(c, a.protocol.protocol()?)?, dir)
+    use bic::process::sweep::{run_to_dir, Outcome};
+    let (mut run, dir) = match &a.resume {
+        Some(dir) => (bic::process::sweep::read_checkpoint(dir)?, dir.clone()),
+        None => new_run(&a)?,
     };
-    if a.vtk || a.vtk_every.is_some() {
-        if a.vtk_every == Some(0) {
-            bail!("invalid --vtk-every = 0: give a number of vibration steps >= 1");
-        }
-        let vdir = dir.join("vtk");
-        let series = if run.world.time_s() > 0.0 && vdir.join("frames.pvd").exists() {
-            bic::process::vtk::VtkSeries::resume(&vdir, "frames", run.world.time_s())?
-        } else {
-            bic::process::vtk::VtkSeries::new(&vdir, "frames")?
-        };
-        run.vtk = Some(bic::process::protocol::VtkOutput {
-            series,
-            at_snapshots: a.vtk,
-            every_steps: a.vtk_every,
-        });
-    }
-    let c = &run.condition;
-    eprintln!(
-        "condition: d = {} mm, {} balls, {:.2} g, ff = {:.4} ({}); law {}, dt = {:.3e} s (settling {:.3e} s), area {}",
-        c.diameter_m * 1e3,
-        c.balls,
-        c.mass_kg * 1e3,
-        c.ff,
-        bic::process::condition::FF_CONVENTION,
-        run.protocol.law.kind.name(),
-        run.vibration_dt_s(),
-        run.settle_dt_s,
-        run.protocol.area.name()
-    );
-    for w in &run.warnings {
-        eprintln!("warning: {w}");
-    }
+    attach_vtk(&mut run, &a, &dir)?;
+    print_header(&run);
     let stop = stop_flag();
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
@@ -169,61 +113,142 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
                 checkpoint.display(),
                 dir.display()
             );
-            return Err(Interrupted.into());
+            Err(Interrupted.into())
         }
         Outcome::Completed(s) => {
             if a.json {
                 println!("{}", serde_json::to_string_pretty(&s)?);
             } else {
                 println!("results in {}", dir.display());
-                println!(
-                    "  top surface: {} impacts ({:.0}/s), peak stress mean {:.0} MPa, p99 {:.0} MPa, max {:.0} MPa ({})",
-                    s.top.impacts,
-                    s.top.top_impacts_per_s.unwrap_or(0.0),
-                    s.top.stress_peak_mpa.mean,
-                    s.top.stress_peak_mpa.p99,
-                    s.top.stress_peak_mpa.max,
-                    s.condition.area_definition
-                );
-                println!(
-                    "  KE at collision with the top: {:.2} J/s (chamber frame), {:.2} J/s (lab frame)",
-                    s.top.ke_at_collision_rel_j_per_s, s.top.ke_at_collision_lab_j_per_s
-                );
-                println!(
-                    "  bottom: {:.0} impacts/s; ball-ball: {:.0} impacts/s",
-                    s.bottom.bottom_impacts_per_s.unwrap_or(0.0),
-                    s.ball_ball.impacts_per_s
-                );
-                if let Some(p) = &s.top.plastic {
-                    println!(
-                        "  substrate yields (p_y {:.0} MPa, v_y {:.3} m/s): {:.0} % of impacts, {:.0} % of fast ones; \
-                         mean contact pressure max {:.0} MPa; plastic work {:.3} J/s ({:.3e} J/m^2/s)",
-                        p.yield_pressure_mpa,
-                        p.yield_speed_m_per_s,
-                        100.0 * p.fraction_above_yield,
-                        100.0 * p.fast_fraction_above_yield,
-                        p.peak_mean_pressure_mpa.max,
-                        p.plastic_work_j_per_s,
-                        p.plastic_work_density_j_per_m2_s
-                    );
-                }
-                for w in s.run.warnings.iter().filter(|w| !run.warnings.contains(w)) {
-                    eprintln!("warning: {w}");
-                }
-                println!(
-                    "  {} steps, {:.1} s wall, {:.3e} particle-steps/s",
-                    s.run.steps, s.run.wall_time_s, s.run.particle_steps_per_s
-                );
-                if let Some(st) = &s.run.stage_wall_s {
-                    for (name, t) in [("settle", &st.settle), ("vibration", &st.vibration)] {
-                        println!("  {name}: {}", stage_line(t));
-                    }
-                    println!("  recorder: {:.1} s wall", st.record_s);
-                }
+                print_summary(&s, &run.warnings);
             }
+            Ok(())
         }
     }
+}
+
+/// The condition from the flags (refused when infeasible), its run and output folder.
+fn new_run(a: &SimulateArgs) -> Result<(bic::process::protocol::ProcessRun, std::path::PathBuf)> {
+    use bic::process::condition::{Chamber, Condition, Vibration};
+    let amount = a.amount.amount()?;
+    let chamber = Chamber {
+        radius_m: a.chamber_radius_mm * 1e-3,
+        height_m: a.chamber_height_mm * 1e-3,
+    };
+    let vibration = Vibration {
+        amplitude_m: a.amplitude_mm * 1e-3,
+        frequency_hz: a.frequency_hz,
+    };
+    let material = bic::dem::Material {
+        young_pa: a.young_gpa * 1e9,
+        poisson: a.poisson,
+        density_kg_per_m3: a.density,
+        restitution: a.e,
+        friction: a.mu,
+        yield_stress_pa: None,
+    };
+    let c = Condition::new(a.d * 1e-3, amount, chamber, vibration, material)?;
+    bic::process::feasibility::require(&c)?;
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| format!("runs/d{}_n{}", a.d, c.balls).into());
+    let run = bic::process::protocol::ProcessRun::new(c, a.protocol.protocol()?)?;
+    Ok((run, dir))
+}
+
+/// `--vtk` / `--vtk-every`: the frame series under DIR/vtk (continued on resume).
+fn attach_vtk(
+    run: &mut bic::process::protocol::ProcessRun,
+    a: &SimulateArgs,
+    dir: &std::path::Path,
+) -> Result<()> {
+    if !(a.vtk || a.vtk_every.is_some()) {
+        return Ok(());
+    }
+    if a.vtk_every == Some(0) {
+        bail!("invalid --vtk-every = 0: give a number of vibration steps >= 1");
+    }
+    let vdir = dir.join("vtk");
+    let series = if run.world.time_s() > 0.0 && vdir.join("frames.pvd").exists() {
+        bic::process::vtk::VtkSeries::resume(&vdir, "frames", run.world.time_s())?
+    } else {
+        bic::process::vtk::VtkSeries::new(&vdir, "frames")?
+    };
+    run.vtk = Some(bic::process::protocol::VtkOutput {
+        series,
+        at_snapshots: a.vtk,
+        every_steps: a.vtk_every,
+    });
     Ok(())
+}
+
+/// The condition, law, steps and the run's warnings, on stderr.
+fn print_header(run: &bic::process::protocol::ProcessRun) {
+    let c = &run.condition;
+    eprintln!(
+        "condition: d = {} mm, {} balls, {:.2} g, ff = {:.4} ({}); law {}, dt = {:.3e} s (settling {:.3e} s), area {}",
+        c.diameter_m * 1e3,
+        c.balls,
+        c.mass_kg * 1e3,
+        c.ff,
+        bic::process::condition::FF_CONVENTION,
+        run.protocol.law.kind.name(),
+        run.vibration_dt_s(),
+        run.settle_dt_s,
+        run.protocol.area.name()
+    );
+    for w in &run.warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
+/// The finished run's headline statistics and stage times; warnings not shown before.
+fn print_summary(s: &bic::process::output::Summary, shown: &[String]) {
+    println!(
+        "  top surface: {} impacts ({:.0}/s), peak stress mean {:.0} MPa, p99 {:.0} MPa, max {:.0} MPa ({})",
+        s.top.impacts,
+        s.top.top_impacts_per_s.unwrap_or(0.0),
+        s.top.stress_peak_mpa.mean,
+        s.top.stress_peak_mpa.p99,
+        s.top.stress_peak_mpa.max,
+        s.condition.area_definition
+    );
+    println!(
+        "  KE at collision with the top: {:.2} J/s (chamber frame), {:.2} J/s (lab frame)",
+        s.top.ke_at_collision_rel_j_per_s, s.top.ke_at_collision_lab_j_per_s
+    );
+    println!(
+        "  bottom: {:.0} impacts/s; ball-ball: {:.0} impacts/s",
+        s.bottom.bottom_impacts_per_s.unwrap_or(0.0),
+        s.ball_ball.impacts_per_s
+    );
+    if let Some(p) = &s.top.plastic {
+        println!(
+            "  substrate yields (p_y {:.0} MPa, v_y {:.3} m/s): {:.0} % of impacts, {:.0} % of fast ones; \
+             mean contact pressure max {:.0} MPa; plastic work {:.3} J/s ({:.3e} J/m^2/s)",
+            p.yield_pressure_mpa,
+            p.yield_speed_m_per_s,
+            100.0 * p.fraction_above_yield,
+            100.0 * p.fast_fraction_above_yield,
+            p.peak_mean_pressure_mpa.max,
+            p.plastic_work_j_per_s,
+            p.plastic_work_density_j_per_m2_s
+        );
+    }
+    for w in s.run.warnings.iter().filter(|w| !shown.contains(w)) {
+        eprintln!("warning: {w}");
+    }
+    println!(
+        "  {} steps, {:.1} s wall, {:.3e} particle-steps/s",
+        s.run.steps, s.run.wall_time_s, s.run.particle_steps_per_s
+    );
+    if let Some(st) = &s.run.stage_wall_s {
+        for (name, t) in [("settle", &st.settle), ("vibration", &st.vibration)] {
+            println!("  {name}: {}", stage_line(t));
+        }
+        println!("  recorder: {:.1} s wall", st.record_s);
+    }
 }
 
 fn print_paired(p: &bic::bench::PairedRun) {

@@ -233,8 +233,8 @@ fn wall_out(rec: &WallRecorder, t0: f64, window: f64, area: AreaDefinition, top:
             if n > 0 { c as f64 / n as f64 } else { 0.0 },
         );
     }
-    let ke_rel: f64 = imp.iter().map(|i| i.ke_rel_j).sum();
-    let ke_lab: f64 = imp.iter().map(|i| i.ke_lab_j).sum();
+    let ke_rel = total(imp.iter().map(|i| i.ke_rel_j));
+    let ke_lab = total(imp.iter().map(|i| i.ke_lab_j));
     let per_s = n as f64 / window;
     let fast: Vec<&&Impact> = imp
         .iter()
@@ -250,8 +250,8 @@ fn wall_out(rec: &WallRecorder, t0: f64, window: f64, area: AreaDefinition, top:
         impacts: fast.len(),
         impacts_per_s: fast.len() as f64 / window,
         stress_peak_mpa: fast_by[area.name()],
-        ke_at_collision_rel_j_per_s: fast.iter().map(|i| i.ke_rel_j).sum::<f64>() / window,
-        ke_at_collision_lab_j_per_s: fast.iter().map(|i| i.ke_lab_j).sum::<f64>() / window,
+        ke_at_collision_rel_j_per_s: total(fast.iter().map(|i| i.ke_rel_j)) / window,
+        ke_at_collision_lab_j_per_s: total(fast.iter().map(|i| i.ke_lab_j)) / window,
         by_area_definition: fast_by,
     };
     WallOut {
@@ -709,4 +709,9 @@ fn snapshots_csv(snaps: &[super::record::Snapshot]) -> std::io::Result<Vec<u8>> 
         }
     }
     csv_bytes(w)
+}
+/// A sum that is +0.0 when empty (`Iterator::sum` of f64 starts from -0.0, which would
+/// print as "-0.00 J/s" for a wall without impacts); the same bits otherwise.
+fn total(values: impl Iterator<Item = f64>) -> f64 {
+    values.fold(0.0, |a, b| a + b)
 }
