@@ -285,56 +285,9 @@ pub fn throughput(
     law: LawKind,
     win: BenchWindow,
 ) -> Result<BenchResult, Error> {
-    if let Some(f) = win.settle_dt_factor {
-        if !(f.is_finite() && f >= 1.0) {
-            return Err(Error::Invalid(format!(
-                "settle-dt-factor = {f}: allowed range is >= 1"
-            )));
-        }
-    }
-    if !(win.block_cycles.is_finite() && win.block_cycles > 0.0) {
-        return Err(Error::Invalid(format!(
-            "block-cycles = {}: allowed range is > 0",
-            win.block_cycles
-        )));
-    }
+    validate(&win)?;
     let stop = AtomicBool::new(false);
-    // A saved vibrating run (its start of vibration), or a new bed still to settle.
-    let (mut run, vibrating_since) = match &win.from_run {
-        Some(dir) => {
-            let run = crate::process::sweep::read_checkpoint(dir)?;
-            let Phase::Vibrate { start_s } = run.phase else {
-                return Err(Error::Invalid(format!(
-                    "--from {}: that run is not vibrating (phase {:?}); bench it from a checkpoint written during the vibration",
-                    dir.display(),
-                    run.phase
-                )));
-            };
-            (run, Some(start_s))
-        }
-        None => {
-            let c = Condition::paper(d_m, Amount::Balls(balls))?;
-            let mut p = Protocol::new(LawConfig::new(law));
-            p.dt_s = win.dt_s;
-            if let Some(spc) = win.steps_per_contact {
-                if win.dt_s.is_some() {
-                    return Err(Error::Invalid(
-                        "steps-per-contact: not with --dt (one sets the other)".into(),
-                    ));
-                }
-                p.steps_per_contact = spc;
-            }
-            if let Some(m) = win.settle_max_s {
-                if !(m.is_finite() && m > 0.0) {
-                    return Err(Error::Invalid(format!(
-                        "settle-max-s = {m}: allowed range is > 0"
-                    )));
-                }
-                p.settle_max_s = m;
-            }
-            (ProcessRun::new(c, p)?, None)
-        }
-    };
+    let (mut run, vibrating_since) = bench_run(d_m, balls, law, &win)?;
     // Vibrate on without end and outside any statistics window (new or saved run alike).
     run.protocol.vibration_s = 1e9;
     run.protocol.window_s = 1.0;
@@ -342,23 +295,8 @@ pub fn throughput(
         run.world.set_parallel_min_balls(usize::MAX);
     }
     let dt = run.vibration_dt_s();
-    let (mut settle_wall_s, mut settle_steps) = (0.0, 0u64);
-    let (settle_s, settle_dt) = match vibrating_since {
-        Some(start_s) => (start_s, dt),
-        None => {
-            if let Some(f) = win.settle_dt_factor {
-                run.world.set_dt(dt * f)?;
-            }
-            let settle_dt = run.world.config().dt_s;
-            let t = Instant::now();
-            while run.phase == Phase::Settle {
-                run.advance(10_000, &stop)?;
-            }
-            settle_wall_s = t.elapsed().as_secs_f64();
-            settle_steps = run.world.step_count();
-            (run.world.time_s(), settle_dt)
-        }
-    };
+    let (settle_s, settle_dt, settle_wall_s, settle_steps) =
+        settle_for_bench(&mut run, vibrating_since, &win, &stop)?;
     // The run's own size and law (a saved run's, whatever was passed).
     let (d_m, balls, law) = (
         run.condition.diameter_m,
@@ -379,104 +317,20 @@ pub fn throughput(
     }
     run.advance(steps, &stop)?;
     let timed_from_s = run.world.time_s();
-    let builds_before = run.world.neighbor_builds();
     if let Some(dir) = &win.save_state {
         // Creates the directory too (`io::atomic_write`).
         crate::process::sweep::write_checkpoint(&run, dir)?;
     }
-    let mut rates = Vec::with_capacity(win.repeats);
-    let mut copies: Vec<CopiesBlock> = Vec::new();
-    let mut by_threads: Vec<ThreadBlocks> = win
-        .thread_counts
-        .iter()
-        .flat_map(|&t| {
-            let shared = win.compare_shared && t > 1;
-            [(t, false)].into_iter().chain(shared.then_some((t, true)))
-        })
-        .map(|(t, shared)| ThreadBlocks {
-            threads: t,
-            shared,
-            particle_steps_per_s: Vec::new(),
-            median_particle_steps_per_s: 0.0,
-            median_speedup_vs_first: 0.0,
-            handoff_median_ns: Vec::new(),
-        })
-        .collect();
+    let mut by_threads = thread_blocks(&win);
     let counts: Vec<usize> = by_threads.iter().map(|tb| tb.threads).collect();
     let pools = thread_pools(&counts)?;
-    for _ in 0..win.repeats.max(1) {
-        if pools.is_empty() {
-            let t = Instant::now();
-            run.advance(steps, &stop)?;
-            rates.push(steps as f64 * balls as f64 / t.elapsed().as_secs_f64());
-        }
-        // Every thread count runs this block from the same state (a checkpoint: the round
-        // trip is exact), so the blocks do the same work; results must not depend on the
-        // thread count, and that is checked here too.
-        let start = (!pools.is_empty()).then(|| run.checkpoint());
-        let mut first_bits: Option<Vec<u64>> = None;
-        for (pool, tb) in pools.iter().zip(by_threads.iter_mut()) {
-            let mut r = ProcessRun::from_checkpoint(start.clone().expect("pools"))?;
-            r.world.share_threads(tb.shared);
-            let t = Instant::now();
-            pool.install(|| r.advance(steps, &stop))?;
-            let rate = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
-            tb.particle_steps_per_s.push(rate);
-            let (settle, vib) = r.stage_times();
-            tb.handoff_median_ns
-                .push(block_handoff_median_ns(&settle, &vib));
-            rates.push(rate);
-            same_state_as_first(&mut first_bits, &r, tb.threads, win.thread_counts[0])?;
-            run = r;
-        }
-        if win.copies > 1 {
-            copies.push(copies_block(&run, steps, balls, win.copies)?);
-        }
-    }
-    let first: Vec<f64> = by_threads
-        .first()
-        .map(|t| t.particle_steps_per_s.clone())
-        .unwrap_or_default();
-    for tb in &mut by_threads {
-        tb.median_particle_steps_per_s = median(&tb.particle_steps_per_s);
-        let paired: Vec<f64> = tb
-            .particle_steps_per_s
-            .iter()
-            .zip(&first)
-            .map(|(a, b)| a / b)
-            .collect();
-        tb.median_speedup_vs_first = median(&paired);
-    }
+    let (rates, copies, builds) =
+        timed_blocks(&mut run, steps, &win, &pools, &mut by_threads, &stop)?;
+    medians_vs_first(&mut by_threads);
     if std::env::var_os("BIC_BENCH_DEBUG").is_some() {
-        let w = &run.world;
-        let touching = w.pairs().touching.iter().filter(|&&t| t).count();
-        let wall = w.walls_state().overlap.iter().filter(|&&o| o > 0.0).count();
-        let cands: Vec<usize> = (0..w.n_walls())
-            .map(|k| w.wall_candidates(k).len())
-            .collect();
-        // How far apart in index the listed pairs' balls are (locality of the force pass).
-        let mut span: Vec<u32> = (w.neighbors().pair_i.iter().zip(&w.neighbors().pair_j))
-            .map(|(&i, &j)| j - i)
-            .collect();
-        span.sort_unstable();
-        let q = |f: f64| {
-            span.get(((span.len() as f64 - 1.0) * f) as usize)
-                .copied()
-                .unwrap_or(0)
-        };
-        eprintln!(
-            "pairs in list {}, touching {touching}, wall contacts {wall}, wall candidates {cands:?}, list builds {}, index span j - i: median {}, 90 % {}, 99 % {}, max {}",
-            w.neighbors().len(),
-            w.neighbor_builds(),
-            q(0.5),
-            q(0.9),
-            q(0.99),
-            q(1.0)
-        );
+        print_debug(&run.world);
     }
-    let timed_steps = (run.world.time_s() - timed_from_s) / dt;
-    let list_builds_per_simulated_s =
-        (run.world.neighbor_builds() - builds_before) as f64 / (timed_steps * dt);
+    let list_builds_per_simulated_s = builds as f64 / (run.world.time_s() - timed_from_s);
     // The engine alone (no recording, no protocol bookkeeping), same state.
     let t = Instant::now();
     for _ in 0..steps {
@@ -522,6 +376,211 @@ pub fn throughput(
         }),
         copies,
     })
+}
+
+/// The window's own ranges (the rest is checked where it is used).
+fn validate(win: &BenchWindow) -> Result<(), Error> {
+    if let Some(f) = win.settle_dt_factor {
+        if !(f.is_finite() && f >= 1.0) {
+            return Err(Error::Invalid(format!(
+                "settle-dt-factor = {f}: allowed range is >= 1"
+            )));
+        }
+    }
+    if !(win.block_cycles.is_finite() && win.block_cycles > 0.0) {
+        return Err(Error::Invalid(format!(
+            "block-cycles = {}: allowed range is > 0",
+            win.block_cycles
+        )));
+    }
+    Ok(())
+}
+
+/// A saved vibrating run (with its start of vibration), or a new bed still to settle.
+fn bench_run(
+    d_m: f64,
+    balls: usize,
+    law: LawKind,
+    win: &BenchWindow,
+) -> Result<(ProcessRun, Option<f64>), Error> {
+    Ok(match &win.from_run {
+        Some(dir) => {
+            let run = crate::process::sweep::read_checkpoint(dir)?;
+            let Phase::Vibrate { start_s } = run.phase else {
+                return Err(Error::Invalid(format!(
+                    "--from {}: that run is not vibrating (phase {:?}); bench it from a checkpoint written during the vibration",
+                    dir.display(),
+                    run.phase
+                )));
+            };
+            (run, Some(start_s))
+        }
+        None => {
+            let c = Condition::paper(d_m, Amount::Balls(balls))?;
+            let mut p = Protocol::new(LawConfig::new(law));
+            p.dt_s = win.dt_s;
+            if let Some(spc) = win.steps_per_contact {
+                if win.dt_s.is_some() {
+                    return Err(Error::Invalid(
+                        "steps-per-contact: not with --dt (one sets the other)".into(),
+                    ));
+                }
+                p.steps_per_contact = spc;
+            }
+            if let Some(m) = win.settle_max_s {
+                if !(m.is_finite() && m > 0.0) {
+                    return Err(Error::Invalid(format!(
+                        "settle-max-s = {m}: allowed range is > 0"
+                    )));
+                }
+                p.settle_max_s = m;
+            }
+            (ProcessRun::new(c, p)?, None)
+        }
+    })
+}
+
+/// Settle a new bed (at `settle_dt_factor` x the vibration step when given); a saved run
+/// is already vibrating. Returns (settled at s, settling step, wall s, settling steps).
+fn settle_for_bench(
+    run: &mut ProcessRun,
+    vibrating_since: Option<f64>,
+    win: &BenchWindow,
+    stop: &AtomicBool,
+) -> Result<(f64, f64, f64, u64), Error> {
+    let dt = run.vibration_dt_s();
+    Ok(match vibrating_since {
+        Some(start_s) => (start_s, dt, 0.0, 0),
+        None => {
+            if let Some(f) = win.settle_dt_factor {
+                run.world.set_dt(dt * f)?;
+            }
+            let settle_dt = run.world.config().dt_s;
+            let t = Instant::now();
+            while run.phase == Phase::Settle {
+                run.advance(10_000, stop)?;
+            }
+            let wall = t.elapsed().as_secs_f64();
+            (run.world.time_s(), settle_dt, wall, run.world.step_count())
+        }
+    })
+}
+
+/// One entry per thread count to compare (and its shared-pool twin with --compare-shared).
+fn thread_blocks(win: &BenchWindow) -> Vec<ThreadBlocks> {
+    win.thread_counts
+        .iter()
+        .flat_map(|&t| {
+            let shared = win.compare_shared && t > 1;
+            [(t, false)].into_iter().chain(shared.then_some((t, true)))
+        })
+        .map(|(t, shared)| ThreadBlocks {
+            threads: t,
+            shared,
+            particle_steps_per_s: Vec::new(),
+            median_particle_steps_per_s: 0.0,
+            median_speedup_vs_first: 0.0,
+            handoff_median_ns: Vec::new(),
+        })
+        .collect()
+}
+
+/// The timed blocks: on the default pool, or every thread count from the same state
+/// (checked bit-equal), plus the independent copies. Returns every block's rate, the
+/// copies, and the neighbour-list builds of the simulated time (each block counted once:
+/// a run restored from a checkpoint counts its builds from 0).
+fn timed_blocks(
+    run: &mut ProcessRun,
+    steps: u64,
+    win: &BenchWindow,
+    pools: &[rayon::ThreadPool],
+    by_threads: &mut [ThreadBlocks],
+    stop: &AtomicBool,
+) -> Result<(Vec<f64>, Vec<CopiesBlock>, u64), Error> {
+    let balls = run.world.particles().len();
+    let mut rates = Vec::with_capacity(win.repeats);
+    let mut copies: Vec<CopiesBlock> = Vec::new();
+    let mut builds = 0u64;
+    for _ in 0..win.repeats.max(1) {
+        if pools.is_empty() {
+            let (t, b0) = (Instant::now(), run.world.neighbor_builds());
+            run.advance(steps, stop)?;
+            rates.push(steps as f64 * balls as f64 / t.elapsed().as_secs_f64());
+            builds += run.world.neighbor_builds() - b0;
+        }
+        // Every thread count runs this block from the same state (a checkpoint: the round
+        // trip is exact), so the blocks do the same work; results must not depend on the
+        // thread count, and that is checked here too.
+        let start = (!pools.is_empty()).then(|| run.checkpoint());
+        let mut first_bits: Option<Vec<u64>> = None;
+        for (k, (pool, tb)) in pools.iter().zip(by_threads.iter_mut()).enumerate() {
+            let mut r = ProcessRun::from_checkpoint(start.clone().expect("pools"))?;
+            r.world.share_threads(tb.shared);
+            let (t, b0) = (Instant::now(), r.world.neighbor_builds());
+            pool.install(|| r.advance(steps, stop))?;
+            if k == 0 {
+                builds += r.world.neighbor_builds() - b0;
+            }
+            let rate = steps as f64 * balls as f64 / t.elapsed().as_secs_f64();
+            tb.particle_steps_per_s.push(rate);
+            let (settle, vib) = r.stage_times();
+            tb.handoff_median_ns
+                .push(block_handoff_median_ns(&settle, &vib));
+            rates.push(rate);
+            same_state_as_first(&mut first_bits, &r, tb.threads, win.thread_counts[0])?;
+            *run = r;
+        }
+        if win.copies > 1 {
+            copies.push(copies_block(run, steps, balls, win.copies)?);
+        }
+    }
+    Ok((rates, copies, builds))
+}
+
+/// Each thread count's median rate and median speed-up against the first, block by block.
+fn medians_vs_first(by_threads: &mut [ThreadBlocks]) {
+    let first: Vec<f64> = by_threads
+        .first()
+        .map(|t| t.particle_steps_per_s.clone())
+        .unwrap_or_default();
+    for tb in by_threads.iter_mut() {
+        tb.median_particle_steps_per_s = median(&tb.particle_steps_per_s);
+        let paired: Vec<f64> = tb
+            .particle_steps_per_s
+            .iter()
+            .zip(&first)
+            .map(|(a, b)| a / b)
+            .collect();
+        tb.median_speedup_vs_first = median(&paired);
+    }
+}
+
+/// BIC_BENCH_DEBUG: the list, contact and locality counts of the final state.
+fn print_debug(w: &crate::dem::World) {
+    let touching = w.pairs().touching.iter().filter(|&&t| t).count();
+    let wall = w.walls_state().overlap.iter().filter(|&&o| o > 0.0).count();
+    let cands: Vec<usize> = (0..w.n_walls())
+        .map(|k| w.wall_candidates(k).len())
+        .collect();
+    // How far apart in index the listed pairs' balls are (locality of the force pass).
+    let mut span: Vec<u32> = (w.neighbors().pair_i.iter().zip(&w.neighbors().pair_j))
+        .map(|(&i, &j)| j - i)
+        .collect();
+    span.sort_unstable();
+    let q = |f: f64| {
+        span.get(((span.len() as f64 - 1.0) * f) as usize)
+            .copied()
+            .unwrap_or(0)
+    };
+    eprintln!(
+        "pairs in list {}, touching {touching}, wall contacts {wall}, wall candidates {cands:?}, list builds {}, index span j - i: median {}, 90 % {}, 99 % {}, max {}",
+        w.neighbors().len(),
+        w.neighbor_builds(),
+        q(0.5),
+        q(0.9),
+        q(0.99),
+        q(1.0)
+    );
 }
 
 /// One thread count's share of a [`paired_run`].
