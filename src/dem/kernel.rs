@@ -202,6 +202,68 @@ mod tests {
         Vec3::new(u(rng, s), u(rng, s), u(rng, s))
     }
 
+    /// One random touching pair per lane (radii ri, rj; a fifth without tangential
+    /// history).
+    fn random_pairs(rng: &mut ChaCha8Rng, ri: f64, rj: f64) -> Vec<PairIn<f64>> {
+        (0..LANES)
+            .map(|_| {
+                let dir = rand_vec(rng, 1.0).normalize();
+                let dist = (ri + rj) * (1.0 - rng.gen_range(0.0..2e-3));
+                let hs = if rng.gen_bool(0.2) { 0.0 } else { 1e-6 };
+                PairIn::<f64> {
+                    d: (dir * dist).into(),
+                    dv: rand_vec(rng, 3.0).into(),
+                    wi: rand_vec(rng, 300.0).into(),
+                    wj: rand_vec(rng, 300.0).into(),
+                    ri,
+                    rj,
+                    hist: rand_vec(rng, hs).into(),
+                }
+            })
+            .collect()
+    }
+
+    /// The pairs as the lanes of one [`F4`] group.
+    fn lanes_of(inp: &[PairIn<f64>]) -> PairIn<F4> {
+        let g = |f: &dyn Fn(&PairIn<f64>) -> V3<f64>| V3::<F4>::from_lanes(|l| f(&inp[l]).into());
+        PairIn::<F4> {
+            d: g(&|p| p.d),
+            dv: g(&|p| p.dv),
+            wi: g(&|p| p.wi),
+            wj: g(&|p| p.wj),
+            ri: F4::splat(inp[0].ri),
+            rj: F4::splat(inp[0].rj),
+            hist: g(&|p| p.hist),
+        }
+    }
+
+    /// (force, torque on i, torque on j, vn, overlap, normal force, history) of the
+    /// reference law from the bodies' state, and which friction branch it took.
+    #[allow(clippy::type_complexity)]
+    fn reference_out(
+        law: &ContactLaw,
+        k: &LawCoefs,
+        kind: LawKind,
+        p: &PairIn<f64>,
+    ) -> ((Vec3, Vec3, Vec3, f64, f64, f64, Vec3), usize) {
+        let (ri, rj) = (p.ri, p.rj);
+        let d: Vec3 = p.d.into();
+        let dist = d.norm_squared().sqrt();
+        let n = d * (1.0 / dist);
+        let delta = ri + rj - dist;
+        let (li, lj) = (ri - 0.5 * delta, rj - 0.5 * delta);
+        let (wi, wj): (Vec3, Vec3) = (p.wi.into(), p.wj.into());
+        let vr = Vec3::from(p.dv) - (wi * li + wj * lj).cross(&n);
+        let vn = vr.dot(&n);
+        let vt = vr - n * vn;
+        let mut hist: Vec3 = p.hist.into();
+        let hertz = kind == LawKind::Hertz;
+        let (fn_n, ft, b) = reference(law, k, hertz, delta, &n, vn, &vt, 1.8e-7, &mut hist);
+        let f = n * fn_n + ft;
+        let cr = n.cross(&f);
+        ((f, cr * -li, cr * -lj, vn, delta, fn_n, hist), b)
+    }
+
     /// Random touching pairs of two sizes with sticking, slipping, loading and unloading
     /// contacts, for both laws and both tensile policies: the generic kernel gives the
     /// reference's bits, alone (`f64`) and in every lane of [`F4`].
@@ -227,33 +289,8 @@ mod tests {
                     let k = law.coefs(r_eff, r_lin, harmonic(mass(ri), mass(rj)));
                     let c4 = law.constants(k.splat::<F4>(), 1.8e-7);
                     let c1 = law.constants(k, 1.8e-7);
-                    let mut inp = Vec::new();
-                    for _ in 0..LANES {
-                        let dir = rand_vec(&mut rng, 1.0).normalize();
-                        let dist = (ri + rj) * (1.0 - rng.gen_range(0.0..2e-3));
-                        let hs = if rng.gen_bool(0.2) { 0.0 } else { 1e-6 };
-                        inp.push(PairIn::<f64> {
-                            d: (dir * dist).into(),
-                            dv: rand_vec(&mut rng, 3.0).into(),
-                            wi: rand_vec(&mut rng, 300.0).into(),
-                            wj: rand_vec(&mut rng, 300.0).into(),
-                            ri,
-                            rj,
-                            hist: rand_vec(&mut rng, hs).into(),
-                        });
-                    }
-                    let g = |f: &dyn Fn(&PairIn<f64>) -> V3<f64>| {
-                        V3::<F4>::from_lanes(|l| f(&inp[l]).into())
-                    };
-                    let p4 = PairIn::<F4> {
-                        d: g(&|p| p.d),
-                        dv: g(&|p| p.dv),
-                        wi: g(&|p| p.wi),
-                        wj: g(&|p| p.wj),
-                        ri: F4::splat(ri),
-                        rj: F4::splat(rj),
-                        hist: g(&|p| p.hist),
-                    };
+                    let inp = random_pairs(&mut rng, ri, rj);
+                    let p4 = lanes_of(&inp);
                     let o4 = match kind {
                         LawKind::Hertz => ball_ball::<Hertz, F4>(&c4, &p4),
                         LawKind::Linear => ball_ball::<Linear, F4>(&c4, &p4),
@@ -265,24 +302,8 @@ mod tests {
                             LawKind::Linear => ball_ball::<Linear, f64>(&c1, p),
                             LawKind::Thornton => unreachable!("a substrate's law"),
                         };
-                        // The reference, from the bodies' state.
-                        let d: Vec3 = p.d.into();
-                        let dist = d.norm_squared().sqrt();
-                        let n = d * (1.0 / dist);
-                        let delta = ri + rj - dist;
-                        let (li, lj) = (ri - 0.5 * delta, rj - 0.5 * delta);
-                        let (wi, wj): (Vec3, Vec3) = (p.wi.into(), p.wj.into());
-                        let vr = Vec3::from(p.dv) - (wi * li + wj * lj).cross(&n);
-                        let vn = vr.dot(&n);
-                        let vt = vr - n * vn;
-                        let mut hist: Vec3 = p.hist.into();
-                        let hertz = kind == LawKind::Hertz;
-                        let (fn_n, ft, b) =
-                            reference(&law, &k, hertz, delta, &n, vn, &vt, 1.8e-7, &mut hist);
-                        seen[b] += 1;
-                        let f = n * fn_n + ft;
-                        let cr = n.cross(&f);
-                        let want = (f, cr * -li, cr * -lj, vn, delta, fn_n, hist);
+                        let (want, branch) = reference_out(&law, &k, kind, p);
+                        seen[branch] += 1;
                         for got in [
                             (
                                 o1.f.into(),
