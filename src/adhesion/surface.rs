@@ -280,13 +280,13 @@ fn log_space(nodes: &[SurfaceNode], f: Feature) -> bool {
 /// (p50 <= p90, mean <= max) holds at every query, and values stay within the nodes'
 /// range. None when a weighted node lacks `f` (an optional substrate statistic).
 fn interpolate(nodes: &[SurfaceNode], w: &[(usize, f64)], f: Feature, log: bool) -> Option<f64> {
+    if let [(i, _)] = w {
+        // At a node: its own value, bit for bit (exp(ln v) may differ in the last bit).
+        return nodes[*i].values_si.get(&f).copied();
+    }
     let mut acc = 0.0;
     for (i, x) in w {
         let v = *nodes[*i].values_si.get(&f)?;
-        if let [_] = w {
-            // At a node: its own value, bit for bit (exp(ln v) may differ in the last bit).
-            return Some(v);
-        }
         acc += x * if log { v.ln() } else { v };
     }
     Some(if log { acc.exp() } else { acc })
