@@ -574,7 +574,7 @@ impl fmt::Display for Prediction {
                 self.dem
                     .nodes
                     .iter()
-                    .map(|n| format!("{} mm x {} ({:.2})", n.d_mm, n.balls, n.weight))
+                    .map(|n| format!("{} mm x {} ({:.3})", n.d_mm, n.balls, n.weight))
                     .collect::<Vec<_>>()
                     .join(", ")
             ),
