@@ -5,8 +5,9 @@
 # after any stop. The binary is pinned to one commit (COMMIT below) so that every row,
 # resumed or not, comes from the same code; it is rebuilt in a worktree when missing.
 #   usage: nohup bench/design/run.sh [ROWS] &   ROWS: all (default) | no1mm | no2mm | small
-# Two stages may run at once, one per core (`small` beside `no1mm`): each row has its own
-# lock, so no row is run twice, and the two stages' cost orders meet only at their end.
+# Two processes may run at once, one per core (`small` beside `no1mm`, or the same stage
+# twice): each row has its own lock, and a process that finds a row locked records it as
+# refused and goes on to its next row, so no row is run twice.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 COMMIT=fc585014
