@@ -4,10 +4,13 @@
 # row is skipped, an interrupted one resumes from its checkpoint, so rerun this script
 # after any stop. The binary is pinned to one commit (COMMIT below) so that every row,
 # resumed or not, comes from the same code; it is rebuilt in a worktree when missing.
-#   usage: nohup bench/design/run.sh [ROWS] &   ROWS: all (default) | no1mm | no2mm | small
-# Two processes may run at once, one per core (`small` beside `no1mm`, or the same stage
-# twice): each row has its own lock, and a process that finds a row locked records it as
-# refused and goes on to its next row, so no row is run twice.
+#   usage: nohup bench/design/run.sh [ROWS] &
+#   ROWS: all (default) | no1mm | no2mm | small | a regex matching whole row names
+#         ('d2_n2932_s3', 'd2_n2932_s[23]')
+# The pinned binary predates the sweep's row locks: two processes at once (one per core)
+# must run disjoint rows, e.g. no1mm beside a regex of the row its cost order reaches
+# last, or two regexes. A row run by two processes at once is computed twice and both
+# move it into place (the same bits: runs are deterministic, but it wastes a core).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 COMMIT=fc585014
@@ -33,9 +36,16 @@ elif [ "$rows" = no2mm ]; then
   # result does not depend on which file lists it (one pinned binary, one row each).
   grep -v '^d[12]_' "$csv" >target/sweep/design_no2mm.csv
   csv=target/sweep/design_no2mm.csv
+elif [ "$rows" != all ] && [ "$rows" != small ]; then
+  awk -F, -v re="$rows" '/^#|^name,/ || $1 ~ ("^(" re ")$")' "$csv" \
+    >target/sweep/design_rows.csv
+  [ "$(grep -c -v -E '^#|^name,' target/sweep/design_rows.csv)" -gt 0 ] ||
+    { echo "no row of $csv matches $rows" >&2; exit 2; }
+  csv=target/sweep/design_rows.csv
 elif [ "$rows" = small ]; then
   # Everything but 1 mm and the 2 mm rows above 2,000 balls: beside `no1mm` on the other
-  # core it takes the cheap 2 mm rows from the far end of that stage's cost order.
+  # core it takes the cheap 2 mm rows, which `no1mm`'s cost order reaches last (hours
+  # later, when they are complete and skipped).
   grep -v -E '^d1_|^d2_n(2932|3874|4607)_' "$csv" >target/sweep/design_small.csv
   csv=target/sweep/design_small.csv
 fi
