@@ -37,11 +37,12 @@ elif [ "$rows" = no2mm ]; then
   grep -v '^d[12]_' "$csv" >target/sweep/design_no2mm.csv
   csv=target/sweep/design_no2mm.csv
 elif [ "$rows" != all ] && [ "$rows" != small ]; then
-  awk -F, -v re="$rows" '/^#|^name,/ || $1 ~ ("^(" re ")$")' "$csv" \
-    >target/sweep/design_rows.csv
-  [ "$(grep -c -v -E '^#|^name,' target/sweep/design_rows.csv)" -gt 0 ] ||
+  # One file per regex: two processes must not share (or overwrite) their row file.
+  sel=target/sweep/design_rows_$(printf '%s' "$rows" | md5sum | cut -c1-8).csv
+  awk -F, -v re="$rows" '/^#|^name,/ || $1 ~ ("^(" re ")$")' "$csv" >"$sel"
+  [ "$(grep -c -v -E '^#|^name,' "$sel")" -gt 0 ] ||
     { echo "no row of $csv matches $rows" >&2; exit 2; }
-  csv=target/sweep/design_rows.csv
+  csv=$sel
 elif [ "$rows" = small ]; then
   # Everything but 1 mm and the 2 mm rows above 2,000 balls: beside `no1mm` on the other
   # core it takes the cheap 2 mm rows, which `no1mm`'s cost order reaches last (hours
