@@ -238,14 +238,9 @@ pub fn partial_coverage(summaries: &[LoadedSummary]) -> Option<CoverageDef> {
         .iter()
         .filter_map(|s| s.summary.substrate.as_ref()?.coverage_time_s.as_ref())
         .collect();
-    let def = |c: &&super::summary::CoverageStat| CoverageDef {
-        k_impacts: c.k_impacts,
-        stress_threshold_mpa: c.stress_threshold_mpa,
-        area_share: c.area_share,
-    };
-    let first = def(blocks.first()?);
+    let first = blocks.first()?.def();
     let timed = blocks.iter().any(|c| c.value.is_some_and(f64::is_finite));
-    (timed && blocks.iter().all(|c| def(c) == first)).then_some(first)
+    (timed && blocks.iter().all(|c| c.def() == first)).then_some(first)
 }
 
 /// The coverage definition all summaries share, if each has a coverage time under it.
@@ -255,11 +250,7 @@ pub fn common_coverage(summaries: &[LoadedSummary]) -> Option<CoverageDef> {
         .map(|s| {
             let c = s.summary.substrate.as_ref()?.coverage_time_s.as_ref()?;
             c.value.filter(|v| v.is_finite())?;
-            Some(CoverageDef {
-                k_impacts: c.k_impacts,
-                stress_threshold_mpa: c.stress_threshold_mpa,
-                area_share: c.area_share,
-            })
+            Some(c.def())
         })
         .collect::<Option<_>>()?;
     let first = *defs.first()?;

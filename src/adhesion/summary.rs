@@ -112,6 +112,17 @@ pub struct CoverageDef {
     pub area_share: f64,
 }
 
+impl CoverageStat {
+    /// The thresholds this time was computed with.
+    pub fn def(&self) -> CoverageDef {
+        CoverageDef {
+            k_impacts: self.k_impacts,
+            stress_threshold_mpa: self.stress_threshold_mpa,
+            area_share: self.area_share,
+        }
+    }
+}
+
 /// `substrate.coverage_time_s`: the time and the thresholds it was computed with.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CoverageStat {
