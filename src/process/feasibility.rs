@@ -715,26 +715,24 @@ fn room_refusal(d_m: f64, n: usize, c: &Chamber, r: &Room) -> String {
             mm(d_max)
         )
     } else {
-        format!(
-            "at most {} ball{}, ff <= {:.3}",
-            r.max_balls,
-            if r.max_balls == 1 { "" } else { "s" },
-            r.max_ff
-        )
+        at_most(r.max_balls, r.max_ff)
     };
     format!("{body} ({limit})")
+}
+
+/// "at most 9 balls, ff <= 0.363": a check's largest count.
+fn at_most(n: usize, ff: f64) -> String {
+    format!(
+        "at most {n} ball{}, ff <= {ff:.3}",
+        if n == 1 { "" } else { "s" }
+    )
 }
 
 fn fill_refusal(d_m: f64, n: usize, c: &Chamber, f: &Fill) -> String {
     let limit = if f.max_balls == 0 {
         format!("no count of {} mm balls settles low enough", mm(d_m))
     } else {
-        format!(
-            "at most {} ball{}, ff <= {:.3}",
-            f.max_balls,
-            if f.max_balls == 1 { "" } else { "s" },
-            f.max_ff
-        )
+        at_most(f.max_balls, f.max_ff)
     };
     let place = if f.clearance_m < 0.0 {
         format!("{:.1} mm above", -f.clearance_m * 1e3)
