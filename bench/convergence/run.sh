@@ -3,13 +3,15 @@
 # Runs `bic simulate` for every (law, condition, steps per contact, seed) in order, one
 # at a time on one thread; a finished run (summary.json) is skipped, an interrupted one
 # (checkpoint.bin) resumed, so the script can be killed and restarted at any point.
-#   usage: bench/convergence/run.sh [BIC_BINARY] [OUT_ROOT]
+#   usage: [SPCS="10 15 20"] [SEEDS="2 3"] [LAWS=linear] bench/convergence/run.sh [BIC_BINARY] [OUT_ROOT]
+# SPCS, SEEDS and LAWS narrow the grid (e.g. the seed spread of linear 3 mm / 590 from
+# its cheap settings: the decision pools the seed sd over all settings of a condition).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bic=${1:-target/release/bic}
 root=${2:-data/dem/convergence}
-spcs="10 15 20 30 50 100 200"
-seeds="1 2 3"
+spcs=${SPCS:-10 15 20 30 50 100 200}
+seeds=${SEEDS:-1 2 3}
 export RAYON_NUM_THREADS=1
 # law | condition name | simulate arguments (amount and protocol) shared by every step size
 cases=(
@@ -20,7 +22,7 @@ cases=(
 )
 # Law by law (hertz first: it sets the default the design sweep runs at), then condition
 # by condition in the order above (the cheap 5 mm bed's three seeds first), seed by seed.
-for want in hertz linear; do
+for want in ${LAWS:-hertz linear}; do
  for c in "${cases[@]}"; do
   IFS='|' read -r law name args <<<"$c"
   [ "$law" = "$want" ] || continue

@@ -48,7 +48,9 @@ for r in out:
 
 # Decision (docs/accuracy.md): a setting agrees with the finest when every statistic's
 # seed mean is within max(1 % of the finest's, Z x the standard error of the difference),
-# the seed sd pooled over all settings of that law and condition; Z = 2.74 is the
+# the seed sd pooled over all settings of that law and condition that have two or more
+# seeds (so a setting run once, e.g. the costly finest, is compared with the spread its
+# neighbours measured: the rule assumes one spread at every setting); Z = 2.74 is the
 # two-sided 5 % normal quantile Bonferroni-corrected for the 8 statistics (a setting equal
 # to the finest is called different in at most ~5 % of cases). The default is the
 # cheapest setting that agrees in every condition of the law.
@@ -66,7 +68,7 @@ if "--decide" in sys.argv:
             bad = []
             for k, _ in STATS:
                 sds = [x[k + "_sd"] for x in rs if x[k + "_sd"] is not None]
-                if not sds or r["seeds"] < 2 or fine["seeds"] < 2:
+                if not sds:
                     bad.append(k + "(no seed spread)")
                     continue
                 sd = (sum(s * s for s in sds) / len(sds)) ** 0.5
