@@ -43,6 +43,13 @@ enum Cmd {
         /// Run directory (e.g. data/dem/paper-cross/hertz/d5_n125).
         dir: std::path::PathBuf,
     },
+    /// Shrink an interrupted run's checkpoint to carry it to another machine: drop the
+    /// recorded impacts before the statistics window, which no summary, histogram or map
+    /// uses (only the full impacts_*.csv would list them); the run resumes as before.
+    Trim {
+        /// Run directory holding checkpoint.bin.
+        dir: std::path::PathBuf,
+    },
     /// End-to-end throughput of the vibrating chamber (particle-steps per second, median
     /// of several repeats).
     Bench(cli::bench::BenchArgs),
@@ -72,6 +79,7 @@ fn run(cmd: Cmd) -> Result<()> {
         Cmd::Simulate(a) => cli::simulate::simulate(a),
         Cmd::Sweep(a) => cli::sweep::sweep(a),
         Cmd::Status { dir } => cli::status::status(&dir),
+        Cmd::Trim { dir } => cli::status::trim(&dir),
         Cmd::Bench(a) => cli::bench::bench(a),
         Cmd::Report(a) => cli::report::report(a),
         Cmd::IllustrativeData(a) => cli::adhesion::illustrative_data(a),

@@ -115,6 +115,53 @@ fn checkpoint_resume_equals_uninterrupted() {
     }
 }
 
+/// A checkpoint trimmed of the impacts before the statistics window (`bic trim`, cut
+/// mid-vibration, one cycle before the window opens) resumes to the same summary as an
+/// uninterrupted run, and to the same recorder but those impacts; the file is smaller.
+#[test]
+fn trimmed_checkpoint_resumes_to_the_same_summary() {
+    use bic::process::sweep::{read_checkpoint, trim_checkpoint, write_checkpoint};
+    let mut a = small_run(12, 0.16);
+    finish(&mut a);
+    let mut b = small_run(12, 0.16);
+    let stop = AtomicBool::new(false);
+    while b.phase == Phase::Settle {
+        b.advance(10_000, &stop).unwrap();
+    }
+    // 0.06 s of the 0.16 s vibration: the window opens at 0.08 s.
+    b.advance((0.06 / b.world.config().dt_s) as u64, &stop)
+        .unwrap();
+    assert!(b.world.time_s() < b.window_start_s());
+    let dir = tempfile::tempdir().unwrap();
+    write_checkpoint(&b, dir.path()).unwrap();
+    let t = trim_checkpoint(dir.path()).unwrap();
+    assert!(t.impacts_dropped > 0, "{t:?}");
+    assert!(t.bytes_after < t.bytes_before, "{t:?}");
+    // Trimming again finds nothing more to drop.
+    assert_eq!(trim_checkpoint(dir.path()).unwrap().impacts_dropped, 0);
+    let mut b = read_checkpoint(dir.path()).unwrap();
+    finish(&mut b);
+    assert_eq!(summary_json(&a), summary_json(&b));
+    let (t0, mut dropped) = (a.window_start_s(), 0);
+    for (ra, rb) in [
+        (&a.recorder.top, &b.recorder.top),
+        (&a.recorder.bottom, &b.recorder.bottom),
+    ] {
+        // The impacts recorded after the cut stay, those of the window among them.
+        let window = |r: &bic::process::record::WallRecorder| -> Vec<_> {
+            r.impacts
+                .iter()
+                .filter(|i| i.onset_s >= t0)
+                .cloned()
+                .collect()
+        };
+        assert_eq!(window(ra), window(rb));
+        assert_eq!(ra.samples, rb.samples);
+        dropped += ra.impacts.len() - rb.impacts.len();
+    }
+    assert_eq!(dropped, t.impacts_dropped);
+}
+
 /// The same on a yielding substrate: the contacts' largest overlaps, the recorder's
 /// plastic fields and the substrate travel through the checkpoint (cut mid-vibration).
 #[test]

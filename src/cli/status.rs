@@ -1,4 +1,4 @@
-//! `bic status`: a run's progress from its checkpoint.
+//! `bic status`: a run's progress from its checkpoint; `bic trim`: shrink that checkpoint.
 
 use anyhow::Result;
 
@@ -32,6 +32,18 @@ pub fn status(dir: &std::path::Path) -> Result<()> {
         run.world.step_count(),
         run.world.config().dt_s,
         run.wall_time_s
+    );
+    Ok(())
+}
+
+pub fn trim(dir: &std::path::Path) -> Result<()> {
+    let t = bic::process::sweep::trim_checkpoint(dir)?;
+    println!(
+        "{}: dropped {} impacts before the statistics window; checkpoint {:.1} MB -> {:.1} MB",
+        dir.display(),
+        t.impacts_dropped,
+        t.bytes_before as f64 * 1e-6,
+        t.bytes_after as f64 * 1e-6
     );
     Ok(())
 }

@@ -5,7 +5,7 @@ use super::error::Error;
 use super::impact_histogram::{
     self, as_printed_fixed9, as_printed_sci6, ImpactHistogram, ImpactValues,
 };
-use super::protocol::{Phase, ProcessRun};
+use super::protocol::ProcessRun;
 use super::record::{Impact, WallRecorder};
 use super::stats::Quantiles;
 use super::substrate::{
@@ -316,11 +316,7 @@ fn plastic_out(rec: &WallRecorder, t0: f64, window: f64, c: &PlasticCtx) -> Plas
 impl ProcessRun {
     /// Statistics window start (s).
     pub fn window_start_s(&self) -> f64 {
-        let start = match self.phase {
-            Phase::Settle => 0.0,
-            Phase::Vibrate { start_s } | Phase::Done { start_s } => start_s,
-        };
-        start + self.protocol.vibration_s - self.protocol.window_s
+        self.phase.window_start_s(&self.protocol)
     }
 
     /// The substrate map of the top wall's impacts in the statistics window, over the disc

@@ -125,6 +125,18 @@ pub enum Phase {
     Done { start_s: f64 },
 }
 
+impl Phase {
+    /// Start of the statistics window (s): the last `window_s` of the vibration; while
+    /// settling the vibration is taken to start now, at 0.
+    pub fn window_start_s(&self, protocol: &Protocol) -> f64 {
+        let start = match *self {
+            Phase::Settle => 0.0,
+            Phase::Vibrate { start_s } | Phase::Done { start_s } => start_s,
+        };
+        start + protocol.vibration_s - protocol.window_s
+    }
+}
+
 /// Speed that sets the default time step: the largest relative impact speed expected,
 /// twice the chamber's peak speed plus free fall over the chamber height.
 pub fn reference_speed(c: &Condition) -> f64 {
@@ -185,6 +197,28 @@ pub struct Checkpoint {
     pub lid_z_m: f64,
     pub vibration_dt_s: f64,
     pub settle_dt_s: f64,
+}
+
+impl Checkpoint {
+    /// Drop the recorded impacts whose onset precedes the statistics window: no summary,
+    /// histogram or substrate map reads them (they all take onset >= the window start),
+    /// only the full per-impact tables `impacts_*.csv` list them. A checkpoint of a large
+    /// run then carries its state and not its history (the 1 mm design row: ~400,000 top
+    /// impacts a simulated second, ~124 B each). Returns how many were dropped; settling
+    /// has recorded none.
+    pub fn drop_impacts_before_window(&mut self) -> usize {
+        if self.phase == Phase::Settle {
+            return 0;
+        }
+        let t0 = self.phase.window_start_s(&self.protocol);
+        let mut dropped = 0;
+        for rec in [&mut self.recorder.top, &mut self.recorder.bottom] {
+            let n = rec.impacts.len();
+            rec.impacts.retain(|i| i.onset_s >= t0);
+            dropped += n - rec.impacts.len();
+        }
+        dropped
+    }
 }
 
 /// Regular grid positions in the cylinder, from the floor up; the settling column is made

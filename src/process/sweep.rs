@@ -45,16 +45,52 @@ pub const CHECKPOINT_MAGIC: &[u8; 4] = b"BICK";
 pub const CHECKPOINT_FORMAT: u32 = 3;
 
 pub fn write_checkpoint(run: &ProcessRun, dir: &Path) -> Result<PathBuf, Error> {
-    let mut bytes = CHECKPOINT_MAGIC.to_vec();
-    bytes.extend_from_slice(&CHECKPOINT_FORMAT.to_le_bytes());
-    bincode::serialize_into(&mut bytes, &run.checkpoint())
-        .map_err(|e| Error::Invalid(e.to_string()))?;
+    let bytes = checkpoint_bytes(&run.checkpoint())?;
     let p = dir.join(CHECKPOINT_FILE);
     atomic_write(&p, &bytes).map_err(|e| Error::io(&p, e))?;
     Ok(p)
 }
 
 pub fn read_checkpoint(dir: &Path) -> Result<ProcessRun, Error> {
+    ProcessRun::from_checkpoint(read_checkpoint_data(dir)?)
+}
+
+/// What [`trim_checkpoint`] did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Trimmed {
+    pub impacts_dropped: usize,
+    pub bytes_before: usize,
+    pub bytes_after: usize,
+}
+
+/// Rewrite `dir`'s checkpoint without the impacts before the statistics window
+/// ([`Checkpoint::drop_impacts_before_window`]), atomically and in the same format, so
+/// that an interrupted large run travels to another machine (or a commit) as its state:
+/// every output but the full `impacts_*.csv` is unchanged.
+pub fn trim_checkpoint(dir: &Path) -> Result<Trimmed, Error> {
+    let bytes_before = std::fs::metadata(dir.join(CHECKPOINT_FILE))
+        .map(|m| m.len() as usize)
+        .unwrap_or(0);
+    let mut c = read_checkpoint_data(dir)?;
+    let impacts_dropped = c.drop_impacts_before_window();
+    let bytes = checkpoint_bytes(&c)?;
+    let p = dir.join(CHECKPOINT_FILE);
+    atomic_write(&p, &bytes).map_err(|e| Error::io(&p, e))?;
+    Ok(Trimmed {
+        impacts_dropped,
+        bytes_before,
+        bytes_after: bytes.len(),
+    })
+}
+
+fn checkpoint_bytes(c: &Checkpoint) -> Result<Vec<u8>, Error> {
+    let mut bytes = CHECKPOINT_MAGIC.to_vec();
+    bytes.extend_from_slice(&CHECKPOINT_FORMAT.to_le_bytes());
+    bincode::serialize_into(&mut bytes, c).map_err(|e| Error::Invalid(e.to_string()))?;
+    Ok(bytes)
+}
+
+fn read_checkpoint_data(dir: &Path) -> Result<Checkpoint, Error> {
     let p = dir.join(CHECKPOINT_FILE);
     let bytes = std::fs::read(&p)
         .map_err(|e| Error::Invalid(format!("{}: {e} (nothing to resume)", p.display())))?;
@@ -69,13 +105,12 @@ pub fn read_checkpoint(dir: &Path) -> Result<ProcessRun, Error> {
             expected: CHECKPOINT_FORMAT,
         });
     }
-    let c: Checkpoint = bincode::deserialize(&bytes[8..]).map_err(|e| {
+    bincode::deserialize(&bytes[8..]).map_err(|e| {
         Error::Invalid(format!(
             "{}: not a bic checkpoint of format {CHECKPOINT_FORMAT} ({e})",
             p.display()
         ))
-    })?;
-    ProcessRun::from_checkpoint(c)
+    })
 }
 
 /// Run to completion (or until `stop`), checkpointing every `checkpoint_every_s` of wall time
