@@ -74,8 +74,8 @@ impl std::error::Error for StepError {}
 
 /// Wall-clock seconds spent in each stage of the step (LAMMPS' loop-time breakdown):
 /// where a run's time goes, and which stage scales how with threads. Not part of the
-/// state: a restored world starts from zero. Timing costs a few `Instant::now` per step
-/// (~0.1 µs against steps of 10–1,000 µs).
+/// state: a restored world starts from zero. The stages are timed on every
+/// [`STAGE_SAMPLE_STEPS`]-th step, list builds at every build.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StageTimes {
     pub steps: u64,
@@ -128,12 +128,46 @@ pub(crate) enum Kicked {
     Checked(Option<usize>),
 }
 
-/// Seconds since `*t`, and restart the clock there.
-pub(crate) fn lap(t: &mut std::time::Instant) -> f64 {
-    let now = std::time::Instant::now();
-    let s = now.duration_since(*t).as_secs_f64();
-    *t = now;
-    s
+/// One step in this many reads the clock between its stages and counts each stage's time
+/// that many times over ([`StageClock`]): at 7–9 reads a step the clock was 6 % of a
+/// 125-ball step at the paper's dt in `perf` (`__vdso_clock_gettime`). The stages'
+/// shares are then estimates from every 16th step (millions of steps in a run); list
+/// builds, rare and long, are timed at every build.
+pub const STAGE_SAMPLE_STEPS: u64 = 16;
+
+/// The stage clock of one step: running on a sampled step, idle (no clock read) on the
+/// others.
+pub(crate) struct StageClock(Option<std::time::Instant>);
+
+impl StageClock {
+    /// Running when `step` (the step being taken) is a sampled one.
+    pub(crate) fn start(step: u64) -> Self {
+        StageClock(
+            step.is_multiple_of(STAGE_SAMPLE_STEPS)
+                .then(std::time::Instant::now),
+        )
+    }
+
+    /// The stage's seconds since the last lap, scaled to every step (0 when idle), and
+    /// restart there.
+    pub(crate) fn lap(&mut self) -> f64 {
+        match &mut self.0 {
+            Some(t) => {
+                let now = std::time::Instant::now();
+                let s = now.duration_since(*t).as_secs_f64();
+                *t = now;
+                s * STAGE_SAMPLE_STEPS as f64
+            }
+            None => 0.0,
+        }
+    }
+
+    /// Restart a running clock (after a stage timed on its own).
+    pub(crate) fn restart(&mut self) {
+        if let Some(t) = &mut self.0 {
+            *t = std::time::Instant::now();
+        }
+    }
 }
 
 /// Serializable snapshot of the full dynamic state, for checkpoints.
@@ -695,7 +729,7 @@ impl World {
             self.compute_forces(exec, None, false);
             self.initialised = true;
         }
-        let mut clock = std::time::Instant::now();
+        let mut clock = StageClock::start(self.step + 1);
         let dt = self.config.dt_s;
         let h = 0.5 * dt;
         if self.ahead {
@@ -716,9 +750,9 @@ impl World {
         self.time_s += dt;
         self.step += 1;
         self.stage_times.steps += 1;
-        self.stage_times.integrate_s += lap(&mut clock);
+        self.stage_times.integrate_s += clock.lap();
         let kicked = self.compute_forces(exec, Some(h), next_follows);
-        clock = std::time::Instant::now();
+        clock.restart();
         let vlim2 = self.config.v_limit_m_per_s * self.config.v_limit_m_per_s;
         let inverse = self.uniform.and_then(|u| u.inverse);
         let p = &mut self.particles;
@@ -751,7 +785,7 @@ impl World {
             };
             (i, what)
         });
-        self.stage_times.integrate_s += lap(&mut clock);
+        self.stage_times.integrate_s += clock.lap();
         if let Some((ball, what)) = bad {
             // The blown-up state stays (stepped ahead: all parts but the offending ball's
             // drifted); not one to step on.

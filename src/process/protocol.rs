@@ -13,7 +13,7 @@ use crate::dem::law::LawConfig;
 use crate::dem::neighbors::skin_for;
 use crate::dem::stress::AreaDefinition;
 use crate::dem::walls::{closed_cylinder, WallShape};
-use crate::dem::world::{StageTimes, WorldSnapshot};
+use crate::dem::world::{StageClock, StageTimes, WorldSnapshot};
 use crate::dem::{timestep, FrameMotion, Particles, SimConfig, Vec3, World};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -572,8 +572,12 @@ impl ProcessRun {
                     self.vibration_steps += 1;
                     let t = view.time_s();
                     let in_window = t > end - self.protocol.window_s;
-                    let clock = std::time::Instant::now();
+                    // Sampled as the world's stages are (the update is every step);
+                    // snapshots and frames, rare, are timed whenever they are taken.
+                    let mut clock = StageClock::start(self.vibration_steps);
                     self.recorder.update(&view, frame.velocity(t), in_window);
+                    self.record_s += clock.lap();
+                    let clock = (!due.is_empty() || vtk_due).then(std::time::Instant::now);
                     // (`t` is `t_next`, bit for bit.)
                     let k = times.len();
                     for j in due {
@@ -586,7 +590,9 @@ impl ProcessRun {
                     if vtk_due {
                         self.write_vtk_frame(start_s)?;
                     }
-                    self.record_s += clock.elapsed().as_secs_f64();
+                    if let Some(c) = clock {
+                        self.record_s += c.elapsed().as_secs_f64();
+                    }
                     if t >= end {
                         self.phase = Phase::Done { start_s };
                     }

@@ -5,7 +5,7 @@
 
 use super::assembly::PartKick;
 use super::sizes::{Mixed, OneSize, Sizes};
-use super::{lap, Kicked, World};
+use super::{Kicked, StageClock, World};
 use crate::dem::law::{ContactModel, LawVisitor};
 use crate::dem::team::Exec;
 
@@ -40,16 +40,18 @@ impl World {
         kick_h: Option<f64>,
         drift_next: bool,
     ) -> Kicked {
-        let mut clock = std::time::Instant::now();
+        let mut clock = StageClock::start(self.step);
         let lim = 0.5 * self.config.skin_m;
         if self.lists_stale
             || self.displacement2_since_build > lim * lim
             || self.neighbors.ref_positions().len() != self.particles.len()
         {
             // (`after_list_build` refreshes the one-size coefficients.)
+            let build = std::time::Instant::now();
             self.rebuild(exec);
             self.stage_times.list_builds += 1;
-            self.stage_times.lists_s += lap(&mut clock);
+            self.stage_times.lists_s += build.elapsed().as_secs_f64();
+            clock.restart();
         }
         let dt = self.config.dt_s;
         let (ball, wall, substrate) = (self.ball_law, self.wall_law, self.substrate_law);
@@ -94,14 +96,14 @@ impl World {
         exec: Exec,
         z: &Z,
         kick: PartKick,
-        mut clock: std::time::Instant,
+        mut clock: StageClock,
     ) -> Kicked {
         let par = self.parallel();
         let mut force = std::mem::take(&mut self.particles.force);
         let mut torque = std::mem::take(&mut self.particles.torque);
         let mut sc = std::mem::take(&mut self.pair_scratch);
         self.events = self.pair_pass::<M, Z>(exec, z, par, &mut sc, &mut force, &mut torque);
-        self.stage_times.pairs_s += lap(&mut clock);
+        self.stage_times.pairs_s += clock.lap();
         let kicked = if par {
             self.assemble_parts::<Z>(exec, z, &sc, &mut force, &mut torque, kick)
         } else {
@@ -111,7 +113,7 @@ impl World {
         self.particles.force = force;
         self.particles.torque = torque;
         self.pair_scratch = sc;
-        self.stage_times.assembly_s += lap(&mut clock);
+        self.stage_times.assembly_s += clock.lap();
         kicked
     }
 }
