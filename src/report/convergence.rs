@@ -228,8 +228,9 @@ pub struct Point {
     pub seeds: usize,
     /// Seed mean / finest seed mean − 1, %.
     pub pct: Values,
-    /// Z × standard error of the difference, % of the finest mean; None for the finest
-    /// itself and where either side has a single seed (as table.py).
+    /// Z × standard error of the difference, % of the finest mean, with the pooled seed sd
+    /// (so also for a setting or a finest run with one seed); None for the finest itself
+    /// and where no setting has two seeds (as table.py).
     pub err: [Option<f64>; NS],
 }
 
@@ -263,7 +264,7 @@ pub fn points(p: &Panel) -> Vec<Point> {
             for k in 0..NS {
                 let mf = stat(fine, k).0;
                 pct[k] = 100.0 * (stat(s, k).0 / mf - 1.0);
-                if s.spc != fine.spc && n > 1 && nf > 1 {
+                if s.spc != fine.spc {
                     let se = |sd: f64| sd * (1.0 / n as f64 + 1.0 / nf as f64).sqrt();
                     err[k] = pooled[k].map(|sd| 100.0 * Z * se(sd) / mf.abs());
                 }
@@ -288,12 +289,6 @@ pub fn default_spc(law: &str) -> Option<f64> {
 fn verdict(p: &Panel, pts: &[Point]) -> String {
     if pts.iter().all(|q| q.seeds < 2) {
         return "one seed per setting: no seed spread, no whiskers, no verdict yet".into();
-    }
-    if pts.iter().all(|q| q.err.iter().all(Option::is_none)) {
-        return format!(
-            "one seed at {} steps: no whiskers, no verdict yet",
-            p.finest()
-        );
     }
     let ok: Vec<String> = pts
         .iter()
@@ -751,6 +746,21 @@ mod tests {
         assert!((e - 2.74 * 2f64.sqrt()).abs() < 1e-9, "{e}");
         assert_eq!(pts[1].err[0], None);
         assert!(!pts[0].agrees(), "5 % > max(1 %, 3.9 %)");
+        // The finest with one seed (seed 2 removed): compared with the spread the coarse
+        // setting measured, sd sqrt(2): 2.74 * sqrt(2) * sqrt(1/2 + 1) / 100, in %.
+        std::fs::remove_dir_all(
+            dir.path()
+                .join("data/dem/convergence/hertz/d5_n125_spc200_seed2"),
+        )
+        .unwrap();
+        let p = panels(&load(dir.path()).unwrap());
+        let pts = points(&p[0]);
+        let e = pts[0].err[0].unwrap();
+        assert!(
+            (e - 2.74 * 2f64.sqrt() * 1.5f64.sqrt() / 0.99).abs() < 1e-9,
+            "{e}"
+        );
+        assert!((pts[0].pct[0] - 100.0 * (105.0 / 99.0 - 1.0)).abs() < 1e-9);
         assert_eq!(
             parse_name("d3_n590_spc15_seed2"),
             Some(("d3_n590".into(), 15, 2))
