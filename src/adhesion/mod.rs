@@ -40,10 +40,8 @@ pub const DEFAULT_MODEL_PATH: &str = "models/adhesion.json";
 /// Default location of the DEM response-surface artifact.
 pub const DEFAULT_SURFACE_PATH: &str = "models/dem_surface.json";
 /// The DEM runs `bic fit` builds the shipped surface from (comma-separated): the decision
-/// design (hertz, default protocol, 3 seeds a node where finished), and until the
-/// design's own 1 mm row lands, the 1 mm row of the timed sweep (one seed, a 0.15 s
-/// window, named in a warning wherever it is used; data/dem/PROVENANCE.md).
-pub const DEFAULT_DEM_DIRS: &str = "data/dem/design/hertz,data/dem/timed-sweep/hertz/d1_n15921";
+/// design (hertz, default protocol, 3 seeds a node, one of 1 mm; data/dem/PROVENANCE.md).
+pub const DEFAULT_DEM_DIRS: &str = "data/dem/design/hertz";
 
 /// Banner every human output that uses non-measured data must carry.
 pub const ILLUSTRATIVE_BANNER: &str = "ILLUSTRATIVE DATA — not measured";
