@@ -157,7 +157,7 @@ pub struct ProtocolArgs {
     /// Time step (s); default: shortest contact / steps-per-contact.
     #[arg(long)]
     dt: Option<f64>,
-    /// Steps across the shortest contact (default: 20 hertz, 200 linear; docs/accuracy.md).
+    /// Steps across the shortest contact (default: 20 hertz, 15 linear; docs/accuracy.md).
     #[arg(long)]
     steps_per_contact: Option<f64>,
     /// Steps across the fastest settling contact (free fall over the column; default 10).

@@ -81,10 +81,11 @@ impl ContactModel for Linear {
         200.0
     }
 
-    /// The impact resolution until the linear convergence study is complete
-    /// (docs/accuracy.md).
+    /// The convergence study's decision (docs/accuracy.md): the cheapest setting whose
+    /// process statistics agree with 200 steps in both of its conditions (at 10 the
+    /// fast-impact mean at 3 mm is 1.2 % high). A single impact keeps 200.
     fn default_steps_per_contact(&self) -> f64 {
-        self.impact_steps_per_contact()
+        15.0
     }
 
     /// Fn = kn delta - cn vn; the tangential spring and dashpot are constants.
