@@ -206,7 +206,7 @@ fn area_index(area: AreaDefinition) -> usize {
 }
 
 fn window_impacts(rec: &WallRecorder, t0: f64) -> Vec<&Impact> {
-    rec.impacts.iter().filter(|i| i.onset_s >= t0).collect()
+    rec.impacts.iter().filter(|i| i.in_window(t0)).collect()
 }
 
 fn wall_out(rec: &WallRecorder, t0: f64, window: f64, area: AreaDefinition, top: bool) -> WallOut {

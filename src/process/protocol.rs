@@ -214,7 +214,7 @@ impl Checkpoint {
         let mut dropped = 0;
         for rec in [&mut self.recorder.top, &mut self.recorder.bottom] {
             let n = rec.impacts.len();
-            rec.impacts.retain(|i| i.onset_s >= t0);
+            rec.impacts.retain(|i| i.in_window(t0));
             dropped += n - rec.impacts.len();
         }
         dropped

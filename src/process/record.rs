@@ -49,6 +49,14 @@ pub struct Impact {
     pub plastic_work_j: f64,
 }
 
+impl Impact {
+    /// Whether the impact counts in a statistics window starting at `t0_s`: its onset
+    /// lies in it. Every windowed output and checkpoint trimming use this one test.
+    pub fn in_window(&self, t0_s: f64) -> bool {
+        self.onset_s >= t0_s
+    }
+}
+
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 struct Active {
     on: bool,
