@@ -204,12 +204,9 @@ impl Checkpoint {
     /// histogram or substrate map reads them (they all take onset >= the window start),
     /// only the full per-impact tables `impacts_*.csv` list them. A checkpoint of a large
     /// run then carries its state and not its history (the 1 mm design row: ~400,000 top
-    /// impacts a simulated second, ~124 B each). Returns how many were dropped; settling
-    /// has recorded none.
+    /// impacts a simulated second, ~124 B each). Returns how many were dropped (none
+    /// while settling: nothing is recorded before the vibration).
     pub fn drop_impacts_before_window(&mut self) -> usize {
-        if self.phase == Phase::Settle {
-            return 0;
-        }
         let t0 = self.phase.window_start_s(&self.protocol);
         let mut dropped = 0;
         for rec in [&mut self.recorder.top, &mut self.recorder.bottom] {

@@ -45,10 +45,7 @@ pub const CHECKPOINT_MAGIC: &[u8; 4] = b"BICK";
 pub const CHECKPOINT_FORMAT: u32 = 3;
 
 pub fn write_checkpoint(run: &ProcessRun, dir: &Path) -> Result<PathBuf, Error> {
-    let bytes = checkpoint_bytes(&run.checkpoint())?;
-    let p = dir.join(CHECKPOINT_FILE);
-    atomic_write(&p, &bytes).map_err(|e| Error::io(&p, e))?;
-    Ok(p)
+    write_checkpoint_data(&run.checkpoint(), dir).map(|(p, _)| p)
 }
 
 pub fn read_checkpoint(dir: &Path) -> Result<ProcessRun, Error> {
@@ -73,21 +70,22 @@ pub fn trim_checkpoint(dir: &Path) -> Result<Trimmed, Error> {
         .unwrap_or(0);
     let mut c = read_checkpoint_data(dir)?;
     let impacts_dropped = c.drop_impacts_before_window();
-    let bytes = checkpoint_bytes(&c)?;
-    let p = dir.join(CHECKPOINT_FILE);
-    atomic_write(&p, &bytes).map_err(|e| Error::io(&p, e))?;
+    let (_, bytes_after) = write_checkpoint_data(&c, dir)?;
     Ok(Trimmed {
         impacts_dropped,
         bytes_before,
-        bytes_after: bytes.len(),
+        bytes_after,
     })
 }
 
-fn checkpoint_bytes(c: &Checkpoint) -> Result<Vec<u8>, Error> {
+/// The one writer of `dir`'s checkpoint file (header, bincode, atomic); its path and size.
+fn write_checkpoint_data(c: &Checkpoint, dir: &Path) -> Result<(PathBuf, usize), Error> {
     let mut bytes = CHECKPOINT_MAGIC.to_vec();
     bytes.extend_from_slice(&CHECKPOINT_FORMAT.to_le_bytes());
     bincode::serialize_into(&mut bytes, c).map_err(|e| Error::Invalid(e.to_string()))?;
-    Ok(bytes)
+    let p = dir.join(CHECKPOINT_FILE);
+    atomic_write(&p, &bytes).map_err(|e| Error::io(&p, e))?;
+    Ok((p, bytes.len()))
 }
 
 fn read_checkpoint_data(dir: &Path) -> Result<Checkpoint, Error> {
