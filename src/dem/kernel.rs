@@ -1,8 +1,8 @@
 //! Contact geometry, written once over [`Lane`]: ball–ball and ball–wall contacts from
 //! the bodies' state to the force and torques, through a law's [`contact_force`].
-//! The passes in `world/` gather four contacts into [`F4`] lanes; `f64` is one contact.
+//! The passes in `world/` gather [`LANES`](super::lane::LANES) contacts into [`FL`] lanes; `f64` is one contact.
 
-use super::lane::{avx2_dispatch, Lane, F4, V3};
+use super::lane::{avx2_dispatch, Lane, FL, V3};
 use super::law::{contact_force, ContactModel, LawConst};
 
 /// Inputs of touching ball pairs (i, j).
@@ -113,15 +113,15 @@ avx2_dispatch! {
     /// [`ball_wall`] on one block of lanes, out of line: the wall pass's probe loop and
     /// the kernel then keep their own registers (inlined, the wall pass is slower).
     #[inline(never)]
-    pub fn ball_wall_block<M: ContactModel>(c: &LawConst<F4>, p: &WallIn<F4>) -> WallOut<F4> {
-        ball_wall::<M, F4>(c, p)
+    pub fn ball_wall_block<M: ContactModel>(c: &LawConst<FL>, p: &WallIn<FL>) -> WallOut<FL> {
+        ball_wall::<M, FL>(c, p)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dem::lane::{F4, LANES};
+    use crate::dem::lane::{FL, LANES};
     use crate::dem::law::hertz::Hertz;
     use crate::dem::law::linear::Linear;
     use crate::dem::law::{ContactLaw, LawCoefs, LawConfig, LawKind, TensilePolicy};
@@ -223,16 +223,16 @@ mod tests {
             .collect()
     }
 
-    /// The pairs as the lanes of one [`F4`] group.
-    fn lanes_of(inp: &[PairIn<f64>]) -> PairIn<F4> {
-        let g = |f: &dyn Fn(&PairIn<f64>) -> V3<f64>| V3::<F4>::from_lanes(|l| f(&inp[l]).into());
-        PairIn::<F4> {
+    /// The pairs as the lanes of one [`FL`] group.
+    fn lanes_of(inp: &[PairIn<f64>]) -> PairIn<FL> {
+        let g = |f: &dyn Fn(&PairIn<f64>) -> V3<f64>| V3::<FL>::from_lanes(|l| f(&inp[l]).into());
+        PairIn::<FL> {
             d: g(&|p| p.d),
             dv: g(&|p| p.dv),
             wi: g(&|p| p.wi),
             wj: g(&|p| p.wj),
-            ri: F4::splat(inp[0].ri),
-            rj: F4::splat(inp[0].rj),
+            ri: FL::splat(inp[0].ri),
+            rj: FL::splat(inp[0].rj),
             hist: g(&|p| p.hist),
         }
     }
@@ -266,7 +266,7 @@ mod tests {
 
     /// Random touching pairs of two sizes with sticking, slipping, loading and unloading
     /// contacts, for both laws and both tensile policies: the generic kernel gives the
-    /// reference's bits, alone (`f64`) and in every lane of [`F4`].
+    /// reference's bits, alone (`f64`) and in every lane of [`FL`].
     #[test]
     fn pair_kernel_equals_reference_bits() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
@@ -287,13 +287,13 @@ mod tests {
                         |r: f64| m.density_kg_per_m3 * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
                     let (r_eff, r_lin) = law.radii(ri, rj);
                     let k = law.coefs(r_eff, r_lin, harmonic(mass(ri), mass(rj)));
-                    let c4 = law.constants(k.splat::<F4>(), 1.8e-7);
+                    let c4 = law.constants(k.splat::<FL>(), 1.8e-7);
                     let c1 = law.constants(k, 1.8e-7);
                     let inp = random_pairs(&mut rng, ri, rj);
                     let p4 = lanes_of(&inp);
                     let o4 = match kind {
-                        LawKind::Hertz => ball_ball::<Hertz, F4>(&c4, &p4),
-                        LawKind::Linear => ball_ball::<Linear, F4>(&c4, &p4),
+                        LawKind::Hertz => ball_ball::<Hertz, FL>(&c4, &p4),
+                        LawKind::Linear => ball_ball::<Linear, FL>(&c4, &p4),
                         LawKind::Thornton => unreachable!("a substrate's law"),
                     };
                     for (l, p) in inp.iter().enumerate() {
@@ -365,7 +365,7 @@ mod tests {
         let k = law.coefs(r_eff, r_lin, mass);
         let (c1, c4) = (
             law.constants(k, 1.8e-7),
-            law.constants(k.splat::<F4>(), 1.8e-7),
+            law.constants(k.splat::<FL>(), 1.8e-7),
         );
         for _ in 0..4000 {
             let inp: Vec<WallIn<f64>> = (0..LANES)
@@ -383,17 +383,17 @@ mod tests {
                 })
                 .collect();
             let g =
-                |f: &dyn Fn(&WallIn<f64>) -> V3<f64>| V3::<F4>::from_lanes(|l| f(&inp[l]).into());
-            let p4 = WallIn::<F4> {
+                |f: &dyn Fn(&WallIn<f64>) -> V3<f64>| V3::<FL>::from_lanes(|l| f(&inp[l]).into());
+            let p4 = WallIn::<FL> {
                 n: g(&|p| p.n),
-                delta: F4(std::array::from_fn(|l| inp[l].delta)),
-                radius: F4::splat(r),
+                delta: FL(std::array::from_fn(|l| inp[l].delta)),
+                radius: FL::splat(r),
                 v: g(&|p| p.v),
                 w: g(&|p| p.w),
                 hist: g(&|p| p.hist),
-                s: F4::splat(0.0),
+                s: FL::splat(0.0),
             };
-            let o4 = ball_wall::<Hertz, F4>(&c4, &p4);
+            let o4 = ball_wall::<Hertz, FL>(&c4, &p4);
             for (l, p) in inp.iter().enumerate() {
                 let o1 = ball_wall::<Hertz, f64>(&c1, p);
                 let n: Vec3 = p.n.into();

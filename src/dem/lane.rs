@@ -1,5 +1,5 @@
-//! The number types the contact kernels are written over: `f64` (one contact) and [`F4`]
-//! (four contacts side by side in SIMD lanes), with a 3-vector [`V3`] of either.
+//! The number types the contact kernels are written over: `f64` (one contact) and [`FL`]
+//! ([`LANES`] contacts side by side in SIMD lanes), with a 3-vector [`V3`] of either.
 //!
 //! Why: a contact is a dependent chain of square roots and divisions, so one contact at a
 //! time waits on latency; independent contacts in lanes share each instruction. The laws
@@ -11,7 +11,7 @@ use super::state::Vec3;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// Contacts per SIMD block.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
 
 /// A number over one or more contacts.
 pub trait Lane:
@@ -66,24 +66,24 @@ impl Lane for f64 {
     }
 }
 
-/// Four `f64` lanes.
+/// [`LANES`] `f64` lanes, one contact each.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct F4(pub [f64; LANES]);
+pub struct FL(pub [f64; LANES]);
 
-impl F4 {
+impl FL {
     #[inline(always)]
-    fn map(f: impl Fn(usize) -> f64) -> F4 {
-        F4(std::array::from_fn(f))
+    fn map(f: impl Fn(usize) -> f64) -> FL {
+        FL(std::array::from_fn(f))
     }
 }
 
 macro_rules! f4_binop {
     ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for F4 {
-            type Output = F4;
+        impl $tr for FL {
+            type Output = FL;
             #[inline(always)]
-            fn $f(self, o: F4) -> F4 {
-                F4::map(|l| self.0[l] $op o.0[l])
+            fn $f(self, o: FL) -> FL {
+                FL::map(|l| self.0[l] $op o.0[l])
             }
         }
     };
@@ -93,42 +93,42 @@ f4_binop!(Sub, sub, -);
 f4_binop!(Mul, mul, *);
 f4_binop!(Div, div, /);
 
-impl Neg for F4 {
-    type Output = F4;
+impl Neg for FL {
+    type Output = FL;
     #[inline(always)]
-    fn neg(self) -> F4 {
-        F4::map(|l| -self.0[l])
+    fn neg(self) -> FL {
+        FL::map(|l| -self.0[l])
     }
 }
 
-impl Lane for F4 {
+impl Lane for FL {
     /// All ones where set: a select is a bitwise blend, so both sides are computed in
     /// every lane and nothing is left to per-lane branches (which the compiler otherwise
     /// makes of a division or root used on one side only).
     type Mask = [u64; LANES];
     #[inline(always)]
-    fn splat(x: f64) -> F4 {
-        F4([x; LANES])
+    fn splat(x: f64) -> FL {
+        FL([x; LANES])
     }
     #[inline(always)]
-    fn sqrt(self) -> F4 {
-        F4::map(|l| self.0[l].sqrt())
+    fn sqrt(self) -> FL {
+        FL::map(|l| self.0[l].sqrt())
     }
     #[inline(always)]
-    fn max(self, o: F4) -> F4 {
-        F4::map(|l| self.0[l].max(o.0[l]))
+    fn max(self, o: FL) -> FL {
+        FL::map(|l| self.0[l].max(o.0[l]))
     }
     #[inline(always)]
-    fn gt(self, o: F4) -> [u64; LANES] {
+    fn gt(self, o: FL) -> [u64; LANES] {
         std::array::from_fn(|l| 0u64.wrapping_sub((self.0[l] > o.0[l]) as u64))
     }
     #[inline(always)]
-    fn lt(self, o: F4) -> [u64; LANES] {
+    fn lt(self, o: FL) -> [u64; LANES] {
         std::array::from_fn(|l| 0u64.wrapping_sub((self.0[l] < o.0[l]) as u64))
     }
     #[inline(always)]
-    fn select(m: [u64; LANES], a: F4, b: F4) -> F4 {
-        F4::map(|l| f64::from_bits((a.0[l].to_bits() & m[l]) | (b.0[l].to_bits() & !m[l])))
+    fn select(m: [u64; LANES], a: FL, b: FL) -> FL {
+        FL::map(|l| f64::from_bits((a.0[l].to_bits() & m[l]) | (b.0[l].to_bits() & !m[l])))
     }
 }
 
@@ -226,11 +226,11 @@ impl From<V3<f64>> for Vec3 {
     }
 }
 
-impl V3<F4> {
+impl V3<FL> {
     /// Lane l := `f(l)`.
     #[inline(always)]
-    pub fn from_lanes(f: impl Fn(usize) -> Vec3) -> V3<F4> {
-        let mut v = V3::<F4>::default();
+    pub fn from_lanes(f: impl Fn(usize) -> Vec3) -> V3<FL> {
+        let mut v = V3::<FL>::default();
         for l in 0..LANES {
             let a = f(l);
             v.x.0[l] = a.x;
@@ -246,10 +246,28 @@ impl V3<F4> {
     }
 }
 
+/// Whether the CPU has the AVX-512 subset the lane passes use (F, VL, DQ), checked once.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn has_avx512() -> bool {
+    use std::sync::OnceLock;
+    static HAS: OnceLock<bool> = OnceLock::new();
+    *HAS.get_or_init(|| {
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+    })
+}
+
 /// `$vis fn $name(args) -> R` that runs `$inner(args)` (first form) or its own body
-/// (second form: the function written once, inside the macro) compiled with AVX2 when the
-/// CPU has it (runtime check) and as plain code otherwise: the same source, so the same
-/// results (no FMA is enabled). Used for the lane passes.
+/// (second form: the function written once, inside the macro) compiled with AVX-512 (F,
+/// VL, DQ) or else AVX2 when the CPU has it (runtime check), and as plain code otherwise:
+/// the same source, so the same results (no FMA is enabled; lanes are independent IEEE
+/// ops). Used for the lane passes and the flat loops. With AVX-512 a block of
+/// [`LANES`] = 8 contacts is one zmm register per value, and the 32 registers hold two
+/// blocks' worth of the kernel's dependent chains of roots and divisions: 1.065x
+/// particle-steps/s against AVX2 at 4 lanes (`bench/ab/run.sh`, 3 rounds, 125 balls);
+/// on an AVX2-only CPU 8 lanes are two ymm each (0.98x against 4 lanes there).
 macro_rules! avx2_dispatch {
     ($(#[$m:meta])* $vis:vis fn $name:ident $(<$($g:ident: $b:path),*>)? ($($a:ident: $t:ty),* $(,)?) $(-> $r:ty)? $body:block) => {
         $(#[$m])*
@@ -258,9 +276,17 @@ macro_rules! avx2_dispatch {
             fn body $(<$($g: $b),*>)? ($($a: $t),*) $(-> $r)? $body
             #[cfg(target_arch = "x86_64")]
             {
+                #[target_feature(enable = "avx2,avx512f,avx512vl,avx512dq")]
+                unsafe fn avx512 $(<$($g: $b),*>)? ($($a: $t),*) $(-> $r)? {
+                    body $(::<$($g),*>)? ($($a),*)
+                }
                 #[target_feature(enable = "avx2")]
                 unsafe fn avx2 $(<$($g: $b),*>)? ($($a: $t),*) $(-> $r)? {
                     body $(::<$($g),*>)? ($($a),*)
+                }
+                if $crate::dem::lane::has_avx512() {
+                    // SAFETY: the CPU supports AVX-512 F, VL and DQ (checked just above).
+                    return unsafe { avx512 $(::<$($g),*>)? ($($a),*) };
                 }
                 if std::arch::is_x86_feature_detected!("avx2") {
                     // SAFETY: the CPU supports AVX2 (checked just above).

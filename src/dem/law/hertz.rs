@@ -3,7 +3,7 @@
 //! S_t = 8 G* sqrt(R* delta), elastic Fn = (2/3) S_n delta,
 //! gamma_n,t = 2 sqrt(5/6) beta sqrt(S_n,t m*).
 
-use super::{bisect, formula_beta, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs};
+use super::{solve_decreasing, formula_beta, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs};
 use super::{LawConst, Normal, TensilePolicy};
 use crate::dem::error::Error;
 use crate::dem::impact::ImpactTheory;
@@ -128,10 +128,10 @@ impl ContactModel for Hertz {
 /// (X'(0) = 1; the scaling makes restitution independent of speed and size).
 /// Returns (restitution, duration, max overlap) in dimensionless units.
 ///
-/// One integration is ~5,000 RK4 steps; it depends on (beta, tensile) alone, and a run
-/// asks for the same few values many times (the damping calibration's bisection, the
-/// contact scales of every dt and skin choice, every row of a sweep), so results are
-/// kept for the process.
+/// One integration is ~16,000 RK4 steps (~1.5 ms); it depends on (beta, tensile) alone,
+/// and a run asks for the same few values many times (the damping calibration's root
+/// search, the contact scales of every dt and skin choice, every row of a sweep), so
+/// results are kept for the process.
 pub fn hertz_dimensionless(beta: f64, tensile: TensilePolicy) -> (f64, f64, f64) {
     use std::sync::{Mutex, OnceLock};
     type Memo = Mutex<Vec<((u64, bool), (f64, f64, f64))>>;
@@ -189,7 +189,10 @@ pub fn calibrate_hertz(e: f64, tensile: TensilePolicy) -> Result<f64, Error> {
     if e >= 1.0 {
         return Ok(0.0);
     }
-    bisect(e, 0.0, 3.0, |b| hertz_dimensionless(b, tensile).0, "hertz")
+    // The linear-oscillator formula is within 1e-5 of the root without clipping
+    // (LIGGGHTS' rule) and below it with clipping.
+    let guess = formula_beta(e);
+    solve_decreasing(e, (0.0, 3.0), guess, |b| hertz_dimensionless(b, tensile).0, "hertz")
 }
 
 #[cfg(test)]

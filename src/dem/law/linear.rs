@@ -2,7 +2,7 @@
 //! tangential (Cundall & Strack 1979). Kn = (4/3) E* sqrt(R*) used as a constant,
 //! Ks = Kn / (2 (1 + nu)), c = 2 zeta sqrt(m* K).
 
-use super::{bisect, formula_beta, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs};
+use super::{solve_decreasing, formula_beta, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs};
 use super::{LawConst, Normal, TensilePolicy};
 use crate::dem::error::Error;
 use crate::dem::impact::ImpactTheory;
@@ -135,10 +135,10 @@ pub fn calibrate_linear(e: f64, tensile: TensilePolicy) -> Result<f64, Error> {
     }
     match tensile {
         TensilePolicy::Allow => Ok(formula_beta(e)),
-        TensilePolicy::Clip => bisect(
+        TensilePolicy::Clip => solve_decreasing(
             e,
-            0.0,
-            0.999,
+            (0.0, 0.999),
+            formula_beta(e),
             |z| linear_restitution(z, tensile),
             "linear (clip)",
         ),

@@ -20,7 +20,7 @@ pub use linear::{calibrate_linear, linear_duration, linear_restitution};
 
 use super::error::{Error, ParseError};
 use super::impact::ImpactTheory;
-use super::lane::{Lane, F4, LANES, V3};
+use super::lane::{Lane, FL, LANES, V3};
 use super::material::{effective_shear, effective_young, harmonic, Material, Substrate};
 use super::timestep::ContactScales;
 use nalgebra::Vector3;
@@ -303,15 +303,15 @@ impl LawCoefs {
     }
 }
 
-impl Coefs<F4> {
+impl Coefs<FL> {
     /// Lane l := `f(l)`.
     #[inline(always)]
-    pub fn from_lanes(f: impl Fn(usize) -> LawCoefs) -> Coefs<F4> {
+    pub fn from_lanes(f: impl Fn(usize) -> LawCoefs) -> Coefs<FL> {
         let mut c = Coefs {
-            kn: F4::default(),
-            cn: F4::default(),
-            kt: F4::default(),
-            ct: F4::default(),
+            kn: FL::default(),
+            cn: FL::default(),
+            kt: FL::default(),
+            ct: FL::default(),
         };
         for l in 0..LANES {
             let k = f(l);
@@ -557,12 +557,17 @@ pub fn contact_force<M: ContactModel, L: Lane>(
     let lim2 = limit * limit;
     let ft0 = -hist.scale(nf.kt);
     let fs2 = ft0.dot(&ft0);
-    let sc = L::select(fs2.gt(zero), limit / fs2.sqrt(), zero);
     let ft1 = ft0 - vt.scale(nf.ct);
     let f2 = ft1.dot(&ft1);
-    let ft_stick = V3::select(f2.gt(lim2), &ft1.scale(limit / f2.sqrt()), &ft1);
+    // Slip scales the spring force (and the spring) back to the limit; a sticking force
+    // above it is scaled back too. One of the two is taken, so one root and one division
+    // serve both (each was computed on both sides of a select: 2 of a pair contact's 10).
     let slip = fs2.gt(lim2);
-    let ft = V3::select(slip, &ft0.scale(sc), &ft_stick);
+    let (ft_try, f2_try) = (V3::select(slip, &ft0, &ft1), L::select(slip, fs2, f2));
+    let capped = f2_try.gt(lim2);
+    // f2_try > lim2 >= 0 where capped, so the root is positive there.
+    let sc = limit / f2_try.sqrt();
+    let ft = V3::select(capped, &ft_try.scale(sc), &ft_try);
     let hist = V3::select(slip, &hist.scale(sc), &hist);
     (fn_n, ft, hist, nf.s)
 }
@@ -578,29 +583,110 @@ pub fn formula_beta(e: f64) -> f64 {
 }
 
 /// The argument in [lo, hi] where the decreasing `f` (more damping, less restitution)
-/// equals `target`, by bisection; `what` names the law in the error.
-pub(crate) fn bisect(
+/// equals `target`, searched from `guess` (e.g. the closed-form damping of a neighbouring
+/// law); `what` names the law in the error. Brackets the root by steps from the guess
+/// that grow fourfold, then regula falsi, Illinois variant (Dowell & Jarratt 1971): the
+/// bracket always holds the root, and an end that stays twice has its value halved. Why
+/// not bisection over [lo, hi]: each `f` of the Hertz law is a whole RK4 contact
+/// integration (~1.5-5 ms), and bisection to the last bit took 61 of them, 0.1 s at every
+/// process start (docs/performance.md). This stops once f is within 1e-14 of the target
+/// (far below the integration's own error) or the bracket is a few ulp wide.
+pub(crate) fn solve_decreasing(
     target: f64,
-    lo: f64,
-    hi: f64,
+    (lo, hi): (f64, f64),
+    guess: f64,
     f: impl Fn(f64) -> f64,
     what: &'static str,
 ) -> Result<f64, Error> {
-    let (mut a, mut b) = (lo, hi);
-    if f(b) > target {
-        return Err(Error::UnreachableRestitution {
-            restitution: target,
-            law: what,
-            min: f(b),
-        });
+    let g = |x: f64| f(x) - target;
+    let x0 = guess.clamp(lo, hi);
+    let g0 = g(x0);
+    if g0 == 0.0 {
+        return Ok(x0);
     }
-    for _ in 0..60 {
-        let m = 0.5 * (a + b);
-        if f(m) > target {
-            a = m;
+    // Walk away from the guess towards the root until the sign changes.
+    let (mut a, mut ga, mut b, mut gb) = (x0, g0, x0, g0);
+    let mut step = 1e-3 * x0.abs().max(1e-3);
+    while (ga > 0.0) == (gb > 0.0) {
+        if g0 > 0.0 {
+            (a, ga) = (b, gb);
+            if b >= hi {
+                return Err(Error::UnreachableRestitution {
+                    restitution: target,
+                    law: what,
+                    min: gb + target,
+                });
+            }
+            b = (b + step).min(hi);
+            gb = g(b);
         } else {
-            b = m;
+            (b, gb) = (a, ga);
+            if a <= lo {
+                return Ok(lo);
+            }
+            a = (a - step).max(lo);
+            ga = g(a);
+        }
+        step *= 4.0;
+    }
+    // Which end moved last (+1: a, -1: b), for the Illinois halving.
+    let mut side = 0i8;
+    for _ in 0..200 {
+        if b - a <= 4.0 * f64::EPSILON * b.abs() {
+            break;
+        }
+        let mut m = (a * gb - b * ga) / (gb - ga);
+        if !(m > a && m < b) {
+            m = 0.5 * (a + b);
+        }
+        let gm = g(m);
+        if gm.abs() <= 1e-14 {
+            return Ok(m);
+        }
+        if gm > 0.0 {
+            (a, ga) = (m, gm);
+            if side == 1 {
+                gb *= 0.5;
+            }
+            side = 1;
+        } else {
+            (b, gb) = (m, gm);
+            if side == -1 {
+                ga *= 0.5;
+            }
+            side = -1;
         }
     }
-    Ok(0.5 * (a + b))
+    // The end whose value lies nearer the target.
+    Ok(if ga.abs() < gb.abs() { a } else { b })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The root search lands within 1e-12 of a known root, in far fewer evaluations
+    /// than bisection's 61 (each one a contact integration for the Hertz law), and
+    /// reports a target out of reach.
+    #[test]
+    fn solve_decreasing_finds_the_root_in_few_evaluations() {
+        for target in [0.9f64, 0.5, 0.2, 0.05] {
+            let calls = std::cell::Cell::new(0);
+            // Decreasing and curved, like restitution against damping.
+            let f = |x: f64| {
+                calls.set(calls.get() + 1);
+                (-x * (1.0 + 0.3 * x)).exp()
+            };
+            let want = (-1.0 + (1.0 - 1.2 * target.ln()).sqrt()) / 0.6;
+            // From a poor guess on either side of the root, and from the end of the range.
+            for guess in [0.1, 2.0, 3.0] {
+                calls.set(0);
+                let x = solve_decreasing(target, (0.0, 3.0), guess, f, "test").unwrap();
+                assert!((x - want).abs() <= 1e-12 * want, "{target}: {x} vs {want}");
+                assert!(calls.get() <= 20, "{target}: {} evaluations", calls.get());
+            }
+        }
+        let e = solve_decreasing(0.001, (0.0, 1.0), 0.5, |x| (-x).exp(), "test");
+        assert!(e.is_err());
+    }
 }

@@ -7,7 +7,7 @@ use super::sizes::Sizes;
 use super::World;
 use crate::dem::contact_state::{PairState, StepEvents};
 use crate::dem::kernel::{self, PairIn};
-use crate::dem::lane::{avx2_dispatch, F4, LANES, V3};
+use crate::dem::lane::{avx2_dispatch, FL, LANES, V3};
 use crate::dem::law::ContactModel;
 use crate::dem::state::{Particles, Vec3};
 use crate::dem::team::{Exec, Parts};
@@ -250,7 +250,7 @@ avx2_dispatch! {
                 rj,
                 hist: V3::from_lanes(|l| hist[k[l]]),
             };
-            let o = kernel::ball_ball::<M, F4>(&c, &inp);
+            let o = kernel::ball_ball::<M, FL>(&c, &inp);
             for (l, &kl) in block.iter().enumerate() {
                 let kl = kl as usize;
                 hist[kl] = o.hist.lane(l);

@@ -1,8 +1,8 @@
 //! What the pair and wall passes need to know about the balls' sizes: one size (the
 //! coefficients are constants, computed at list builds) or several (per contact, from the
-//! two bodies). Both give the kernels lanes of [`F4`]; the passes are compiled for each.
+//! two bodies). Both give the kernels lanes of [`FL`]; the passes are compiled for each.
 
-use crate::dem::lane::{Lane, F4, LANES};
+use crate::dem::lane::{Lane, FL, LANES};
 use crate::dem::law::{Coefs, ContactLaw, LawConst};
 use crate::dem::material::harmonic;
 use crate::dem::narrow;
@@ -31,10 +31,10 @@ pub(crate) trait Sizes: Sync {
         p: &Particles,
         i: &[usize; LANES],
         j: &[usize; LANES],
-    ) -> (LawConst<F4>, F4, F4);
+    ) -> (LawConst<FL>, FL, FL);
     /// Ball–wall constants and radii of the balls b[l], on a chamber wall or on the
     /// substrate (`top`).
-    fn walls(&self, p: &Particles, b: &[usize; LANES], top: bool) -> (LawConst<F4>, F4);
+    fn walls(&self, p: &Particles, b: &[usize; LANES], top: bool) -> (LawConst<FL>, FL);
     /// Radius of ball i.
     fn radius(&self, p: &Particles, i: usize) -> f64;
 }
@@ -42,9 +42,9 @@ pub(crate) trait Sizes: Sync {
 /// Balls of one size and mass.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct OneSize {
-    pub ball: LawConst<F4>,
-    pub wall: LawConst<F4>,
-    pub substrate: LawConst<F4>,
+    pub ball: LawConst<FL>,
+    pub wall: LawConst<FL>,
+    pub substrate: LawConst<FL>,
     pub radius: f64,
     /// r_i + r_j of every pair.
     pub rsum: f64,
@@ -73,15 +73,15 @@ impl Sizes for OneSize {
         _: &Particles,
         _: &[usize; LANES],
         _: &[usize; LANES],
-    ) -> (LawConst<F4>, F4, F4) {
-        let r = F4::splat(self.radius);
+    ) -> (LawConst<FL>, FL, FL) {
+        let r = FL::splat(self.radius);
         (self.ball, r, r)
     }
 
     #[inline(always)]
-    fn walls(&self, _: &Particles, _: &[usize; LANES], top: bool) -> (LawConst<F4>, F4) {
+    fn walls(&self, _: &Particles, _: &[usize; LANES], top: bool) -> (LawConst<FL>, FL) {
         let c = if top { self.substrate } else { self.wall };
-        (c, F4::splat(self.radius))
+        (c, FL::splat(self.radius))
     }
 
     #[inline(always)]
@@ -134,25 +134,25 @@ impl Sizes for Mixed<'_> {
         p: &Particles,
         i: &[usize; LANES],
         j: &[usize; LANES],
-    ) -> (LawConst<F4>, F4, F4) {
+    ) -> (LawConst<FL>, FL, FL) {
         let law = self.ball;
         let k = Coefs::from_lanes(|l| {
             let (r_eff, r_lin) = law.radii(p.radius[i[l]], p.radius[j[l]]);
             law.coefs(r_eff, r_lin, harmonic(p.mass[i[l]], p.mass[j[l]]))
         });
-        let ri = F4(std::array::from_fn(|l| p.radius[i[l]]));
-        let rj = F4(std::array::from_fn(|l| p.radius[j[l]]));
+        let ri = FL(std::array::from_fn(|l| p.radius[i[l]]));
+        let rj = FL(std::array::from_fn(|l| p.radius[j[l]]));
         (law.constants(k, self.dt), ri, rj)
     }
 
     #[inline(always)]
-    fn walls(&self, p: &Particles, b: &[usize; LANES], top: bool) -> (LawConst<F4>, F4) {
+    fn walls(&self, p: &Particles, b: &[usize; LANES], top: bool) -> (LawConst<FL>, FL) {
         let law = if top { self.substrate } else { self.wall };
         let k = Coefs::from_lanes(|l| {
             let (r_eff, r_lin) = law.radii(p.radius[b[l]], f64::INFINITY);
             law.coefs(r_eff, r_lin, p.mass[b[l]])
         });
-        let r = F4(std::array::from_fn(|l| p.radius[b[l]]));
+        let r = FL(std::array::from_fn(|l| p.radius[b[l]]));
         (law.constants(k, self.dt), r)
     }
 

@@ -6,7 +6,7 @@
 use super::sizes::Sizes;
 use crate::dem::contact_state::WallState;
 use crate::dem::kernel::{self, WallIn};
-use crate::dem::lane::{avx2_dispatch, F4, LANES, V3};
+use crate::dem::lane::{avx2_dispatch, FL, LANES, V3};
 use crate::dem::law::{ContactModel, LawKind, LawVisitor};
 use crate::dem::state::{Particles, Vec3};
 use crate::dem::walls::{Wall, WallProbe, WallRole};
@@ -154,12 +154,12 @@ fn flush<M: ContactModel, Z: Sizes>(
     let (c, radius) = z.walls(p, &balls, top);
     let inp = WallIn {
         n: V3::from_lanes(|l| e(l).2.n),
-        delta: F4(std::array::from_fn(|l| e(l).2.delta)),
+        delta: FL(std::array::from_fn(|l| e(l).2.delta)),
         radius,
         v: V3::from_lanes(|l| b.v[e(l).0 as usize]),
         w: V3::from_lanes(|l| b.w[e(l).0 as usize]),
         hist: V3::from_lanes(|l| st.hist[e(l).1 as usize]),
-        s: F4(std::array::from_fn(|l| st.dmax[e(l).1 as usize])),
+        s: FL(std::array::from_fn(|l| st.dmax[e(l).1 as usize])),
     };
     let o = kernel::ball_wall_block::<M>(&c, &inp);
     for (l, &(off, s, pr)) in block.iter().enumerate() {
