@@ -19,12 +19,30 @@ pub struct LogHistogram {
     thresholds: Thresholds,
 }
 
-/// `.0[j]` = the smallest positive f64 whose [`LogHistogram::code`] is >= j + 1 (j = 0 is
-/// the lowest bin's start, j = bins the overflow's); `.1` = bins per unit of log10, for
-/// the guess. A transient cache: equal whatever it
-/// holds, not serialized.
+/// The binning of one (log10_min, log10_max, bins), shared by every histogram with those:
+/// `ext[c]` = the smallest positive f64 whose [`LogHistogram::code`] is >= c (c = 1 is the
+/// lowest bin's start, c = bins + 1 the overflow's), `ext[0]` = -inf, `ext[bins + 2]` =
+/// inf; `slice[s - slice_lo]` = the code at the start of the slice of floats whose bits
+/// >> [`SLICE_SHIFT`] are s. A slice (1/128 of an octave, 0.0024 of a decade) is narrower
+/// than a bin for up to 425 bins a decade (the recorder's: 70), so it holds at most one
+/// threshold: the code is its slice's or one more, found with one comparison (a loop
+/// after it keeps finer binnings exact). Why: the recorder adds three
+/// samples per touching wall contact and step, and the log10 guess with its correction
+/// search cost 8.4 ns an add, ~60 % of the recorder's time (docs/performance.md).
+#[derive(Debug)]
+struct Binning {
+    ext: Vec<f64>,
+    slice: Vec<u16>,
+    slice_lo: u64,
+}
+
+/// Bits of a positive f64 kept for its slice: sign, exponent and 7 bits of mantissa.
+const SLICE_SHIFT: u32 = 45;
+
+/// A transient cache of the histogram's [`Binning`]: equal whatever it holds, not
+/// serialized.
 #[derive(Clone, Debug, Default)]
-struct Thresholds(Vec<f64>, f64);
+struct Thresholds(Option<std::sync::Arc<Binning>>);
 
 impl PartialEq for Thresholds {
     fn eq(&self, _: &Self) -> bool {
@@ -84,29 +102,67 @@ impl LogHistogram {
             .collect()
     }
 
-    /// [`LogHistogram::code`] without a log10: a guess from the float's exponent and a
-    /// quadratic log2 of its mantissa (within ~0.1 bin), corrected against the thresholds.
+    /// This histogram's [`Binning`], built once per process for each (range, bins).
+    fn binning(&self) -> std::sync::Arc<Binning> {
+        use std::sync::{Arc, Mutex, OnceLock};
+        type Key = (u64, u64, usize);
+        static CACHE: OnceLock<Mutex<Vec<(Key, Arc<Binning>)>>> = OnceLock::new();
+        let key = (
+            self.log10_min.to_bits(),
+            self.log10_max.to_bits(),
+            self.counts.len(),
+        );
+        let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+        if let Some((_, b)) = cache
+            .lock()
+            .expect("binning")
+            .iter()
+            .find(|(k, _)| *k == key)
+        {
+            return b.clone();
+        }
+        let t = self.find_thresholds();
+        assert!(t.len() < u16::MAX as usize, "too many bins for a u16 code");
+        let mut ext = Vec::with_capacity(t.len() + 2);
+        ext.push(f64::NEG_INFINITY);
+        ext.extend(&t);
+        ext.push(f64::INFINITY);
+        let slice_lo = t[0].to_bits() >> SLICE_SHIFT;
+        let slice_hi = t[t.len() - 1].to_bits() >> SLICE_SHIFT;
+        let slice = (slice_lo..=slice_hi)
+            .map(|s| self.code(f64::from_bits(s << SLICE_SHIFT).max(f64::MIN_POSITIVE)) as u16)
+            .collect();
+        let b = Arc::new(Binning {
+            ext,
+            slice,
+            slice_lo,
+        });
+        cache.lock().expect("binning").push((key, b.clone()));
+        b
+    }
+
+    /// [`LogHistogram::code`] without a log10, from the float's slice and one comparison
+    /// ([`Binning`]); x > 0 and finite.
     #[inline]
     fn code_fast(&mut self, x: f64) -> usize {
-        let nb = self.counts.len();
-        if self.thresholds.0.is_empty() {
-            let per_log10 = nb as f64 / (self.log10_max - self.log10_min);
-            self.thresholds = Thresholds(self.find_thresholds(), per_log10);
+        if self.thresholds.0.is_none() {
+            self.thresholds = Thresholds(Some(self.binning()));
         }
-        let bits = x.to_bits();
-        let e = ((bits >> 52) & 0x7ff) as f64 - 1023.0;
-        let m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52)) - 1.0;
-        let log10 = (e + m * (1.3465 - 0.3465 * m)) * std::f64::consts::LOG10_2;
-        let f = (log10 - self.log10_min) * self.thresholds.1;
-        let mut c = (f.max(-1.0).min(nb as f64) + 1.0) as usize;
-        let t = &self.thresholds.0;
-        while c > 0 && x < t[c - 1] {
-            c -= 1;
+        let b = self.thresholds.0.as_deref().expect("just set");
+        let s = (x.to_bits() >> SLICE_SHIFT).wrapping_sub(b.slice_lo) as usize;
+        match b.slice.get(s) {
+            Some(&c) => {
+                let mut c = c as usize;
+                c += (x >= b.ext[c + 1]) as usize;
+                while x >= b.ext[c + 1] {
+                    c += 1;
+                }
+                c
+            }
+            // Below the lowest threshold's slice (wrapped) or above the highest's.
+            None if x < b.ext[1] => 0,
+            None => self.counts.len() + 1,
         }
-        while c <= nb && x >= t[c] {
-            c += 1;
-        }
-        c
     }
 
     #[inline]
@@ -239,29 +295,35 @@ mod tests {
         }
     }
 
-    /// The threshold lookup bins every value exactly as the log10 rule does: at each
+    /// The slice lookup bins every value exactly as the log10 rule does: at each
     /// threshold and one ulp below it, and over 200,000 values spread log-uniformly across
-    /// and beyond the recorder's range (1e3 .. 1e16 Pa), subnormals and extremes included.
+    /// and beyond the range (1e3 .. 1e16 Pa for the recorder's), subnormals and extremes
+    /// included; for the recorder's binning, a coarse one and one finer than a slice
+    /// (1,000 bins a decade: the loop after the comparison).
     #[test]
     fn threshold_binning_equals_the_log10_rule() {
-        let mut h = LogHistogram::new(6.0, 13.0, 490);
-        let t = h.find_thresholds();
-        assert_eq!(t.len(), 491);
-        assert!(t.windows(2).all(|w| w[0] < w[1]));
-        let mut xs: Vec<f64> = t
-            .iter()
-            .flat_map(|&x| [x, f64::from_bits(x.to_bits() - 1)])
-            .collect();
-        let mut u = 0x9e3779b97f4a7c15u64;
-        for _ in 0..200_000 {
-            u ^= u << 13;
-            u ^= u >> 7;
-            u ^= u << 17;
-            xs.push(10f64.powf(3.0 + 13.0 * (u >> 11) as f64 / (1u64 << 53) as f64));
-        }
-        xs.extend([f64::MIN_POSITIVE, 1e-310, f64::MAX, 1e6, 1e13]);
-        for &x in &xs {
-            assert_eq!(h.code_fast(x), h.code(x), "x = {x:e}");
+        for (lo, hi, bins) in [(6.0, 13.0, 490), (-3.0, 3.0, 12), (2.0, 3.0, 1000)] {
+            let mut h = LogHistogram::new(lo, hi, bins);
+            let t = h.find_thresholds();
+            assert_eq!(t.len(), bins + 1);
+            assert!(t.windows(2).all(|w| w[0] < w[1]));
+            let mut xs: Vec<f64> = t
+                .iter()
+                .flat_map(|&x| [x, f64::from_bits(x.to_bits() - 1)])
+                .collect();
+            let mut u = 0x9e3779b97f4a7c15u64;
+            let span = hi - lo + 6.0;
+            for _ in 0..200_000 {
+                u ^= u << 13;
+                u ^= u >> 7;
+                u ^= u << 17;
+                let f = (u >> 11) as f64 / (1u64 << 53) as f64;
+                xs.push(10f64.powf(lo - 3.0 + span * f));
+            }
+            xs.extend([f64::MIN_POSITIVE, 1e-310, f64::MAX, 1e6, 1e13]);
+            for &x in &xs {
+                assert_eq!(h.code_fast(x), h.code(x), "x = {x:e}, {bins} bins");
+            }
         }
     }
 }

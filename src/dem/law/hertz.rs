@@ -3,7 +3,9 @@
 //! S_t = 8 G* sqrt(R* delta), elastic Fn = (2/3) S_n delta,
 //! gamma_n,t = 2 sqrt(5/6) beta sqrt(S_n,t m*).
 
-use super::{solve_decreasing, formula_beta, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs};
+use super::{
+    formula_beta, solve_decreasing, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs,
+};
 use super::{LawConst, Normal, TensilePolicy};
 use crate::dem::error::Error;
 use crate::dem::impact::ImpactTheory;
@@ -192,7 +194,13 @@ pub fn calibrate_hertz(e: f64, tensile: TensilePolicy) -> Result<f64, Error> {
     // The linear-oscillator formula is within 1e-5 of the root without clipping
     // (LIGGGHTS' rule) and below it with clipping.
     let guess = formula_beta(e);
-    solve_decreasing(e, (0.0, 3.0), guess, |b| hertz_dimensionless(b, tensile).0, "hertz")
+    solve_decreasing(
+        e,
+        (0.0, 3.0),
+        guess,
+        |b| hertz_dimensionless(b, tensile).0,
+        "hertz",
+    )
 }
 
 #[cfg(test)]

@@ -2,7 +2,9 @@
 //! tangential (Cundall & Strack 1979). Kn = (4/3) E* sqrt(R*) used as a constant,
 //! Ks = Kn / (2 (1 + nu)), c = 2 zeta sqrt(m* K).
 
-use super::{solve_decreasing, formula_beta, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs};
+use super::{
+    formula_beta, solve_decreasing, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs,
+};
 use super::{LawConst, Normal, TensilePolicy};
 use crate::dem::error::Error;
 use crate::dem::impact::ImpactTheory;
