@@ -572,7 +572,7 @@ impl ProcessRun {
                     // Sampled as the world's stages are (the update is every step);
                     // snapshots and frames, rare, are timed whenever they are taken.
                     let mut clock = StageClock::start(self.vibration_steps);
-                    self.recorder.update(&view, frame.velocity(t), in_window);
+                    self.recorder.update(&view, &frame, in_window);
                     self.record_s += clock.lap();
                     let clock = (!due.is_empty() || vtk_due).then(std::time::Instant::now);
                     // (`t` is `t_next`, bit for bit.)

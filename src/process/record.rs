@@ -3,6 +3,7 @@
 //! collision, histograms, and ball snapshots for the motion figure.
 
 use super::stats::LogHistogram;
+use crate::dem::frame::FrameMotion;
 use crate::dem::law::ContactLaw;
 use crate::dem::stress::AreaDefinition;
 use crate::dem::walls::WallRole;
@@ -81,12 +82,13 @@ struct Active {
 }
 
 /// What every ball's update of one step shares: the wall's law, whether it yields, the
-/// chamber's lab velocity, whether the step is in the statistics window.
+/// chamber's motion (its lab velocity is evaluated at an impact's onset only: a sine per
+/// step was ~1 % of a vibration step), whether the step is in the statistics window.
 #[derive(Clone, Copy)]
 struct StepIn<'a> {
     law: &'a ContactLaw,
     yields: bool,
-    frame_vz: f64,
+    frame: &'a FrameMotion,
     in_window: bool,
 }
 
@@ -103,6 +105,22 @@ pub struct WallRecorder {
     /// wall candidates can touch the wall or end a contact (0 after a restore: full scan).
     #[serde(skip)]
     seen_builds: SeenBuilds,
+    /// This step's samples, per touching contact in ball order, added to the histograms
+    /// at the end of the update histogram by histogram (each histogram's additions in the
+    /// same order as one by one, so the same sums; its bins and running values stay in
+    /// registers: 3 histograms touched per contact were the recorder's main cost).
+    #[serde(skip)]
+    step_samples: StepSamples,
+}
+
+/// Transient per-step buffer: equal whatever it holds (empty between updates).
+#[derive(Clone, Debug, Default)]
+struct StepSamples(Vec<[f64; 3]>);
+
+impl PartialEq for StepSamples {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// Transient cache key: never part of a recorder's value (equal whatever it holds).
@@ -126,19 +144,20 @@ impl WallRecorder {
                 .map(|_| LogHistogram::new(HIST_LOG10_MIN_PA, HIST_LOG10_MAX_PA, HIST_BINS))
                 .collect(),
             seen_builds: SeenBuilds(0),
+            step_samples: StepSamples(Vec::with_capacity(balls)),
         }
     }
 
-    /// Feed one step, read through its view (also a step taken ahead). `frame_vz` is the
-    /// chamber's lab velocity; `in_window` selects whether per-step samples enter the
+    /// Feed one step, read through its view (also a step taken ahead). `frame` is the
+    /// chamber's motion; `in_window` selects whether per-step samples enter the
     /// histograms.
-    pub fn update(&mut self, w: &StepView, frame_vz: f64, in_window: bool) {
+    pub fn update(&mut self, w: &StepView, frame: &FrameMotion, in_window: bool) {
         // The wall's law once per step, not per candidate.
         let law = *w.wall_law_of(self.wall_index);
         let step = StepIn {
             law: &law,
             yields: law.model().yields(),
-            frame_vz,
+            frame,
             in_window,
         };
         let builds = w.neighbor_builds();
@@ -153,6 +172,13 @@ impl WallRecorder {
                 self.update_ball(w, i as usize, &step);
             }
         }
+        let buf = &mut self.step_samples.0;
+        for (d, h) in self.samples.iter_mut().enumerate() {
+            for s in buf.iter() {
+                h.add(s[d]);
+            }
+        }
+        buf.clear();
     }
 
     #[inline]
@@ -160,7 +186,7 @@ impl WallRecorder {
         let StepIn {
             law,
             yields,
-            frame_vz,
+            frame,
             in_window,
         } = *step;
         let nw = w.n_walls();
@@ -176,7 +202,7 @@ impl WallRecorder {
                 let v = w.step_velocity(i);
                 let x = w.step_position(i);
                 let mut vl = v;
-                vl.z += frame_vz;
+                vl.z += frame.velocity(t);
                 *a = Active {
                     on: true,
                     onset_s: t,
@@ -211,15 +237,17 @@ impl WallRecorder {
             // so the peaks keep their bits.
             let below_peak = f < a.peak_f * (1.0 - 1e-9);
             a.peak_f = a.peak_f.max(f);
+            let mut sample = [0.0; 3];
             for (d, def) in AreaDefinition::ALL.iter().enumerate() {
                 if !in_window && below_peak && def.rises_with_force_only() {
                     continue;
                 }
                 let s = def.stress(delta, f, r, r_eff, delta, law.e_star_pa);
                 a.peak_s[d] = a.peak_s[d].max(s);
-                if in_window {
-                    self.samples[d].add(s);
-                }
+                sample[d] = s;
+            }
+            if in_window {
+                self.step_samples.0.push(sample);
             }
         } else if a.on {
             let (r_eff, _) = law.radii(w.radius(i), f64::INFINITY);
@@ -291,9 +319,9 @@ impl Recorder {
     }
 
     /// Feed one step (see [`WallRecorder::update`]).
-    pub fn update(&mut self, w: &StepView, frame_vz: f64, in_window: bool) {
-        self.top.update(w, frame_vz, in_window);
-        self.bottom.update(w, frame_vz, in_window);
+    pub fn update(&mut self, w: &StepView, frame: &FrameMotion, in_window: bool) {
+        self.top.update(w, frame, in_window);
+        self.bottom.update(w, frame, in_window);
         if in_window {
             self.ball_ball_onsets += w.events().ball_ball_onsets as u64;
             self.ball_ball_ke_j += w.events().ball_ball_onset_ke_j;
