@@ -22,11 +22,11 @@ pub struct LogHistogram {
 /// The binning of one (log10_min, log10_max, bins), shared by every histogram with those:
 /// `ext[c]` = the smallest positive f64 whose [`LogHistogram::code`] is >= c (c = 1 is the
 /// lowest bin's start, c = bins + 1 the overflow's), `ext[0]` = -inf, `ext[bins + 2]` =
-/// inf; `slice[s - slice_lo]` = the code at the start of the slice of floats whose bits
-/// >> [`SLICE_SHIFT`] are s. A slice (1/128 of an octave, 0.0024 of a decade) is narrower
-/// than a bin for up to 425 bins a decade (the recorder's: 70), so it holds at most one
-/// threshold: the code is its slice's or one more, found with one comparison (a loop
-/// after it keeps finer binnings exact). Why: the recorder adds three
+/// inf; `slice[s - slice_lo]` = the code at the start of slice s, the floats whose bits
+/// shifted right by [`SLICE_SHIFT`] equal s. A slice (1/128 of an octave, 0.0024 of a
+/// decade) is narrower than a bin for up to 425 bins a decade (the recorder's: 70), so it
+/// holds at most one threshold: the code is its slice's or one more, found with one
+/// comparison (a loop after it keeps finer binnings exact). Why: the recorder adds three
 /// samples per touching wall contact and step, and the log10 guess with its correction
 /// search cost 8.4 ns an add, ~60 % of the recorder's time (docs/performance.md).
 #[derive(Debug)]
