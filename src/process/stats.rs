@@ -106,7 +106,8 @@ impl LogHistogram {
     fn binning(&self) -> std::sync::Arc<Binning> {
         use std::sync::{Arc, Mutex, OnceLock};
         type Key = (u64, u64, usize);
-        static CACHE: OnceLock<Mutex<Vec<(Key, Arc<Binning>)>>> = OnceLock::new();
+        type Cache = Mutex<Vec<(Key, Arc<Binning>)>>;
+        static CACHE: OnceLock<Cache> = OnceLock::new();
         let key = (
             self.log10_min.to_bits(),
             self.log10_max.to_bits(),
