@@ -2,7 +2,7 @@
 //! the bodies' state to the force and torques, through a law's [`contact_force`].
 //! The passes in `world/` gather [`LANES`](super::lane::LANES) contacts into [`FL`] lanes; `f64` is one contact.
 
-use super::lane::{avx2_dispatch, Lane, FL, V3};
+use super::lane::{Lane, V3};
 use super::law::{contact_force, ContactModel, LawConst};
 
 /// Inputs of touching ball pairs (i, j).
@@ -106,15 +106,6 @@ pub fn ball_wall<M: ContactModel, L: Lane>(c: &LawConst<L>, p: &WallIn<L>) -> Wa
         fn_n,
         hist,
         s,
-    }
-}
-
-avx2_dispatch! {
-    /// [`ball_wall`] on one block of lanes, out of line: the wall pass's probe loop and
-    /// the kernel then keep their own registers (inlined, the wall pass is slower).
-    #[inline(never)]
-    pub fn ball_wall_block<M: ContactModel>(c: &LawConst<FL>, p: &WallIn<FL>) -> WallOut<FL> {
-        ball_wall::<M, FL>(c, p)
     }
 }
 

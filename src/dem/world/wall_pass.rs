@@ -138,17 +138,23 @@ impl<Z: Sizes> LawVisitor for Flush<'_, '_, '_, Z> {
     }
 }
 
-/// Law `M` on one block of touching contacts (a short block repeats its last contact:
-/// computed, not applied); state and forces written in block order.
-#[inline(always)]
-fn flush<M: ContactModel, Z: Sizes>(
-    z: &Z,
-    p: &Particles,
-    block: &[Pending],
-    b: &mut Bodies,
-    st: &mut WallSlices,
-    top: bool,
-) {
+avx2_dispatch! {
+    /// Law `M` on one block of touching contacts (a short block repeats its last contact:
+    /// computed, not applied); state and forces written in block order. Out of line and
+    /// compiled as one SIMD unit with the kernel, as the pair pass is: the gathers build
+    /// the lanes in registers. (With the kernel alone out of line, the lane inputs went
+    /// through the stack, scalar stores read back as vectors: the store-forwarding stalls
+    /// were ~15 % of the wall pass's samples in `perf`; inlined into the probe loop, LLVM
+    /// scalarised the kernel.)
+    #[inline(never)]
+    fn flush<M: ContactModel, Z: Sizes>(
+        z: &Z,
+        p: &Particles,
+        block: &[Pending],
+        b: &mut Bodies,
+        st: &mut WallSlices,
+        top: bool,
+    ) {
     let e = |l: usize| &block[l.min(block.len() - 1)];
     let balls: [usize; LANES] = std::array::from_fn(|l| b.lo + e(l).0 as usize);
     let (c, radius) = z.walls(p, &balls, top);
@@ -161,7 +167,7 @@ fn flush<M: ContactModel, Z: Sizes>(
         hist: V3::from_lanes(|l| st.hist[e(l).1 as usize]),
         s: FL(std::array::from_fn(|l| st.dmax[e(l).1 as usize])),
     };
-    let o = kernel::ball_wall_block::<M>(&c, &inp);
+    let o = kernel::ball_wall::<M, FL>(&c, &inp);
     for (l, &(off, s, pr)) in block.iter().enumerate() {
         let (off, s) = (off as usize, s as usize);
         st.hist[s] = o.hist.lane(l);
@@ -172,4 +178,5 @@ fn flush<M: ContactModel, Z: Sizes>(
         b.force[off] += o.f.lane(l);
         b.torque[off] += o.t.lane(l);
     }
+}
 }
