@@ -5,6 +5,14 @@ use serde::{Deserialize, Serialize};
 
 pub type Vec3 = Vector3<f64>;
 
+/// Sets every vector to +0.0 as one memset over the flat components (nalgebra's
+/// `Vector3<f64>` is `Pod`); `fill(Vec3::zeros())` became three scalar stores a vector,
+/// ~4 % of a 125-ball step in `perf` (the force and torque sums, every step).
+#[inline]
+pub fn zero_vecs(v: &mut [Vec3]) {
+    bytemuck::cast_slice_mut::<Vec3, f64>(v).fill(0.0);
+}
+
 /// Spheres. Index i is the same ball in every array.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Particles {

@@ -11,7 +11,7 @@ use super::wall_pass::{wall_range, Bodies, Candidates, Pending, WallSlices};
 use super::{bad_ball, Kicked, World};
 use crate::dem::contact_state::WallState;
 use crate::dem::integrate;
-use crate::dem::state::{Particles, Vec3};
+use crate::dem::state::{zero_vecs, Particles, Vec3};
 use crate::dem::team::{Exec, MaxF64, Parts};
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -428,8 +428,8 @@ fn add_pair_buckets<Z>(
     fo: &mut [Vec3],
     to: &mut [Vec3],
 ) {
-    fo.fill(Vec3::zeros());
-    to.fill(Vec3::zeros());
+    zero_vecs(fo);
+    zero_vecs(to);
     for k in 0..c.nchunks {
         if c.pair_i[k * PAIR_CHUNK] as usize >= r.end {
             // Sorted by i (and i < j): no later chunk has a pair of this part.

@@ -9,7 +9,7 @@ use crate::dem::contact_state::{PairState, StepEvents};
 use crate::dem::kernel::{self, PairIn};
 use crate::dem::lane::{avx2_dispatch, FL, LANES, V3};
 use crate::dem::law::ContactModel;
-use crate::dem::state::{Particles, Vec3};
+use crate::dem::state::{zero_vecs, Particles, Vec3};
 use crate::dem::team::{Exec, Parts};
 
 /// Balls per part of the parallel force assembly (also the parts the chunks' contributions
@@ -302,8 +302,8 @@ impl World {
         }
         let mut ev = StepEvents::default();
         if !par {
-            force.fill(Vec3::zeros());
-            torque.fill(Vec3::zeros());
+            zero_vecs(force);
+            zero_vecs(torque);
             let st = PairSlices {
                 hist: &mut ps.hist,
                 touching: &mut ps.touching,
