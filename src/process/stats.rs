@@ -34,6 +34,9 @@ struct Binning {
     ext: Vec<f64>,
     slice: Vec<u16>,
     slice_lo: u64,
+    /// Every slice holds at most one threshold (checked when built): one comparison is
+    /// exact, and the guard loop (a second dependent load) is skipped.
+    one_step: bool,
 }
 
 /// Bits of a positive f64 kept for its slice: sign, exponent and 7 bits of mantissa.
@@ -130,13 +133,18 @@ impl LogHistogram {
         ext.push(f64::INFINITY);
         let slice_lo = t[0].to_bits() >> SLICE_SHIFT;
         let slice_hi = t[t.len() - 1].to_bits() >> SLICE_SHIFT;
-        let slice = (slice_lo..=slice_hi)
+        let slice: Vec<u16> = (slice_lo..=slice_hi)
             .map(|s| self.code(f64::from_bits(s << SLICE_SHIFT).max(f64::MIN_POSITIVE)) as u16)
             .collect();
+        // The last float of each slice at most one code above the slice's start.
+        let one_step = (slice_lo..=slice_hi).zip(&slice).all(|(s, &c)| {
+            self.code(f64::from_bits(((s + 1) << SLICE_SHIFT) - 1)) <= c as usize + 1
+        });
         let b = Arc::new(Binning {
             ext,
             slice,
             slice_lo,
+            one_step,
         });
         cache.lock().expect("binning").push((key, b.clone()));
         b
@@ -155,8 +163,10 @@ impl LogHistogram {
             Some(&c) => {
                 let mut c = c as usize;
                 c += (x >= b.ext[c + 1]) as usize;
-                while x >= b.ext[c + 1] {
-                    c += 1;
+                if !b.one_step {
+                    while x >= b.ext[c + 1] {
+                        c += 1;
+                    }
                 }
                 c
             }
@@ -305,6 +315,8 @@ mod tests {
     fn threshold_binning_equals_the_log10_rule() {
         for (lo, hi, bins) in [(6.0, 13.0, 490), (-3.0, 3.0, 12), (2.0, 3.0, 1000)] {
             let mut h = LogHistogram::new(lo, hi, bins);
+            // One comparison suffices below 425 bins a decade (the guard loop is off).
+            assert_eq!(h.binning().one_step, bins as f64 / (hi - lo) < 425.0);
             let t = h.find_thresholds();
             assert_eq!(t.len(), bins + 1);
             assert!(t.windows(2).all(|w| w[0] < w[1]));
