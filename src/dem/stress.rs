@@ -58,11 +58,32 @@ impl AreaDefinition {
                 2.0 * radius * h - h * h
             }
             AreaDefinition::ForceHertz => {
-                let a = (3.0 * force_n.max(0.0) * r_eff / (4.0 * e_star)).cbrt();
+                let a = Self::force_hertz_radius_cubed(force_n, r_eff, e_star).cbrt();
                 a * a
             }
         };
         std::f64::consts::PI * a2
+    }
+
+    /// a^3 of the force-based Hertz radius, 3 F R* / (4 E*) (Johnson 1985, eq. 4.22): what
+    /// [`AreaDefinition::ForceHertz`] takes the cube root of (a caller may take many at
+    /// once).
+    #[inline]
+    pub fn force_hertz_radius_cubed(force_n: f64, r_eff: f64, e_star: f64) -> f64 {
+        3.0 * force_n.max(0.0) * r_eff / (4.0 * e_star)
+    }
+
+    /// [`AreaDefinition::stress`] of [`AreaDefinition::ForceHertz`] from its radius `a`
+    /// (the cube root of [`AreaDefinition::force_hertz_radius_cubed`]), for a compressive
+    /// force on a positive overlap: the same operations, so the same bits.
+    #[inline]
+    pub fn force_hertz_stress_of_radius(force_n: f64, a: f64) -> f64 {
+        let area = std::f64::consts::PI * (a * a);
+        if area > 0.0 {
+            force_n / area
+        } else {
+            0.0
+        }
     }
 
     /// Contact stress F / A (Pa); zero for a non-compressive force or zero area.

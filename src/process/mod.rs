@@ -1,6 +1,7 @@
 //! The ball impact process on top of the DEM engine: operating conditions, protocol,
 //! recording of substrate contacts, summaries, sweeps (one machine or a Slurm job array).
 
+pub mod cbrt;
 pub mod condition;
 pub mod error;
 pub mod feasibility;

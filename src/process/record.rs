@@ -105,17 +105,40 @@ pub struct WallRecorder {
     /// wall candidates can touch the wall or end a contact (0 after a restore: full scan).
     #[serde(skip)]
     seen_builds: SeenBuilds,
-    /// This step's samples, per touching contact in ball order, added to the histograms
-    /// at the end of the update histogram by histogram (each histogram's additions in the
-    /// same order as one by one, so the same sums; its bins and running values stay in
-    /// registers: 3 histograms touched per contact were the recorder's main cost).
+    /// This step's samples, per touching contact in ball order, completed and added to
+    /// the histograms at the end of the update: the force-based stresses' cube roots eight
+    /// at a time (`process::cbrt`, the bits of `f64::cbrt`), then histogram by histogram
+    /// (each histogram's additions in the same order as one by one, so the same sums; its
+    /// bins and running values stay in registers: 3 histograms touched per contact were
+    /// the recorder's main cost).
     #[serde(skip)]
     step_samples: StepSamples,
 }
 
-/// Transient per-step buffer: equal whatever it holds (empty between updates).
+/// Transient per-step buffers: equal whatever they hold (scratch of an update).
 #[derive(Clone, Debug, Default)]
-struct StepSamples(Vec<[f64; 3]>);
+struct StepSamples {
+    samples: Vec<Sample>,
+    /// The step's force-based radii (cube roots of their a^3).
+    roots: Vec<f64>,
+}
+
+/// One touching contact's samples of a step in the window: the ball, its normal force
+/// and its stress per area definition; the force-based one holds a^3 until the step's
+/// cube roots are taken together ([`crate::process::cbrt`]).
+#[derive(Clone, Copy, Debug)]
+struct Sample {
+    ball: u32,
+    force_n: f64,
+    stress_pa: [f64; 3],
+}
+
+/// [`AreaDefinition::ForceHertz`]'s place in [`AreaDefinition::ALL`].
+const FORCE_HERTZ: usize = 2;
+const _: () = assert!(matches!(
+    AreaDefinition::ALL[FORCE_HERTZ],
+    AreaDefinition::ForceHertz
+));
 
 impl PartialEq for StepSamples {
     fn eq(&self, _: &Self) -> bool {
@@ -144,7 +167,10 @@ impl WallRecorder {
                 .map(|_| LogHistogram::new(HIST_LOG10_MIN_PA, HIST_LOG10_MAX_PA, HIST_BINS))
                 .collect(),
             seen_builds: SeenBuilds(0),
-            step_samples: StepSamples(Vec::with_capacity(balls)),
+            step_samples: StepSamples {
+                samples: Vec::with_capacity(balls),
+                roots: Vec::with_capacity(balls),
+            },
         }
     }
 
@@ -172,13 +198,28 @@ impl WallRecorder {
                 self.update_ball(w, i as usize, &step);
             }
         }
-        let buf = &mut self.step_samples.0;
-        for (d, h) in self.samples.iter_mut().enumerate() {
-            for s in buf.iter() {
-                h.add(s[d]);
+        let StepSamples {
+            samples: buf,
+            roots,
+        } = &mut self.step_samples;
+        if !buf.is_empty() {
+            // The force-based stresses: the step's cube roots at once, then each peak.
+            roots.clear();
+            roots.extend(buf.iter().map(|s| s.stress_pa[FORCE_HERTZ]));
+            crate::process::cbrt::cbrt_in_place(roots);
+            for (s, &a) in buf.iter_mut().zip(roots.iter()) {
+                let sf = AreaDefinition::force_hertz_stress_of_radius(s.force_n, a);
+                s.stress_pa[FORCE_HERTZ] = sf;
+                let p = &mut self.active[s.ball as usize].peak_s[FORCE_HERTZ];
+                *p = p.max(sf);
             }
+            for (d, h) in self.samples.iter_mut().enumerate() {
+                for s in buf.iter() {
+                    h.add(s.stress_pa[d]);
+                }
+            }
+            buf.clear();
         }
-        buf.clear();
     }
 
     #[inline]
@@ -242,12 +283,21 @@ impl WallRecorder {
                 if !in_window && below_peak && def.rises_with_force_only() {
                     continue;
                 }
+                if in_window && d == FORCE_HERTZ {
+                    // Its cube root and peak at the end of the update, with the step's others.
+                    sample[d] = AreaDefinition::force_hertz_radius_cubed(f, r_eff, law.e_star_pa);
+                    continue;
+                }
                 let s = def.stress(delta, f, r, r_eff, delta, law.e_star_pa);
                 a.peak_s[d] = a.peak_s[d].max(s);
                 sample[d] = s;
             }
             if in_window {
-                self.step_samples.0.push(sample);
+                self.step_samples.samples.push(Sample {
+                    ball: i as u32,
+                    force_n: f,
+                    stress_pa: sample,
+                });
             }
         } else if a.on {
             let (r_eff, _) = law.radii(w.radius(i), f64::INFINITY);
