@@ -59,11 +59,12 @@ pub(super) type Pending = (u32, u32, WallProbe);
 
 avx2_dispatch! {
     /// Wall by wall, probes the candidates of balls `b.lo..` (resetting the state of
-    /// contacts that ended) into `buf`, then runs the wall's law on blocks of `LANES`
-    /// touching contacts; each ball's wall forces are added in wall order after whatever
-    /// `b.force` holds. Calls `touched(offset)` for each touching contact (a ball on two
-    /// walls twice). `buf` holds at least one entry per candidate. Wall by wall, not ball
-    /// by ball: the probe of one wall shape runs in a loop of its own.
+    /// contacts that ended) into `buf`, then runs the walls' law on blocks of `LANES`
+    /// touching contacts of the consecutive walls that share it (the side and the bottom:
+    /// fewer part-filled blocks); each ball's wall forces are added in wall order after
+    /// whatever `b.force` holds. Calls `touched(offset)` for each touching contact (a
+    /// ball on two walls twice). `buf` holds at least one entry per candidate. Wall by
+    /// wall, not ball by ball: the probe of one wall shape runs in a loop of its own.
     pub(super) fn wall_range<Z: Sizes, T: FnMut(usize)>(
         z: &Z,
         cand: Candidates,
@@ -76,10 +77,13 @@ avx2_dispatch! {
         let (mut b, mut st, mut touched) = (b, st, touched);
         let nw = cand.walls.len();
         let (lo, hi) = (b.lo, b.lo + b.x.len());
+        // Touching contacts wait in `buf` until the next wall has another law: the chamber
+        // walls (side, bottom) share blocks, contacts in wall order, so each ball still
+        // gets its wall forces in wall order.
+        let mut np = 0usize;
         for (w, balls) in cand.by_wall.iter().enumerate() {
             let first = balls.partition_point(|&i| (i as usize) < lo);
             let end = balls.partition_point(|&i| (i as usize) < hi);
-            let mut np = 0usize;
             for &i in &balls[first..end] {
                 let o = i as usize - lo;
                 let s = o * nw + w;
@@ -101,10 +105,11 @@ avx2_dispatch! {
                     }
                 }
             }
-            if np == 0 {
+            let top = cand.walls[w].role == WallRole::Top;
+            let next_top = cand.walls.get(w + 1).map(|x| x.role == WallRole::Top);
+            if np == 0 || next_top == Some(top) {
                 continue;
             }
-            let top = cand.walls[w].role == WallRole::Top;
             let kind = if top { cand.substrate } else { cand.chamber };
             kind.visit(Flush {
                 z,
@@ -114,11 +119,12 @@ avx2_dispatch! {
                 st: &mut st,
                 top,
             });
+            np = 0;
         }
     }
 }
 
-/// The touching contacts of one wall under its law.
+/// The touching contacts of one or more walls under their law.
 struct Flush<'a, 'b, 'c, Z> {
     z: &'a Z,
     p: &'a Particles,
