@@ -104,13 +104,25 @@ unsafe fn touching_avx2(
     // x, y, z of a ball; the fourth lane is not read (it would run past the last ball).
     let xyz = _mm256_setr_epi64x(-1, -1, -1, 0);
     let r2 = _mm256_set1_pd(rsum2);
+    // Every ball index checked once for the whole list (one vectorised max), not per
+    // pair (the per-lane checks were ~1/6 of the loop's instructions).
+    let top = pair_i.iter().chain(pair_j).fold(0u32, |a, &b| a.max(b));
+    assert!(
+        n == 0 || (top as usize) < nb,
+        "pair names a ball outside the system"
+    );
     let mut m = 0usize;
     let mut k = 0usize;
     while k + 4 <= n {
         let sq = |l: usize| {
-            let (i, j) = (pair_i[k + l] as usize, pair_j[k + l] as usize);
-            assert!(i.max(j) < nb, "pair names a ball outside the system");
-            // SAFETY: i, j < pos.len(); Vec3 is three contiguous f64 (nalgebra's
+            // SAFETY: k + l < n = pair_i.len() = pair_j.len() (checked by the caller).
+            let (i, j) = unsafe {
+                (
+                    *pair_i.get_unchecked(k + l) as usize,
+                    *pair_j.get_unchecked(k + l) as usize,
+                )
+            };
+            // SAFETY: i, j <= top < pos.len(); Vec3 is three contiguous f64 (nalgebra's
             // ArrayStorage); the masked load reads three of them.
             let (a, b) = unsafe {
                 (
@@ -132,14 +144,16 @@ unsafe fn touching_avx2(
         // Compress: the offsets of the set lanes, as one 4 x u32 store at touch[m..m + 4]
         // (m <= k, so the store stays inside the first k + 4 <= n entries; entries past
         // the new count are overwritten later or ignored).
-        let dst = &mut touch[m..m + 4];
         let offs = _mm_loadu_si128(COMPRESS[now as usize].as_ptr() as *const __m128i);
         let idx = _mm_add_epi32(_mm_set1_epi32(k as i32), offs);
-        // SAFETY: `dst` holds four u32 (checked by the slice above).
-        unsafe { _mm_storeu_si128(dst.as_mut_ptr() as *mut __m128i, idx) };
+        // SAFETY: m <= k and k + 4 <= n <= touch.len() (checked by the caller).
+        unsafe { _mm_storeu_si128(touch.as_mut_ptr().add(m) as *mut __m128i, idx) };
         m += now.count_ones() as usize;
-        let w = &was[k..k + 4];
-        let was_bits = w[0] as u32 | (w[1] as u32) << 1 | (w[2] as u32) << 2 | (w[3] as u32) << 3;
+        // The four flags as bits: each bool byte's bit 0 to bit 7, then the byte signs.
+        // SAFETY: k + 4 <= n <= was.len() (checked by the caller); a bool is 0 or 1.
+        let flags = unsafe { (was.as_ptr().add(k) as *const u32).read_unaligned() };
+        let spread = _mm_slli_epi64::<7>(_mm_cvtsi32_si128(flags as i32));
+        let was_bits = (_mm_movemask_epi8(spread) & 0xf) as u32;
         let sep = was_bits & !now;
         if sep != 0 {
             for l in 0..4 {
