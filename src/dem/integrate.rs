@@ -59,16 +59,17 @@ avx2_dispatch! {
         let Some(refs) = refs else {
             return f64::INFINITY;
         };
-        let mut m = [0.0f64; 4];
+        // Eight running maxima: one zmm with AVX-512 (four were ~2 % slower a step).
+        let mut m = [0.0f64; 8];
         let xs: &[Vec3] = bytemuck::cast_slice(x);
-        let mut blocks = xs.chunks_exact(4).zip(refs.chunks_exact(4));
+        let mut blocks = xs.chunks_exact(8).zip(refs.chunks_exact(8));
         for (a, r) in blocks.by_ref() {
-            for l in 0..4 {
+            for l in 0..8 {
                 let d2 = (a[l] - r[l]).norm_squared();
                 m[l] = if d2 > m[l] { d2 } else { m[l] };
             }
         }
-        let rest = xs.len() / 4 * 4;
+        let rest = xs.len() / 8 * 8;
         for (a, r) in xs[rest..].iter().zip(&refs[rest..]) {
             let d2 = (a - r).norm_squared();
             m[0] = if d2 > m[0] { d2 } else { m[0] };
@@ -90,18 +91,18 @@ avx2_dispatch! {
         cv: f64,
         cw: f64,
     ) -> (f64, bool) {
-        let mut m = [0.0f64; 4];
+        let mut m = [0.0f64; 8];
         // x * 0 is 0 for a finite x and NaN otherwise; NaN stays in the sum.
-        let mut z = [0.0f64; 4];
+        let mut z = [0.0f64; 8];
         for (w, &t) in w.iter_mut().zip(t) {
             *w += t * cw;
         }
         for ((v, f), x) in v
-            .chunks_exact_mut(4)
-            .zip(f.chunks_exact(4))
-            .zip(x.chunks_exact(4))
+            .chunks_exact_mut(8)
+            .zip(f.chunks_exact(8))
+            .zip(x.chunks_exact(8))
         {
-            for l in 0..4 {
+            for l in 0..8 {
                 let nv = v[l] + f[l] * cv;
                 v[l] = nv;
                 let v2 = nv * nv;
@@ -109,7 +110,7 @@ avx2_dispatch! {
                 z[l] += (nv + x[l]) * 0.0;
             }
         }
-        let k = v.len() / 4 * 4;
+        let k = v.len() / 8 * 8;
         for ((v, &f), &x) in v[k..].iter_mut().zip(&f[k..]).zip(&x[k..]) {
             let nv = *v + f * cv;
             *v = nv;
