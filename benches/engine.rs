@@ -1,6 +1,7 @@
 //! Criterion benchmarks: the contact force kernel, one whole time step of the paper's
-//! case (125 balls of 5 mm in the vibrating cylinder), and the decision layer (`predict`
-//! and `recommend` on the shipped models, target < 50 ms each, model loading included).
+//! case (125 balls of 5 mm in the vibrating cylinder), the decision layer (`predict`
+//! and `recommend` on the shipped models, target < 50 ms each, model loading included),
+//! and the recorder's per-sample costs (cube roots in lanes, histogram samples).
 
 use bic::dem::law::{ContactInput, ContactLaw, LawConfig, LawKind};
 use bic::dem::material::Material;
@@ -72,5 +73,38 @@ fn decision(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, force_kernel, whole_step, decision);
+/// The recorder's per-sample costs: one step's 13 force-based cube roots (lanes, the
+/// bits of `f64::cbrt`) and 39 histogram samples of resting-contact stresses.
+fn recorder(c: &mut Criterion) {
+    let roots: Vec<f64> = (0..13).map(|k| 1e-13 * (1.0 + 0.07 * k as f64)).collect();
+    c.bench_function("cbrt_13_in_lanes", |b| {
+        let mut x = roots.clone();
+        b.iter(|| {
+            x.copy_from_slice(&roots);
+            bic::process::cbrt::cbrt_in_place(black_box(&mut x));
+            black_box(&x);
+        })
+    });
+    c.bench_function("cbrt_13_scalar", |b| {
+        let mut x = roots.clone();
+        b.iter(|| {
+            x.copy_from_slice(&roots);
+            for v in black_box(&mut x).iter_mut() {
+                *v = v.cbrt();
+            }
+            black_box(&x);
+        })
+    });
+    let stresses: Vec<f64> = (0..39).map(|k| 3e8 * (1.0 + 0.05 * k as f64)).collect();
+    c.bench_function("histogram_39_samples", |b| {
+        let mut h = bic::process::stats::LogHistogram::new(6.0, 13.0, 490);
+        b.iter(|| {
+            for &s in black_box(&stresses) {
+                h.add(s);
+            }
+        })
+    });
+}
+
+criterion_group!(benches, force_kernel, whole_step, decision, recorder);
 criterion_main!(benches);
