@@ -25,15 +25,10 @@ pub fn cbrt_in_place(xs: &mut [f64]) {
     }
 }
 
+/// The lane passes' AVX-512 subset (`dem::lane`) and FMA.
 #[cfg(target_arch = "x86_64")]
 fn has_avx512_fma() -> bool {
-    use std::sync::OnceLock;
-    static HAS: OnceLock<bool> = OnceLock::new();
-    *HAS.get_or_init(|| {
-        std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512dq")
-            && std::arch::is_x86_feature_detected!("fma")
-    })
+    crate::dem::lane::has_avx512() && std::arch::is_x86_feature_detected!("fma")
 }
 
 #[cfg(target_arch = "x86_64")]
