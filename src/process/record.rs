@@ -123,13 +123,20 @@ struct StepSamples {
     roots: Vec<f64>,
 }
 
-/// One touching contact's samples of a step in the window: the ball, its normal force
-/// and its stress per area definition; the force-based one holds a^3 until the step's
-/// cube roots are taken together ([`crate::process::cbrt`]).
+impl PartialEq for StepSamples {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// One touching contact's samples of a step in the window: the ball, its normal force,
+/// a^3 of its force-based radius (rooted with the step's others, [`crate::process::cbrt`])
+/// and its stress per area definition (the force-based one once rooted).
 #[derive(Clone, Copy, Debug)]
 struct Sample {
     ball: u32,
     force_n: f64,
+    radius_cubed_m3: f64,
     stress_pa: [f64; 3],
 }
 
@@ -139,12 +146,6 @@ const _: () = assert!(matches!(
     AreaDefinition::ALL[FORCE_HERTZ],
     AreaDefinition::ForceHertz
 ));
-
-impl PartialEq for StepSamples {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
 
 /// Transient cache key: never part of a recorder's value (equal whatever it holds).
 #[derive(Clone, Copy, Debug, Default)]
@@ -205,7 +206,7 @@ impl WallRecorder {
         if !buf.is_empty() {
             // The force-based stresses: the step's cube roots at once, then each peak.
             roots.clear();
-            roots.extend(buf.iter().map(|s| s.stress_pa[FORCE_HERTZ]));
+            roots.extend(buf.iter().map(|s| s.radius_cubed_m3));
             crate::process::cbrt::cbrt_in_place(roots);
             for (s, &a) in buf.iter_mut().zip(roots.iter()) {
                 let sf = AreaDefinition::force_hertz_stress_of_radius(s.force_n, a);
@@ -285,7 +286,6 @@ impl WallRecorder {
                 }
                 if in_window && d == FORCE_HERTZ {
                     // Its cube root and peak at the end of the update, with the step's others.
-                    sample[d] = AreaDefinition::force_hertz_radius_cubed(f, r_eff, law.e_star_pa);
                     continue;
                 }
                 let s = def.stress(delta, f, r, r_eff, delta, law.e_star_pa);
@@ -296,6 +296,11 @@ impl WallRecorder {
                 self.step_samples.samples.push(Sample {
                     ball: i as u32,
                     force_n: f,
+                    radius_cubed_m3: AreaDefinition::force_hertz_radius_cubed(
+                        f,
+                        r_eff,
+                        law.e_star_pa,
+                    ),
                     stress_pa: sample,
                 });
             }

@@ -14,9 +14,10 @@ pub struct LogHistogram {
     /// Values below / above the range (counted in n, sum, max).
     pub under: u64,
     pub over: u64,
-    /// The values at which the bin changes, found once from the log10 rule itself.
+    /// The binning (the values at which the bin changes, found once from the log10 rule
+    /// itself), shared per process.
     #[serde(skip)]
-    thresholds: Thresholds,
+    binning: BinningCache,
 }
 
 /// The binning of one (log10_min, log10_max, bins), shared by every histogram with those:
@@ -45,9 +46,9 @@ const SLICE_SHIFT: u32 = 45;
 /// A transient cache of the histogram's [`Binning`]: equal whatever it holds, not
 /// serialized.
 #[derive(Clone, Debug, Default)]
-struct Thresholds(Option<std::sync::Arc<Binning>>);
+struct BinningCache(Option<std::sync::Arc<Binning>>);
 
-impl PartialEq for Thresholds {
+impl PartialEq for BinningCache {
     fn eq(&self, _: &Self) -> bool {
         true
     }
@@ -64,7 +65,7 @@ impl LogHistogram {
             max: 0.0,
             under: 0,
             over: 0,
-            thresholds: Thresholds::default(),
+            binning: BinningCache::default(),
         }
     }
 
@@ -82,7 +83,7 @@ impl LogHistogram {
         }
     }
 
-    /// The thresholds of [`Thresholds`], by bisection over the bit patterns of the
+    /// The thresholds of a [`Binning`] (`ext` without its padding), by bisection over the bit patterns of the
     /// positive floats (ordered as integers): 62 log10 per threshold, once per histogram.
     fn find_thresholds(&self) -> Vec<f64> {
         let (lo0, hi0) = (f64::MIN_POSITIVE.to_bits(), f64::MAX.to_bits());
@@ -106,7 +107,7 @@ impl LogHistogram {
     }
 
     /// This histogram's [`Binning`], built once per process for each (range, bins).
-    fn binning(&self) -> std::sync::Arc<Binning> {
+    fn shared_binning(&self) -> std::sync::Arc<Binning> {
         use std::sync::{Arc, Mutex, OnceLock};
         type Key = (u64, u64, usize);
         type Cache = Mutex<Vec<(Key, Arc<Binning>)>>;
@@ -154,10 +155,10 @@ impl LogHistogram {
     /// ([`Binning`]); x > 0 and finite.
     #[inline]
     fn code_fast(&mut self, x: f64) -> usize {
-        if self.thresholds.0.is_none() {
-            self.thresholds = Thresholds(Some(self.binning()));
+        if self.binning.0.is_none() {
+            self.binning = BinningCache(Some(self.shared_binning()));
         }
-        let b = self.thresholds.0.as_deref().expect("just set");
+        let b = self.binning.0.as_deref().expect("just set");
         let s = (x.to_bits() >> SLICE_SHIFT).wrapping_sub(b.slice_lo) as usize;
         match b.slice.get(s) {
             Some(&c) => {
@@ -316,7 +317,7 @@ mod tests {
         for (lo, hi, bins) in [(6.0, 13.0, 490), (-3.0, 3.0, 12), (2.0, 3.0, 1000)] {
             let mut h = LogHistogram::new(lo, hi, bins);
             // One comparison suffices below 425 bins a decade (the guard loop is off).
-            assert_eq!(h.binning().one_step, bins as f64 / (hi - lo) < 425.0);
+            assert_eq!(h.shared_binning().one_step, bins as f64 / (hi - lo) < 425.0);
             let t = h.find_thresholds();
             assert_eq!(t.len(), bins + 1);
             assert!(t.windows(2).all(|w| w[0] < w[1]));
