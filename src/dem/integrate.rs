@@ -3,7 +3,7 @@
 //! largest speed, any non-finite value) are exact in any order, so the parallel loops give
 //! the serial loops' bits.
 
-use super::lane::avx2_dispatch;
+use super::lane::simd_dispatch;
 use super::state::{Particles, Vec3};
 use super::team::{Exec, MaxF64, Parts};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -28,7 +28,7 @@ fn flat_mut(v: &mut [Vec3]) -> &mut [f64] {
     bytemuck::cast_slice_mut(v)
 }
 
-avx2_dispatch! {
+simd_dispatch! {
     /// Kick and drift of one chunk, component by component (the per-ball loop's operations
     /// on each component, so the same bits; one-size: the factors are shared, so the loop
     /// vectorises), then the largest squared displacement from `refs` ball by ball.
@@ -78,7 +78,7 @@ avx2_dispatch! {
     }
 }
 
-avx2_dispatch! {
+simd_dispatch! {
     /// Second half kick of one chunk, component by component; returns an upper bound of the
     /// largest squared speed (3 x the largest squared component) and whether any velocity or
     /// position component is non-finite.

@@ -1,6 +1,7 @@
 //! Contact geometry, written once over [`Lane`]: ball–ball and ball–wall contacts from
 //! the bodies' state to the force and torques, through a law's [`contact_force`].
-//! The passes in `world/` gather [`LANES`](super::lane::LANES) contacts into [`FL`] lanes; `f64` is one contact.
+//! The passes in `world/` gather [`LANES`](super::lane::LANES) contacts into [`FL`]
+//! lanes; `f64` is one contact.
 
 use super::lane::{Lane, V3};
 use super::law::{contact_force, ContactModel, LawConst};

@@ -77,7 +77,7 @@ impl FL {
     }
 }
 
-macro_rules! f4_binop {
+macro_rules! fl_binop {
     ($tr:ident, $f:ident, $op:tt) => {
         impl $tr for FL {
             type Output = FL;
@@ -88,10 +88,10 @@ macro_rules! f4_binop {
         }
     };
 }
-f4_binop!(Add, add, +);
-f4_binop!(Sub, sub, -);
-f4_binop!(Mul, mul, *);
-f4_binop!(Div, div, /);
+fl_binop!(Add, add, +);
+fl_binop!(Sub, sub, -);
+fl_binop!(Mul, mul, *);
+fl_binop!(Div, div, /);
 
 impl Neg for FL {
     type Output = FL;
@@ -268,7 +268,7 @@ pub(crate) fn has_avx512() -> bool {
 /// blocks' worth of the kernel's dependent chains of roots and divisions: 1.065x
 /// particle-steps/s against AVX2 at 4 lanes (`bench/ab/run.sh`, 3 rounds, 125 balls);
 /// on an AVX2-only CPU 8 lanes are two ymm each (0.98x against 4 lanes there).
-macro_rules! avx2_dispatch {
+macro_rules! simd_dispatch {
     ($(#[$m:meta])* $vis:vis fn $name:ident $(<$($g:ident: $b:path),*>)? ($($a:ident: $t:ty),* $(,)?) $(-> $r:ty)? $body:block) => {
         $(#[$m])*
         $vis fn $name $(<$($g: $b),*>)? ($($a: $t),*) $(-> $r)? {
@@ -297,4 +297,4 @@ macro_rules! avx2_dispatch {
         }
     };
 }
-pub(crate) use avx2_dispatch;
+pub(crate) use simd_dispatch;

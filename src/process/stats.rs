@@ -83,8 +83,9 @@ impl LogHistogram {
         }
     }
 
-    /// The thresholds of a [`Binning`] (`ext` without its padding), by bisection over the bit patterns of the
-    /// positive floats (ordered as integers): 62 log10 per threshold, once per histogram.
+    /// The thresholds of a [`Binning`] (`ext` without its padding), by bisection over
+    /// the bit patterns of the positive floats (ordered as integers): 62 log10 per
+    /// threshold, once per binning.
     fn find_thresholds(&self) -> Vec<f64> {
         let (lo0, hi0) = (f64::MIN_POSITIVE.to_bits(), f64::MAX.to_bits());
         (1..=self.counts.len() + 1)

@@ -7,7 +7,7 @@ use super::sizes::Sizes;
 use super::World;
 use crate::dem::contact_state::{PairState, StepEvents};
 use crate::dem::kernel::{self, PairIn};
-use crate::dem::lane::{avx2_dispatch, FL, LANES, V3};
+use crate::dem::lane::{simd_dispatch, FL, LANES, V3};
 use crate::dem::law::ContactModel;
 use crate::dem::state::{zero_vecs, Particles, Vec3};
 use crate::dem::team::{Exec, Parts};
@@ -207,7 +207,7 @@ pub(super) struct PairSlices<'a> {
     pub fn_n: &'a mut [f64],
 }
 
-avx2_dispatch! {
+simd_dispatch! {
     /// The pair pass over one range of the list (`pair_i`, `pair_j` and `st` cover the same
     /// pairs): the narrow phase into `touch`, which resets the state of pairs that
     /// separated, then law `M` on `LANES` touching pairs at once; in pair order, each

@@ -6,7 +6,7 @@
 use super::sizes::Sizes;
 use crate::dem::contact_state::WallState;
 use crate::dem::kernel::{self, WallIn};
-use crate::dem::lane::{avx2_dispatch, FL, LANES, V3};
+use crate::dem::lane::{simd_dispatch, FL, LANES, V3};
 use crate::dem::law::{ContactModel, LawKind, LawVisitor};
 use crate::dem::state::{Particles, Vec3};
 use crate::dem::walls::{Wall, WallProbe, WallRole};
@@ -57,7 +57,7 @@ pub(super) struct Candidates<'a> {
 /// A touching candidate waiting for its lane block: ball offset, slot, probe.
 pub(super) type Pending = (u32, u32, WallProbe);
 
-avx2_dispatch! {
+simd_dispatch! {
     /// Wall by wall, probes the candidates of balls `b.lo..` (resetting the state of
     /// contacts that ended) into `buf`, then runs the walls' law on blocks of `LANES`
     /// touching contacts of the consecutive walls that share it (the side and the bottom:
@@ -144,7 +144,7 @@ impl<Z: Sizes> LawVisitor for Flush<'_, '_, '_, Z> {
     }
 }
 
-avx2_dispatch! {
+simd_dispatch! {
     /// Law `M` on one block of touching contacts (a short block repeats its last contact:
     /// computed, not applied); state and forces written in block order. Out of line and
     /// compiled as one SIMD unit with the kernel, as the pair pass is: the gathers build
