@@ -13,6 +13,7 @@
 pub mod data;
 pub mod error;
 pub mod features;
+pub mod gp;
 pub mod illustrative;
 pub mod io;
 pub mod model;
