@@ -21,6 +21,7 @@ pub mod predict;
 pub mod stats;
 pub mod summary;
 pub mod surface;
+pub mod surrogate;
 
 pub use data::{
     load_adhesion_csv, write_adhesion_csv, AdhesionData, AdhesionRecord, AdhesionUnit, TestMethod,

@@ -325,6 +325,7 @@ fn substrate_statistics_reach_predict_when_the_surface_carries_them() {
             s.summary.substrate = Some(SubstrateStats {
                 uniformity_cv: 0.3 + 0.02 * i as f64,
                 coverage_time_s: Some(CoverageStat {
+                    attainable_share: None,
                     value: Some(10.0 + i as f64),
                     k_impacts: if i == 0 { k } else { 1 },
                     stress_threshold_mpa: 1000.0,

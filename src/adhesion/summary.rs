@@ -131,6 +131,10 @@ pub struct CoverageStat {
     pub k_impacts: u32,
     pub stress_threshold_mpa: f64,
     pub area_share: f64,
+    /// Share of the disc that is ever covered (bins with a qualifying impact); absent in
+    /// summaries from before it was written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attainable_share: Option<f64>,
 }
 
 /// One `summary.json`.

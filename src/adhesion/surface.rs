@@ -22,6 +22,7 @@ use super::features::{
 };
 use super::stats::mean;
 use super::summary::{common_law, load_summaries, CoverageDef, LoadedSummary, SummaryRef};
+use super::surrogate::{Estimate, NodeData, Surrogate, SurrogateIndex};
 use super::{Error, Result};
 use serde::{Deserialize, Serialize};
 use spade::{DelaunayTriangulation, Point2, Triangulation};
@@ -30,7 +31,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 /// Artifact schema identifier.
-pub const SURFACE_SCHEMA: &str = "bic.dem_surface/2";
+pub const SURFACE_SCHEMA: &str = "bic.dem_surface/3";
 
 /// Relative slack of the node validity checks (rounding in the summaries' JSON).
 const ORDER_SLACK: f64 = 1e-9;
@@ -55,6 +56,13 @@ pub struct SurfaceNode {
     /// The statistics window of its runs (s), where recorded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub window_s: Option<f64>,
+    /// Top-surface peak-stress histogram (the law's area definition), pooled over the
+    /// seeds: (bin k of the 10-a-decade grid, count); empty when a seed has none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stress_counts: Vec<(i32, u64)>,
+    /// Share of the disc ever covered at the coverage definition: seed mean and sd.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attainable_share: Option<(f64, f64)>,
 }
 
 impl SurfaceNode {
@@ -121,6 +129,97 @@ pub struct DemSurface {
     /// The thresholds of the nodes' `coverage_time_s` (absent when the nodes carry none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coverage: Option<CoverageDef>,
+    /// The Gaussian-process surrogate that answers queries; absent when a node lacks its
+    /// impact histogram, and then the natural-neighbour interpolation answers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surrogate: Option<Surrogate>,
+    /// The surrogate's leave-one-out calibration per statistic (empty without one).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub surrogate_loo: BTreeMap<Feature, Calibration>,
+}
+
+/// Leave-one-out calibration of one statistic: each node is left out, the surrogate
+/// refitted on the others and its 95 % predictive interval for the node's observed seed
+/// mean (the condition's mean plus the node's own noise) checked.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    pub nodes: usize,
+    /// Nodes whose observed mean lies inside the interval.
+    pub inside: usize,
+    /// inside / nodes.
+    pub coverage: f64,
+    /// RMS error of the point prediction (relative; absolute for fractions).
+    pub rms: f64,
+}
+
+fn beyond_total(c: &[(i32, u64)]) -> u64 {
+    c.iter().map(|x| x.1).sum()
+}
+
+/// The surrogate's leave-one-out calibration over `nodes` (refits in parallel).
+pub fn surrogate_loo(
+    b: &Bounds,
+    nodes: &[SurfaceNode],
+    features: &[Feature],
+) -> BTreeMap<Feature, Calibration> {
+    use rayon::prelude::*;
+    let data = node_data(b, nodes);
+    let per_node: Vec<Vec<(Feature, bool, f64)>> = (0..nodes.len())
+        .into_par_iter()
+        .map(|i| {
+            let others: Vec<SurfaceNode> = nodes
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| *k != i)
+                .map(|(_, n)| n.clone())
+                .collect();
+            let Some(g) = fit_surrogate(b, &others, features) else {
+                return vec![];
+            };
+            let Some(ix) = g.index() else { return vec![] };
+            let others_data = node_data(b, &others);
+            let extra = g.node_noise(&others_data, &data[i]);
+            let v = ix.query(data[i].x, Some(&extra));
+            v.stats
+                .iter()
+                .filter_map(|(f, e)| {
+                    let obs = *nodes[i].values_si.get(f)?;
+                    let err = if is_fraction(*f) || obs == 0.0 {
+                        e.value - obs
+                    } else {
+                        (e.value - obs) / obs
+                    };
+                    // A sample fraction resolves 1 / impacts: 0 observed means "below it".
+                    let slack = if is_fraction(*f) {
+                        1.0 / beyond_total(&nodes[i].stress_counts).max(1) as f64
+                    } else {
+                        0.0
+                    };
+                    Some((*f, e.lower - slack <= obs && obs <= e.upper + slack, err))
+                })
+                .collect()
+        })
+        .collect();
+    let mut out: BTreeMap<Feature, (usize, usize, f64)> = BTreeMap::new();
+    for (f, inside, err) in per_node.into_iter().flatten() {
+        let e = out.entry(f).or_insert((0, 0, 0.0));
+        e.0 += 1;
+        e.1 += usize::from(inside);
+        e.2 += err * err;
+    }
+    out.into_iter()
+        .map(|(f, (n, k, ss))| {
+            (
+                f,
+                Calibration {
+                    nodes: n,
+                    inside: k,
+                    coverage: k as f64 / n as f64,
+                    rms: (ss / n as f64).sqrt(),
+                },
+            )
+        })
+        .collect()
 }
 
 /// A query outside the simulated design.
@@ -144,6 +243,11 @@ pub struct SurfaceValue {
     pub at_node: Option<usize>,
     /// Node indices and natural-neighbour weights.
     pub weights: Vec<(usize, f64)>,
+    /// Each statistic's value, 95 % interval and sd from the surrogate (SI); empty on
+    /// the natural-neighbour path.
+    pub estimates_si: BTreeMap<Feature, Estimate>,
+    /// Share of the disc ever covered at the coverage definition.
+    pub attainable_share: Option<Estimate>,
     pub warnings: Vec<String>,
 }
 
@@ -213,7 +317,15 @@ pub fn check_valid(values: &FeatureValues) -> Result<(), NotADistribution> {
     Ok(())
 }
 
-fn node(p: &DemPoint) -> SurfaceNode {
+fn node(p: &DemPoint, summaries: &[LoadedSummary], area: &str) -> SurfaceNode {
+    let seeds: Vec<&LoadedSummary> = summaries
+        .iter()
+        .filter(|s| {
+            p.summaries
+                .iter()
+                .any(|r| r.path == s.path.display().to_string())
+        })
+        .collect();
     SurfaceNode {
         d_m: p.d_m,
         ff: p.ff,
@@ -222,7 +334,81 @@ fn node(p: &DemPoint) -> SurfaceNode {
         values_si: p.values_si.clone(),
         seed_sd_si: p.seed_sd_si.clone(),
         window_s: p.window_s,
+        stress_counts: pooled_stress_counts(&seeds, area).unwrap_or_default(),
+        attainable_share: attainable_of(&seeds),
     }
+}
+
+/// The seeds' peak-stress histograms added bin by bin; None when a seed has none (or
+/// its histogram holds impacts outside the grid).
+fn pooled_stress_counts(seeds: &[&LoadedSummary], area: &str) -> Option<Vec<(i32, u64)>> {
+    use crate::process::impact_histogram::{self as ih, Slot};
+    let q = ih::stress_quantity(area)?;
+    let mut acc: BTreeMap<i32, u64> = BTreeMap::new();
+    for s in seeds {
+        let path = s.path.parent()?.join(ih::FILE);
+        if !path.exists() {
+            return None;
+        }
+        let shown = path.display().to_string();
+        let h = ih::read(&path, &shown, "bic report --histograms DIR").ok()?;
+        for &(slot, c) in h.of(q.name) {
+            match slot {
+                Slot::Bin(k) => *acc.entry(k).or_insert(0) += c,
+                _ => return None,
+            }
+        }
+    }
+    (!acc.is_empty()).then(|| acc.into_iter().collect())
+}
+
+/// Mean and sample sd over the seeds of the share of the disc ever covered.
+fn attainable_of(seeds: &[&LoadedSummary]) -> Option<(f64, f64)> {
+    let v: Vec<f64> = seeds
+        .iter()
+        .map(|s| {
+            s.summary
+                .substrate
+                .as_ref()?
+                .coverage_time_s
+                .as_ref()?
+                .attainable_share
+        })
+        .collect::<Option<_>>()?;
+    (!v.is_empty()).then(|| (mean(&v), super::stats::sample_sd(&v)))
+}
+
+/// The surrogate's inputs, one per node.
+pub fn node_data(b: &Bounds, nodes: &[SurfaceNode]) -> Vec<NodeData> {
+    nodes
+        .iter()
+        .map(|n| {
+            let p = scaled(b, n.d_m, n.ff);
+            NodeData {
+                x: [p.x, p.y],
+                seeds: n.seeds(),
+                stress_counts: n.stress_counts.clone(),
+                values_si: n.values_si.clone(),
+                seed_sd_si: n.seed_sd_si.clone(),
+                attainable_share: n.attainable_share,
+            }
+        })
+        .collect()
+}
+
+/// Fit the surrogate over `nodes` (None when a node lacks its histogram).
+pub fn fit_surrogate(b: &Bounds, nodes: &[SurfaceNode], features: &[Feature]) -> Option<Surrogate> {
+    if nodes.iter().any(|n| n.stress_counts.is_empty()) {
+        return None;
+    }
+    let thresholds: Vec<u32> = features
+        .iter()
+        .filter_map(|f| match f {
+            Feature::FractionAbove(t) => Some(*t),
+            _ => None,
+        })
+        .collect();
+    Surrogate::fit(&node_data(b, nodes), features, thresholds)
 }
 
 /// Node positions in the scaled plane.
@@ -312,7 +498,10 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
             p.summaries[0].path, p.amplitude_m, p.frequency_hz
         )));
     }
-    let nodes: Vec<SurfaceNode> = points.iter().map(node).collect();
+    let nodes: Vec<SurfaceNode> = points
+        .iter()
+        .map(|p| node(p, summaries, &area_definition))
+        .collect();
     for n in &nodes {
         check_valid(&n.values_si).map_err(|e| {
             Error::Summary(format!(
@@ -345,6 +534,12 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
     let loo = leave_one_out(&nodes, &pos, &features, &log_features);
     let multi_seed_nodes = nodes.iter().filter(|n| n.seeds() >= 2).count();
     let pooled_seed_sd = pooled_seed_sd(&nodes, &features);
+    let surrogate = fit_surrogate(&bounds, &nodes, &features);
+    let surrogate_loo = if surrogate.is_some() {
+        surrogate_loo(&bounds, &nodes, &features)
+    } else {
+        BTreeMap::new()
+    };
     Ok(DemSurface {
         schema: SURFACE_SCHEMA.into(),
         crate_version: env!("CARGO_PKG_VERSION").into(),
@@ -361,6 +556,8 @@ pub fn build_surface(summaries: &[LoadedSummary]) -> Result<DemSurface> {
         pooled_seed_sd,
         summaries: summaries.iter().map(|s| s.reference()).collect(),
         coverage: common_coverage(summaries).or_else(|| partial_coverage(summaries)),
+        surrogate,
+        surrogate_loo,
     })
 }
 
@@ -507,6 +704,7 @@ pub fn surface_to_file(dem_dirs: &[PathBuf], out: &Path) -> Result<DemSurface> {
 pub struct SurfaceIndex<'a> {
     pub surface: &'a DemSurface,
     tri: Tri,
+    surrogate: Option<SurrogateIndex<'a>>,
 }
 
 impl DemSurface {
@@ -519,7 +717,19 @@ impl DemSurface {
         let tri = triangulate(pos).ok_or_else(|| {
             Error::Degenerate("the DEM surface's nodes do not span an area".into())
         })?;
-        Ok(SurfaceIndex { surface: self, tri })
+        let surrogate = match &self.surrogate {
+            Some(s) => Some(s.index().ok_or_else(|| {
+                Error::Degenerate(
+                    "the DEM surface's Gaussian processes are not positive definite: rerun `bic fit`".into(),
+                )
+            })?),
+            None => None,
+        };
+        Ok(SurfaceIndex {
+            surface: self,
+            tri,
+            surrogate,
+        })
     }
 
     /// The node nearest to (d, ff) in the scaled plane.
@@ -615,6 +825,34 @@ impl SurfaceIndex<'_> {
             seed_se_si.insert(*f, se);
             interpolation_sd_si.insert(*f, interp);
         }
+        let mut estimates_si = BTreeMap::new();
+        let mut attainable_share = None;
+        if let Some(g) = &self.surrogate {
+            let p = scaled(&s.bounds, d_m, ff);
+            let sv = g.query([p.x, p.y], None);
+            for (f, e) in &sv.stats {
+                if !values_si.contains_key(f) && !matches!(f, Feature::CoverageTimeS) {
+                    continue;
+                }
+                values_si.insert(*f, e.value);
+                let se = seed_se_si.get(f).copied().unwrap_or(0.0);
+                seed_se_si.insert(*f, se.min(e.sd));
+                interpolation_sd_si.insert(*f, (e.sd * e.sd - se * se).max(0.0).sqrt());
+            }
+            estimates_si = sv.stats;
+            attainable_share = sv.attainable_share;
+            // Coverage time: only where the share of the disc ever covered reaches the
+            // definition's share.
+            if let (Some(a), Some(c)) = (attainable_share, &s.coverage) {
+                if a.value < c.area_share {
+                    values_si.remove(&Feature::CoverageTimeS);
+                    seed_se_si.remove(&Feature::CoverageTimeS);
+                    interpolation_sd_si.remove(&Feature::CoverageTimeS);
+                    estimates_si.remove(&Feature::CoverageTimeS);
+                }
+            }
+            estimates_si.retain(|f, _| values_si.contains_key(f));
+        }
         if let Some(common) = s.common_window_s() {
             for (i, x) in &w {
                 let n = &s.nodes[*i];
@@ -653,6 +891,8 @@ impl SurfaceIndex<'_> {
             interpolation_sd_si,
             at_node,
             weights: w,
+            estimates_si,
+            attainable_share,
             warnings,
         })
     }
@@ -714,6 +954,23 @@ impl fmt::Display for DemSurface {
                 (format!("{:.4}", l.rms), " (absolute)")
             };
             write!(f, "\n    {k}: {v}{u} over {} nodes", l.nodes)?;
+        }
+        if !self.surrogate_loo.is_empty() {
+            write!(f, "\n  Gaussian-process surrogate (answers queries), leave-one-out over the nodes: share of held-out node means inside their 95 % interval; RMS error")?;
+            for (k, c) in &self.surrogate_loo {
+                let rms = if is_fraction(*k) {
+                    format!("{:.4} (absolute)", c.rms)
+                } else {
+                    format!("{:.1} %", c.rms * 100.0)
+                };
+                write!(
+                    f,
+                    "\n    {k}: {}/{} = {:.0} %; {rms}",
+                    c.inside,
+                    c.nodes,
+                    c.coverage * 100.0
+                )?;
+            }
         }
         Ok(())
     }

@@ -223,6 +223,7 @@ fn optional_substrate_statistics_only_where_every_weighted_node_has_them() {
         s.summary.substrate = (node != 0).then(|| SubstrateStats {
             uniformity_cv: 0.3 + 0.01 * node as f64,
             coverage_time_s: Some(CoverageStat {
+                attainable_share: None,
                 // Node 7 never covers its share.
                 value: (node != 7).then_some(10.0 + node as f64),
                 k_impacts: 1,
