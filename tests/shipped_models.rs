@@ -60,11 +60,13 @@ fn predict_on_shipped_models() {
     assert!(e.contains("--simulate"), "{e}");
 }
 
-/// At a DEM node (5 mm, 188 balls: three seeds of the decision design) the surface gives
-/// the mean of its seeds' statistics, so predicting from the surface equals the model
-/// applied to the seed means of the committed summaries.
+/// At a DEM node (5 mm, 188 balls: three seeds of the decision design) the surrogate
+/// smooths the node's seed means: the model's feature lies within its own 95 % interval
+/// of the committed seeds' mean, its sd is within 4x the seed standard error (the
+/// comonotone draws of the stress distribution are conservative: docs/adhesion.md §8),
+/// and between nodes (4 mm, ff 0.25) the sd is larger than at the node.
 #[test]
-fn surface_prediction_equals_node_seed_means() {
+fn surface_prediction_at_a_node_holds_the_seed_means() {
     let (m, s, _) = load_models(None).unwrap();
     let sums = load_summaries(&root().join("data/dem/design/hertz")).unwrap();
     let node: Vec<_> = sums
@@ -72,18 +74,42 @@ fn surface_prediction_equals_node_seed_means() {
         .filter(|x| x.path.to_string_lossy().contains("/d5_n188_s"))
         .collect();
     assert_eq!(node.len(), 3, "three seeds of 5 mm / 188 are shipped");
-    let mut means = bic::adhesion::features::FeatureValues::new();
+    let ix = s.index().unwrap();
+    let c = paper_condition(5e-3, Amount::Balls(188)).unwrap();
+    let at = predict(&c, &m, &ix).unwrap();
+    assert_eq!(at.dem.at_node, Some(true));
+    let between = predict(
+        &paper_condition(4e-3, Amount::FillFraction(0.25)).unwrap(),
+        &m,
+        &ix,
+    )
+    .unwrap();
     for f in m.features.iter().map(|d| d.name) {
         let v: Vec<f64> = node.iter().map(|x| f.value_si(x).unwrap()).collect();
-        means.insert(f, v.iter().sum::<f64>() / v.len() as f64);
+        let mean = f.si_to_key(v.iter().sum::<f64>() / 3.0);
+        let sd_seeds = {
+            let mk = v.iter().map(|x| f.si_to_key(*x)).collect::<Vec<_>>();
+            let mm = mk.iter().sum::<f64>() / 3.0;
+            (mk.iter().map(|x| (x - mm).powi(2)).sum::<f64>() / 2.0).sqrt() / 3f64.sqrt()
+        };
+        let u = &at.features[&f.name()];
+        let sd = (u.seed_se.powi(2) + u.interpolation_sd.powi(2)).sqrt();
+        assert!(
+            (u.value - mean).abs() <= 1.96 * sd,
+            "{f}: {} vs seeds {mean} (sd {sd})",
+            u.value
+        );
+        assert!(
+            sd <= 4.0 * sd_seeds.max(1e-12),
+            "{f}: sd {sd} vs seed se {sd_seeds}"
+        );
+        let b = &between.features[&f.name()];
+        let sd_b = (b.seed_se.powi(2) + b.interpolation_sd.powi(2)).sqrt();
+        assert!(
+            sd_b > sd,
+            "{f}: sd between nodes {sd_b} <= at the node {sd}"
+        );
     }
-    let (from_means, _) = m.predict_values(&means).unwrap();
-    let c = paper_condition(5e-3, Amount::Balls(188)).unwrap();
-    let from_surface = predict(&c, &m, &s.index().unwrap()).unwrap();
-    assert_eq!(from_surface.dem.at_node, Some(true));
-    let a = from_means.mean_si / 1e6;
-    let b = from_surface.adhesion_mpa.unwrap().mean;
-    assert!((a - b).abs() < 1e-9 * a.abs().max(1.0), "{a} vs {b}");
     // And one summary alone is one seed, not the node.
     let one = predict_from_summary(&node[0].summary, None, &m).unwrap();
     assert!(one.adhesion_mpa.unwrap().mean.is_finite());

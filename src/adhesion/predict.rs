@@ -62,11 +62,39 @@ pub struct DemUsed {
     pub nodes: Vec<NodeWeight>,
     /// Simulated only: the summary file, when known.
     pub summary: Option<SummaryRef>,
-    /// Values in the unit each key names (MPa for `_mpa`).
+    /// Values in the unit each key names (MPa for `_mpa`), all from one distribution
+    /// per condition on the surrogate path (docs/adhesion.md §8).
     pub stats: BTreeMap<String, f64>,
+    /// The surrogate's 95 % interval of each statistic, same units (empty when simulated
+    /// or on the natural-neighbour path).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub stats_interval_95: BTreeMap<String, Interval95>,
     /// Uniformity and coverage time of the substrate, when the DEM carries them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub substrate: Option<SubstrateOut>,
+}
+
+/// A 95 % interval in the unit of its key.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Interval95 {
+    pub lower: f64,
+    pub upper: f64,
+}
+
+/// How long the substrate takes to be covered (design.md `coverage_time_s`): `value` is
+/// null when the share is never reached (`attainable_share` below it).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CoverageTimeOut {
+    pub value: Option<f64>,
+    pub lower: Option<f64>,
+    pub upper: Option<f64>,
+    /// Share of the disc ever hit at the definition's stress (its 95 % interval).
+    pub attainable_share: Option<f64>,
+    pub attainable_share_lower: Option<f64>,
+    pub attainable_share_upper: Option<f64>,
+    pub k_impacts: u32,
+    pub stress_threshold_mpa: f64,
+    pub area_share: f64,
 }
 
 /// Where and how long the substrate is hammered at this condition (issue 21's statistics).
@@ -186,6 +214,15 @@ pub struct Prediction {
     pub data_is_illustrative: bool,
     /// Model id: SHA-256 of the model artifact's compact JSON.
     pub model: String,
+    /// Coverage of the substrate (surface path, where the design carries it).
+    #[serde(default)]
+    pub coverage_time_s: Option<CoverageTimeOut>,
+    /// Uniformity CV of the impact density (value), where the design carries it.
+    #[serde(default)]
+    pub uniformity_cv: Option<f64>,
+    /// True when a model feature lies outside its training range.
+    #[serde(default)]
+    pub extrapolation: bool,
     pub warnings: Vec<String>,
 }
 
@@ -249,6 +286,7 @@ struct Inputs {
     values: FeatureValues,
     seed_se: FeatureValues,
     interpolation_sd: FeatureValues,
+    coverage_time_s: Option<CoverageTimeOut>,
     warnings: Vec<String>,
 }
 
@@ -330,6 +368,12 @@ fn finish(model: &AdhesionModel, model_id: &str, inp: Inputs) -> Result<Predicti
             "the interval's lower bound is below zero: the model is very uncertain here".into(),
         );
     }
+    let extrapolation = model.features.iter().any(|d| {
+        inp.values
+            .get(&d.name)
+            .is_some_and(|v| *v < d.min_si || *v > d.max_si)
+    });
+    let uniformity_cv = inp.values.get(&Feature::UniformityCv).copied();
     Ok(Prediction {
         condition: inp.condition,
         feasibility: inp.feasibility,
@@ -343,6 +387,9 @@ fn finish(model: &AdhesionModel, model_id: &str, inp: Inputs) -> Result<Predicti
         lower_bound_passes_iso_13779_15mpa: lower_pass,
         data_is_illustrative: model.data_is_illustrative,
         model: model_id.to_string(),
+        coverage_time_s: inp.coverage_time_s,
+        uniformity_cv,
+        extrapolation,
         warnings,
     })
 }
@@ -395,6 +442,34 @@ fn predict_with_id(
     if sv.at_node.is_none() {
         warnings.push("between simulated nodes: DEM statistics are interpolated (their error is part of the interval); `bic predict --simulate` runs this condition".into());
     }
+    let stats_interval_95 = sv
+        .estimates_si
+        .iter()
+        .map(|(f, e)| {
+            (
+                f.name(),
+                Interval95 {
+                    lower: f.si_to_key(e.lower),
+                    upper: f.si_to_key(e.upper),
+                },
+            )
+        })
+        .collect();
+    let coverage_time_s = s.coverage.and_then(|c| {
+        let a = sv.attainable_share;
+        let t = sv.estimates_si.get(&Feature::CoverageTimeS);
+        (a.is_some() || t.is_some()).then(|| CoverageTimeOut {
+            value: t.map(|e| e.value),
+            lower: t.map(|e| e.lower),
+            upper: t.map(|e| e.upper),
+            attainable_share: a.map(|e| e.value),
+            attainable_share_lower: a.map(|e| e.lower),
+            attainable_share_upper: a.map(|e| e.upper),
+            k_impacts: c.k_impacts,
+            stress_threshold_mpa: c.stress_threshold_mpa,
+            area_share: c.area_share,
+        })
+    });
     let dem = DemUsed {
         source: "surface".into(),
         law: s.law.clone(),
@@ -403,6 +478,7 @@ fn predict_with_id(
         nodes,
         summary: None,
         stats: stats_out(&sv.values_si),
+        stats_interval_95,
         substrate: substrate_out(
             &sv.values_si,
             |f| {
@@ -423,6 +499,7 @@ fn predict_with_id(
             values: sv.values_si,
             seed_se: sv.seed_se_si,
             interpolation_sd: sv.interpolation_sd_si,
+            coverage_time_s,
             warnings,
         },
     )
@@ -527,6 +604,7 @@ pub fn predict_from_summary(
         nodes: vec![],
         summary: summary_ref,
         stats: stats_out(&values),
+        stats_interval_95: BTreeMap::new(),
         substrate: substrate_out(
             &values,
             |_| None,
@@ -543,6 +621,20 @@ pub fn predict_from_summary(
             values,
             seed_se: FeatureValues::new(),
             interpolation_sd: FeatureValues::new(),
+            coverage_time_s: summary.substrate.as_ref().and_then(|sub| {
+                let c = sub.coverage_time_s.as_ref()?;
+                Some(CoverageTimeOut {
+                    value: c.value,
+                    lower: None,
+                    upper: None,
+                    attainable_share: c.attainable_share,
+                    attainable_share_lower: None,
+                    attainable_share_upper: None,
+                    k_impacts: c.k_impacts,
+                    stress_threshold_mpa: c.stress_threshold_mpa,
+                    area_share: c.area_share,
+                })
+            }),
             warnings: vec!["one fresh simulation (one seed): the seed spread is not in the interval; run more seeds (--seed) for it".into()],
         },
     )
@@ -585,16 +677,31 @@ impl fmt::Display for Prediction {
             "DEM ({}, law {}, area {}{how}):",
             self.dem.source, self.dem.law, self.dem.area_definition
         )?;
-        for key in [
-            "stress_peak_mean_mpa",
-            "stress_peak_p90_mpa",
-            "stress_peak_max_mpa",
-            "top_impacts_per_s",
-            "ke_rel_j_per_s",
-            "ke_lab_j_per_s",
-        ] {
-            if let Some(v) = self.dem.stats.get(key) {
-                writeln!(f, "  {key} = {v:.4}")?;
+        for (key, v) in &self.dem.stats {
+            match self.dem.stats_interval_95.get(key) {
+                Some(i) => writeln!(f, "  {key} = {v:.4} [{:.4}, {:.4}]", i.lower, i.upper)?,
+                None => writeln!(f, "  {key} = {v:.4}")?,
+            }
+        }
+        if !self.dem.stats_interval_95.is_empty() {
+            writeln!(f, "  ([..]: 95 % interval of the condition's mean from the surrogate; quantiles and fractions from one distribution)")?;
+        }
+        if let Some(c) = &self.coverage_time_s {
+            let share =
+                |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{:.0} %", v * 100.0));
+            match (c.value, c.lower, c.upper) {
+                (Some(v), Some(lo), Some(hi)) => writeln!(
+                    f,
+                    "coverage: {:.0} % of the disc with >= {} impacts above {} MPa in {v:.1} s [{lo:.1}, {hi:.1}] ({:.1} min); ever covered {} [{}, {}]",
+                    c.area_share * 100.0, c.k_impacts, c.stress_threshold_mpa, v / 60.0,
+                    share(c.attainable_share), share(c.attainable_share_lower), share(c.attainable_share_upper)
+                )?,
+                _ => writeln!(
+                    f,
+                    "coverage: {:.0} % of the disc with >= {} impacts above {} MPa is never reached: only {} [{}, {}] of it is ever hit that hard",
+                    c.area_share * 100.0, c.k_impacts, c.stress_threshold_mpa,
+                    share(c.attainable_share), share(c.attainable_share_lower), share(c.attainable_share_upper)
+                )?,
             }
         }
         if let Some(sub) = &self.dem.substrate {
@@ -688,6 +795,39 @@ pub struct RecommendOptions {
     pub max_balls: usize,
     /// Largest number of ball counts tried per size (spread evenly in ff).
     pub counts_per_size: usize,
+    /// Treatment time the part gets (s): conditions that do not cover the required share
+    /// in it are excluded.
+    pub treatment_s: f64,
+    /// Largest uniformity CV accepted (None: any).
+    pub max_cv: Option<f64>,
+    /// Ranking key.
+    pub rank_by: RankBy,
+    /// Let conditions whose model features lie outside the training range rank above
+    /// those inside it.
+    pub allow_extrapolation: bool,
+}
+
+/// What `recommend` ranks by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RankBy {
+    /// The lower bound of the adhesion interval, then the mean.
+    Adhesion,
+    /// The coverage time (physics only, no adhesion model), then its upper bound.
+    CoverageTime,
+}
+
+/// Default treatment time (s): 10 minutes, a stated assumption the engineer overrides
+/// with `--treatment-min` (the paper's text does not give its treatment time).
+pub const DEFAULT_TREATMENT_S: f64 = 600.0;
+
+/// A condition left out of the ranking, with why.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Excluded {
+    pub condition: ConditionOut,
+    /// `never_covers`, `too_slow`, `coverage_unknown` or `too_uneven`.
+    pub code: String,
+    pub reason: String,
 }
 
 /// Ball sizes commonly sold for ball-impact and milling media, mm (the CLI's default).
@@ -700,6 +840,10 @@ impl Default for RecommendOptions {
             min_balls: 1,
             max_balls: 1_000_000,
             counts_per_size: 120,
+            treatment_s: DEFAULT_TREATMENT_S,
+            max_cv: None,
+            rank_by: RankBy::Adhesion,
+            allow_extrapolation: false,
         }
     }
 }
@@ -720,6 +864,12 @@ pub struct Recommendation {
     /// Warnings of the ranked predictions, each once.
     pub warnings: Vec<String>,
     pub ranked: Vec<Ranked>,
+    /// Evaluated conditions that cannot do the job, each with its reason.
+    pub excluded: Vec<Excluded>,
+    pub treatment_s: f64,
+    pub max_cv: Option<f64>,
+    pub rank_by: RankBy,
+    pub allow_extrapolation: bool,
 }
 
 /// Rank buyable conditions (sizes from `opts`, integer ball counts, feasible, inside the
@@ -750,13 +900,33 @@ pub fn recommend(
             )));
         }
     }
+    if !(opts.treatment_s.is_finite() && opts.treatment_s > 0.0) {
+        return Err(Error::Invalid(format!(
+            "--treatment-min: {} min; allowed: a time > 0 min",
+            opts.treatment_s / 60.0
+        )));
+    }
+    if let Some(cv) = opts.max_cv {
+        if !(cv.is_finite() && cv > 0.0) {
+            return Err(Error::Invalid(format!(
+                "--max-cv: {cv}; allowed: a coefficient of variation > 0"
+            )));
+        }
+    }
+    // One line per size: 5,5 or 5,5.0000001 is one size.
+    let mut sizes: Vec<f64> = Vec::new();
+    for &d in &opts.sizes_m {
+        if !sizes.iter().any(|x| (x - d).abs() <= 1e-6 * d) {
+            sizes.push(d);
+        }
+    }
     let model_id = model.id();
     let mut rejected: BTreeMap<String, usize> = BTreeMap::new();
     let mut reject = |why: &str| *rejected.entry(why.into()).or_insert(0) += 1;
     let mut max_feasible = BTreeMap::new();
     let mut out = Vec::new();
     let (f0, f1) = (s.bounds.ff_min, s.bounds.ff_max);
-    for &d in &opts.sizes_m {
+    for &d in &sizes {
         let v_ball = std::f64::consts::PI / 6.0 * d.powi(3);
         let n_of = |ff: f64| (ff * FF_REFERENCE_VOLUME_M3 / v_ball).round().max(1.0) as usize;
         let n_max = feasibility::max_feasible_balls(d, &Chamber::default());
@@ -797,22 +967,67 @@ pub fn recommend(
             out.push(predict_with_id(&c, model, &model_id, surface)?);
         }
     }
+    let evaluated = out.len();
+    let mut excluded = Vec::new();
+    out.retain(|p| match exclusion(p, opts) {
+        None => true,
+        Some((code, reason)) => {
+            *rejected.entry(code.into()).or_insert(0) += 1;
+            excluded.push(Excluded {
+                condition: p.condition.clone(),
+                code: code.into(),
+                reason,
+            });
+            false
+        }
+    });
+    let extrapolating = |p: &Prediction| {
+        !opts.allow_extrapolation && opts.rank_by == RankBy::Adhesion && p.extrapolation
+    };
+    let cov = |p: &Prediction, up: bool| {
+        p.coverage_time_s
+            .and_then(|c| if up { c.upper } else { c.value })
+            .unwrap_or(f64::INFINITY)
+    };
     out.sort_by(|a, b| {
         let (ka, kb) = (a.bounds(), b.bounds());
-        kb.0.total_cmp(&ka.0)
-            .then(kb.1.total_cmp(&ka.1))
+        let by_key = match opts.rank_by {
+            RankBy::Adhesion => kb.0.total_cmp(&ka.0).then(kb.1.total_cmp(&ka.1)),
+            RankBy::CoverageTime => cov(a, false)
+                .total_cmp(&cov(b, false))
+                .then(cov(a, true).total_cmp(&cov(b, true))),
+        };
+        extrapolating(a)
+            .cmp(&extrapolating(b))
+            .then(by_key)
             .then(a.condition.d_mm.total_cmp(&b.condition.d_mm))
             .then(a.condition.balls.cmp(&b.condition.balls))
     });
     let warnings = unique_warnings(&out);
-    Ok(Recommendation {
-        criterion: format!(
-            "lower bound of the {:.0} % combined interval (regression, seed spread, interpolation), then the mean",
-            model.interval.level * 100.0
+    let criterion = match opts.rank_by {
+        RankBy::Adhesion => format!(
+            "lower bound of the {:.0} % combined adhesion interval, then the mean{}",
+            model.interval.level * 100.0,
+            if opts.allow_extrapolation {
+                ""
+            } else {
+                "; conditions whose model features lie outside the training range rank after every condition inside it"
+            }
         ),
-        sizes_mm: opts.sizes_m.iter().map(|d| d * 1e3).collect(),
+        RankBy::CoverageTime => {
+            "coverage time (physics only: no adhesion model), then its upper bound".into()
+        }
+    };
+    Ok(Recommendation {
+        criterion,
+        excluded,
+        treatment_s: opts.treatment_s,
+        max_cv: opts.max_cv,
+        rank_by: opts.rank_by,
+        allow_extrapolation: opts.allow_extrapolation,
+        sizes_mm: sizes.iter().map(|d| d * 1e3).collect(),
         balls_range: (opts.min_balls, opts.max_balls),
-        evaluated: out.len(),
+        evaluated,
         rejected,
         max_feasible_balls: max_feasible,
         data_is_illustrative: model.data_is_illustrative,
@@ -830,6 +1045,93 @@ pub fn recommend(
     })
 }
 
+/// `recommend`'s coverage flags must name the design's coverage definition (the
+/// surrogate is fitted for that one); a flag left out takes it.
+pub fn check_coverage_definition(
+    s: &DemSurface,
+    share: Option<f64>,
+    k: Option<u32>,
+    stress_mpa: Option<f64>,
+) -> Result<()> {
+    let Some(c) = s.coverage else {
+        return Ok(());
+    };
+    let bad = |flag: &str, given: String, have: String| {
+        Err(Error::Invalid(format!(
+            "{flag}: {given}; allowed: {have}, the coverage definition the design's substrate maps were reduced with (k = {}, {} MPa, share {}); another definition needs the design refitted with it (`bic simulate --coverage-k/--coverage-stress-mpa/--coverage-share` per condition)",
+            c.k_impacts, c.stress_threshold_mpa, c.area_share
+        )))
+    };
+    if let Some(q) = share {
+        if (q - c.area_share).abs() > 1e-9 {
+            return bad("--coverage-share", q.to_string(), c.area_share.to_string());
+        }
+    }
+    if let Some(k) = k {
+        if k != c.k_impacts {
+            return bad("--coverage-k", k.to_string(), c.k_impacts.to_string());
+        }
+    }
+    if let Some(x) = stress_mpa {
+        if (x - c.stress_threshold_mpa).abs() > 1e-9 {
+            return bad(
+                "--coverage-stress-mpa",
+                format!("{x} MPa"),
+                format!("{} MPa", c.stress_threshold_mpa),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Why a condition cannot do the job in the stated time, or None.
+fn exclusion(p: &Prediction, opts: &RecommendOptions) -> Option<(&'static str, String)> {
+    let t = opts.treatment_s;
+    let Some(c) = p.coverage_time_s else {
+        return Some((
+            "coverage_unknown",
+            "the design carries no coverage time here: simulate it (`bic simulate`)".into(),
+        ));
+    };
+    let what = format!(
+        "{:.0} % of the disc with >= {} impacts above {} MPa",
+        c.area_share * 100.0,
+        c.k_impacts,
+        c.stress_threshold_mpa
+    );
+    match (c.value, c.attainable_share) {
+        (None, a) => {
+            return Some((
+                "never_covers",
+                format!(
+                    "never covers {what}: only {} of the disc is ever hit that hard",
+                    a.map_or("an unknown share".into(), |a| format!("{:.0} %", a * 100.0))
+                ),
+            ))
+        }
+        (Some(v), _) if v > t => return Some((
+            "too_slow",
+            format!(
+                "covers {what} in {:.1} min [{:.1}, {:.1}], more than the treatment time {:.1} min",
+                v / 60.0,
+                c.lower.unwrap_or(v) / 60.0,
+                c.upper.unwrap_or(v) / 60.0,
+                t / 60.0
+            ),
+        )),
+        _ => {}
+    }
+    if let (Some(max), Some(cv)) = (opts.max_cv, p.uniformity_cv) {
+        if cv > max {
+            return Some((
+                "too_uneven",
+                format!("uniformity CV {cv:.2} is above --max-cv {max}"),
+            ));
+        }
+    }
+    None
+}
+
 /// The warnings of `predictions`, each once, in order of first appearance.
 fn unique_warnings<'a>(predictions: impl IntoIterator<Item = &'a Prediction>) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
@@ -844,6 +1146,19 @@ fn unique_warnings<'a>(predictions: impl IntoIterator<Item = &'a Prediction>) ->
 }
 
 impl Recommendation {
+    /// The excluded conditions, a line each.
+    pub fn excluded_text(&self) -> String {
+        let mut out = format!("excluded ({}):", self.excluded.len());
+        for e in &self.excluded {
+            let c = &e.condition;
+            out.push_str(&format!(
+                "\n  d = {} mm x {} balls (ff {:.4}): {} ({})",
+                c.d_mm, c.balls, c.ff, e.reason, e.code
+            ));
+        }
+        out
+    }
+
     /// Keep the best `top` conditions, and only their warnings.
     pub fn truncate(&mut self, top: usize) {
         self.ranked.truncate(top);
@@ -863,26 +1178,42 @@ impl fmt::Display for Recommendation {
             .collect();
         writeln!(
             f,
-            "{} feasible conditions inside the simulated design (sizes {:?} mm, {}..{} balls; left out: {}), ranked by {}",
+            "{} feasible conditions inside the simulated design (sizes {:?} mm, {}..{} balls; left out: {}); treatment time {:.1} min{}; ranked by {}",
             self.evaluated,
             self.sizes_mm,
             self.balls_range.0,
             self.balls_range.1,
             if rej.is_empty() { "none".into() } else { rej.join(", ") },
+            self.treatment_s / 60.0,
+            self.max_cv.map_or(String::new(), |c| format!(", CV <= {c}")),
             self.criterion
         )?;
+        if let Some(c) = self
+            .ranked
+            .first()
+            .and_then(|r| r.prediction.coverage_time_s)
+        {
+            writeln!(
+                f,
+                "coverage required: {:.0} % of the disc with >= {} impacts above {} MPa within the treatment time ({} excluded; --show-excluded lists them)",
+                c.area_share * 100.0,
+                c.k_impacts,
+                c.stress_threshold_mpa,
+                self.excluded.len()
+            )?;
+        }
+        let unit = self
+            .ranked
+            .first()
+            .map_or(String::new(), |r| r.prediction.interval_parts.unit.clone());
         let feats: Vec<String> = self
             .ranked
             .first()
             .map(|r| r.prediction.features.keys().cloned().collect())
             .unwrap_or_default();
-        let unit = self
-            .ranked
-            .first()
-            .map_or(String::new(), |r| r.prediction.interval_parts.unit.clone());
         writeln!(
             f,
-            "rank   d_mm  balls  mass_g      ff   mean  lower  upper ({unit})  {}",
+            "rank   d_mm  balls  mass_g      ff  adhesion [95 %] ({unit})     coverage s [95 %]       CV  impacts/s  KE_rel J/s  {}",
             feats.join("  ")
         )?;
         for r in &self.ranked {
@@ -897,9 +1228,17 @@ impl fmt::Display for Recommendation {
                         .map_or("-".into(), |x| format!("{:.4}", x.value))
                 })
                 .collect();
+            let cov =
+                p.coverage_time_s
+                    .map_or("-".to_string(), |t| match (t.value, t.lower, t.upper) {
+                        (Some(v), Some(a), Some(b)) => format!("{v:6.1} [{a:6.1}, {b:6.1}]"),
+                        (Some(v), _, _) => format!("{v:6.1}"),
+                        _ => "never".into(),
+                    });
+            let stat = |k: &str| p.dem.stats.get(k).copied();
             writeln!(
                 f,
-                "{:>4} {:>6} {:>6} {:>7.1} {:>7.4} {:>6.1} {:>6.1} {:>6.1}        {}",
+                "{:>4} {:>6} {:>6} {:>7.1} {:>7.4}  {:>5.1} [{:>5.1}, {:>5.1}]{}  {:>22}  {:>6}  {:>9}  {:>10}  {}",
                 r.rank,
                 c.d_mm,
                 c.balls,
@@ -908,7 +1247,23 @@ impl fmt::Display for Recommendation {
                 m,
                 lo,
                 up,
+                if p.extrapolation { "x" } else { " " },
+                cov,
+                p.uniformity_cv.map_or("-".into(), |v| format!("{v:.2}")),
+                stat("top_impacts_per_s").map_or("-".into(), |v| format!("{v:.0}")),
+                stat("ke_rel_j_per_s").map_or("-".into(), |v| format!("{v:.3}")),
                 fv.join("  ")
+            )?;
+        }
+        if self.ranked.iter().any(|r| r.prediction.extrapolation) {
+            writeln!(
+                f,
+                "x: a model feature lies outside the training range (extrapolation){}",
+                if self.allow_extrapolation {
+                    ""
+                } else {
+                    "; ranked after every condition inside it"
+                }
             )?;
         }
         // Each warning once, with the ranks it concerns.

@@ -613,7 +613,7 @@ impl SurrogateIndex<'_> {
         ) {
             mx.value = mx.value.max(p99.value);
             mx.lower = mx.lower.max(p99.lower);
-            mx.upper = mx.upper.max(mx.value);
+            mx.upper = mx.upper.max(p99.upper).max(mx.value);
         }
         let attainable_share = self.attainable.as_ref().map(|p| {
             let (mu, v) = p.predict(x);

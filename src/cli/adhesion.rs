@@ -70,11 +70,44 @@ pub struct RecommendArgs {
     /// How many to print.
     #[arg(long, default_value_t = 10)]
     top: usize,
+    /// Treatment time of the part, minutes: conditions that do not cover the required
+    /// share of the substrate in it are excluded.
+    #[arg(long, default_value_t = ad::predict::DEFAULT_TREATMENT_S / 60.0)]
+    treatment_min: f64,
+    /// Required coverage: share of the disc (the design's coverage definition; other
+    /// shares need the maps refitted, so only the design's share is accepted).
+    #[arg(long)]
+    coverage_share: Option<f64>,
+    /// Required coverage: impacts per point (the design's definition only).
+    #[arg(long)]
+    coverage_k: Option<u32>,
+    /// Required coverage: peak-stress threshold, MPa (the design's definition only).
+    #[arg(long)]
+    coverage_stress_mpa: Option<f64>,
+    /// Largest uniformity CV of the impact density accepted.
+    #[arg(long)]
+    max_cv: Option<f64>,
+    /// Ranking: `adhesion` (lower bound of the interval) or `coverage-time` (physics
+    /// only, no adhesion model: the ranking to trust without measured adhesion).
+    #[arg(long, value_enum, default_value = "adhesion")]
+    rank_by: RankByArg,
+    /// Let conditions outside the model's training range rank above those inside it.
+    #[arg(long)]
+    allow_extrapolation: bool,
+    /// List every excluded condition with its reason.
+    #[arg(long)]
+    show_excluded: bool,
     /// Directory with adhesion.json and dem_surface.json (default: built-in).
     #[arg(long)]
     models: Option<std::path::PathBuf>,
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum RankByArg {
+    Adhesion,
+    CoverageTime,
 }
 
 pub fn illustrative_data(a: IllustrativeDataArgs) -> Result<()> {
@@ -137,10 +170,23 @@ pub fn predict(a: PredictArgs) -> Result<()> {
 
 pub fn recommend(a: RecommendArgs) -> Result<()> {
     let (m, s, _) = ad::load_models(a.models.as_deref())?;
+    ad::predict::check_coverage_definition(
+        &s,
+        a.coverage_share,
+        a.coverage_k,
+        a.coverage_stress_mpa,
+    )?;
     let opts = ad::predict::RecommendOptions {
         sizes_m: a.sizes.iter().map(|d| d * 1e-3).collect(),
         min_balls: a.min_balls,
         max_balls: a.max_balls,
+        treatment_s: a.treatment_min * 60.0,
+        max_cv: a.max_cv,
+        rank_by: match a.rank_by {
+            RankByArg::Adhesion => ad::predict::RankBy::Adhesion,
+            RankByArg::CoverageTime => ad::predict::RankBy::CoverageTime,
+        },
+        allow_extrapolation: a.allow_extrapolation,
         ..Default::default()
     };
     let mut r = ad::recommend(&m, &s.index()?, &opts)?;
@@ -149,6 +195,9 @@ pub fn recommend(a: RecommendArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         println!("{r}");
+        if a.show_excluded {
+            println!("{}", r.excluded_text());
+        }
     }
     Ok(())
 }
