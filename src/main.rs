@@ -71,6 +71,9 @@ enum Cmd {
     Predict(cli::adhesion::PredictArgs),
     /// Rank feasible, simulated conditions by predicted adhesion (lower bound first).
     Recommend(cli::adhesion::RecommendArgs),
+    /// Suggest what to run next: DEM conditions (`--for dem`, a conditions CSV for
+    /// `bic sweep`) or coating trials (`--for trials`).
+    Suggest(cli::adhesion::SuggestArgs),
 }
 
 fn run(cmd: Cmd) -> Result<()> {
@@ -86,6 +89,7 @@ fn run(cmd: Cmd) -> Result<()> {
         Cmd::Fit(a) => cli::adhesion::fit(a),
         Cmd::Predict(a) => cli::adhesion::predict(a),
         Cmd::Recommend(a) => cli::adhesion::recommend(a),
+        Cmd::Suggest(a) => cli::adhesion::suggest(a),
     }
 }
 

@@ -131,3 +131,91 @@ fn recommend_on_shipped_models_is_feasible() {
         last = lo;
     }
 }
+
+/// Every condition `recommend` evaluates (ranked or excluded) prints quantiles and
+/// exceedance fractions of one monotone distribution: p50 <= p90 <= p99 <= max, the
+/// fractions fall with the threshold, and a quantile below a threshold X goes with a
+/// fraction above X no larger than the quantile's tail (and the reverse), to 1e-9.
+#[test]
+fn every_evaluated_condition_has_one_distribution() {
+    let (m, s, _) = load_models(None).unwrap();
+    let ix = s.index().unwrap();
+    let r = recommend(&m, &ix, &RecommendOptions::default()).unwrap();
+    let mut preds: Vec<_> = r.ranked.iter().map(|x| x.prediction.clone()).collect();
+    for e in &r.excluded {
+        let c = paper_condition(e.condition.d_mm * 1e-3, Amount::Balls(e.condition.balls)).unwrap();
+        preds.push(predict(&c, &m, &ix).unwrap());
+    }
+    assert_eq!(preds.len(), r.evaluated);
+    assert!(preds.len() > 400, "{} conditions", preds.len());
+    for p in &preds {
+        let st = &p.dem.stats;
+        let q = |k: &str| st[k];
+        let id = format!("{} mm x {}", p.condition.d_mm, p.condition.balls);
+        let chain = [
+            q("stress_peak_p50_mpa"),
+            q("stress_peak_p90_mpa"),
+            q("stress_peak_p99_mpa"),
+            q("stress_peak_max_mpa"),
+        ];
+        assert!(
+            chain.windows(2).all(|w| w[0] <= w[1] * (1.0 + 1e-12)),
+            "{id}: {chain:?}"
+        );
+        let mut fr: Vec<(u32, f64)> = st
+            .iter()
+            .filter_map(|(k, v)| Some((k.strip_prefix("fraction_above_")?.parse().ok()?, *v)))
+            .collect();
+        fr.sort_by_key(|x| x.0);
+        assert!(fr.len() >= 2, "{id}");
+        assert!(
+            fr.windows(2).all(|w| w[1].1 <= w[0].1 + 1e-12),
+            "{id}: {fr:?}"
+        );
+        for (x, f) in &fr {
+            for (pk, tail) in [("p50", 0.5), ("p90", 0.1), ("p99", 0.01)] {
+                let qv = q(&format!("stress_peak_{pk}_mpa"));
+                if qv < *x as f64 * (1.0 - 1e-9) {
+                    assert!(
+                        *f <= tail + 1e-9,
+                        "{id}: {pk} = {qv} MPa < {x} MPa but {f} above it"
+                    );
+                }
+                if qv > *x as f64 * (1.0 + 1e-9) {
+                    assert!(
+                        *f >= tail - 1e-9,
+                        "{id}: {pk} = {qv} MPa > {x} MPa but only {f} above it"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The surrogate's leave-one-out calibration, recomputed from the committed design: the
+/// shipped table is what the design gives, and no headline statistic's 95 % interval
+/// holds fewer than 85 % of the held-out node means (docs/adhesion.md §8).
+#[test]
+fn surrogate_calibration_holds_on_the_design() {
+    let (_, shipped, _) = load_models(None).unwrap();
+    let sums = load_summaries(&root().join("data/dem/design/hertz")).unwrap();
+    let rebuilt = bic::adhesion::build_surface(&sums).unwrap();
+    assert_eq!(rebuilt.surrogate_loo, shipped.surrogate_loo);
+    use bic::adhesion::Feature as F;
+    for f in [
+        F::StressPeakMeanMpa,
+        F::StressPeakP50Mpa,
+        F::StressPeakP90Mpa,
+        F::StressPeakP99Mpa,
+        F::FractionAbove(1000),
+        F::TopImpactsPerS,
+        F::KeRelJPerS,
+        F::KeLabJPerS,
+        F::UniformityCv,
+        F::CoverageTimeS,
+    ] {
+        let c = &rebuilt.surrogate_loo[&f];
+        assert!(c.nodes >= 10, "{f}: {} nodes", c.nodes);
+        assert!(c.coverage >= 0.85, "{f}: {}/{} inside", c.inside, c.nodes);
+    }
+}

@@ -19,6 +19,7 @@ pub mod io;
 pub mod model;
 pub mod predict;
 pub mod stats;
+pub mod suggest;
 pub mod summary;
 pub mod surface;
 pub mod surrogate;

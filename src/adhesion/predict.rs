@@ -1109,16 +1109,18 @@ fn exclusion(p: &Prediction, opts: &RecommendOptions) -> Option<(&'static str, S
                 ),
             ))
         }
-        (Some(v), _) if v > t => return Some((
-            "too_slow",
-            format!(
+        (Some(v), _) if v > t => {
+            return Some((
+                "too_slow",
+                format!(
                 "covers {what} in {:.1} min [{:.1}, {:.1}], more than the treatment time {:.1} min",
                 v / 60.0,
                 c.lower.unwrap_or(v) / 60.0,
                 c.upper.unwrap_or(v) / 60.0,
                 t / 60.0
             ),
-        )),
+            ))
+        }
         _ => {}
     }
     if let (Some(max), Some(cv)) = (opts.max_cv, p.uniformity_cv) {

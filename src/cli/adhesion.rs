@@ -201,3 +201,137 @@ pub fn recommend(a: RecommendArgs) -> Result<()> {
     }
     Ok(())
 }
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum SuggestFor {
+    /// DEM conditions to simulate next (a conditions CSV for `bic sweep`).
+    Dem,
+    /// Coating trials to make and measure next.
+    Trials,
+}
+
+#[derive(clap::Args)]
+pub struct SuggestArgs {
+    /// What to suggest.
+    #[arg(long = "for", value_enum)]
+    target: SuggestFor,
+    /// How many conditions.
+    #[arg(long, default_value_t = 4)]
+    k: usize,
+    /// Seeds per suggested DEM condition (one row each in the CSV).
+    #[arg(long, default_value_t = 3)]
+    seeds: u32,
+    /// Write the suggestions as a conditions CSV (`bic sweep FILE` runs it as is).
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
+    /// Replace an existing --out file.
+    #[arg(long)]
+    force: bool,
+    /// Trials: the adhesion measurements so far (refitted on the design's DEM
+    /// summaries); default: the shipped model.
+    #[arg(long)]
+    data: Option<std::path::PathBuf>,
+    /// Treatment time, minutes (as for `recommend`).
+    #[arg(long, default_value_t = ad::predict::DEFAULT_TREATMENT_S / 60.0)]
+    treatment_min: f64,
+    /// Ball diameters you can buy, mm, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3,5,7,10,15,20")]
+    sizes: Vec<f64>,
+    /// Directory with adhesion.json and dem_surface.json (default: built-in).
+    #[arg(long)]
+    models: Option<std::path::PathBuf>,
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn suggest(a: SuggestArgs) -> Result<()> {
+    if a.k == 0 || a.k > 100 {
+        anyhow::bail!("--k: {}; allowed: 1..=100 conditions", a.k);
+    }
+    if a.seeds == 0 || a.seeds > 20 {
+        anyhow::bail!("--seeds: {}; allowed: 1..=20", a.seeds);
+    }
+    if let Some(out) = &a.out {
+        if out.exists() && !a.force {
+            anyhow::bail!(
+                "{} exists: refusing to replace it (pass --force to replace it)",
+                out.display()
+            );
+        }
+    }
+    let (mut m, s, _) = ad::load_models(a.models.as_deref())?;
+    if let Some(data) = &a.data {
+        let d = ad::load_adhesion_csv(data)?;
+        let sums = ad::load_summaries(std::path::Path::new(ad::DEFAULT_DEM_DIRS))?;
+        m = ad::fit(&[d], &sums, &ad::FitOptions::default())?;
+    }
+    let opts = ad::predict::RecommendOptions {
+        sizes_m: a.sizes.iter().map(|d| d * 1e-3).collect(),
+        treatment_s: a.treatment_min * 60.0,
+        ..Default::default()
+    };
+    let ix = s.index()?;
+    let (list, what) = match a.target {
+        SuggestFor::Dem => (
+            ad::suggest::suggest_dem(&m, &ix, &opts, a.k)?,
+            "DEM conditions to simulate next (constrained expected improvement of the adhesion mean; docs/adhesion.md §9)",
+        ),
+        SuggestFor::Trials => (
+            ad::suggest::suggest_trials(&m, &ix, &opts, a.k)?,
+            "coating trials to make and measure next (greedy I-optimal for the adhesion model over the covering conditions; docs/adhesion.md §9)",
+        ),
+    };
+    if let Some(out) = &a.out {
+        let comment = format!(
+            "bic suggest: {what}.\nmodel {}; {}{}",
+            &m.id()[..12],
+            if m.data_is_illustrative {
+                "ILLUSTRATIVE adhesion data (not measured): the adhesion part of the reasons is illustrative. "
+            } else {
+                ""
+            },
+            "Run with `bic sweep THIS_FILE --out DIR`."
+        );
+        let series = match a.target {
+            SuggestFor::Dem => "suggest_dem",
+            SuggestFor::Trials => "suggest_trials",
+        };
+        let seeds = match a.target {
+            SuggestFor::Dem => a.seeds,
+            SuggestFor::Trials => 1,
+        };
+        bic::io::atomic_write(
+            out,
+            ad::suggest::conditions_csv(&list, seeds, series, &comment).as_bytes(),
+        )?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&list)?);
+    } else {
+        if m.data_is_illustrative {
+            println!("*** {} ***", ad::ILLUSTRATIVE_BANNER);
+        }
+        println!("{what}:");
+        for (i, x) in list.iter().enumerate() {
+            println!(
+                "{:>2}. d = {} mm x {} balls (ff {:.4}): {}",
+                i + 1,
+                x.d_mm,
+                x.balls,
+                x.ff,
+                x.reason
+            );
+        }
+        if matches!(a.target, SuggestFor::Dem) && list.iter().all(|x| x.score < 1e-3) {
+            println!("note: no simulation is expected to raise the best likely-covering adhesion by 0.001 MPa or more: the DEM part of the uncertainty is small against the regression part here, so coating trials (`bic suggest --for trials`) sharpen the recommendation more; the picks above are the most uncertain covering conditions");
+        }
+        if let Some(out) = &a.out {
+            println!(
+                "wrote {} (`bic sweep {}` runs it)",
+                out.display(),
+                out.display()
+            );
+        }
+    }
+    Ok(())
+}

@@ -166,6 +166,9 @@ pub struct ConditionRow {
     /// give its seed spread).
     #[serde(default)]
     pub seed: Option<u64>,
+    /// Why the row is there (`bic suggest` writes it); the run ignores it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
 
 pub fn read_conditions(path: &Path) -> Result<Vec<ConditionRow>, Error> {
