@@ -1,6 +1,6 @@
 //! Criterion benchmarks: the contact force kernel, one whole time step of the paper's
 //! case (125 balls of 5 mm in the vibrating cylinder), the decision layer (`predict`
-//! and `recommend` on the shipped models, target < 50 ms each, model loading included),
+//! and `recommend` on the shipped models, targets predict < 50 ms, recommend < 1 s, suggest < 10 s, model loading included),
 //! and the recorder's per-sample costs (cube roots in lanes, histogram samples).
 
 use bic::dem::law::{ContactInput, ContactLaw, LawConfig, LawKind};
@@ -71,6 +71,20 @@ fn decision(c: &mut Criterion) {
             black_box(r.evaluated)
         })
     });
+    // Target < 10 s: every evaluated condition predicted, EI and the greedy batch.
+    let mut g = c.benchmark_group("suggest");
+    g.sample_size(10);
+    g.bench_function("suggest_dem_k4_with_loading", |b| {
+        b.iter(|| {
+            let (m, s, _) = load_models(None).unwrap();
+            let ix = s.index().unwrap();
+            black_box(
+                bic::adhesion::suggest::suggest_dem(&m, &ix, &RecommendOptions::default(), 4)
+                    .unwrap(),
+            )
+        })
+    });
+    g.finish();
 }
 
 /// The recorder's per-sample costs: one step's 13 force-based cube roots (lanes, the

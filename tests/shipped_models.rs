@@ -219,3 +219,69 @@ fn surrogate_calibration_holds_on_the_design() {
         assert!(c.coverage >= 0.85, "{f}: {}/{} inside", c.inside, c.nodes);
     }
 }
+
+/// Coverage first: on the shipped design the conditions that never cover 95 % of the
+/// disc at 1,000 MPa (the illustrative law's old favourites 10 x 8, 15 x 2, 20 x 1) are
+/// excluded with their reason, a short treatment time excludes slow ones as `too_slow`,
+/// extrapolations rank after every condition inside the training range, and
+/// `--rank-by coverage-time` orders by coverage time.
+#[test]
+fn recommend_excludes_what_cannot_cover_and_orders_as_asked() {
+    use bic::adhesion::predict::RankBy;
+    let (m, s, _) = load_models(None).unwrap();
+    let ix = s.index().unwrap();
+    let r = recommend(&m, &ix, &RecommendOptions::default()).unwrap();
+    for (d, n) in [(10.0, 8), (15.0, 2), (20.0, 1)] {
+        let e = r
+            .excluded
+            .iter()
+            .find(|e| e.condition.d_mm == d && e.condition.balls == n)
+            .unwrap_or_else(|| panic!("{d} mm x {n} not excluded"));
+        assert_eq!(e.code, "never_covers", "{}", e.reason);
+        assert!(e.reason.contains("never covers 95 %"), "{}", e.reason);
+    }
+    for x in &r.ranked {
+        let c = x.prediction.coverage_time_s.unwrap();
+        assert!(
+            c.value.unwrap() <= r.treatment_s,
+            "{:?}",
+            x.prediction.condition
+        );
+        assert!(c.lower.unwrap() <= c.value.unwrap() && c.value.unwrap() <= c.upper.unwrap());
+    }
+    let first_out = r.ranked.iter().position(|x| x.prediction.extrapolation);
+    if let Some(k) = first_out {
+        assert!(r.ranked[k..].iter().all(|x| x.prediction.extrapolation));
+    }
+    assert!(r.ranked.len() + r.excluded.len() == r.evaluated);
+    let quick = RecommendOptions {
+        treatment_s: 30.0,
+        ..Default::default()
+    };
+    let q = recommend(&m, &ix, &quick).unwrap();
+    assert!(q.excluded.iter().any(|e| e.code == "too_slow"));
+    assert!(q.ranked.len() < r.ranked.len());
+    let cov = RecommendOptions {
+        rank_by: RankBy::CoverageTime,
+        ..Default::default()
+    };
+    let c = recommend(&m, &ix, &cov).unwrap();
+    let t: Vec<f64> = c
+        .ranked
+        .iter()
+        .map(|x| x.prediction.coverage_time_s.unwrap().value.unwrap())
+        .collect();
+    assert!(t.windows(2).all(|w| w[0] <= w[1]));
+    let dup = RecommendOptions {
+        sizes_m: vec![5e-3, 5e-3],
+        ..Default::default()
+    };
+    let one = RecommendOptions {
+        sizes_m: vec![5e-3],
+        ..Default::default()
+    };
+    assert_eq!(
+        recommend(&m, &ix, &dup).unwrap().evaluated,
+        recommend(&m, &ix, &one).unwrap().evaluated
+    );
+}

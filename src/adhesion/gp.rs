@@ -151,7 +151,7 @@ impl Gp {
             k[[i, i]] += self.noise_var[i] + self.nugget_var;
         }
         let l = k.cholesky().ok()?;
-        if (0..n).any(|i| !(l[[i, i]] > 0.0) || !l[[i, i]].is_finite()) {
+        if (0..n).any(|i| l[[i, i]].is_nan() || l[[i, i]] <= 0.0 || !l[[i, i]].is_finite()) {
             return None;
         }
         let mut w = Array2::zeros((n, p));
@@ -291,7 +291,7 @@ impl Gp {
         let mut best: Option<([f64; 4], f64)> = None;
         for s in starts {
             let (t, v) = nelder_mead(&f, s, 0.7, 600);
-            if v.is_finite() && best.as_ref().map_or(true, |b| v < b.1) {
+            if v.is_finite() && best.as_ref().is_none_or(|b| v < b.1) {
                 best = Some((clamp(&t), v));
             }
         }
@@ -378,8 +378,8 @@ fn nelder_mead(
         }
         let mut cen = [0.0; 4];
         for s in &simplex[..4] {
-            for i in 0..4 {
-                cen[i] += s.0[i] / 4.0;
+            for (c, x) in cen.iter_mut().zip(&s.0) {
+                *c += x / 4.0;
             }
         }
         let worst = simplex[4].0;

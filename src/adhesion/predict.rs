@@ -870,6 +870,9 @@ pub struct Recommendation {
     pub max_cv: Option<f64>,
     pub rank_by: RankBy,
     pub allow_extrapolation: bool,
+    /// False when the design carries no substrate coverage (summaries from before the
+    /// substrate map): nothing is excluded for coverage then.
+    pub coverage_checked: bool,
 }
 
 /// Rank buyable conditions (sizes from `opts`, integer ball counts, feasible, inside the
@@ -969,7 +972,8 @@ pub fn recommend(
     }
     let evaluated = out.len();
     let mut excluded = Vec::new();
-    out.retain(|p| match exclusion(p, opts) {
+    let coverage_known = s.coverage.is_some();
+    out.retain(|p| match exclusion(p, opts, coverage_known) {
         None => true,
         Some((code, reason)) => {
             *rejected.entry(code.into()).or_insert(0) += 1;
@@ -1025,6 +1029,7 @@ pub fn recommend(
         max_cv: opts.max_cv,
         rank_by: opts.rank_by,
         allow_extrapolation: opts.allow_extrapolation,
+        coverage_checked: coverage_known,
         sizes_mm: sizes.iter().map(|d| d * 1e3).collect(),
         balls_range: (opts.min_balls, opts.max_balls),
         evaluated,
@@ -1085,8 +1090,17 @@ pub fn check_coverage_definition(
 }
 
 /// Why a condition cannot do the job in the stated time, or None.
-fn exclusion(p: &Prediction, opts: &RecommendOptions) -> Option<(&'static str, String)> {
+fn exclusion(
+    p: &Prediction,
+    opts: &RecommendOptions,
+    coverage_known: bool,
+) -> Option<(&'static str, String)> {
     let t = opts.treatment_s;
+    if !coverage_known {
+        // A design from before the substrate maps: nothing to check coverage against
+        // (said in the recommendation's warnings).
+        return None;
+    }
     let Some(c) = p.coverage_time_s else {
         return Some((
             "coverage_unknown",

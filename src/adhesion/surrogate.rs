@@ -21,28 +21,23 @@
 //! steadies the 2-degree-of-freedom estimate of three seeds; one-seed nodes take the
 //! pooled one).
 //!
-//! **Uncertainty.** Intervals (95 %) of derived statistics come from [`SAMPLES`] draws of
-//! the edge GPs (common random numbers, fixed seed: deterministic, and neighbouring
-//! conditions are compared with the same draws); the others from their GP's normal on its
-//! scale. The sd at a node is about the node's seed noise and grows away from the nodes.
+//! **Uncertainty.** The edges' errors are taken as one common shift, each edge by its own
+//! sd ([`EDGE_CORRELATION`]); every derived statistic is monotone in the shift, so its
+//! 95 % interval is its value at the shift -z and +z (no sampling). The other statistics'
+//! intervals are their GP's normal on its scale. The sd at a node is about the node's
+//! noise and grows away from the nodes.
 
 use super::features::{Feature, FeatureValues};
 use super::gp::{Gp, Posterior};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// Draws of the edge GPs behind the derived statistics' intervals.
-pub const SAMPLES: usize = 256;
-/// Seed of those draws.
-const SAMPLE_SEED: u64 = 0x5eed_0b1c;
 /// Two-sided level of the intervals.
 pub const LEVEL: f64 = 0.95;
 /// z(0.975).
 pub const Z95: f64 = 1.959_963_984_540_054;
-/// Correlation of the edges' errors in a draw: 1, one common shift of every edge by its
-/// own sd (comonotone). The seeds show why: their conditional survivals scatter about
+/// Correlation of the edges' errors: 1, one common shift of every edge by its own sd
+/// (comonotone; the interval code relies on it). The seeds show why: their conditional survivals scatter about
 /// binomially edge by edge (variance ratio ~1.0 median on the logit scale), but the
 /// survival S scatters 2.2x (median; mean 4.9x) more than a binomial, because a seed's
 /// deviation has one sign over many edges. Independent edges (0) cover 53-79 % of the
@@ -340,7 +335,7 @@ impl Surrogate {
             .edges
             .iter()
             .map(|e| match e {
-                EdgeModel::Gp(g) => g.posterior().map(EdgePost::Gp),
+                EdgeModel::Gp(g) => g.posterior().map(|p| EdgePost::Gp(Box::new(p))),
                 EdgeModel::Pooled(r) => Some(EdgePost::Pooled(*r)),
             })
             .collect::<Option<Vec<_>>>()?;
@@ -353,28 +348,17 @@ impl Surrogate {
             Some(g) => Some(g.posterior()?),
             None => None,
         };
-        let mut rng = ChaCha8Rng::seed_from_u64(SAMPLE_SEED);
-        // Box-Muller pairs (rand_distr is not a dependency; two lines of it suffice).
-        let mut normals = Vec::with_capacity(SAMPLES * edges.len() + 1);
-        while normals.len() < SAMPLES * edges.len() {
-            let (u1, u2): (f64, f64) = (1.0 - rng.gen::<f64>(), rng.gen::<f64>());
-            let rad = (-2.0 * u1.ln()).sqrt();
-            let a = std::f64::consts::TAU * u2;
-            normals.push(rad * a.cos());
-            normals.push(rad * a.sin());
-        }
         Some(SurrogateIndex {
             surrogate: self,
             edges,
             stats,
             attainable,
-            normals,
         })
     }
 }
 
 enum EdgePost {
-    Gp(Posterior),
+    Gp(Box<Posterior>),
     Pooled(f64),
 }
 
@@ -384,8 +368,6 @@ pub struct SurrogateIndex<'a> {
     edges: Vec<EdgePost>,
     stats: Vec<(&'a StatModel, Posterior)>,
     attainable: Option<Posterior>,
-    /// SAMPLES x edges standard normals (common random numbers).
-    normals: Vec<f64>,
 }
 
 /// A statistic at one condition: value and its 95 % interval (SI), and the sd used to
@@ -480,31 +462,6 @@ impl DistStats<'_> {
     }
 }
 
-/// Percentile (linear between order statistics) of sorted values.
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    let n = sorted.len();
-    let h = p * (n - 1) as f64;
-    let (i, f) = (h.floor() as usize, h - h.floor());
-    if i + 1 < n {
-        sorted[i] + f * (sorted[i + 1] - sorted[i])
-    } else {
-        sorted[n - 1]
-    }
-}
-
-fn estimate(point: f64, mut samples: Vec<f64>) -> Estimate {
-    samples.sort_by(f64::total_cmp);
-    let m = samples.iter().sum::<f64>() / samples.len() as f64;
-    let sd =
-        (samples.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (samples.len() - 1) as f64).sqrt();
-    Estimate {
-        value: point,
-        lower: percentile(&samples, 0.025).min(point),
-        upper: percentile(&samples, 0.975).max(point),
-        sd,
-    }
-}
-
 impl SurrogateIndex<'_> {
     /// The statistics at `x`. `extra_var` adds a variance on every GP's own scale per
     /// edge / statistic (the held-out node's noise in the leave-one-out check); None for
@@ -549,25 +506,18 @@ impl SurrogateIndex<'_> {
             v
         };
         let point = derived(&point_s);
-        let mut draws: Vec<Vec<f64>> = vec![Vec::with_capacity(SAMPLES); point.len()];
-        let mut r = vec![0.0; ne];
-        let rho = EDGE_CORRELATION;
-        let (a, b) = (rho.sqrt(), (1.0 - rho).sqrt());
-        for k in 0..SAMPLES {
-            // The sample's common shift: its first normal, shared by every edge.
-            let common = self.normals[k * ne];
-            for i in 0..ne {
-                let e = if i == 0 {
-                    common
-                } else {
-                    a * common + b * self.normals[k * ne + i]
-                };
-                r[i] = sig(means[i] + sds[i] * e);
-            }
-            for (j, v) in derived(&survival_of(&r)).into_iter().enumerate() {
-                draws[j].push(v);
-            }
-        }
+        // Every edge shifted by its own sd in one direction (EDGE_CORRELATION = 1): each
+        // r_k rises with the shift, so S rises at every stress and every derived
+        // statistic is monotone in it; its 95 % interval is exactly its value at -z / +z.
+        let at = |shift: f64| {
+            let r: Vec<f64> = means
+                .iter()
+                .zip(&sds)
+                .map(|(m, s)| sig(m + shift * s))
+                .collect();
+            derived(&survival_of(&r))
+        };
+        let (lo, hi) = (at(-Z95), at(Z95));
         let mut stats = BTreeMap::new();
         let mut keys = vec![
             Feature::StressPeakMeanMpa,
@@ -576,16 +526,16 @@ impl SurrogateIndex<'_> {
             Feature::StressPeakP99Mpa,
         ];
         keys.extend(thresholds.iter().map(|t| Feature::FractionAbove(*t)));
-        for ((f, p), s) in keys.into_iter().zip(point).zip(draws) {
-            let e = estimate(p, s);
+        for (j, f) in keys.into_iter().enumerate() {
             let to_si = if is_share(f) { 1.0 } else { 1e6 };
+            let (a, b) = (lo[j].min(point[j]), hi[j].max(point[j]));
             stats.insert(
                 f,
                 Estimate {
-                    value: e.value * to_si,
-                    lower: e.lower * to_si,
-                    upper: e.upper * to_si,
-                    sd: e.sd * to_si,
+                    value: point[j] * to_si,
+                    lower: a * to_si,
+                    upper: b * to_si,
+                    sd: (b - a) / (2.0 * Z95) * to_si,
                 },
             );
         }
@@ -725,6 +675,6 @@ mod tests {
         let s = vec![1.0, 0.0];
         let ds = DistStats { first: 30, s: &s };
         let (lo, hi) = (1000.0, edge_mpa(31));
-        assert!((ds.mean() - (hi - lo) / (hi / lo as f64).ln()).abs() < 1e-9);
+        assert!((ds.mean() - (hi - lo) / (hi / lo).ln()).abs() < 1e-9);
     }
 }

@@ -97,7 +97,7 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         "Predicted coating adhesion over ball diameter and filling fraction — {} law",
         surface.law
     );
-    let subtitle = subtitle(model, top.len());
+    let subtitle = subtitle(model, surface, top.len());
     let heading = Heading {
         title: &title,
         subtitle: &subtitle,
@@ -161,11 +161,21 @@ impl Map<'_> {
     }
 }
 
-fn subtitle(model: &AdhesionModel, n_top: usize) -> String {
+/// How the surface answers: its surrogate, or natural-neighbour interpolation.
+fn surface_words(surface: &DemSurface) -> &'static str {
+    if surface.surrogate.is_some() {
+        "Gaussian-process surrogate over the DEM nodes"
+    } else {
+        "natural-neighbour interpolation between the DEM nodes"
+    }
+}
+
+fn subtitle(model: &AdhesionModel, surface: &DemSurface, n_top: usize) -> String {
     format!(
-        "Mean predicted adhesion ({}, {}) from the DEM response surface (natural-neighbour interpolation between the DEM nodes, dots); blank: infeasible or outside the simulated design; numbered: top {} feasible conditions by the lower {:.0} % bound",
+        "Mean predicted adhesion ({}, {}) from the DEM response surface ({}, dots); blank: infeasible or outside the simulated design; numbered: top {} recommended conditions (covering the part in the treatment time, by the lower {:.0} % bound)",
         model.data_unit,
         model.test_method,
+        surface_words(surface),
         n_top,
         model.interval.level * 100.0
     )
@@ -173,12 +183,13 @@ fn subtitle(model: &AdhesionModel, n_top: usize) -> String {
 
 fn footer(model: &AdhesionModel, surface: &DemSurface) -> Footer {
     let notes = vec![format!(
-        "Model {} (bic {}, {}), surface bic {} ({} DEM nodes), natural-neighbour interpolation in (ln d, ff); {} grid cells",
+        "Model {} (bic {}, {}), surface bic {} ({} DEM nodes), {} in (ln d, ff); {} grid cells",
         &model.id()[..12],
         model.crate_version,
         model.method,
         surface.crate_version,
         surface.nodes.len(),
+        surface_words(surface),
         NX * NY
     )];
     Footer {
