@@ -34,6 +34,73 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> std::io::Resul
     atomic_write(path, s.as_bytes())
 }
 
+/// An exclusive advisory lock on a `.lock` file (`flock`, released by the kernel when the
+/// process ends, also on kill -9), held while a run writes its folder: the sweep's rows and
+/// `simulate`'s output folders. Dropping it removes the file, then releases the lock; a
+/// process that locked a file since removed from its path sees it was replaced and tries
+/// again, so two holders never coexist.
+#[derive(Debug)]
+pub struct FileLock {
+    file: fs::File,
+    path: std::path::PathBuf,
+}
+
+impl FileLock {
+    /// Take the lock at `path` (created with its folder), `tries` times 100 ms apart
+    /// (another process may probe it for an instant); `Ok(None)`: another process holds it.
+    pub fn try_acquire(path: &Path, tries: usize) -> std::io::Result<Option<FileLock>> {
+        if let Some(d) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            fs::create_dir_all(d)?;
+        }
+        for k in 0..tries.max(1) {
+            let file = fs::OpenOptions::new()
+                .create(true)
+                .truncate(false)
+                .write(true)
+                .open(path)?;
+            match file.try_lock() {
+                Ok(()) if same_file(&file, path) => {
+                    return Ok(Some(FileLock {
+                        file,
+                        path: path.to_path_buf(),
+                    }))
+                }
+                // Removed (or replaced) by its last holder meanwhile: lock the new one.
+                Ok(()) => continue,
+                Err(fs::TryLockError::WouldBlock) => {
+                    if k + 1 < tries {
+                        std::thread::sleep(std::time::Duration::from_millis(100));
+                    }
+                }
+                Err(fs::TryLockError::Error(e)) => return Err(e),
+            }
+        }
+        Ok(None)
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for FileLock {
+    fn drop(&mut self) {
+        // Removed while still held: a waiter that locks the removed file sees it is no
+        // longer at the path (`same_file`) and tries again.
+        let _ = fs::remove_file(&self.path);
+        let _ = self.file.unlock();
+    }
+}
+
+/// Whether the open `file` is the one now at `path`.
+fn same_file(file: &fs::File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -52,5 +119,21 @@ mod tests {
         fs::create_dir_all(d.join("x")).unwrap();
         assert!(atomic_write(&d, b"three").is_err());
         assert_eq!(fs::read_dir(p.parent().unwrap()).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn file_lock_excludes_a_second_holder_and_is_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("sub").join(".run.lock");
+        let a = FileLock::try_acquire(&p, 1)
+            .unwrap()
+            .expect("free lock taken");
+        assert!(p.exists());
+        // Another open file description of the same file: flock excludes it.
+        assert!(FileLock::try_acquire(&p, 2).unwrap().is_none());
+        drop(a);
+        assert!(!p.exists(), "lock file left behind");
+        let b = FileLock::try_acquire(&p, 1).unwrap();
+        assert!(b.is_some());
     }
 }

@@ -796,10 +796,11 @@ fn vtk_frames_match_the_run_snapshots() {
 }
 
 /// A checkpoint carries its format: one in an older format (format 1: bare bincode, no
-/// header) is refused with a message naming both formats; the current one resumes.
+/// header) is "not a bic checkpoint" (it has no tag), naming format 1 as a possibility;
+/// the current one resumes.
 #[test]
 fn checkpoint_of_another_format_is_refused() {
-    use bic::process::sweep::{read_checkpoint, write_checkpoint, CHECKPOINT_FORMAT};
+    use bic::process::sweep::{read_checkpoint, write_checkpoint};
     let mut run = small_run(5, 0.05);
     run.advance(500, &AtomicBool::new(false)).unwrap();
     let dir = tempfile::tempdir().unwrap();
@@ -811,19 +812,12 @@ fn checkpoint_of_another_format_is_refused() {
         .err()
         .expect("old format refused");
     assert!(
-        matches!(
-            e,
-            bic::process::Error::CheckpointFormat {
-                found: 1,
-                expected: CHECKPOINT_FORMAT,
-                ..
-            }
-        ),
+        matches!(e, bic::process::Error::NotCheckpoint { .. }),
         "{e}"
     );
     let e = e.to_string();
     assert!(
-        e.contains("format 1") && e.contains(&format!("format {CHECKPOINT_FORMAT}")),
+        e.contains("not a bic checkpoint") && e.contains("format-1"),
         "{e}"
     );
 }
@@ -834,7 +828,9 @@ fn checkpoint_of_another_format_is_refused() {
 /// version in this format resumes.
 #[test]
 fn checkpoint_format_decides_not_the_crate_version() {
-    use bic::process::sweep::{read_checkpoint, write_checkpoint, CHECKPOINT_FORMAT};
+    use bic::process::sweep::{
+        checkpoint_bytes, read_checkpoint, write_checkpoint, CHECKPOINT_FORMAT,
+    };
     let bin = env!("CARGO_BIN_EXE_bic");
     let mut run = small_run(5, 0.05);
     run.advance(500, &AtomicBool::new(false)).unwrap();
@@ -861,10 +857,7 @@ fn checkpoint_format_decides_not_the_crate_version() {
     }
     let mut c = run.checkpoint();
     c.version = "0.0.1".into();
-    bytes.truncate(4);
-    bytes.extend_from_slice(&CHECKPOINT_FORMAT.to_le_bytes());
-    bincode::serialize_into(&mut bytes, &c).unwrap();
-    std::fs::write(&p, &bytes).unwrap();
+    std::fs::write(&p, checkpoint_bytes(&c).unwrap()).unwrap();
     assert_eq!(
         read_checkpoint(dir.path()).unwrap().world.step_count(),
         run.world.step_count()

@@ -452,7 +452,13 @@ pub fn predict_simulated(
     feasibility::require(&c)?;
     let mut run = ProcessRun::new(c, protocol)?;
     let (summary, summary_ref) = match out {
-        Some(dir) => match sweep::run_to_dir(&mut run, dir, stop, 60.0, &mut |_, _| {})? {
+        Some(dir) => match sweep::run_to_dir(
+            &mut run,
+            dir,
+            stop,
+            sweep::CHECKPOINT_INTERVAL_S,
+            &mut |_, _| {},
+        )? {
             Outcome::Completed(s) => {
                 let path = dir.join("summary.json");
                 let (_, sha256) = super::io::read_with_hash(&path)?;

@@ -25,6 +25,19 @@ pub enum Error {
         found: u32,
         expected: u32,
     },
+    /// A file that is not a checkpoint (empty, or without the checkpoint's tag).
+    #[error(
+        "{}: not a bic checkpoint ({reason}): nothing was read or changed",
+        path.display()
+    )]
+    NotCheckpoint { path: PathBuf, reason: String },
+    /// A checkpoint whose length or checksum disagrees with its header.
+    #[error(
+        "{}: damaged checkpoint, refused ({reason}); nothing was changed: resume from a copy, or start the run again (remove {})",
+        path.display(),
+        super::sweep::CHECKPOINT_FILE
+    )]
+    CheckpointDamaged { path: PathBuf, reason: String },
     /// The engine refused: bad engine input, or a step that blew up.
     #[error(transparent)]
     Dem(#[from] crate::dem::Error),

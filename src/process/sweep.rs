@@ -10,6 +10,7 @@ use super::rows::{
     RowFailure, RowManifest, SweepPlan, FAILED_FILE, ROW_FILE,
 };
 use crate::io::{atomic_write, write_json};
+use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -27,22 +28,31 @@ pub enum Outcome {
     },
 }
 
-/// A checkpoint file starts with this tag and [`CHECKPOINT_FORMAT`] (little-endian u32),
-/// then the bincode of [`Checkpoint`].
+/// A checkpoint file starts with this tag, [`CHECKPOINT_FORMAT`] (little-endian u32),
+/// the payload's length (little-endian u64) and its SHA-256 (32 bytes), then the payload,
+/// the bincode of [`Checkpoint`] ([`CHECKPOINT_HEADER_LEN`] bytes before it). A file
+/// without the tag is "not a bic checkpoint"; one whose length or checksum disagrees
+/// (truncated, a flipped bit) is refused before its payload is decoded.
 pub const CHECKPOINT_MAGIC: &[u8; 4] = b"BICK";
 /// The layout of [`Checkpoint`] (bincode is not self-describing): raised whenever a
 /// field of the run's state, protocol or recorder changes, independently of the crate
-/// version. 3: the substrate (protocol, materials' yield stress, the wall state's
-/// largest overlap, the recorder's plastic fields); 2: impact points and footprints,
-/// substrate map options (format 1 had no header). Fields that checkpoints hold never
-/// skip serialization (bincode cannot default a missing field).
+/// version. 4: the payload's length and SHA-256 in the header; 3: the substrate
+/// (protocol, materials' yield stress, the wall state's largest overlap, the recorder's
+/// plastic fields); 2: impact points and footprints, substrate map options (format 1
+/// had no header). Fields that checkpoints hold never skip serialization (bincode cannot
+/// default a missing field).
 ///
 /// Compatibility: this format alone decides whether a checkpoint resumes. A checkpoint
 /// of the same format resumes under any crate version (the writer's version is kept in
 /// [`Checkpoint::version`] for provenance); one of another format is refused, never
 /// converted (a run restarts in minutes to hours, a converter would have to be kept
 /// and tested for every layout).
-pub const CHECKPOINT_FORMAT: u32 = 3;
+pub const CHECKPOINT_FORMAT: u32 = 4;
+/// Bytes before the payload: tag, format, length, SHA-256.
+pub const CHECKPOINT_HEADER_LEN: usize = 4 + 4 + 8 + 32;
+/// Wall-clock seconds between two checkpoints of a running `simulate`, `sweep` row or
+/// `predict --simulate` (and the most a kill -9 can cost); a signal writes one at once.
+pub const CHECKPOINT_INTERVAL_S: f64 = 60.0;
 
 pub fn write_checkpoint(run: &ProcessRun, dir: &Path) -> Result<PathBuf, Error> {
     write_checkpoint_data(&run.checkpoint(), dir).map(|(p, _)| p)
@@ -78,11 +88,89 @@ pub fn trim_checkpoint(dir: &Path) -> Result<Trimmed, Error> {
     })
 }
 
+/// The bytes of a checkpoint file holding `c`: header (tag, format, length, SHA-256)
+/// and the bincode payload.
+pub fn checkpoint_bytes(c: &Checkpoint) -> Result<Vec<u8>, Error> {
+    let payload = bincode::serialize(c).map_err(|e| Error::Invalid(e.to_string()))?;
+    let mut bytes = Vec::with_capacity(CHECKPOINT_HEADER_LEN + payload.len());
+    bytes.extend_from_slice(CHECKPOINT_MAGIC);
+    bytes.extend_from_slice(&CHECKPOINT_FORMAT.to_le_bytes());
+    bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&Sha256::digest(&payload));
+    bytes.extend_from_slice(&payload);
+    Ok(bytes)
+}
+
+/// The checkpoint in the bytes of a checkpoint file at `path` (named in the errors):
+/// the tag, the format, the length and the checksum checked before decoding.
+pub fn checkpoint_from_bytes(path: &Path, bytes: &[u8]) -> Result<Checkpoint, Error> {
+    let not_ours = |reason: &str| Error::NotCheckpoint {
+        path: path.to_path_buf(),
+        reason: reason.to_string(),
+    };
+    let damaged = |reason: String| Error::CheckpointDamaged {
+        path: path.to_path_buf(),
+        reason,
+    };
+    if bytes.is_empty() {
+        return Err(not_ours("the file is empty"));
+    }
+    if bytes.len() < 4 || &bytes[..4] != CHECKPOINT_MAGIC {
+        return Err(not_ours(
+            "no BICK tag at its start: another file, or a format-1 checkpoint from before the header",
+        ));
+    }
+    let Some(h) = bytes.get(4..8) else {
+        return Err(damaged(format!(
+            "truncated: {} bytes, the header alone has {CHECKPOINT_HEADER_LEN}",
+            bytes.len()
+        )));
+    };
+    let format = u32::from_le_bytes([h[0], h[1], h[2], h[3]]);
+    if format != CHECKPOINT_FORMAT {
+        return Err(Error::CheckpointFormat {
+            path: path.to_path_buf(),
+            found: format,
+            expected: CHECKPOINT_FORMAT,
+        });
+    }
+    if bytes.len() < CHECKPOINT_HEADER_LEN {
+        return Err(damaged(format!(
+            "truncated: {} bytes, the header alone has {CHECKPOINT_HEADER_LEN}",
+            bytes.len()
+        )));
+    }
+    let mut len = [0u8; 8];
+    len.copy_from_slice(&bytes[8..16]);
+    let len = u64::from_le_bytes(len);
+    let payload = &bytes[CHECKPOINT_HEADER_LEN..];
+    if payload.len() as u64 != len {
+        return Err(damaged(format!(
+            "{} payload bytes where its header says {len} ({})",
+            payload.len(),
+            if (payload.len() as u64) < len {
+                "truncated"
+            } else {
+                "bytes appended"
+            }
+        )));
+    }
+    if Sha256::digest(payload).as_slice() != &bytes[16..CHECKPOINT_HEADER_LEN] {
+        return Err(damaged(
+            "its SHA-256 does not match its header: the file was changed after it was written"
+                .to_string(),
+        ));
+    }
+    bincode::deserialize(payload).map_err(|e| {
+        damaged(format!(
+            "the checksum matches but the payload does not decode as format {CHECKPOINT_FORMAT} ({e})"
+        ))
+    })
+}
+
 /// The one writer of `dir`'s checkpoint file (header, bincode, atomic); its path and size.
 fn write_checkpoint_data(c: &Checkpoint, dir: &Path) -> Result<(PathBuf, usize), Error> {
-    let mut bytes = CHECKPOINT_MAGIC.to_vec();
-    bytes.extend_from_slice(&CHECKPOINT_FORMAT.to_le_bytes());
-    bincode::serialize_into(&mut bytes, c).map_err(|e| Error::Invalid(e.to_string()))?;
+    let bytes = checkpoint_bytes(c)?;
     let p = dir.join(CHECKPOINT_FILE);
     atomic_write(&p, &bytes).map_err(|e| Error::io(&p, e))?;
     Ok((p, bytes.len()))
@@ -92,23 +180,7 @@ fn read_checkpoint_data(dir: &Path) -> Result<Checkpoint, Error> {
     let p = dir.join(CHECKPOINT_FILE);
     let bytes = std::fs::read(&p)
         .map_err(|e| Error::Invalid(format!("{}: {e} (nothing to resume)", p.display())))?;
-    let format = match bytes.get(..8) {
-        Some(h) if &h[..4] == CHECKPOINT_MAGIC => u32::from_le_bytes([h[4], h[5], h[6], h[7]]),
-        _ => 1,
-    };
-    if format != CHECKPOINT_FORMAT {
-        return Err(Error::CheckpointFormat {
-            path: p,
-            found: format,
-            expected: CHECKPOINT_FORMAT,
-        });
-    }
-    bincode::deserialize(&bytes[8..]).map_err(|e| {
-        Error::Invalid(format!(
-            "{}: not a bic checkpoint of format {CHECKPOINT_FORMAT} ({e})",
-            p.display()
-        ))
-    })
+    checkpoint_from_bytes(&p, &bytes)
 }
 
 /// Run to completion (or until `stop`), checkpointing every `checkpoint_every_s` of wall time
@@ -242,35 +314,20 @@ fn io_err(p: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
     move |e| Error::io(p, e)
 }
 
-/// Take the row's lock (a few tries: `bic sweep status` probes it for an instant).
-fn lock_row(plan: &SweepPlan, k: usize) -> Result<std::fs::File, Error> {
+/// Take the row's lock (a few tries: `bic sweep status` probes it for an instant);
+/// removed when the row is done with.
+fn lock_row(plan: &SweepPlan, k: usize) -> Result<crate::io::FileLock, Error> {
     let p = lock_file(&plan.law_dir, &plan.rows[k].name);
-    if let Some(d) = p.parent() {
-        std::fs::create_dir_all(d).map_err(io_err(d))?;
-    }
-    let f = std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .open(&p)
-        .map_err(io_err(&p))?;
-    for _ in 0..20 {
-        match f.try_lock() {
-            Ok(()) => return Ok(f),
-            Err(std::fs::TryLockError::WouldBlock) => {
-                std::thread::sleep(std::time::Duration::from_millis(100))
-            }
-            Err(std::fs::TryLockError::Error(e)) => {
-                return Err(Error::Invalid(format!("{}: {e}", p.display())))
-            }
-        }
-    }
-    Err(Error::Invalid(format!(
+    crate::io::FileLock::try_acquire(&p, 20)
+        .map_err(io_err(&p))?
+        .ok_or_else(|| {
+            Error::Invalid(format!(
         "row {} ({}) is being run by another process (its lock {} is held): nothing was changed",
         k,
         plan.rows[k].name,
         p.display()
-    )))
+    ))
+        })
 }
 
 /// A finished run folder from before row ids: how its summary.json differs from row `k`.
@@ -466,7 +523,7 @@ fn run_row(
                 );
             }
         };
-        match run_to_dir(&mut run, &stg, stop, 120.0, &mut progress)? {
+        match run_to_dir(&mut run, &stg, stop, CHECKPOINT_INTERVAL_S, &mut progress)? {
             Outcome::Completed(s) => {
                 publish(&stg, &fin)?;
                 report(
