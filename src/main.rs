@@ -4,7 +4,7 @@
 mod cli;
 
 use anyhow::Result;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 #[derive(Parser)]
 #[command(
@@ -37,11 +37,15 @@ enum Cmd {
     /// SIGINT, SIGTERM and SIGUSR1 write the running rows' checkpoints and exit with
     /// status 75 (resume: run the same command again).
     Sweep(cli::sweep::SweepArgs),
-    /// Progress of an interrupted or running run from its checkpoint (DIR/checkpoint.bin,
-    /// written every 1–2 minutes of wall time): phase, simulated time, wall time so far.
+    /// State of a run folder: complete, running (before its first checkpoint too),
+    /// interrupted, with the progress of its last checkpoint (DIR/checkpoint.bin, see
+    /// docs/process.md for the interval): phase, simulated time, wall time so far.
     Status {
         /// Run directory (e.g. data/dem/paper-cross/hertz/d5_n125).
         dir: std::path::PathBuf,
+        /// Print the status as JSON.
+        #[arg(long)]
+        json: bool,
     },
     /// Shrink an interrupted run's checkpoint to carry it to another machine: drop the
     /// recorded impacts before the statistics window, which no summary, histogram or map
@@ -73,12 +77,12 @@ enum Cmd {
     Recommend(cli::adhesion::RecommendArgs),
 }
 
-fn run(cmd: Cmd) -> Result<()> {
+fn run(cmd: Cmd, given: &[String]) -> Result<()> {
     match cmd {
         Cmd::Impact(a) => cli::impact::impact(a),
-        Cmd::Simulate(a) => cli::simulate::simulate(a),
+        Cmd::Simulate(a) => cli::simulate::simulate(a, given),
         Cmd::Sweep(a) => cli::sweep::sweep(a),
-        Cmd::Status { dir } => cli::status::status(&dir),
+        Cmd::Status { dir, json } => cli::status::status(&dir, json),
         Cmd::Trim { dir } => cli::status::trim(&dir),
         Cmd::Bench(a) => cli::bench::bench(a),
         Cmd::Report(a) => cli::report::report(a),
@@ -90,7 +94,10 @@ fn run(cmd: Cmd) -> Result<()> {
 }
 
 fn main() {
-    if let Err(e) = run(Cli::parse().cmd) {
+    let m = Cli::command().get_matches();
+    let given = cli::given_flags(&m);
+    let cmd = Cli::from_arg_matches(&m).unwrap_or_else(|e| e.exit()).cmd;
+    if let Err(e) = run(cmd, &given) {
         if e.is::<cli::Interrupted>() {
             eprintln!("{e}");
             std::process::exit(bic::process::rows::EXIT_RESUME);

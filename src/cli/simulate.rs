@@ -40,12 +40,22 @@ pub struct SimulateArgs {
     mu: f64,
     #[command(flatten)]
     protocol: ProtocolArgs,
-    /// Output directory (default runs/d<d>_<amount>).
+    /// Output directory (default runs/d<d>_<amount>). A folder that is not this run's own
+    /// is refused, naming what is there; one holding this condition's checkpoint resumes.
     #[arg(long)]
     out: Option<std::path::PathBuf>,
-    /// Continue the interrupted run in this directory.
-    #[arg(long, conflicts_with_all = ["ff", "balls", "mass_g", "out"])]
+    /// Replace the finished run (or other files) in --out, once this run completes: it
+    /// runs in the sibling .NAME.new/ and is renamed into place. Never replaces an
+    /// interrupted run's checkpoint.
+    #[arg(long)]
+    force: bool,
+    /// Continue the interrupted run in this directory, as it was set up: a flag that
+    /// disagrees with its checkpoint (--seed, --d, --time, --law, ...) is refused.
+    #[arg(long, conflicts_with_all = ["out", "force"])]
     resume: Option<std::path::PathBuf>,
+    /// Wall-clock seconds between checkpoints (for the fault-injection tests).
+    #[arg(long, hide = true, default_value_t = bic::process::sweep::CHECKPOINT_INTERVAL_S)]
+    checkpoint_every_s: f64,
     /// Print summary.json to stdout.
     #[arg(long)]
     json: bool,
@@ -66,12 +76,36 @@ pub struct SimulateArgs {
     vtk_every: Option<u64>,
 }
 
-pub fn simulate(a: SimulateArgs) -> Result<()> {
+pub fn simulate(a: SimulateArgs, given: &[String]) -> Result<()> {
+    use bic::process::run_dir::{resume_command, RunDir};
     use bic::process::sweep::{run_to_dir, Outcome};
-    let (mut run, dir) = match &a.resume {
-        Some(dir) => (bic::process::sweep::read_checkpoint(dir)?, dir.clone()),
-        None => new_run(&a)?,
+    let (mut run, rd) = match &a.resume {
+        Some(dir) => {
+            let (run, rd) = RunDir::open_resume(dir)?;
+            refuse_disagreeing_flags(&a, given, &run, dir)?;
+            (run, rd)
+        }
+        None => {
+            let (run, dir) = new_run(&a)?;
+            RunDir::open_new(&dir, run, a.force)?
+        }
     };
+    let dir = rd.work.clone();
+    if rd.resumed {
+        eprintln!(
+            "resuming the interrupted run in {} from its checkpoint (t = {:.4} s)",
+            dir.display(),
+            run.world.time_s()
+        );
+    }
+    if dir != rd.target {
+        eprintln!(
+            "--force: running in {}; it replaces {} when complete",
+            dir.display(),
+            rd.target.display()
+        );
+    }
+    rd.start(&run)?;
     attach_vtk(&mut run, &a, &dir)?;
     print_header(&run);
     let stop = stop_flag();
@@ -87,7 +121,13 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         bar.set_message(format!("{t:.3} s"));
     };
     let outcome = if a.compare_threads.is_empty() {
-        run_to_dir(&mut run, &dir, &stop, 60.0, &mut show)
+        if a.checkpoint_every_s.is_nan() || a.checkpoint_every_s < 0.0 {
+            bail!(
+                "--checkpoint-every-s = {}: give seconds >= 0",
+                a.checkpoint_every_s
+            );
+        }
+        run_to_dir(&mut run, &dir, &stop, a.checkpoint_every_s, &mut show)
     } else {
         bic::bench::paired_run_to_dir(
             &mut run,
@@ -108,14 +148,18 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
             checkpoint,
             simulated_s,
         } => {
+            let resume = resume_command(&dir);
             eprintln!(
-                "stopped at t = {simulated_s:.4} s; checkpoint {}; continue with: bic simulate --resume {}",
+                "stopped at t = {simulated_s:.4} s; checkpoint {}; continue with:\n  {resume}",
                 checkpoint.display(),
-                dir.display()
             );
-            Err(Interrupted.into())
+            Err(Interrupted {
+                resume: format!("continue with: {resume}"),
+            }
+            .into())
         }
         Outcome::Completed(s) => {
+            let dir = rd.finish()?;
             if a.json {
                 println!("{}", serde_json::to_string_pretty(&s)?);
             } else {
@@ -139,15 +183,7 @@ fn new_run(a: &SimulateArgs) -> Result<(bic::process::protocol::ProcessRun, std:
         amplitude_m: a.amplitude_mm * 1e-3,
         frequency_hz: a.frequency_hz,
     };
-    let material = bic::dem::Material {
-        young_pa: a.young_gpa * 1e9,
-        poisson: a.poisson,
-        density_kg_per_m3: a.density,
-        restitution: a.e,
-        friction: a.mu,
-        yield_stress_pa: None,
-    };
-    let c = Condition::new(a.d * 1e-3, amount, chamber, vibration, material)?;
+    let c = Condition::new(a.d * 1e-3, amount, chamber, vibration, material(a))?;
     bic::process::feasibility::require(&c)?;
     let dir = a
         .out
@@ -155,6 +191,141 @@ fn new_run(a: &SimulateArgs) -> Result<(bic::process::protocol::ProcessRun, std:
         .unwrap_or_else(|| format!("runs/d{}_n{}", a.d, c.balls).into());
     let run = bic::process::protocol::ProcessRun::new(c, a.protocol.protocol()?)?;
     Ok((run, dir))
+}
+
+/// The balls' and walls' material from the flags.
+fn material(a: &SimulateArgs) -> bic::dem::Material {
+    bic::dem::Material {
+        young_pa: a.young_gpa * 1e9,
+        poisson: a.poisson,
+        density_kg_per_m3: a.density,
+        restitution: a.e,
+        friction: a.mu,
+        yield_stress_pa: None,
+    }
+}
+
+/// `--resume DIR` with flags that set up a run: each one given must agree with the
+/// checkpoint's run (a resume continues the run as it was set up; `--time` does not
+/// extend it: a longer run is a new run); refused naming both values.
+fn refuse_disagreeing_flags(
+    a: &SimulateArgs,
+    given: &[String],
+    run: &bic::process::protocol::ProcessRun,
+    dir: &std::path::Path,
+) -> Result<()> {
+    use bic::process::condition::{Amount, Condition};
+    use bic::process::run_dir::Disagreement;
+    let (c, p) = (&run.condition, &run.protocol);
+    let f = a.protocol.protocol()?;
+    let num = |flag: &str, g: f64, k: f64, unit: &str| Disagreement::number(flag, g, k, unit);
+    let text = |flag: &str, g: String, k: String| Disagreement::text(flag, g, k);
+    let opt =
+        |v: Option<f64>, scale: f64| v.map_or("none".to_string(), |v| format!("{}", v * scale));
+    let sub = |p: &bic::process::protocol::Protocol| {
+        p.substrate
+            .map_or("the chamber's (no --substrate)", |s| s.kind.name())
+            .to_string()
+    };
+    let model = |p: &bic::process::protocol::Protocol| {
+        format!(
+            "law {}, tensile {}, damping {}, substrate {}",
+            p.law.kind.name(),
+            p.law.tensile.name(),
+            p.law.damping.name(),
+            sub(p)
+        )
+    };
+    // The balls an amount flag gives at the checkpoint's d and chamber.
+    let balls_of = |amount: Amount| {
+        Condition::new(c.diameter_m, amount, c.chamber, c.vibration, c.material)
+            .map(|x| x.balls.to_string())
+            .unwrap_or_else(|e| e.to_string())
+    };
+    let m = material(a);
+    let mut out = Vec::new();
+    for id in given {
+        let d = match id.as_str() {
+            "d" => num("d", a.d, c.diameter_m * 1e3, "mm"),
+            "ff" | "balls" | "mass_g" => {
+                let (raw, amount) = match a.amount.amount()? {
+                    Amount::FillFraction(f) => (format!("{f}"), Amount::FillFraction(f)),
+                    Amount::Balls(b) => (format!("{b}"), Amount::Balls(b)),
+                    Amount::MassKg(m) => (format!("{} g", m * 1e3), Amount::MassKg(m)),
+                };
+                let balls = balls_of(amount);
+                Disagreement {
+                    flag: id.clone(),
+                    agrees: balls == c.balls.to_string(),
+                    given: format!("{raw} ({balls} balls)"),
+                    checkpoint: format!("{} balls (ff {:.4})", c.balls, c.ff),
+                }
+            }
+            "chamber_radius_mm" => num(id, a.chamber_radius_mm, c.chamber.radius_m * 1e3, "mm"),
+            "chamber_height_mm" => num(id, a.chamber_height_mm, c.chamber.height_m * 1e3, "mm"),
+            "amplitude_mm" => num(id, a.amplitude_mm, c.vibration.amplitude_m * 1e3, "mm"),
+            "frequency_hz" => num(id, a.frequency_hz, c.vibration.frequency_hz, "Hz"),
+            "young_gpa" => num(id, m.young_pa * 1e-9, c.material.young_pa * 1e-9, "GPa"),
+            "poisson" => num(id, m.poisson, c.material.poisson, ""),
+            "density" => num(
+                id,
+                m.density_kg_per_m3,
+                c.material.density_kg_per_m3,
+                "kg/m^3",
+            ),
+            "e" => num(id, m.restitution, c.material.restitution, ""),
+            "mu" => num(id, m.friction, c.material.friction, ""),
+            "time" => num(id, f.vibration_s, p.vibration_s, "s"),
+            "window" => num(id, f.window_s, p.window_s, "s"),
+            "dt" => text(id, opt(f.dt_s, 1.0), opt(p.dt_s, 1.0)),
+            "steps_per_contact" => num(id, f.steps_per_contact, p.steps_per_contact, ""),
+            "settle_steps_per_contact" | "settle_at_vibration_dt" => text(
+                "settle_steps_per_contact",
+                opt(f.settle_steps_per_contact, 1.0),
+                opt(p.settle_steps_per_contact, 1.0),
+            ),
+            "area" => text(id, f.area.name().into(), p.area.name().into()),
+            "seed" => text(id, f.seed.to_string(), p.seed.to_string()),
+            "map_rings" => text(id, f.map.rings.to_string(), p.map.rings.to_string()),
+            "map_sectors" => text(id, f.map.sectors.to_string(), p.map.sectors.to_string()),
+            "coverage_k" => text(
+                id,
+                f.map.coverage_k.to_string(),
+                p.map.coverage_k.to_string(),
+            ),
+            "coverage_stress_mpa" => num(
+                id,
+                f.map.coverage_stress_pa * 1e-6,
+                p.map.coverage_stress_pa * 1e-6,
+                "MPa",
+            ),
+            "coverage_share" => num(id, f.map.coverage_share, p.map.coverage_share, ""),
+            "law" => text(id, f.law.kind.name().into(), p.law.kind.name().into()),
+            "tensile" => text(id, f.law.tensile.name().into(), p.law.tensile.name().into()),
+            "damping" => text(id, f.law.damping.name().into(), p.law.damping.name().into()),
+            "substrate" => text(id, sub(&f), sub(p)),
+            "yield_stress_mpa" => text(
+                id,
+                opt(f.substrate.and_then(|s| s.material.yield_stress_pa), 1e-6),
+                opt(p.substrate.and_then(|s| s.material.yield_stress_pa), 1e-6),
+            ),
+            "yield_pressure_mpa" => text(
+                id,
+                opt(f.substrate.and_then(|s| s.yield_pressure_pa), 1e-6),
+                opt(p.substrate.and_then(|s| s.yield_pressure_pa), 1e-6),
+            ),
+            "preset" => Disagreement {
+                flag: "preset".into(),
+                given: model(&f),
+                checkpoint: model(p),
+                agrees: f.law == p.law && f.substrate == p.substrate,
+            },
+            // Output and run-control flags: allowed with --resume.
+            _ => continue,
+        };
+        out.push(d);
+    }
+    Ok(bic::process::run_dir::refuse_disagreements(dir, &out)?)
 }
 
 /// `--vtk` / `--vtk-every`: the frame series under DIR/vtk (continued on resume).

@@ -241,7 +241,7 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
     }
     if stopped > 0 {
         eprintln!("sweep: {stopped} of {} rows not complete", res.len());
-        return Err(Interrupted.into());
+        return Err(Interrupted::rerun().into());
     }
     Ok(())
 }

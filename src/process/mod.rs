@@ -11,6 +11,7 @@ pub mod output;
 pub mod protocol;
 pub mod record;
 pub mod rows;
+pub mod run_dir;
 pub mod slurm;
 pub mod stats;
 pub mod substrate;
