@@ -355,7 +355,7 @@ fn rerun_into_finished_folder_refuses_and_force_replaces_atomically() {
         let o = bic(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}");
         assert!(
-            stderr(&o).contains("a finished run (d = 10.0 mm, 20 balls"),
+            stderr(&o).contains("a finished run (d = 10 mm, 20 balls"),
             "{args:?}: {}",
             stderr(&o)
         );
@@ -391,6 +391,22 @@ fn rerun_into_finished_folder_refuses_and_force_replaces_atomically() {
     let o = bic(&a);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("another condition"), "{}", stderr(&o));
+    // A checkpoint copied into the finished folder: no resume over it, no --force.
+    std::fs::copy(stg.join(CHECKPOINT_FILE), out.join(CHECKPOINT_FILE)).unwrap();
+    for args in [
+        vec!["simulate", "--resume", s(&out)],
+        run_args(&out, "0.1", &["--seed", "2", "--force"]),
+    ] {
+        let o = bic(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(
+            stderr(&o).contains("a finished run (d = 10 mm, 20 balls"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+    }
+    std::fs::remove_file(out.join(CHECKPOINT_FILE)).unwrap();
+    assert_eq!(files(&out), before);
     // A short --force run completes and replaces the folder whole.
     std::fs::remove_dir_all(&stg).unwrap();
     let o = bic(&run_args(&out, "0.1", &["--seed", "2", "--force"]));

@@ -79,6 +79,15 @@ pub struct SimulateArgs {
 pub fn simulate(a: SimulateArgs, given: &[String]) -> Result<()> {
     use bic::process::run_dir::{resume_command, RunDir};
     use bic::process::sweep::{run_to_dir, Outcome};
+    if a.vtk_every == Some(0) {
+        bail!("invalid --vtk-every = 0: give a number of vibration steps >= 1");
+    }
+    if a.checkpoint_every_s.is_nan() || a.checkpoint_every_s < 0.0 {
+        bail!(
+            "--checkpoint-every-s = {}: give seconds >= 0",
+            a.checkpoint_every_s
+        );
+    }
     let (mut run, rd) = match &a.resume {
         Some(dir) => {
             let (run, rd) = RunDir::open_resume(dir)?;
@@ -121,12 +130,6 @@ pub fn simulate(a: SimulateArgs, given: &[String]) -> Result<()> {
         bar.set_message(format!("{t:.3} s"));
     };
     let outcome = if a.compare_threads.is_empty() {
-        if a.checkpoint_every_s.is_nan() || a.checkpoint_every_s < 0.0 {
-            bail!(
-                "--checkpoint-every-s = {}: give seconds >= 0",
-                a.checkpoint_every_s
-            );
-        }
         run_to_dir(&mut run, &dir, &stop, a.checkpoint_every_s, &mut show)
     } else {
         bic::bench::paired_run_to_dir(
@@ -316,7 +319,7 @@ fn refuse_disagreeing_flags(
             ),
             "preset" => Disagreement {
                 flag: "preset".into(),
-                given: model(&f),
+                given: format!("({})", model(&f)),
                 checkpoint: model(p),
                 agrees: f.law == p.law && f.substrate == p.substrate,
             },
@@ -336,9 +339,6 @@ fn attach_vtk(
 ) -> Result<()> {
     if !(a.vtk || a.vtk_every.is_some()) {
         return Ok(());
-    }
-    if a.vtk_every == Some(0) {
-        bail!("invalid --vtk-every = 0: give a number of vibration steps >= 1");
     }
     let vdir = dir.join("vtk");
     let series = if run.world.time_s() > 0.0 && vdir.join("frames.pvd").exists() {

@@ -248,17 +248,21 @@ fn listing(names: &[String]) -> String {
 /// A finished run's headline condition from its summary.json, e.g. "d = 5 mm, 12 balls,
 /// law hertz, seed 1".
 fn finished_run(dir: &Path) -> String {
-    let Ok(s) = read_json::<serde_json::Value>(&dir.join("summary.json")) else {
-        return "an unreadable summary.json".to_string();
-    };
-    format!(
-        "d = {} mm, {} balls, law {}, seed {}, {} s",
-        s["condition"]["d_mm"],
-        s["condition"]["balls"],
-        s["condition"]["law"].as_str().unwrap_or("?"),
-        s["run"]["seed"],
-        s["run"]["vibration_s"]
-    )
+    let s = read_json::<serde_json::Value>(&dir.join("summary.json")).ok();
+    let c = s.as_ref().map(|s| (&s["condition"], &s["run"]));
+    match c.and_then(|(c, r)| {
+        Some(format!(
+            "d = {} mm, {} balls, law {}, seed {}, {} s",
+            c["d_mm"].as_f64()?,
+            c["balls"].as_u64()?,
+            c["law"].as_str()?,
+            r["seed"].as_u64()?,
+            r["vibration_s"].as_f64()?
+        ))
+    }) {
+        Some(d) => d,
+        None => "a summary.json not of this bic's layout".to_string(),
+    }
 }
 
 fn take_lock(target: &Path) -> Result<FileLock, Error> {
@@ -302,6 +306,14 @@ fn inspect(dir: &Path, run: &ProcessRun) -> Result<Found, Error> {
         return Ok(Found::Free);
     }
     let this = (&run.condition, &run.protocol);
+    let finished = names.iter().any(|n| n == "summary.json");
+    if finished && names.iter().any(|n| n == CHECKPOINT_FILE) {
+        return Err(Error::Invalid(format!(
+            "{} holds a finished run ({}) and a {CHECKPOINT_FILE} beside it (left by a run killed as it finished, or copied in); nothing was changed, --force or not: remove the {CHECKPOINT_FILE} if the finished run is what you want, or choose another --out",
+            dir.display(),
+            finished_run(dir)
+        )));
+    }
     if names.iter().any(|n| n == CHECKPOINT_FILE) {
         let found = read_checkpoint(dir).map_err(|e| {
             Error::Invalid(format!(
@@ -320,7 +332,7 @@ fn inspect(dir: &Path, run: &ProcessRun) -> Result<Found, Error> {
             resume_command(dir)
         )));
     }
-    if names.iter().any(|n| n == "summary.json") {
+    if finished {
         return Ok(Found::Replaceable(format!(
             "a finished run ({}; {})",
             finished_run(dir),
@@ -399,6 +411,12 @@ impl RunDir {
     /// finished run's folder (summary.json), a checkpoint that is not the run the folder
     /// was started for (its `run.json`), a checkpoint that cannot be read.
     pub fn open_resume(dir: &Path) -> Result<(ProcessRun, RunDir), Error> {
+        if !dir.is_dir() {
+            return Err(Error::Invalid(format!(
+                "--resume {}: no such folder (nothing to resume)",
+                dir.display()
+            )));
+        }
         let rec = read_record(dir)?;
         let target = rec
             .as_ref()
