@@ -643,3 +643,51 @@ pub fn status(dir: &Path) -> Result<RunStatus, Error> {
     }
     Ok(st)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn temporaries_and_resume_lines() {
+        assert!(is_temp(".checkpoint.bin.1234.tmp"));
+        assert!(is_temp(".summary.json.7.tmp"));
+        assert!(!is_temp("checkpoint.bin.1234.tmp"));
+        assert!(!is_temp(".notes.tmp"));
+        assert!(!is_temp(".a.12x.tmp"));
+        assert_eq!(
+            resume_command(Path::new("runs/d5_n127")),
+            "bic simulate --resume runs/d5_n127"
+        );
+        assert_eq!(
+            resume_command(Path::new("my runs/it's")),
+            r"bic simulate --resume 'my runs/it'\''s'"
+        );
+        let (l, s) = (
+            lock_path(Path::new("a/b")).unwrap(),
+            staging_path(Path::new("b")).unwrap(),
+        );
+        assert_eq!(
+            (l.as_path(), s.as_path()),
+            (Path::new("a/b.lock"), Path::new(".b.new"))
+        );
+        assert!(lock_path(Path::new("a/..")).is_err());
+    }
+
+    #[test]
+    fn disagreements_name_both_values() {
+        let d = [
+            Disagreement::number("d", 7.0, 5.0, "mm"),
+            Disagreement::number("time", 1.0, 1.0 + 1e-12, "s"),
+            Disagreement::text("seed", "9".into(), "1".into()),
+        ];
+        assert!(!d[0].agrees && d[1].agrees && !d[2].agrees);
+        let e = refuse_disagreements(Path::new("r"), &d)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--d 7 mm: the checkpoint's run has 5 mm"), "{e}");
+        assert!(e.contains("--seed 9: the checkpoint's run has 1"), "{e}");
+        assert!(!e.contains("\n  --time"), "{e}");
+        assert!(refuse_disagreements(Path::new("r"), &d[1..2]).is_ok());
+    }
+}
