@@ -114,7 +114,7 @@ pub fn simulate(a: SimulateArgs, given: &[String]) -> Result<()> {
             rd.target.display()
         );
     }
-    rd.start(&run)?;
+    rd.start(&run, a.checkpoint_every_s)?;
     attach_vtk(&mut run, &a, &dir)?;
     print_header(&run);
     let stop = stop_flag();

@@ -458,8 +458,9 @@ impl RunDir {
         Ok((run, rd))
     }
 
-    /// Write `run.json` (this process, its start) into the working folder.
-    pub fn start(&self, run: &ProcessRun) -> Result<(), Error> {
+    /// Write `run.json` (this process, its start, its checkpoint interval: normally
+    /// [`CHECKPOINT_INTERVAL_S`]) into the working folder.
+    pub fn start(&self, run: &ProcessRun, checkpoint_interval_s: f64) -> Result<(), Error> {
         std::fs::create_dir_all(&self.work).map_err(|e| Error::io(&self.work, e))?;
         remove_temps(&self.work);
         let rec = RunRecord {
@@ -469,7 +470,7 @@ impl RunDir {
             protocol: run.protocol.clone(),
             pid: std::process::id(),
             started_unix_s: unix_now_s(),
-            checkpoint_interval_s: CHECKPOINT_INTERVAL_S,
+            checkpoint_interval_s,
             replaces: (self.work != self.target).then(|| self.target.clone()),
         };
         let p = self.work.join(RUN_FILE);
