@@ -203,6 +203,12 @@ fn entries(dir: &Path) -> Result<Option<Vec<String>>, Error> {
     let rd = match std::fs::read_dir(dir) {
         Ok(rd) => rd,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(_) if dir.is_file() => {
+            return Err(Error::Invalid(format!(
+                "{} is a file, not a run folder: nothing was changed; choose another --out",
+                dir.display()
+            )))
+        }
         Err(e) => return Err(Error::io(dir, e)),
     };
     let mut names = Vec::new();
