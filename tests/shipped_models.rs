@@ -116,19 +116,28 @@ fn surface_prediction_at_a_node_holds_the_seed_means() {
 }
 
 /// The shipped recommendation never ranks a condition that does not fit the chamber
-/// (the old separable surface ranked 2 x 25 mm first).
+/// (the old separable surface ranked 2 x 25 mm first), and ranks by the lower bound
+/// within the conditions inside the training range and within the extrapolations
+/// (which come after).
 #[test]
 fn recommend_on_shipped_models_is_feasible() {
     let (m, s, _) = load_models(None).unwrap();
     let r = recommend(&m, &s.index().unwrap(), &RecommendOptions::default()).unwrap();
     assert!(r.data_is_illustrative);
     assert!(!r.ranked.is_empty());
-    let mut last = f64::INFINITY;
+    let mut last = (false, f64::INFINITY);
     for x in &r.ranked {
         assert!(x.prediction.feasibility.is_feasible());
-        let lo = x.prediction.bounds().0;
-        assert!(lo <= last + 1e-9, "ranked by lower bound");
-        last = lo;
+        let (ex, lo) = (x.prediction.extrapolation, x.prediction.bounds().0);
+        if ex == last.0 {
+            assert!(lo <= last.1 + 1e-9, "ranked by lower bound");
+        } else {
+            assert!(
+                ex,
+                "an extrapolation ranked above a condition inside the range"
+            );
+        }
+        last = (ex, lo);
     }
 }
 
@@ -284,4 +293,44 @@ fn recommend_excludes_what_cannot_cover_and_orders_as_asked() {
         recommend(&m, &ix, &dup).unwrap().evaluated,
         recommend(&m, &ix, &one).unwrap().evaluated
     );
+}
+
+/// The combined adhesion interval against the illustrative data's generating law,
+/// which is known exactly (5 + 8 x mean peak stress in GPa, the header of
+/// data/adhesion/illustrative_hap_ti.csv): each design node inside the hull of the others
+/// is left out, the surrogate refitted without it, and the law at the node's own mean
+/// peak stress must lie inside the predicted 95 % interval at >= 85 % of the nodes
+/// (docs/adhesion.md §9 gives the measured share).
+#[test]
+fn combined_interval_covers_the_generating_law_leaving_nodes_out() {
+    use bic::adhesion::surface::fit_surrogate;
+    let (m, shipped, _) = load_models(None).unwrap();
+    let header =
+        std::fs::read_to_string(root().join("data/adhesion/illustrative_hap_ti.csv")).unwrap();
+    assert!(
+        header.contains("adhesion_MPa = 5 + 8 * stress_peak_mean_GPa"),
+        "the law changed: update this test"
+    );
+    let law = |mean_pa: f64| 5.0 + 8.0 * mean_pa / 1e9;
+    let features: Vec<_> = shipped.loo.keys().copied().collect();
+    let (mut inside, mut total) = (0, 0);
+    for i in 0..shipped.nodes.len() {
+        let mut s = shipped.clone();
+        let n = s.nodes.remove(i);
+        s.surrogate = fit_surrogate(&s.bounds, &s.nodes, &features);
+        let ix = s.index().unwrap();
+        let Ok(c) = paper_condition(n.d_m, Amount::Balls(n.balls)) else {
+            continue;
+        };
+        let Ok(p) = predict(&c, &m, &ix) else {
+            continue;
+        };
+        let a = p.adhesion_mpa.unwrap();
+        let truth = law(n.values_si[&bic::adhesion::Feature::StressPeakMeanMpa]);
+        total += 1;
+        inside += usize::from(a.lower_mpa <= truth && truth <= a.upper_mpa);
+    }
+    eprintln!("generating law inside the combined interval at {inside} of {total} held-out nodes");
+    assert!(total >= 20, "{total} nodes");
+    assert!(inside as f64 >= 0.85 * total as f64, "{inside} / {total}");
 }

@@ -487,7 +487,7 @@ pub fn garwood_interval(n: u64, confidence: f64) -> (f64, f64) {
 }
 
 /// Covered share (1/B) sum_b P(Poisson(mu_b t) >= k) over B equal-area bins.
-fn covered_share(mu: &[f64], k: u32, t: f64) -> f64 {
+pub fn covered_share(mu: &[f64], k: u32, t: f64) -> f64 {
     mu.iter().map(|&m| poisson_tail(k, m * t)).sum::<f64>() / mu.len() as f64
 }
 

@@ -199,7 +199,7 @@ fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Res
     let (bw, bh) = fr.body.dim_in_pixel();
     let (top, bottom) = fr.body.split_vertically(bh * 47 / 100);
     let (motion, map) = top.split_horizontally(bw * 64 / 100);
-    let cells = bottom.split_evenly((1, 3));
+    let cells = bottom.split_evenly((1, 4));
     let mut texts = vec![];
     // Ball motion.
     let m_cap = "Ball motion over one vibration cycle (side view, chamber at its lab position)";
@@ -219,7 +219,8 @@ fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Res
     texts.extend(draw_ke_panel(&cells[0], first, &hists)?);
     let (stress_texts, share_1000) = draw_stress_panel(&cells[1], runs, &hists)?;
     texts.extend(stress_texts);
-    texts.extend(adhesion_panel(&cells[2], p)?);
+    texts.extend(coverage_panel(&cells[2], &sub, p)?);
+    texts.extend(adhesion_panel(&cells[3], p)?);
     for t in texts {
         fr.note(t);
     }
@@ -458,6 +459,116 @@ pub fn verdict(p: &Prediction) -> String {
 
 /// The predicted adhesion: the interval as a bar with the mean, the 15 MPa line, and the
 /// numbers and verdict in words.
+/// Coverage of the substrate against treatment time: the run's map (Avrami / Kirk
+/// model over its bins' rates, process::substrate), the required share, the treatment
+/// time `recommend` assumes, and the surrogate's coverage time with its 95 % interval.
+fn coverage_panel(area: &Area, sub: &inputs::Substrate, p: &Prediction) -> Result<Vec<String>> {
+    let ct = &sub.summary.coverage_time_s;
+    let cap_text = format!(
+        "Coverage vs treatment time (>= {} impacts above {} MPa)",
+        ct.k_impacts,
+        style::fmt_num(ct.stress_threshold_mpa)
+    );
+    let plot = cap(area, &cap_text)?;
+    let mut texts = vec![cap_text];
+    let mu: Option<Vec<f64>> = sub.bins.iter().map(|b| b.coverage_rate_per_s).collect();
+    let Some(mu) = mu else {
+        let t = "this run's map has no coverage rates (made before the coverage time): rerun `bic simulate`".to_string();
+        plot.draw_text(&t, &font(15.0), (10, 40)).plot()?;
+        texts.push(t);
+        return Ok(texts);
+    };
+    let treat = crate::adhesion::predict::DEFAULT_TREATMENT_S;
+    let (t0, t1) = (0.5f64, treat * 6.0);
+    let n = 120;
+    let curve: Vec<(f64, f64)> = (0..=n)
+        .map(|i| {
+            let t = (t0.ln() + (t1.ln() - t0.ln()) * i as f64 / n as f64).exp();
+            (
+                t,
+                100.0 * crate::process::substrate::covered_share(&mu, ct.k_impacts, t),
+            )
+        })
+        .collect();
+    let xd = "treatment time, s (log)";
+    let yd = "disc covered, %";
+    let mut ch = ChartBuilder::on(&plot)
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(55)
+        .build_cartesian_2d((t0..t1).log_scale(), 0.0..100.0)
+        .plot()?;
+    ch.configure_mesh()
+        .disable_mesh()
+        .x_desc(xd)
+        .y_desc(yd)
+        .x_label_formatter(&|v| style::fmt_num(*v))
+        .label_style(font(14.0))
+        .axis_desc_style(font(15.0))
+        .draw()
+        .plot()?;
+    texts.push(xd.into());
+    texts.push(yd.into());
+    ch.draw_series(LineSeries::new(curve, style::color(0).stroke_width(3)))
+        .plot()?;
+    let share = 100.0 * ct.area_share;
+    ch.draw_series(DashedLineSeries::new(
+        vec![(t0, share), (t1, share)],
+        6,
+        5,
+        BLACK.stroke_width(1),
+    ))
+    .plot()?;
+    ch.draw_series(DashedLineSeries::new(
+        vec![(treat, 0.0), (treat, 100.0)],
+        6,
+        5,
+        style::BANNER_RED.stroke_width(2),
+    ))
+    .plot()?;
+    let mut lines = vec![
+        format!("blue: this run's map; dashed: {share:.0} % required"),
+        format!(
+            "red: treatment time {:.0} min (recommend's default)",
+            treat / 60.0
+        ),
+    ];
+    if let Some(c) = p.coverage_time_s {
+        if let (Some(v), Some(lo), Some(hi)) = (c.value, c.lower, c.upper) {
+            ch.draw_series(std::iter::once(PathElement::new(
+                vec![(lo.max(t0), share), (hi.min(t1), share)],
+                BLACK.stroke_width(4),
+            )))
+            .plot()?;
+            lines.push(format!(
+                "bar: surrogate {} s [{}, {}] (95 %)",
+                style::fmt_num(v),
+                style::fmt_num(lo),
+                style::fmt_num(hi)
+            ));
+        } else {
+            lines.push(format!(
+                "surrogate: never covers {share:.0} % (ever covered {})",
+                c.attainable_share
+                    .map_or("?".into(), |a| format!("{:.0} %", a * 100.0))
+            ));
+        }
+    }
+    // Below the curve's knee, right of it: the curve rises at the left.
+    let (w, h) = plot.dim_in_pixel();
+    let st = font(14.0);
+    for (k, l) in lines.iter().enumerate() {
+        plot.draw_text(
+            l,
+            &st,
+            (w as i32 * 40 / 100, h as i32 * 58 / 100 + 19 * k as i32),
+        )
+        .plot()?;
+    }
+    texts.extend(lines);
+    Ok(texts)
+}
+
 fn adhesion_panel(area: &Area, p: &Prediction) -> Result<Vec<String>> {
     let (_, h) = area.dim_in_pixel();
     let (plot, words) = area.split_vertically(h * 45 / 100);

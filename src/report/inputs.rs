@@ -562,6 +562,9 @@ pub struct SubstrateBin {
     pub onsets_per_m2_per_s: f64,
     /// Mean per-impact peak stress, MPa (0 for an empty bin).
     pub stress_peak_mean_mpa: f64,
+    /// Rate at which a point of the bin is hit above the coverage threshold (1/s);
+    /// None in maps from before the coverage time.
+    pub coverage_rate_per_s: Option<f64>,
 }
 
 /// `summary.json` `substrate` (the keys the report uses).
@@ -653,9 +656,19 @@ pub fn load_substrate(root: &Path, rel: &str, cmd: &str) -> Result<Substrate> {
     if rows.is_empty() {
         bail!("{csv_shown} has no rows: rerun `{cmd}`");
     }
+    let rates = read_columns_made_by(
+        &dir.join("substrate_map.csv"),
+        &csv_shown,
+        &["coverage_rate_per_s"],
+        cmd,
+    )
+    .ok()
+    .filter(|r| r.len() == rows.len());
     let bins = rows
         .into_iter()
-        .map(|r| SubstrateBin {
+        .enumerate()
+        .map(|(i, r)| SubstrateBin {
+            coverage_rate_per_s: rates.as_ref().map(|x| x[i][0]),
             r_inner_m: r[0],
             r_outer_m: r[1],
             theta_lo_rad: r[2],

@@ -18,6 +18,7 @@ pub mod hist_panel;
 pub mod inputs;
 pub mod ke_at_collision;
 pub mod motion_cycle;
+pub mod pareto;
 pub mod stress_distribution;
 pub mod stress_vs;
 pub mod style;
@@ -173,7 +174,7 @@ impl Ctx {
 type ChartFn = fn(&Ctx, &Path) -> Result<Rendered>;
 
 /// Every chart: output file name and the function drawing it.
-pub const CHARTS: [(&str, ChartFn); 12] = [
+pub const CHARTS: [(&str, ChartFn); 13] = [
     (motion_cycle::FILE, motion_cycle::render),
     (ke_at_collision::FILE, ke_at_collision::render),
     (stress_distribution::FILE_FF, stress_distribution::render_ff),
@@ -182,6 +183,7 @@ pub const CHARTS: [(&str, ChartFn); 12] = [
     (stress_vs::FILE_FF, stress_vs::render_ff),
     (adhesion_fit::FILE, adhesion_fit::render),
     (adhesion_map::FILE, adhesion_map::render),
+    (pareto::FILE, pareto::render),
     (substrate_map::FILE, substrate_map::render),
     (substrate_vs::FILE_D, substrate_vs::render_d),
     (substrate_vs::FILE_FF, substrate_vs::render_ff),

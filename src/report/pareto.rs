@@ -1,0 +1,291 @@
+//! `recommend_pareto.png`: what `bic recommend` weighs, condition by condition: the lower
+//! bound of the adhesion interval against the coverage time (log), colour = uniformity
+//! CV, the conditions it excludes greyed with their reason (those that never cover the
+//! share in a column of their own at the right), the treatment time as a dashed line and
+//! the Pareto front of the ranked conditions (no other ranked condition both covers
+//! faster and has a higher lower bound). ILLUSTRATIVE label when the model was fitted to
+//! generated data.
+
+use super::style::{self, font, frame, legend_panel, Heading, Mark, PlotResult};
+use super::{Ctx, Rendered};
+use crate::adhesion::predict::{paper_condition, DEFAULT_TREATMENT_S};
+use crate::adhesion::{predict, recommend, Prediction, RecommendOptions};
+use crate::process::condition::Amount;
+use anyhow::Result;
+use plotters::prelude::*;
+use std::path::Path;
+
+pub const FILE: &str = "recommend_pareto.png";
+const SIZE: (u32, u32) = (1500, 950);
+const GREY: RGBColor = RGBColor(170, 170, 170);
+const DARK_GREY: RGBColor = RGBColor(110, 110, 110);
+
+/// The indices of the Pareto front of (time: lower is better, bound: higher is better),
+/// by increasing time.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by(|&a, &b| {
+        points[a]
+            .0
+            .total_cmp(&points[b].0)
+            .then(points[b].1.total_cmp(&points[a].1))
+    });
+    let mut out = Vec::new();
+    let mut best = f64::NEG_INFINITY;
+    for i in order {
+        if points[i].1 > best {
+            best = points[i].1;
+            out.push(i);
+        }
+    }
+    out
+}
+
+pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
+    let model = ctx.model()?;
+    let surface = ctx.surface()?;
+    let ix = surface.index()?;
+    let rec = recommend(model, &ix, &RecommendOptions::default())?;
+    let ranked: Vec<&Prediction> = rec.ranked.iter().map(|r| &r.prediction).collect();
+    let mut excluded: Vec<(String, Prediction)> = Vec::new();
+    for e in &rec.excluded {
+        let c = paper_condition(e.condition.d_mm * 1e-3, Amount::Balls(e.condition.balls))?;
+        excluded.push((e.code.clone(), predict(&c, model, &ix)?));
+    }
+    let t_of = |p: &Prediction| p.coverage_time_s.and_then(|c| c.value);
+    let low = |p: &Prediction| p.bounds().0;
+    let times: Vec<f64> = ranked
+        .iter()
+        .copied()
+        .chain(excluded.iter().map(|e| &e.1))
+        .filter_map(t_of)
+        .collect();
+    let lows: Vec<f64> = ranked
+        .iter()
+        .copied()
+        .chain(excluded.iter().map(|e| &e.1))
+        .map(low)
+        .collect();
+    let (t0, t1) = times
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, t| {
+            (a.0.min(*t), a.1.max(*t))
+        });
+    let (t0, t1) = if t0.is_finite() {
+        (t0 / 1.5, t1.max(DEFAULT_TREATMENT_S) * 1.5)
+    } else {
+        (1.0, 10.0 * DEFAULT_TREATMENT_S)
+    };
+    // Conditions that never cover: a column right of the axis' data.
+    let never_x = t1 * 2.0;
+    let x1 = never_x * 1.6;
+    let (y0, y1) = lows
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
+            (a.0.min(*v), a.1.max(*v))
+        });
+    let (y0, y1) = (y0 - 0.5, y1 + 0.5);
+    let cvs: Vec<f64> = ranked.iter().filter_map(|p| p.uniformity_cv).collect();
+    let (c0, c1) = cvs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
+        (a.0.min(*v), a.1.max(*v))
+    });
+    let norm = |v: f64| if c1 > c0 { (v - c0) / (c1 - c0) } else { 0.5 };
+
+    let illustrative = model.data_is_illustrative;
+    let title = "Recommendation: adhesion lower bound against coverage time".to_string();
+    let subtitle = format!(
+        "Each buyable condition inside the design: lower end of the {:.0} % adhesion interval against the time to cover {} (log); colour: uniformity CV; grey: excluded, with the reason; line: Pareto front of the ranked conditions",
+        model.interval.level * 100.0,
+        surface.coverage.map_or("the disc".into(), |c| format!(
+            "{:.0} % of the disc with >= {} impacts above {} MPa",
+            c.area_share * 100.0,
+            c.k_impacts,
+            c.stress_threshold_mpa
+        ))
+    );
+    let heading = Heading {
+        title: &title,
+        subtitle: &subtitle,
+        illustrative,
+    };
+    let footer = style::Footer {
+        files: vec![
+            crate::adhesion::DEFAULT_MODEL_PATH.into(),
+            crate::adhesion::DEFAULT_SURFACE_PATH.into(),
+        ],
+        law: surface.law.clone(),
+        area: surface.area_definition.clone(),
+        notes: vec![format!(
+            "bic recommend with its defaults: treatment time {:.0} min, {} ranked, {} excluded; model {}",
+            DEFAULT_TREATMENT_S / 60.0,
+            ranked.len(),
+            excluded.len(),
+            &model.id()[..12]
+        )],
+        missing: vec![],
+    };
+    let mut fr = frame(out, SIZE, &heading, &footer)?;
+    let (main, side) = fr.body.split_horizontally(fr.body.dim_in_pixel().0 - 430);
+    let xd = "coverage time, s (log scale; right column: never covers)";
+    let yd = format!(
+        "adhesion, lower end of the 95 % interval, {}",
+        model.data_unit
+    );
+    let mut ch = ChartBuilder::on(&main)
+        .margin(20)
+        .x_label_area_size(60)
+        .y_label_area_size(80)
+        .build_cartesian_2d((t0..x1).log_scale(), y0..y1)
+        .plot()?;
+    ch.configure_mesh()
+        .disable_mesh()
+        .x_desc(xd)
+        .y_desc(&yd)
+        .x_label_formatter(&|v| style::fmt_num(*v))
+        .y_label_formatter(&|v| style::fmt_num(*v))
+        .label_style(font(16.0))
+        .axis_desc_style(font(18.0))
+        .draw()
+        .plot()?;
+    fr.note(xd);
+    fr.note(&yd);
+    // Treatment time and the "never" column's edge.
+    ch.draw_series(DashedLineSeries::new(
+        vec![(DEFAULT_TREATMENT_S, y0), (DEFAULT_TREATMENT_S, y1)],
+        8,
+        6,
+        style::BANNER_RED.stroke_width(2),
+    ))
+    .plot()?;
+    ch.draw_series(std::iter::once(PathElement::new(
+        vec![(never_x / 1.3, y0), (never_x / 1.3, y1)],
+        DARK_GREY.stroke_width(1),
+    )))
+    .plot()?;
+    let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    ch.draw_series(excluded.iter().map(|(code, p)| {
+        *counts.entry(code.clone()).or_insert(0) += 1;
+        let x = t_of(p).unwrap_or(never_x);
+        let style = if code == "never_covers" {
+            DARK_GREY
+        } else {
+            GREY
+        };
+        Circle::new((x, low(p)), 4, style.filled())
+    }))
+    .plot()?;
+    ch.draw_series(ranked.iter().filter_map(|p| {
+        let t = t_of(p)?;
+        let c = style::viridis(norm(p.uniformity_cv.unwrap_or(c0)));
+        Some(Circle::new((t, low(p)), 5, c.filled()))
+    }))
+    .plot()?;
+    let pts: Vec<(f64, f64)> = ranked
+        .iter()
+        .map(|p| (t_of(p).unwrap_or(f64::INFINITY), low(p)))
+        .collect();
+    let front: Vec<(f64, f64)> = pareto_front(&pts)
+        .into_iter()
+        .map(|i| pts[i])
+        .filter(|p| p.0.is_finite())
+        .collect();
+    ch.draw_series(LineSeries::new(front.clone(), BLACK.stroke_width(2)))
+        .plot()?;
+    let mut legend = vec![
+        (
+            Mark::Line {
+                color: style::viridis(0.5),
+                dashed: false,
+                marker: 1,
+            },
+            format!(
+                "ranked ({}), colour = uniformity CV {}..{} (dark: even)",
+                ranked.len(),
+                style::fmt_num(c0),
+                style::fmt_num(c1)
+            ),
+        ),
+        (
+            Mark::Thick(BLACK),
+            format!(
+                "Pareto front of the ranked conditions ({} points)",
+                front.len()
+            ),
+        ),
+        (
+            Mark::Line {
+                color: style::BANNER_RED,
+                dashed: true,
+                marker: 0,
+            },
+            format!("treatment time {:.0} min", DEFAULT_TREATMENT_S / 60.0),
+        ),
+    ];
+    for (code, n) in &counts {
+        let why = match code.as_str() {
+            "never_covers" => "never covers the share (right column)",
+            "too_slow" => "covers it later than the treatment time",
+            "too_uneven" => "CV above the limit",
+            _ => "no coverage time in the design",
+        };
+        let color = if code == "never_covers" {
+            DARK_GREY
+        } else {
+            GREY
+        };
+        legend.push((
+            Mark::Line {
+                color,
+                dashed: false,
+                marker: 1,
+            },
+            format!("excluded ({n}): {why}"),
+        ));
+    }
+    let (texts, _) = legend_panel(&side, &legend, 20)?;
+    for t in texts {
+        fr.note(&t);
+    }
+    let texts = fr.finish()?;
+    let mut numbers = super::Table::new(&[
+        "front point",
+        "d_mm x balls",
+        "coverage time s",
+        &format!("adhesion lower {}", model.data_unit),
+    ]);
+    for (k, i) in pareto_front(&pts).into_iter().enumerate() {
+        let p = ranked[i];
+        numbers.rows.push(vec![
+            (k + 1).to_string(),
+            format!("{} x {}", p.condition.d_mm, p.condition.balls),
+            style::fmt_num(pts[i].0),
+            format!(
+                "{}{}",
+                style::fmt_num(pts[i].1),
+                if illustrative { " (ILLUSTRATIVE)" } else { "" }
+            ),
+        ]);
+    }
+    Ok(Rendered {
+        file: out.to_path_buf(),
+        title,
+        explanation: format!(
+            "{}what `bic recommend` weighs: adhesion lower bound against coverage time for every buyable condition, CV as colour, excluded conditions greyed with their reason, the treatment time and the Pareto front.",
+            if illustrative { "ILLUSTRATIVE (model fitted to generated data): " } else { "" }
+        ),
+        texts,
+        numbers,
+        empty_panels: vec![],
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::pareto_front;
+
+    #[test]
+    fn front_keeps_the_non_dominated_points() {
+        let p = [(1.0, 5.0), (2.0, 6.0), (1.5, 4.0), (3.0, 6.0), (4.0, 9.0)];
+        assert_eq!(pareto_front(&p), vec![0, 1, 4]);
+    }
+}
