@@ -89,7 +89,20 @@ fn run(cmd: Cmd) -> Result<()> {
     }
 }
 
+/// A closed pipe (`bic recommend | head -2`) ends `bic` quietly, as it ends `cat`: Rust
+/// ignores SIGPIPE, so every `println!` after the reader left would panic; resetting it
+/// to the default once, here, covers every command's output (exit by the signal, status
+/// 141 in a shell). bic writes only stdout and stderr to pipes, never its result files.
+fn quiet_on_broken_pipe() {
+    #[cfg(unix)]
+    // SAFETY: called first in main, before any thread starts; SIG_DFL is a valid handler.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() {
+    quiet_on_broken_pipe();
     if let Err(e) = run(Cli::parse().cmd) {
         if e.is::<cli::Interrupted>() {
             eprintln!("{e}");
