@@ -34,9 +34,66 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> std::io::Resul
     atomic_write(path, s.as_bytes())
 }
 
+/// The name of `known` nearest to `word` (a typo of it: at most a third of its letters
+/// edited, inserted, dropped or swapped), for "unknown column `sead`; did you mean
+/// `seed`?". Case counts as no edit (`Seed` -> `seed`); `None` when nothing is that close.
+pub fn nearest_name<'a>(word: &str, known: &[&'a str]) -> Option<&'a str> {
+    let w: Vec<char> = word.to_lowercase().chars().collect();
+    known
+        .iter()
+        .map(|k| {
+            let c: Vec<char> = k.to_lowercase().chars().collect();
+            (edit_distance(&w, &c), *k, c.len())
+        })
+        .filter(|&(d, k, len)| k != word && 3 * d <= len.max(w.len()))
+        .min_by_key(|&(d, _, _)| d)
+        .map(|(_, k, _)| k)
+}
+
+/// Optimal-string-alignment distance: edits, insertions, deletions and swaps of two
+/// neighbours each count 1.
+fn edit_distance(a: &[char], b: &[char]) -> usize {
+    let mut d = vec![vec![0usize; b.len() + 1]; a.len() + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
+    }
+    for j in 0..=b.len() {
+        d[0][j] = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            let mut v = (d[i - 1][j] + 1)
+                .min(d[i][j - 1] + 1)
+                .min(d[i - 1][j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                v = v.min(d[i - 2][j - 2] + 1);
+            }
+            d[i][j] = v;
+        }
+    }
+    d[a.len()][b.len()]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn nearest_name_finds_typos_only() {
+        let known = ["seed", "vibration_s", "window_s", "d_mm", "ff"];
+        assert_eq!(nearest_name("sead", &known), Some("seed"));
+        assert_eq!(nearest_name("vibraton_s", &known), Some("vibration_s"));
+        assert_eq!(nearest_name("windwo_s", &known), Some("window_s"));
+        assert_eq!(nearest_name("SEED", &known), Some("seed"));
+        assert_eq!(
+            nearest_name("seed", &known),
+            None,
+            "a known name is no typo"
+        );
+        assert_eq!(nearest_name("colour", &known), None);
+        assert_eq!(nearest_name("", &known), None);
+    }
 
     #[test]
     fn atomic_write_replaces_and_leaves_no_temp() {

@@ -346,10 +346,20 @@ fn cli_bad_input_errors() {
             "did you mean --ff 0.19",
         ),
         (&["simulate", "--d", "5", "--ff", "0.9"], "at most"),
-        (&["simulate", "--d", "45", "--ff", "0.19"], "invalid d"),
-        (&["simulate", "--d=-1", "--balls", "3"], "invalid d"),
-        (&["simulate", "--d", "NaN", "--balls", "3"], "invalid d"),
-        (&["simulate", "--d", "5", "--balls", "0"], "invalid balls"),
+        (&["simulate", "--d", "45", "--ff", "0.19"], "--d: 45.000 mm"),
+        (
+            &["simulate", "--d=-1", "--balls", "3"],
+            "--d: -1 mm; allowed",
+        ),
+        (
+            &["simulate", "--d", "-1", "--balls", "3"],
+            "--d: -1 mm; allowed",
+        ),
+        (&["simulate", "--d", "NaN", "--balls", "3"], "--d: NaN mm"),
+        (
+            &["simulate", "--d", "5", "--balls", "0"],
+            "--balls: 0; allowed",
+        ),
         (&["simulate", "--d", "5"], "one of --ff, --balls, --mass-g"),
         (
             &[

@@ -5,7 +5,8 @@
 //! names the file, the line and the column, and says what is allowed: nothing is dropped.
 
 use super::{Error, Result};
-use crate::process::condition::{Amount, Condition};
+use crate::io::nearest_name;
+use crate::process::condition::{check_balls_ff, Amount, Condition};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -312,10 +313,13 @@ fn parse_header(rec: &csv::StringRecord, ctx: &RowCtx) -> Result<Vec<usize>, Dat
     let names: Vec<&str> = rec.iter().collect();
     for (i, n) in names.iter().enumerate() {
         if !COLUMNS.contains(n) {
+            let hint = nearest_name(n, &COLUMNS)
+                .map(|c| format!("did you mean `{c}`? "))
+                .unwrap_or_default();
             return Err(ctx.err(
                 n,
                 format!(
-                    "unknown column (header field {}); allowed columns: {}",
+                    "unknown column (header field {}); {hint}allowed columns: {}",
                     i + 1,
                     COLUMNS.join(", ")
                 ),
@@ -366,19 +370,9 @@ fn parse_row<'a>(
             Condition::paper(d_m, Amount::FillFraction(f)).map_err(|e| ctx.err("ff", e.message))?;
         }
         (_, Some(n)) => {
-            let c =
-                Condition::paper(d_m, Amount::Balls(n)).map_err(|e| ctx.err("balls", e.message))?;
+            Condition::paper(d_m, Amount::Balls(n)).map_err(|e| ctx.err("balls", e.message))?;
             if let Some(f) = ff {
-                if (c.ff - f).abs() > 0.10 * f {
-                    return Err(ctx.err(
-                        "balls",
-                        format!(
-                            "{n} balls of {d_mm} mm are ff = {:.4} under the bic convention, but ff = {f} is given; \
-                             they must agree within 10 % (or leave one empty)",
-                            c.ff
-                        ),
-                    ));
-                }
+                check_balls_ff(d_mm, n, f).map_err(|m| ctx.err("balls", m))?;
             }
         }
     }

@@ -6,6 +6,16 @@ use bic::dem::law::{DampingRule, LawConfig, LawKind, TensilePolicy};
 use bic::dem::material::{Substrate, SubstrateKind};
 use bic::dem::preset::Preset;
 
+/// `--max-steps N`: a number of time steps >= 1.
+pub fn check_max_steps(n: Option<f64>) -> Result<()> {
+    match n {
+        Some(n) if !(n.is_finite() && n >= 1.0) => {
+            bail!("--max-steps = {n}: allowed: a number of time steps >= 1 (e.g. 1e9)")
+        }
+        _ => Ok(()),
+    }
+}
+
 /// The amount of balls: exactly one of --ff, --balls, --mass-g.
 #[derive(clap::Args)]
 pub struct AmountArgs {
@@ -27,11 +37,8 @@ impl AmountArgs {
     }
 
     pub fn amount(&self) -> Result<bic::process::condition::Amount> {
-        Ok(bic::process::condition::Amount::from_flags(
-            self.ff,
-            self.balls,
-            self.mass_g,
-        )?)
+        bic::process::condition::Amount::from_flags(self.ff, self.balls, self.mass_g)
+            .map_err(|e| anyhow::anyhow!(e.with_flag()))
     }
 }
 
@@ -97,6 +104,19 @@ impl ModelArgs {
             return Ok((law, None));
         };
         let mut s = Substrate::preset(kind);
+        if s.yield_pressure_pa.is_none()
+            && (self.yield_stress_mpa.is_some() || self.yield_pressure_mpa.is_some())
+        {
+            let flag = if self.yield_stress_mpa.is_some() {
+                "--yield-stress-mpa"
+            } else {
+                "--yield-pressure-mpa"
+            };
+            bail!(
+                "{flag}: the {} substrate is elastic (it does not yield under this model); the yield flags go with a yielding substrate: --substrate ti-cp2 or ti6al4v",
+                kind.name()
+            );
+        }
         if let Some(y) = self.yield_stress_mpa {
             if !y.is_finite() || y <= 0.0 {
                 bail!("--yield-stress-mpa = {y}: the yield stress must be > 0 MPa");
@@ -105,11 +125,8 @@ impl ModelArgs {
             s.yield_pressure_pa = Some(bic::consts::YIELD_PRESSURE_OVER_YIELD_STRESS * y * 1e6);
         }
         if let Some(p) = self.yield_pressure_mpa {
-            if s.yield_pressure_pa.is_none() {
-                bail!(
-                    "--yield-pressure-mpa: the {} substrate does not yield; give --yield-stress-mpa too",
-                    kind.name()
-                );
+            if !p.is_finite() || p <= 0.0 {
+                bail!("--yield-pressure-mpa = {p}: the limiting contact pressure must be > 0 MPa (and below the ball-substrate E*)");
             }
             s.yield_pressure_pa = Some(p * 1e6);
         }

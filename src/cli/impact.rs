@@ -5,6 +5,7 @@ use bic::dem::impact::{run_impact, ImpactSpec, Target};
 use bic::dem::law::{ContactLaw, LawConfig, LawKind};
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct ImpactArgs {
     /// Ball diameter (mm).
     #[arg(long, default_value_t = 5.0)]

@@ -5,6 +5,7 @@ use super::{stop_flag, Interrupted};
 use anyhow::{bail, Result};
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct SimulateArgs {
     /// Ball diameter (mm).
     #[arg(long, default_value_t = 5.0)]
@@ -64,6 +65,13 @@ pub struct SimulateArgs {
     /// Also write a VTK frame every N vibration steps (N >= 1).
     #[arg(long)]
     vtk_every: Option<u64>,
+    /// Allow a run estimated at up to N time steps (the cost printed before the first
+    /// step); default limit: 1e12 particle-steps (steps x balls).
+    #[arg(long, value_name = "N")]
+    max_steps: Option<f64>,
+    /// Start the run whatever its estimated cost.
+    #[arg(long)]
+    yes: bool,
 }
 
 pub fn simulate(a: SimulateArgs) -> Result<()> {
@@ -72,14 +80,21 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         Some(dir) => (bic::process::sweep::read_checkpoint(dir)?, dir.clone()),
         None => new_run(&a)?,
     };
+    let cost = bic::process::slurm::CostEstimate::of(&run, rayon::current_num_threads());
+    if a.resume.is_none() {
+        super::args::check_max_steps(a.max_steps)?;
+        cost.check(a.max_steps, a.yes)?;
+    }
     attach_vtk(&mut run, &a, &dir)?;
     print_header(&run);
+    eprintln!("cost estimate: {cost}");
     let stop = stop_flag();
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {percent:>3}% sim {msg} elapsed {elapsed} eta {eta}",
-        )
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{percent:>3}}% sim {{msg}} elapsed {{elapsed}} eta {{eta}} (estimate {})",
+            bic::process::slurm::format_duration(cost.wall_s)
+        ))
         .expect("valid template"),
     );
     let mut show = |f: f64, t: f64| {
@@ -147,7 +162,8 @@ fn new_run(a: &SimulateArgs) -> Result<(bic::process::protocol::ProcessRun, std:
         friction: a.mu,
         yield_stress_pa: None,
     };
-    let c = Condition::new(a.d * 1e-3, amount, chamber, vibration, material)?;
+    let c = Condition::new(a.d * 1e-3, amount, chamber, vibration, material)
+        .map_err(|e| anyhow::anyhow!(e.with_flag()))?;
     bic::process::feasibility::require(&c)?;
     let dir = a
         .out

@@ -175,6 +175,7 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
         track.prev = (s.delta, raw);
     }
     let contact_time_s = track.t_end.ok_or(Error::ContactNotEnded { max_steps })?;
+    check_small_strain(spec, track.max_ov)?;
     let p = world.particles();
     let (restitution, e_t, spin) = match spec.target {
         Target::Wall => (
@@ -202,6 +203,29 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
         warnings,
         theory: impact_theory(spec, &c, vn_in, th),
     })
+}
+
+/// The largest overlap an impact may reach, as a share of the ball radius: the contact
+/// laws (Hertz, Thornton, the linear spring) are small-strain theories, and their closed
+/// forms are compared against runs of a few per cent.
+pub const MAX_OVERLAP_OVER_RADIUS: f64 = 0.10;
+
+/// Refuse an impact whose largest overlap leaves the laws' small-strain range.
+fn check_small_strain(spec: &ImpactSpec, max_overlap_m: f64) -> Result<(), Error> {
+    let r = 0.5 * spec.diameter_m;
+    if max_overlap_m <= MAX_OVERLAP_OVER_RADIUS * r {
+        return Ok(());
+    }
+    Err(Error::Invalid(format!(
+        "v = {} m/s: the largest overlap is {:.4} mm, {:.0} % of the ball radius {} mm, beyond {:.0} %: \
+         outside the contact law's small-strain range (its force and stress assume overlap << radius); \
+         give a lower --v (or a larger --d)",
+        spec.speed_m_per_s,
+        max_overlap_m * 1e3,
+        100.0 * max_overlap_m / r,
+        r * 1e3,
+        100.0 * MAX_OVERLAP_OVER_RADIUS
+    )))
 }
 
 /// The spec's values in range, and its options only where they apply.

@@ -39,10 +39,53 @@ impl Amount {
     }
 }
 
+/// The most balls a condition may hold: a run keeps ~4 kB of state per ball (59.8 MB peak
+/// for the 15,921 balls of 1 mm, docs/performance.md), so 2 million balls are ~8 GB; the
+/// paper's largest condition has 15,921. Without it, ff = 0.19 of 1 nm balls would ask
+/// for 1.6e22 balls (more than a `usize` counts).
+pub const MAX_BALLS: usize = 2_000_000;
+
+/// `v` to 10 significant digits, shortest form: `1e-6`, not `0.0000010000000000000002`
+/// (a value in mm made from metres).
+pub fn short_num(v: f64) -> String {
+    format!("{v:.9e}")
+        .parse::<f64>()
+        .map_or_else(|_| v.to_string(), |x| x.to_string())
+}
+
+fn amount_field(a: Amount) -> &'static str {
+    match a {
+        Amount::FillFraction(_) => "ff",
+        Amount::Balls(_) => "balls",
+        Amount::MassKg(_) => "mass",
+    }
+}
+
 /// The ff convention, recorded in every output.
 pub const FF_CONVENTION: &str =
     "ff = N * (pi/6) d^3 / V_ref, V_ref = 50 g / (0.19 * rho_ZrO2) = 43.86 cm^3 \
 (the paper's 19 % <-> 50 g pairing); balls = round(ff * V_ref / V_ball)";
+
+/// How far a ball count and a filling fraction given together may disagree, relative to
+/// the given ff, under [`FF_CONVENTION`] (the adhesion CSV and the conditions CSV): 10 %
+/// covers rounding to whole balls and the paper's own counts (125 balls of 5 mm for its
+/// 19 %, which the convention gives as 127).
+pub const FF_BALLS_TOLERANCE: f64 = 0.10;
+
+/// Check that `balls` balls of `d_mm` mm (paper chamber, ZrO2) are the filling fraction
+/// `ff` within [`FF_BALLS_TOLERANCE`]; the message says what each gives.
+pub fn check_balls_ff(d_mm: f64, balls: usize, ff: f64) -> Result<(), String> {
+    let c = Condition::paper(d_mm * 1e-3, Amount::Balls(balls)).map_err(|e| e.to_string())?;
+    if (c.ff - ff).abs() > FF_BALLS_TOLERANCE * ff {
+        return Err(format!(
+            "{balls} balls of {d_mm} mm are ff = {:.4} under the bic convention, but ff = {ff} is given; \
+             they must agree within {:.0} % (or leave one empty)",
+            c.ff,
+            100.0 * FF_BALLS_TOLERANCE
+        ));
+    }
+    Ok(())
+}
 
 /// A bad input, naming the field and the allowed range.
 #[derive(Clone, Debug, PartialEq)]
@@ -59,8 +102,64 @@ impl fmt::Display for ConditionError {
 
 impl std::error::Error for ConditionError {}
 
+impl ConditionError {
+    /// The command-line flag that gives the field (`d` is `--d`, `mass` is `--mass-g`),
+    /// for `bic simulate` and `bic predict`, whose values the messages give in the flags'
+    /// units (mm, g, Hz, GPa).
+    pub fn flag(&self) -> &'static str {
+        match self.field {
+            "d" => "--d",
+            "ff" => "--ff",
+            "balls" => "--balls",
+            "mass" => "--mass-g",
+            "amount" => "--ff/--balls/--mass-g",
+            "chamber radius" => "--chamber-radius-mm",
+            "chamber height" => "--chamber-height-mm",
+            "amplitude" => "--amplitude-mm",
+            "frequency" => "--frequency-hz",
+            "young" => "--young-gpa",
+            "poisson" => "--poisson",
+            "density" => "--density",
+            "restitution" => "--e",
+            "friction" => "--mu",
+            _ => "material",
+        }
+    }
+
+    /// `--flag: message`, the error as the command line reports it.
+    pub fn with_flag(&self) -> String {
+        format!("{}: {}", self.flag(), self.message)
+    }
+}
+
 fn err(field: &'static str, message: String) -> ConditionError {
     ConditionError { field, message }
+}
+
+/// A material out of range, in the units of the flags that give it (GPa for Young's
+/// modulus, kg/m^3 for density).
+fn material_error(e: crate::dem::Error) -> ConditionError {
+    use crate::dem::Error as E;
+    match e {
+        E::OutOfRange {
+            field,
+            value,
+            allowed,
+            ..
+        } => {
+            let (name, v, unit) = match field {
+                "young_pa" => ("young", value * 1e-9, " GPa"),
+                "poisson" => ("poisson", value, ""),
+                "density_kg_per_m3" => ("density", value, " kg/m^3"),
+                "restitution" => ("restitution", value, ""),
+                "friction" => ("friction", value, ""),
+                _ => ("material", value, ""),
+            };
+            let allowed = allowed.trim_start_matches("must be ");
+            err(name, format!("{}{unit}; allowed: {allowed}", short_num(v)))
+        }
+        e => err("material", e.to_string()),
+    }
 }
 
 /// Closed-cylinder chamber geometry.
@@ -115,11 +214,15 @@ pub struct Condition {
     pub material: Material,
 }
 
+/// `v` (in the user's unit `unit`: mm, g, Hz) finite and > 0.
 fn positive(field: &'static str, v: f64, unit: &str) -> Result<(), ConditionError> {
     if !v.is_finite() || v <= 0.0 {
         return Err(err(
             field,
-            format!("{v} {unit}: must be a finite number > 0"),
+            format!(
+                "{} {unit}; allowed: a finite number > 0 {unit}",
+                short_num(v)
+            ),
         ));
     }
     Ok(())
@@ -134,15 +237,16 @@ impl Condition {
         vibration: Vibration,
         material: Material,
     ) -> Result<Condition, ConditionError> {
-        positive("chamber radius", chamber.radius_m, "m")?;
-        positive("chamber height", chamber.height_m, "m")?;
-        positive("d", diameter_m, "m")?;
+        // Messages in the units of the flags and columns (mm, g), not SI.
+        positive("chamber radius", chamber.radius_m * 1e3, "mm")?;
+        positive("chamber height", chamber.height_m * 1e3, "mm")?;
+        positive("d", diameter_m * 1e3, "mm")?;
         let max_d = (2.0 * chamber.radius_m).min(chamber.height_m);
         if diameter_m >= max_d {
             return Err(err(
                 "d",
                 format!(
-                    "{:.3} mm does not fit the chamber ({:.1} mm diameter, {:.1} mm tall): d must be < {:.3} mm",
+                    "{:.3} mm does not fit the chamber ({:.1} mm diameter, {:.1} mm tall); allowed: 0 < d < {:.3} mm",
                     diameter_m * 1e3,
                     chamber.radius_m * 2e3,
                     chamber.height_m * 1e3,
@@ -150,16 +254,10 @@ impl Condition {
                 ),
             ));
         }
-        if !vibration.amplitude_m.is_finite() || vibration.amplitude_m < 0.0 {
-            return Err(err(
-                "amplitude",
-                format!("{} m: must be >= 0", vibration.amplitude_m),
-            ));
-        }
+        // A zero amplitude never lifts a ball: a run of 0 impacts.
+        positive("amplitude", vibration.amplitude_m * 1e3, "mm")?;
         positive("frequency", vibration.frequency_hz, "Hz")?;
-        material
-            .validate()
-            .map_err(|m| err("material", m.to_string()))?;
+        material.validate().map_err(material_error)?;
         let v_ball = std::f64::consts::PI / 6.0 * diameter_m.powi(3);
         let m_ball = sphere_mass(diameter_m, material.density_kg_per_m3);
         let v_ref = consts::FF_REFERENCE_VOLUME_M3;
@@ -168,7 +266,7 @@ impl Condition {
                 if !ff.is_finite() || ff <= 0.0 {
                     return Err(err(
                         "ff",
-                        format!("{ff}: must be a fraction > 0 (0.19 = 19 %)"),
+                        format!("{ff}; allowed: a fraction in (0, 1) (0.19 = 19 %)"),
                     ));
                 }
                 if ff >= 1.0 {
@@ -191,16 +289,16 @@ impl Condition {
                         ),
                     ));
                 }
-                n as usize
+                n
             }
             Amount::Balls(n) => {
                 if n == 0 {
-                    return Err(err("balls", "0: must be >= 1".into()));
+                    return Err(err("balls", "0; allowed: an integer >= 1".into()));
                 }
-                n
+                n as f64
             }
             Amount::MassKg(m) => {
-                positive("mass", m, "kg")?;
+                positive("mass", m * 1e3, "g")?;
                 let n = (m / m_ball).round();
                 if n < 1.0 {
                     return Err(err(
@@ -212,9 +310,26 @@ impl Condition {
                         ),
                     ));
                 }
-                n as usize
+                n
             }
         };
+        if balls > MAX_BALLS as f64 {
+            return Err(err(
+                amount_field(amount),
+                format!(
+                    "{balls:.3e} balls of {} mm; allowed: at most {MAX_BALLS} balls (a run holds ~4 kB of state per ball){}",
+                    short_num(diameter_m * 1e3),
+                    match amount {
+                        Amount::Balls(_) => String::new(),
+                        _ => format!(
+                            "; for this amount, d >= {:.3} mm",
+                            diameter_m * 1e3 * (balls / MAX_BALLS as f64).cbrt()
+                        ),
+                    }
+                ),
+            ));
+        }
+        let balls = balls as usize;
         Ok(Condition {
             diameter_m,
             balls,

@@ -756,23 +756,23 @@ fn input_error(d_m: f64, balls: usize, c: &Chamber) -> Option<InputError> {
     if bad(c.radius_m) {
         return e(
             Field::ChamberRadius,
-            format!("{} m: must be a finite number > 0", c.radius_m),
+            format!("{} mm; allowed: a finite number > 0 mm", c.radius_m * 1e3),
         );
     }
     if bad(c.height_m) {
         return e(
             Field::ChamberHeight,
-            format!("{} m: must be a finite number > 0", c.height_m),
+            format!("{} mm; allowed: a finite number > 0 mm", c.height_m * 1e3),
         );
     }
     if bad(d_m) {
         return e(
             Field::D,
-            format!("{} mm: must be a finite number > 0", d_m * 1e3),
+            format!("{} mm; allowed: a finite number > 0 mm", d_m * 1e3),
         );
     }
     if balls == 0 {
-        return e(Field::Balls, "0: must be >= 1".into());
+        return e(Field::Balls, "0; allowed: an integer >= 1".into());
     }
     None
 }

@@ -3,6 +3,7 @@
 
 pub mod cbrt;
 pub mod condition;
+pub mod conditions_csv;
 pub mod error;
 pub mod feasibility;
 pub mod impact_histogram;

@@ -227,12 +227,21 @@ fn grid_positions(c: &Condition, rng: &mut ChaCha8Rng, jitter: f64) -> (Vec<Vec3
     let s = d + gap;
     let rmax = c.chamber.radius_m - r - 0.5 * gap;
     let m = (rmax / s).floor() as i64;
+    // The sites of one layer, row by row; each row scans only the span of the circle
+    // (one site past it each side, the test below decides), and the layer stops once it
+    // holds every ball: the same sites in the same order as a scan of the whole square,
+    // in time of the balls placed, not of (R/d)^2 (1e15 sites for balls of 1 nm).
     let mut layer = Vec::new();
-    for ix in -m..=m {
-        for iy in -m..=m {
-            let (x, y) = (ix as f64 * s, iy as f64 * s);
+    'rows: for ix in -m..=m {
+        let x = ix as f64 * s;
+        let span = ((rmax * rmax - x * x).max(0.0).sqrt() / s).floor() as i64 + 1;
+        for iy in -span.min(m)..=span.min(m) {
+            let y = iy as f64 * s;
             if (x * x + y * y).sqrt() <= rmax {
                 layer.push((x, y));
+                if layer.len() >= c.balls {
+                    break 'rows;
+                }
             }
         }
     }

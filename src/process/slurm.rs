@@ -69,9 +69,7 @@ pub fn row_costs(plan: &SweepPlan, rate: f64, cpus: usize) -> Result<Vec<RowCost
             let run = ProcessRun::new(c, p.clone())
                 .map_err(|e| Error::Invalid(format!("row {k}: {}: {e}", row.name)))?;
             let balls = run.condition.balls;
-            let steps = SETTLE_ESTIMATE_S.min(p.settle_max_s) / run.settle_dt_s
-                + p.vibration_s / run.vibration_dt_s();
-            let particle_steps = steps * balls as f64;
+            let particle_steps = run_steps(&run) * balls as f64;
             let core_hours = particle_steps / rate / 3600.0;
             Ok(RowCost {
                 index: k,
@@ -86,6 +84,116 @@ pub fn row_costs(plan: &SweepPlan, rate: f64, cpus: usize) -> Result<Vec<RowCost
             })
         })
         .collect()
+}
+
+/// Time steps a run has still to take under the model: the rest of the settling
+/// estimate ([`SETTLE_ESTIMATE_S`]) at the settling step, then the rest of the vibration
+/// at its step (the whole run before its first step).
+pub fn run_steps(run: &ProcessRun) -> f64 {
+    use super::protocol::Phase;
+    let p = &run.protocol;
+    let t = run.world.time_s();
+    match run.phase {
+        Phase::Settle => {
+            (SETTLE_ESTIMATE_S.min(p.settle_max_s) - t).max(0.0) / run.settle_dt_s
+                + p.vibration_s / run.vibration_dt_s()
+        }
+        Phase::Vibrate { start_s } => (start_s + p.vibration_s - t).max(0.0) / run.vibration_dt_s(),
+        Phase::Done { .. } => 0.0,
+    }
+}
+
+/// The most particle-steps a run may be estimated at without `--yes` or `--max-steps`:
+/// about 5x the largest shipped run (1.84e11, the 15,921 balls of 1 mm: 1.6 h on the
+/// development machine), some 23 core-hours at [`DEFAULT_RATE`].
+pub const MAX_PARTICLE_STEPS: f64 = 1e12;
+
+/// A run's cost under the model, printed before its first step and checked against a
+/// limit, so that a run of years (`--time 1e12`, `--young-gpa 1e30`, balls of 1 nm)
+/// never starts without a word.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct CostEstimate {
+    /// Time steps still to take.
+    pub steps: f64,
+    pub balls: usize,
+    /// steps x balls.
+    pub particle_steps: f64,
+    /// Wall time at [`DEFAULT_RATE`] on `threads` threads (s).
+    pub wall_s: f64,
+    pub threads: usize,
+}
+
+impl CostEstimate {
+    pub fn of(run: &ProcessRun, threads: usize) -> CostEstimate {
+        let steps = run_steps(run);
+        let balls = run.condition.balls;
+        let particle_steps = steps * balls as f64;
+        CostEstimate {
+            steps,
+            balls,
+            particle_steps,
+            wall_s: particle_steps / DEFAULT_RATE / speedup(threads, balls),
+            threads,
+        }
+    }
+
+    /// Refuse a run beyond the limit: [`MAX_PARTICLE_STEPS`], or `max_steps` time steps
+    /// when given (raising or lowering it); `yes` accepts any cost.
+    pub fn check(&self, max_steps: Option<f64>, yes: bool) -> Result<(), Error> {
+        if yes {
+            return Ok(());
+        }
+        let over = match max_steps {
+            Some(n) => self.steps > n,
+            None => self.particle_steps > MAX_PARTICLE_STEPS,
+        };
+        if !over && self.steps.is_finite() {
+            return Ok(());
+        }
+        let limit = match max_steps {
+            Some(n) => format!("--max-steps {n:.3e} time steps"),
+            None => format!(
+                "the limit of {MAX_PARTICLE_STEPS:.0e} particle-steps (~{} at the model's rate)",
+                format_duration(MAX_PARTICLE_STEPS / DEFAULT_RATE)
+            ),
+        };
+        Err(Error::Invalid(format!(
+            "this run is estimated at {self}, beyond {limit}; nothing was started. \
+             Check --time, --d, --young-gpa, --dt and --steps-per-contact; if it is meant, give --max-steps N \
+             (allow up to N time steps) or --yes"
+        )))
+    }
+}
+
+impl std::fmt::Display for CostEstimate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:.3e} steps x {} balls = {:.3e} particle-steps, ~{} on {} thread{} at {:.1e} particle-steps per core-second",
+            self.steps,
+            self.balls,
+            self.particle_steps,
+            format_duration(self.wall_s),
+            self.threads,
+            if self.threads == 1 { "" } else { "s" },
+            DEFAULT_RATE
+        )
+    }
+}
+
+/// A duration for people: `42 s`, `3.5 min`, `2.1 h`, `4.0 days`, `3.2e5 years`.
+pub fn format_duration(s: f64) -> String {
+    if !s.is_finite() {
+        return "forever".to_string();
+    }
+    match s {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.1} min", s / 60.0),
+        s if s < 2.0 * 86400.0 => format!("{:.1} h", s / 3600.0),
+        s if s < 730.0 * 86400.0 => format!("{:.1} days", s / 86400.0),
+        s if s < 1e4 * 365.25 * 86400.0 => format!("{:.1} years", s / (365.25 * 86400.0)),
+        s => format!("{:.2e} years", s / (365.25 * 86400.0)),
+    }
 }
 
 /// Parse a Slurm time limit given as `HH:MM:SS` or `D-HH:MM:SS` (seconds).

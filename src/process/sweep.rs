@@ -168,27 +168,9 @@ pub struct ConditionRow {
     pub seed: Option<u64>,
 }
 
+/// Read a sweep's conditions file, strictly (`process::conditions_csv`).
 pub fn read_conditions(path: &Path) -> Result<Vec<ConditionRow>, Error> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
-    let mut out = Vec::new();
-    for (k, r) in rdr.deserialize::<ConditionRow>().enumerate() {
-        let row =
-            r.map_err(|e| Error::Invalid(format!("{}: row {}: {e}", path.display(), k + 1)))?;
-        if row.balls.is_none() && row.ff.is_none() {
-            return Err(Error::Invalid(format!(
-                "{}: row {} ({}): give balls or ff",
-                path.display(),
-                k + 1,
-                row.name
-            )));
-        }
-        out.push(row);
-    }
-    Ok(out)
+    super::conditions_csv::read_conditions(path)
 }
 
 pub fn row_condition(row: &ConditionRow) -> Result<Condition, Error> {
