@@ -38,6 +38,7 @@ pub struct FitArgs {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct PredictArgs {
     #[arg(long)]
     d: f64,
@@ -50,6 +51,23 @@ pub struct PredictArgs {
     /// interrupted) in this directory (default: none kept).
     #[arg(long, requires = "simulate")]
     out: Option<std::path::PathBuf>,
+    /// With --simulate: seed of the initial grid's jitter (several seeds give the seed
+    /// spread that one fresh run leaves out).
+    #[arg(long, requires = "simulate", default_value_t = 1)]
+    seed: u64,
+    /// With --simulate: vibration time (s) (default 1, as bic simulate).
+    #[arg(long, requires = "simulate")]
+    time: Option<f64>,
+    /// With --simulate: statistics window at the end of the vibration (s) (default 0.5,
+    /// or half of a shorter --time).
+    #[arg(long, requires = "simulate")]
+    window: Option<f64>,
+    /// With --simulate: allow a run estimated at up to N time steps (as bic simulate).
+    #[arg(long, requires = "simulate", value_name = "N")]
+    max_steps: Option<f64>,
+    /// With --simulate: start the run whatever its estimated cost.
+    #[arg(long, requires = "simulate")]
+    yes: bool,
     /// Directory with adhesion.json and dem_surface.json (default: the shipped models
     /// built into the binary).
     #[arg(long)]
@@ -114,15 +132,32 @@ pub fn fit(a: FitArgs) -> Result<()> {
 pub fn predict(a: PredictArgs) -> Result<()> {
     let d = a.d;
     let (m, s, _) = ad::load_models(a.models.as_deref())?;
-    let c = ad::predict::paper_condition(d * 1e-3, a.amount.amount()?)?;
+    let c = ad::predict::paper_condition(d * 1e-3, a.amount.amount()?).map_err(|e| match e {
+        ad::Error::Condition(c) => anyhow::anyhow!(c.with_flag()),
+        e => e.into(),
+    })?;
     let p = if a.simulate {
         bic::process::feasibility::require(&c)?;
+        let mut protocol = ad::predict::simulation_protocol(&m)?;
+        protocol.seed = a.seed;
+        if let Some(t) = a.time {
+            protocol.vibration_s = t;
+            protocol.window_s = protocol.window_s.min(0.5 * t);
+        }
+        if let Some(w) = a.window {
+            protocol.window_s = w;
+        }
+        super::args::check_max_steps(a.max_steps)?;
+        let probe = bic::process::protocol::ProcessRun::new(c, protocol.clone())?;
+        let cost = bic::process::slurm::CostEstimate::of(&probe, rayon::current_num_threads());
+        cost.check(a.max_steps, a.yes)?;
         eprintln!(
-            "simulating d = {d} mm, {} balls ({:.1} g) with the default protocol...",
+            "simulating d = {d} mm, {} balls ({:.1} g), seed {}, {} s of vibration; cost estimate: {cost}...",
             c.balls,
-            c.mass_kg * 1e3
+            c.mass_kg * 1e3,
+            protocol.seed,
+            protocol.vibration_s
         );
-        let protocol = ad::predict::simulation_protocol(&m)?;
         ad::predict_simulated(c, protocol, &m, a.out.as_deref(), &super::stop_flag())?
     } else {
         ad::predict(&c, &m, &s.index()?)?
