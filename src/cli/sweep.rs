@@ -64,6 +64,9 @@ enum SweepCmd {
     Status {
         /// The sweep's --out (or its <law>/ folder).
         dir: std::path::PathBuf,
+        /// Print one JSON object (the sweep, every row's state and detail, the counts).
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -122,9 +125,14 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
             );
             Ok(())
         }
-        Some(SweepCmd::Status { dir }) => {
-            use bic::process::merge::{status, RowState};
+        Some(SweepCmd::Status { dir, json }) => {
+            use bic::process::merge::{status, status_json, STATE_WORDS};
             let (law_dir, m, rows) = status(&dir)?;
+            if json {
+                let v = status_json(&law_dir, &m, &rows);
+                println!("{}", serde_json::to_string_pretty(&v)?);
+                return Ok(());
+            }
             println!(
                 "{}: {} rows of {} (sha256 {}), law {}, bic {}",
                 law_dir.display(),
@@ -138,13 +146,7 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
             let mut counts = std::collections::BTreeMap::new();
             for (e, st) in &rows {
                 *counts.entry(st.word()).or_insert(0) += 1;
-                let detail = match st {
-                    RowState::Running(Some(d))
-                    | RowState::Interrupted(d)
-                    | RowState::Failed(d)
-                    | RowState::Conflict(d) => format!(": {d}"),
-                    _ => String::new(),
-                };
+                let detail = st.detail().map(|d| format!(": {d}")).unwrap_or_default();
                 println!(
                     "  {:>3}  {}  {:<24}  {}{detail}",
                     e.index,
@@ -155,18 +157,11 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
             }
             println!(
                 "{}",
-                [
-                    "complete",
-                    "running",
-                    "interrupted",
-                    "failed",
-                    "conflict",
-                    "pending"
-                ]
-                .iter()
-                .map(|w| format!("{} {w}", counts.get(w).copied().unwrap_or(0)))
-                .collect::<Vec<_>>()
-                .join(", ")
+                STATE_WORDS
+                    .iter()
+                    .map(|w| format!("{} {w}", counts.get(w).copied().unwrap_or(0)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             );
             Ok(())
         }
@@ -175,7 +170,7 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
 
 fn sweep_run(a: SweepRunArgs) -> Result<()> {
     use bic::process::rows::SweepPlan;
-    use bic::process::sweep::{sweep, RowDone};
+    use bic::process::sweep::{sweep_with_progress, RowDone};
     let conditions = a.conditions.expect("clap requires CONDITIONS");
     let plan = SweepPlan::load(&conditions, &a.protocol.protocol()?, &a.out)?;
     if let Some(want) = &a.conditions_sha256 {
@@ -216,9 +211,19 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
     }
     let stop = stop_flag();
     let t0 = std::time::Instant::now();
-    let res = sweep(&plan, &selected, &stop, &|name, msg| {
-        eprintln!("[{name}] {msg}")
-    });
+    let bar = rows_bar(&plan, &selected);
+    let res = sweep_with_progress(
+        &plan,
+        &selected,
+        &stop,
+        // suspend, not println: a hidden bar (stderr not a terminal) drops println's lines.
+        &|name, msg| bar.suspend(|| eprintln!("[{name}] {msg}")),
+        &|k| {
+            bar.inc(bar_weight(&plan, k));
+            bar.set_message(format!("row {} done", plan.rows[k].name));
+        },
+    );
+    bar.finish_and_clear();
     eprintln!(
         "sweep: {} conditions, {:.0} s wall on {} threads",
         res.len(),
@@ -244,6 +249,34 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
         return Err(Interrupted.into());
     }
     Ok(())
+}
+
+/// A row's weight in the progress bar: its particle-steps under the slurm cost model, in
+/// millions (at least 1), so that the ETA counts a 15,921-ball row as the long one.
+fn bar_weight(plan: &bic::process::rows::SweepPlan, k: usize) -> u64 {
+    bic::process::slurm::row_particle_steps(plan, k).map_or(1, |p| (p / 1e6).max(1.0) as u64)
+}
+
+/// The sweep's progress over rows on a terminal (hidden when stderr is not one), with
+/// an ETA weighted by the cost model; the estimate is printed before it.
+fn rows_bar(plan: &bic::process::rows::SweepPlan, selected: &[usize]) -> indicatif::ProgressBar {
+    let total: u64 = selected.iter().map(|&k| bar_weight(plan, k)).sum();
+    eprintln!(
+        "sweep: {} rows, cost estimate {:.3e} particle-steps (~{} of one core at {:.1e} particle-steps per core-second)",
+        selected.len(),
+        total as f64 * 1e6,
+        bic::process::slurm::format_duration(total as f64 * 1e6 / bic::process::slurm::DEFAULT_RATE),
+        bic::process::slurm::DEFAULT_RATE
+    );
+    let bar = indicatif::ProgressBar::new(total);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {percent:>3}% of the estimated cost, {msg}; elapsed {elapsed} eta {eta}",
+        )
+        .expect("valid template"),
+    );
+    bar.set_message(format!("{} rows", selected.len()));
+    bar
 }
 
 fn sweep_slurm(a: SlurmArgs) -> Result<()> {

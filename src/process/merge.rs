@@ -425,6 +425,57 @@ impl RowState {
     }
 }
 
+impl RowState {
+    /// What the state says beyond its word (progress, the failure, the conflict).
+    pub fn detail(&self) -> Option<&str> {
+        match self {
+            RowState::Running(d) => d.as_deref(),
+            RowState::Interrupted(d) | RowState::Failed(d) | RowState::Conflict(d) => Some(d),
+            RowState::Complete | RowState::Pending => None,
+        }
+    }
+}
+
+/// The words of [`RowState`], in the order `sweep status` counts them.
+pub const STATE_WORDS: [&str; 6] = [
+    "complete",
+    "running",
+    "interrupted",
+    "failed",
+    "conflict",
+    "pending",
+];
+
+/// `bic sweep status --json`: the sweep (folder, conditions file and hash, law, bic
+/// version), every row (index, id, name, series, state, detail) and the counts by state.
+pub fn status_json(
+    law_dir: &Path,
+    m: &SweepManifest,
+    rows: &[(RowEntry, RowState)],
+) -> serde_json::Value {
+    let mut counts = serde_json::Map::new();
+    for w in STATE_WORDS {
+        let n = rows.iter().filter(|(_, st)| st.word() == w).count();
+        counts.insert(w.to_string(), n.into());
+    }
+    serde_json::json!({
+        "law_dir": law_dir.display().to_string(),
+        "conditions": m.conditions,
+        "conditions_sha256": m.conditions_sha256,
+        "law": m.law,
+        "bic_version": m.bic_version,
+        "rows": rows.iter().map(|(e, st)| serde_json::json!({
+            "index": e.index,
+            "id": e.id,
+            "name": e.name,
+            "series": e.series,
+            "state": st.word(),
+            "detail": st.detail(),
+        })).collect::<Vec<_>>(),
+        "counts": counts,
+    })
+}
+
 fn checkpoint_progress(stg: &Path) -> Result<String, Error> {
     use super::protocol::Phase;
     let run = read_checkpoint(stg)?;

@@ -196,6 +196,14 @@ pub fn format_duration(s: f64) -> String {
     }
 }
 
+/// Row `k`'s particle-steps under the model (the weight of its share of a sweep's
+/// progress and ETA); `None` for a row that cannot start (its run reports why).
+pub fn row_particle_steps(plan: &SweepPlan, k: usize) -> Option<f64> {
+    let c = plan.condition(k).ok()?;
+    let run = ProcessRun::new(c, row_protocol(&plan.rows[k], &plan.base)).ok()?;
+    Some(run_steps(&run) * run.condition.balls as f64)
+}
+
 /// Parse a Slurm time limit given as `HH:MM:SS` or `D-HH:MM:SS` (seconds).
 pub fn parse_time(s: &str) -> Result<u64, Error> {
     let bad = || {

@@ -497,6 +497,18 @@ pub fn sweep(
     stop: &AtomicBool,
     report: &(dyn Fn(&str, &str) + Sync),
 ) -> Vec<(String, RowResult)> {
+    sweep_with_progress(plan, selected, stop, report, &|_| {})
+}
+
+/// [`sweep`], calling `row_done(k)` as each row `k` ends (run, skipped, failed or
+/// stopped), for a progress bar.
+pub fn sweep_with_progress(
+    plan: &SweepPlan,
+    selected: &[usize],
+    stop: &AtomicBool,
+    report: &(dyn Fn(&str, &str) + Sync),
+    row_done: &(dyn Fn(usize) + Sync),
+) -> Vec<(String, RowResult)> {
     let mut order: Vec<usize> = (0..selected.len()).collect();
     let cost: Vec<f64> = selected
         .iter()
@@ -513,6 +525,7 @@ pub fn sweep(
                 let Some(&r) = order.get(j) else { break };
                 let res = run_row(plan, selected[r], stop, report);
                 results.lock().unwrap()[r] = Some(res);
+                row_done(selected[r]);
             });
         }
     });
