@@ -42,6 +42,12 @@ pub struct ImpactArgs {
 }
 
 pub fn impact(a: ImpactArgs) -> Result<()> {
+    // Milling balls are of mm to cm. Far outside, the step under- or overflows (dt = 0
+    // or inf at 1e-300 or 1e300 mm), and below a micrometre surface forces, which the
+    // laws leave out, dominate contact.
+    if !(a.d.is_finite() && (1e-3..=1e3).contains(&a.d)) {
+        bail!("--d: {} mm; allowed: 0.001 <= d <= 1000 mm", a.d);
+    }
     let (law, substrate) = a.model.resolve()?;
     let mut spec = ImpactSpec::new(a.d * 1e-3, a.v, a.target, law.kind);
     spec.law = law;

@@ -217,16 +217,29 @@ fn check_small_strain(spec: &ImpactSpec, max_overlap_m: f64) -> Result<(), Error
         return Ok(());
     }
     Err(Error::Invalid(format!(
-        "v = {} m/s: the largest overlap is {:.4} mm, {:.0} % of the ball radius {} mm, beyond {:.0} %: \
+        "v = {} m/s: the largest overlap is {} mm, {} % of the ball radius {} mm, beyond {:.0} %: \
          outside the contact law's small-strain range (its force and stress assume overlap << radius); \
          give a lower --v (or a larger --d)",
-        spec.speed_m_per_s,
-        max_overlap_m * 1e3,
-        100.0 * max_overlap_m / r,
-        r * 1e3,
+        fmt_g(spec.speed_m_per_s),
+        fmt_g(max_overlap_m * 1e3),
+        fmt_g(100.0 * max_overlap_m / r),
+        fmt_g(r * 1e3),
         100.0 * MAX_OVERLAP_OVER_RADIUS
     )))
 }
+
+/// `0.2606`, `1.035e4`: four significant digits, exponent form outside 1e-3..1e5.
+fn fmt_g(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e5).contains(&v.abs()) {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+/// The speed of light: no impact is faster (a bound for the inputs only; the small-strain
+/// check refuses impacts far slower).
+const SPEED_OF_LIGHT_M_PER_S: f64 = 299_792_458.0;
 
 /// The spec's values in range, and its options only where they apply.
 fn validate(spec: &ImpactSpec) -> Result<(), Error> {
@@ -234,7 +247,20 @@ fn validate(spec: &ImpactSpec) -> Result<(), Error> {
     let d = spec.diameter_m;
     check("d", d, d > 0.0, "m", "must be > 0")?;
     let v = spec.speed_m_per_s;
-    check("v", v, v > 0.0, "m/s", "must be > 0")?;
+    check(
+        "v",
+        v,
+        v >= 1e-6,
+        "m/s",
+        "must be >= 1e-6 m/s (slower, the contact time overflows the step)",
+    )?;
+    check(
+        "v",
+        v,
+        v < SPEED_OF_LIGHT_M_PER_S,
+        "m/s",
+        "must be below the speed of light (and its overlap within 10 % of the radius)",
+    )?;
     let ang = spec.angle_deg;
     let in_range = (0.0..90.0).contains(&ang);
     check("angle-deg", ang, in_range, "", "must be in [0, 90)")?;

@@ -39,6 +39,15 @@ impl Amount {
     }
 }
 
+/// The smallest ball diameter (1 um). Balls of 1 nm (`--d 1e-6`) had the run's set-up
+/// scan 1e15 grid sites before it printed anything.
+pub const MIN_DIAMETER_M: f64 = 1e-6;
+
+/// The fastest the chamber may move (2 pi f A): half the engine's ball speed limit
+/// (`SimConfig::v_limit_m_per_s`, 100 m/s), which balls thrown by the lid reach at about
+/// twice its speed; the paper's vibration moves it at 5 m/s.
+pub const MAX_CHAMBER_SPEED_M_PER_S: f64 = 50.0;
+
 /// The most balls a condition may hold: a run keeps ~4 kB of state per ball (59.8 MB peak
 /// for the 15,921 balls of 1 mm, docs/performance.md), so 2 million balls are ~8 GB; the
 /// paper's largest condition has 15,921. Without it, ff = 0.19 of 1 nm balls would ask
@@ -241,6 +250,17 @@ impl Condition {
         positive("chamber radius", chamber.radius_m * 1e3, "mm")?;
         positive("chamber height", chamber.height_m * 1e3, "mm")?;
         positive("d", diameter_m * 1e3, "mm")?;
+        if diameter_m < MIN_DIAMETER_M {
+            return Err(err(
+                "d",
+                format!(
+                    "{} mm; allowed: d >= {} mm (below a micrometre surface forces, which the contact laws leave out, \
+                     dominate, and the time step underflows)",
+                    short_num(diameter_m * 1e3),
+                    MIN_DIAMETER_M * 1e3
+                ),
+            ));
+        }
         let max_d = (2.0 * chamber.radius_m).min(chamber.height_m);
         if diameter_m >= max_d {
             return Err(err(
@@ -257,6 +277,20 @@ impl Condition {
         // A zero amplitude never lifts a ball: a run of 0 impacts.
         positive("amplitude", vibration.amplitude_m * 1e3, "mm")?;
         positive("frequency", vibration.frequency_hz, "Hz")?;
+        let peak = 2.0 * std::f64::consts::PI * vibration.frequency_hz * vibration.amplitude_m;
+        if peak > MAX_CHAMBER_SPEED_M_PER_S {
+            return Err(err(
+                "amplitude",
+                format!(
+                    "{} mm at {} Hz moves the chamber at up to 2 pi f A = {:.3e} m/s; allowed: 2 pi f A <= {MAX_CHAMBER_SPEED_M_PER_S} m/s \
+                     (the paper's 40 mm at 20 Hz: 5.0 m/s), i.e. amplitude <= {} mm at this frequency",
+                    short_num(vibration.amplitude_m * 1e3),
+                    short_num(vibration.frequency_hz),
+                    peak,
+                    short_num(MAX_CHAMBER_SPEED_M_PER_S / (2.0 * std::f64::consts::PI * vibration.frequency_hz) * 1e3)
+                ),
+            ));
+        }
         material.validate().map_err(material_error)?;
         let v_ball = std::f64::consts::PI / 6.0 * diameter_m.powi(3);
         let m_ball = sphere_mass(diameter_m, material.density_kg_per_m3);

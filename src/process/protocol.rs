@@ -289,6 +289,27 @@ fn snapshot_times(p: &Protocol, f: f64, start_s: f64) -> Vec<f64> {
     (0..k).map(|j| c0 + j as f64 / (k as f64 * f)).collect()
 }
 
+/// Steps a vibration period needs at least: the recorder samples the motion within a
+/// cycle, and a step of a sizeable share of the period is a contact far softer (or a ball
+/// far heavier) than any the laws were calibrated for, which blows up at the first step.
+pub const MIN_STEPS_PER_PERIOD: f64 = 50.0;
+
+/// Refuse a vibration step above 1/[`MIN_STEPS_PER_PERIOD`] of the vibration period
+/// (ZrO2 balls of 1-25 mm step at 1e-7..1e-6 s, the period is 0.05 s).
+fn check_dt_against_period(dt_s: f64, c: &Condition, p: &Protocol) -> Result<(), Error> {
+    let period = 1.0 / c.vibration.frequency_hz;
+    if dt_s.is_finite() && dt_s <= period / MIN_STEPS_PER_PERIOD {
+        return Ok(());
+    }
+    Err(Error::Invalid(format!(
+        "time step {dt_s:.3e} s{}: allowed at most 1/{MIN_STEPS_PER_PERIOD} of the vibration period ({:.3e} s); \
+         the contact is too soft or the balls too heavy for the laws (check --young-gpa, --density, --d{})",
+        if p.dt_s.is_some() { " (--dt)" } else { "" },
+        period / MIN_STEPS_PER_PERIOD,
+        if p.dt_s.is_some() { ", --dt" } else { "" }
+    )))
+}
+
 impl ProcessRun {
     /// The step of the vibration phase.
     pub fn vibration_dt_s(&self) -> f64 {
@@ -338,6 +359,7 @@ impl ProcessRun {
         let vibration_dt_s = protocol
             .dt_s
             .unwrap_or(duration / protocol.steps_per_contact);
+        check_dt_against_period(vibration_dt_s, &condition, &protocol)?;
         world.set_dt(vibration_dt_s)?;
         let mut warnings = world.dt_warnings(v_ref);
         if let Some(n) = protocol.settle_steps_per_contact {
