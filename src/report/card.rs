@@ -144,6 +144,59 @@ pub fn render(root: &Path, out_dir: &Path, d_mm: f64, amount: Amount) -> Result<
     draw(root, &runs, &p, d_mm, &out)
 }
 
+/// The card of one run folder (`bic report --card --run DIR`, e.g. a `bic simulate
+/// --out` folder anywhere) into `out_dir/d<d>_n<balls>.png`: its motion, stresses and
+/// map, and the adhesion predicted from its own summary with the models of `models`
+/// (default: the shipped ones built into bic).
+pub fn render_run(run_dir: &Path, out_dir: &Path, models: Option<&Path>) -> Result<Rendered> {
+    style::ensure_font()?;
+    if !run_dir.join("summary.json").is_file() {
+        bail!(
+            "{}: no summary.json: not a finished bic run folder (bic simulate --out DIR writes one; an interrupted run resumes with bic simulate --resume DIR)",
+            run_dir.display()
+        );
+    }
+    let root = run_dir
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = run_dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .context("--run: give a run folder, not a root")?;
+    let runs: Vec<Run> = inputs::load_runs(root, &name)?
+        .into_iter()
+        .filter(|r| r.dir == root.join(&name))
+        .collect();
+    let Some(run) = runs.first() else {
+        bail!(
+            "{}: its summary.json is not a bic run summary",
+            run_dir.display()
+        );
+    };
+    let l = lacking(root, run);
+    if !l.is_empty() {
+        bail!(
+            "{} lacks {} for a card: run it again with this bic (bic simulate writes them)",
+            run_dir.display(),
+            l.join(", ")
+        );
+    }
+    let (model, _, _) = crate::adhesion::load_models(models)?;
+    let p = crate::adhesion::predict_from_summary(&run.loaded.summary, None, &model)
+        .with_context(|| format!("no adhesion prediction from {}", run_dir.display()))?;
+    std::fs::create_dir_all(out_dir)
+        .with_context(|| format!("cannot create {}", out_dir.display()))?;
+    let (d_mm, balls) = (run.d_mm(), run.balls());
+    draw(
+        root,
+        &runs[..1],
+        &p,
+        d_mm,
+        &out_dir.join(file_name(d_mm, balls)),
+    )
+}
+
 /// Redraw every card already in `out/cards/` (named `d<d>_n<balls>.png`), sorted.
 pub fn redraw_existing(root: &Path, out: &Path) -> Vec<(PathBuf, Result<Rendered>)> {
     let dir = out.join(DIR);

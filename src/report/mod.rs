@@ -262,12 +262,31 @@ pub fn command(
     if let Some(dir) = histograms {
         return crate::process::impact_histogram::derive_tree(dir);
     }
+    check_root(root)?;
     match card {
         Some((d, amount)) => Ok(vec![
             card::render(root, &out.join(card::DIR), d, amount)?.file,
         ]),
         None => render_all(root, out),
     }
+}
+
+/// Refuse a `--root` that is not a bic repository (no `data/`): the charts and the
+/// design's cards are drawn from its data/ and models/, and reports/README.md goes under
+/// it, never into whatever folder bic runs in.
+pub fn check_root(root: &Path) -> Result<()> {
+    if root.join("data").is_dir() {
+        return Ok(());
+    }
+    anyhow::bail!(
+        "{}: not a bic repository root (no data/ folder): give --root DIR, the folder holding data/, models/ and reports/; \
+         for the card of a run folder of your own, bic report --card --run DIR",
+        if root.as_os_str().is_empty() || root == Path::new(".") {
+            "the current folder".to_string()
+        } else {
+            root.display().to_string()
+        }
+    )
 }
 
 fn readme_text(out: &Path, rendered: &[Rendered], skipped: &[Skipped]) -> String {
