@@ -77,6 +77,7 @@ pub struct PredictArgs {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct RecommendArgs {
     /// Ball diameters you can buy, mm, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1,2,3,5,7,10,15,20")]

@@ -39,6 +39,10 @@ struct SweepRunArgs {
     /// the file's hash at submission).
     #[arg(long)]
     conditions_sha256: Option<String>,
+    /// Run rows estimated beyond the cost limit (1e12 particle-steps a row). Tasks of a
+    /// Slurm array (SLURM_ARRAY_TASK_ID set) are not checked: `sweep slurm` costed them.
+    #[arg(long)]
+    yes: bool,
 }
 
 // Parsed once per process: the size of the Slurm variant does not matter.
@@ -209,6 +213,9 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
                 .join(", ")
         );
     }
+    if !a.yes && std::env::var_os("SLURM_ARRAY_TASK_ID").is_none() {
+        check_row_costs(&plan, &selected)?;
+    }
     let stop = stop_flag();
     let t0 = std::time::Instant::now();
     let bar = rows_bar(&plan, &selected);
@@ -247,6 +254,27 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
     if stopped > 0 {
         eprintln!("sweep: {stopped} of {} rows not complete", res.len());
         return Err(Interrupted.into());
+    }
+    Ok(())
+}
+
+/// Refuse the sweep when a selected row is estimated beyond the cost limit, naming it.
+fn check_row_costs(plan: &bic::process::rows::SweepPlan, selected: &[usize]) -> Result<()> {
+    use bic::process::slurm::{
+        format_duration, row_particle_steps, DEFAULT_RATE, MAX_PARTICLE_STEPS,
+    };
+    for &k in selected {
+        if let Some(p) =
+            row_particle_steps(plan, k).filter(|p| p.is_nan() || *p > MAX_PARTICLE_STEPS)
+        {
+            bail!(
+                "{}: row {k} ({}) is estimated at {p:.3e} particle-steps (~{} of one core), beyond the limit of {MAX_PARTICLE_STEPS:.0e}; nothing was started. \
+                 Check its vibration_s, d_mm and steps_per_contact; if it is meant, give --yes (or run it as a Slurm array: bic sweep slurm)",
+                plan.conditions.display(),
+                plan.rows[k].name,
+                format_duration(p / DEFAULT_RATE)
+            );
+        }
     }
     Ok(())
 }
