@@ -422,6 +422,62 @@ fn cli_bad_input_errors() {
             "yield-pressure = 1000000.0000 MPa must be below the ball–substrate E*",
         ),
         (&["impact", "--law", "thornton"], "law = thornton"),
+        // Issue 37: impossible settings and runaway runs, refused with the reason.
+        (&["impact", "--v", "1e6"], "small-strain range"),
+        (
+            &["impact", "--substrate", "zro2", "--yield-stress-mpa", "100"],
+            "--yield-stress-mpa: the zro2 substrate is elastic",
+        ),
+        (
+            &[
+                "simulate",
+                "--d",
+                "5",
+                "--balls",
+                "10",
+                "--substrate",
+                "zro2",
+                "--yield-pressure-mpa",
+                "300",
+            ],
+            "--yield-pressure-mpa: the zro2 substrate is elastic",
+        ),
+        (
+            &[
+                "simulate",
+                "--d",
+                "5",
+                "--balls",
+                "10",
+                "--amplitude-mm",
+                "0",
+            ],
+            "--amplitude-mm: 0 mm; allowed",
+        ),
+        (
+            &["simulate", "--d", "5", "--balls", "10", "--time", "1e12"],
+            "beyond the limit of 1e12 particle-steps",
+        ),
+        (
+            &[
+                "simulate",
+                "--d",
+                "5",
+                "--balls",
+                "10",
+                "--young-gpa",
+                "1e30",
+            ],
+            "--max-steps N",
+        ),
+        (
+            &["simulate", "--d", "1e-6", "--balls", "100"],
+            "--d: 0.000001 mm; allowed: d >= 0.001 mm",
+        ),
+        (
+            &["simulate", "--d", "5", "--mass-g", "0"],
+            "--mass-g: 0 g; allowed",
+        ),
         (&["impact", "--d", "5", "--e", "1.5"], "restitution"),
     ];
     for (args, want) in cases {

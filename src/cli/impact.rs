@@ -79,6 +79,7 @@ pub fn impact(a: ImpactArgs) -> Result<()> {
         spec.dt_s = Some(bic::dem::timestep::paper_dt(m, kn));
     }
     let r = run_impact(&spec)?;
+    bic::dem::impact::check_small_strain(&spec, &r)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
         return Ok(());

@@ -175,7 +175,6 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
         track.prev = (s.delta, raw);
     }
     let contact_time_s = track.t_end.ok_or(Error::ContactNotEnded { max_steps })?;
-    check_small_strain(spec, track.max_ov)?;
     let p = world.particles();
     let (restitution, e_t, spin) = match spec.target {
         Target::Wall => (
@@ -210,8 +209,11 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
 /// forms are compared against runs of a few per cent.
 pub const MAX_OVERLAP_OVER_RADIUS: f64 = 0.10;
 
-/// Refuse an impact whose largest overlap leaves the laws' small-strain range.
-fn check_small_strain(spec: &ImpactSpec, max_overlap_m: f64) -> Result<(), Error> {
+/// Refuse an impact whose largest overlap leaves the laws' small-strain range (`bic
+/// impact` does; [`run_impact`] itself does not, so that the tests can check a law's
+/// closed forms beyond it, e.g. Thornton's at 100 v_y: 16 % of the radius).
+pub fn check_small_strain(spec: &ImpactSpec, r: &ImpactResult) -> Result<(), Error> {
+    let max_overlap_m = r.max_overlap_m;
     let r = 0.5 * spec.diameter_m;
     if max_overlap_m <= MAX_OVERLAP_OVER_RADIUS * r {
         return Ok(());
