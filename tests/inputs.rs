@@ -9,6 +9,17 @@ use bic::process::conditions_csv::{parse_conditions, COLUMNS};
 use proptest::prelude::*;
 use std::process::Command;
 
+/// `cases` cases from a fixed seed: the same inputs on every run (deterministic), no
+/// regression files written.
+fn config(cases: u32) -> ProptestConfig {
+    ProptestConfig {
+        cases,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(37),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
+}
+
 /// A cell: empty, a number of any kind (negative, huge, tiny, NaN, inf), a percentage,
 /// text, or something with quotes or a comma.
 fn cell() -> impl Strategy<Value = String> {
@@ -47,7 +58,7 @@ fn named_column(e: &str, file: &str) -> Option<String> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 120, ..ProptestConfig::default() })]
+    #![proptest_config(config(120))]
 
     /// Any row under the full header: accepted rows hold finite values in range; a
     /// refused row's error names file:line and one of the header's columns (or `*` for
@@ -147,7 +158,7 @@ fn flag_value() -> impl Strategy<Value = f64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 150, ..ProptestConfig::default() })]
+    #![proptest_config(config(150))]
 
     /// The condition the CLI builds (simulate's flags in their units): accepted, it has
     /// finite, positive balls, mass and ff; refused, the error names a flag.
@@ -200,7 +211,7 @@ fn typed(v: f64) -> String {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 40, ..ProptestConfig::default() })]
+    #![proptest_config(config(40))]
 
     /// `bic simulate` over its numeric flags, with --max-steps 1 so that no run starts:
     /// always exit 2 with one error line naming a flag, never a panic.
@@ -285,4 +296,74 @@ fn broken_pipe_is_quiet() {
         use std::os::unix::process::ExitStatusExt;
         assert_eq!(status.signal(), Some(13), "ended by SIGPIPE: {status:?}");
     }
+}
+
+fn run_ok(args: &[&str]) -> std::process::Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_bic"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Outside the repository: `report` refuses a root without data/ (naming --root) and
+/// writes nothing there; `report --card --run DIR` draws the card of a run folder made
+/// by `simulate --out`, anywhere; `sweep status --json` reports every row's state.
+#[test]
+fn report_root_card_of_a_run_and_sweep_status_json() {
+    let t = tempfile::tempdir().unwrap();
+    let root = t.path().join("elsewhere");
+    std::fs::create_dir_all(&root).unwrap();
+    let r = root.to_str().unwrap();
+    let out = bic(&["report".into(), "--root".into(), r.into()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("not a bic repository root") && err.contains("--root"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_dir(&root).unwrap().count(),
+        0,
+        "nothing written"
+    );
+    let e = bic(&["report".into(), "--card".into(), "--run".into(), r.into()]);
+    assert!(String::from_utf8_lossy(&e.stderr).contains("no summary.json"));
+
+    let run = t.path().join("my-run");
+    let rs = run.to_str().unwrap();
+    run_ok(&[
+        "simulate", "--d", "2", "--balls", "40", "--time", "0.05", "--window", "0.02", "--out", rs,
+    ]);
+    let out = run_ok(&["report", "--card", "--run", rs]);
+    let png = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    assert!(png.ends_with("cards/d2_n40.png"), "{png}");
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+
+    let csv = t.path().join("c.csv");
+    std::fs::write(
+        &csv,
+        "name,series,d_mm,balls,ff,vibration_s,window_s,steps_per_contact,settle_steps_per_contact,seed\n\
+         a,t,5,20,,0.05,0.02,,,1\n",
+    )
+    .unwrap();
+    let sw = t.path().join("sw");
+    run_ok(&[
+        "sweep",
+        csv.to_str().unwrap(),
+        "--out",
+        sw.to_str().unwrap(),
+    ]);
+    let out = run_ok(&["sweep", "status", sw.to_str().unwrap(), "--json"]);
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["rows"][0]["name"], "a");
+    assert_eq!(j["rows"][0]["state"], "complete");
+    assert_eq!(j["counts"]["complete"], 1);
+    assert_eq!(j["counts"]["pending"], 0);
 }

@@ -84,7 +84,7 @@ sim_flag --amplitude-mm "amplitude" -1 0 NaN inf abc 1e300
 sim_flag --frequency-hz "frequency" -1 0 NaN inf abc 1e300
 sim_flag --young-gpa "young" -1 0 NaN inf abc 1e30 1e-300
 sim_flag --poisson "poisson" -1 0.5 NaN inf abc 2
-sim_flag --density "density" -1 0 NaN inf abc 1e300
+sim_flag --density "density" -1 0 NaN inf abc 1e300 1e-300
 sim_flag --e "restitution|--e" -1 0 NaN inf abc 1.5
 sim_flag --mu "friction|--mu" -1 NaN inf abc
 sim_flag --time "time|window" -1 0 NaN inf abc 1e12 0.1

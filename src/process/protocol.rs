@@ -298,12 +298,12 @@ pub const MIN_STEPS_PER_PERIOD: f64 = 50.0;
 /// (ZrO2 balls of 1-25 mm step at 1e-7..1e-6 s, the period is 0.05 s).
 fn check_dt_against_period(dt_s: f64, c: &Condition, p: &Protocol) -> Result<(), Error> {
     let period = 1.0 / c.vibration.frequency_hz;
-    if dt_s.is_finite() && dt_s <= period / MIN_STEPS_PER_PERIOD {
+    if dt_s.is_finite() && dt_s > 0.0 && dt_s <= period / MIN_STEPS_PER_PERIOD {
         return Ok(());
     }
     Err(Error::Invalid(format!(
-        "time step {dt_s:.3e} s{}: allowed at most 1/{MIN_STEPS_PER_PERIOD} of the vibration period ({:.3e} s); \
-         the contact is too soft or the balls too heavy for the laws (check --young-gpa, --density, --d{})",
+        "time step {dt_s:.3e} s{}: allowed > 0 and at most 1/{MIN_STEPS_PER_PERIOD} of the vibration period ({:.3e} s); \
+         the contact is too soft or too stiff, or the balls too heavy or too light, for the laws (check --young-gpa, --density, --d{})",
         if p.dt_s.is_some() { " (--dt)" } else { "" },
         period / MIN_STEPS_PER_PERIOD,
         if p.dt_s.is_some() { ", --dt" } else { "" }
