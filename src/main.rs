@@ -97,7 +97,20 @@ fn run(cmd: Cmd, given: &[String]) -> Result<()> {
     }
 }
 
+/// A closed pipe (`bic recommend | head -2`) ends `bic` quietly, as it ends `cat`: Rust
+/// ignores SIGPIPE, so every `println!` after the reader left would panic; resetting it
+/// to the default once, here, covers every command's output (exit by the signal, status
+/// 141 in a shell). bic writes only stdout and stderr to pipes, never its result files.
+fn quiet_on_broken_pipe() {
+    #[cfg(unix)]
+    // SAFETY: called first in main, before any thread starts; SIG_DFL is a valid handler.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() {
+    quiet_on_broken_pipe();
     let m = Cli::command().get_matches();
     let given = cli::given_flags(&m);
     let cmd = Cli::from_arg_matches(&m).unwrap_or_else(|e| e.exit()).cmd;

@@ -159,3 +159,22 @@ fn i_optimal_picks_the_far_end_of_a_line() {
     assert!(picks[0].0 == 0 || picks[0].0 == 8, "{picks:?}");
     assert!(picks[0].1 > 0.0);
 }
+
+/// The CSV `suggest --out` writes is a conditions file the sweep reads as is, with the
+/// reason kept and one row per seed.
+#[test]
+fn suggestions_csv_is_a_sweep_conditions_file() {
+    let s = vec![Suggestion {
+        d_mm: 5.0,
+        balls: 222,
+        ff: 0.33,
+        score: 0.1,
+        reason: "expected improvement 0.1 MPa, \"quoted\", with commas".into(),
+    }];
+    let text = conditions_csv(&s, 3, "suggest_dem", "a comment\nover two lines");
+    let rows = crate::process::conditions_csv::parse_conditions(text.as_bytes(), "s.csv").unwrap();
+    assert_eq!(rows.len(), 3);
+    assert_eq!(rows[2].seed, Some(3));
+    assert_eq!(rows[0].balls, Some(222));
+    assert!(rows[0].reason.as_deref().unwrap().contains("with commas"));
+}

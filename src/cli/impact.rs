@@ -5,6 +5,7 @@ use bic::dem::impact::{run_impact, ImpactSpec, Target};
 use bic::dem::law::{ContactLaw, LawConfig, LawKind};
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct ImpactArgs {
     /// Ball diameter (mm).
     #[arg(long, default_value_t = 5.0)]
@@ -41,6 +42,12 @@ pub struct ImpactArgs {
 }
 
 pub fn impact(a: ImpactArgs) -> Result<()> {
+    // Milling balls are of mm to cm. Far outside, the step under- or overflows (dt = 0
+    // or inf at 1e-300 or 1e300 mm), and below a micrometre surface forces, which the
+    // laws leave out, dominate contact.
+    if !(a.d.is_finite() && (1e-3..=1e3).contains(&a.d)) {
+        bail!("--d: {} mm; allowed: 0.001 <= d <= 1000 mm", a.d);
+    }
     let (law, substrate) = a.model.resolve()?;
     let mut spec = ImpactSpec::new(a.d * 1e-3, a.v, a.target, law.kind);
     spec.law = law;
@@ -72,6 +79,7 @@ pub fn impact(a: ImpactArgs) -> Result<()> {
         spec.dt_s = Some(bic::dem::timestep::paper_dt(m, kn));
     }
     let r = run_impact(&spec)?;
+    bic::dem::impact::check_small_strain(&spec, &r)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
         return Ok(());

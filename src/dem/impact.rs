@@ -204,13 +204,65 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
     })
 }
 
+/// The largest overlap an impact may reach, as a share of the ball radius: the contact
+/// laws (Hertz, Thornton, the linear spring) are small-strain theories, and their closed
+/// forms are compared against runs of a few per cent.
+pub const MAX_OVERLAP_OVER_RADIUS: f64 = 0.10;
+
+/// Refuse an impact whose largest overlap leaves the laws' small-strain range (`bic
+/// impact` does; [`run_impact`] itself does not, so that the tests can check a law's
+/// closed forms beyond it, e.g. Thornton's at 100 v_y: 16 % of the radius).
+pub fn check_small_strain(spec: &ImpactSpec, r: &ImpactResult) -> Result<(), Error> {
+    let max_overlap_m = r.max_overlap_m;
+    let r = 0.5 * spec.diameter_m;
+    if max_overlap_m <= MAX_OVERLAP_OVER_RADIUS * r {
+        return Ok(());
+    }
+    Err(Error::Invalid(format!(
+        "v = {} m/s: the largest overlap is {} mm, {} % of the ball radius {} mm, beyond {:.0} %: \
+         outside the contact law's small-strain range (its force and stress assume overlap << radius); \
+         give a lower --v (or a larger --d)",
+        fmt_g(spec.speed_m_per_s),
+        fmt_g(max_overlap_m * 1e3),
+        fmt_g(100.0 * max_overlap_m / r),
+        fmt_g(r * 1e3),
+        100.0 * MAX_OVERLAP_OVER_RADIUS
+    )))
+}
+
+/// `0.2606`, `1.035e4`: four significant digits, exponent form outside 1e-3..1e5.
+fn fmt_g(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e5).contains(&v.abs()) {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+/// The speed of light: no impact is faster (a bound for the inputs only; the small-strain
+/// check refuses impacts far slower).
+const SPEED_OF_LIGHT_M_PER_S: f64 = 299_792_458.0;
+
 /// The spec's values in range, and its options only where they apply.
 fn validate(spec: &ImpactSpec) -> Result<(), Error> {
     let check = Error::check;
     let d = spec.diameter_m;
     check("d", d, d > 0.0, "m", "must be > 0")?;
     let v = spec.speed_m_per_s;
-    check("v", v, v > 0.0, "m/s", "must be > 0")?;
+    check(
+        "v",
+        v,
+        v >= 1e-6,
+        "m/s",
+        "must be >= 1e-6 m/s (slower, the contact time overflows the step)",
+    )?;
+    check(
+        "v",
+        v,
+        v < SPEED_OF_LIGHT_M_PER_S,
+        "m/s",
+        "must be below the speed of light (and its overlap within 10 % of the radius)",
+    )?;
     let ang = spec.angle_deg;
     let in_range = (0.0..90.0).contains(&ang);
     check("angle-deg", ang, in_range, "", "must be in [0, 90)")?;

@@ -227,12 +227,21 @@ fn grid_positions(c: &Condition, rng: &mut ChaCha8Rng, jitter: f64) -> (Vec<Vec3
     let s = d + gap;
     let rmax = c.chamber.radius_m - r - 0.5 * gap;
     let m = (rmax / s).floor() as i64;
+    // The sites of one layer, row by row; each row scans only the span of the circle
+    // (one site past it each side, the test below decides), and the layer stops once it
+    // holds every ball: the same sites in the same order as a scan of the whole square,
+    // in time of the balls placed, not of (R/d)^2 (1e15 sites for balls of 1 nm).
     let mut layer = Vec::new();
-    for ix in -m..=m {
-        for iy in -m..=m {
-            let (x, y) = (ix as f64 * s, iy as f64 * s);
+    'rows: for ix in -m..=m {
+        let x = ix as f64 * s;
+        let span = ((rmax * rmax - x * x).max(0.0).sqrt() / s).floor() as i64 + 1;
+        for iy in -span.min(m)..=span.min(m) {
+            let y = iy as f64 * s;
             if (x * x + y * y).sqrt() <= rmax {
                 layer.push((x, y));
+                if layer.len() >= c.balls {
+                    break 'rows;
+                }
             }
         }
     }
@@ -278,6 +287,27 @@ fn snapshot_times(p: &Protocol, f: f64, start_s: f64) -> Vec<f64> {
     let c0 = start_s + (cycles - 1.0) / f;
     let k = p.snapshots_per_cycle;
     (0..k).map(|j| c0 + j as f64 / (k as f64 * f)).collect()
+}
+
+/// Steps a vibration period needs at least: the recorder samples the motion within a
+/// cycle, and a step of a sizeable share of the period is a contact far softer (or a ball
+/// far heavier) than any the laws were calibrated for, which blows up at the first step.
+pub const MIN_STEPS_PER_PERIOD: f64 = 50.0;
+
+/// Refuse a vibration step above 1/[`MIN_STEPS_PER_PERIOD`] of the vibration period
+/// (ZrO2 balls of 1-25 mm step at 1e-7..1e-6 s, the period is 0.05 s).
+fn check_dt_against_period(dt_s: f64, c: &Condition, p: &Protocol) -> Result<(), Error> {
+    let period = 1.0 / c.vibration.frequency_hz;
+    if dt_s.is_finite() && dt_s > 0.0 && dt_s <= period / MIN_STEPS_PER_PERIOD {
+        return Ok(());
+    }
+    Err(Error::Invalid(format!(
+        "time step {dt_s:.3e} s{}: allowed > 0 and at most 1/{MIN_STEPS_PER_PERIOD} of the vibration period ({:.3e} s); \
+         the contact is too soft or too stiff, or the balls too heavy or too light, for the laws (check --young-gpa, --density, --d{})",
+        if p.dt_s.is_some() { " (--dt)" } else { "" },
+        period / MIN_STEPS_PER_PERIOD,
+        if p.dt_s.is_some() { ", --dt" } else { "" }
+    )))
 }
 
 impl ProcessRun {
@@ -329,6 +359,7 @@ impl ProcessRun {
         let vibration_dt_s = protocol
             .dt_s
             .unwrap_or(duration / protocol.steps_per_contact);
+        check_dt_against_period(vibration_dt_s, &condition, &protocol)?;
         world.set_dt(vibration_dt_s)?;
         let mut warnings = world.dt_warnings(v_ref);
         if let Some(n) = protocol.settle_steps_per_contact {

@@ -243,27 +243,9 @@ pub struct ConditionRow {
     pub reason: Option<String>,
 }
 
+/// Read a sweep's conditions file, strictly (`process::conditions_csv`).
 pub fn read_conditions(path: &Path) -> Result<Vec<ConditionRow>, Error> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
-    let mut out = Vec::new();
-    for (k, r) in rdr.deserialize::<ConditionRow>().enumerate() {
-        let row =
-            r.map_err(|e| Error::Invalid(format!("{}: row {}: {e}", path.display(), k + 1)))?;
-        if row.balls.is_none() && row.ff.is_none() {
-            return Err(Error::Invalid(format!(
-                "{}: row {} ({}): give balls or ff",
-                path.display(),
-                k + 1,
-                row.name
-            )));
-        }
-        out.push(row);
-    }
-    Ok(out)
+    super::conditions_csv::read_conditions(path)
 }
 
 pub fn row_condition(row: &ConditionRow) -> Result<Condition, Error> {
@@ -575,6 +557,18 @@ pub fn sweep(
     stop: &AtomicBool,
     report: &(dyn Fn(&str, &str) + Sync),
 ) -> Vec<(String, RowResult)> {
+    sweep_with_progress(plan, selected, stop, report, &|_| {})
+}
+
+/// [`sweep`], calling `row_done(k)` as each row `k` ends (run, skipped, failed or
+/// stopped), for a progress bar.
+pub fn sweep_with_progress(
+    plan: &SweepPlan,
+    selected: &[usize],
+    stop: &AtomicBool,
+    report: &(dyn Fn(&str, &str) + Sync),
+    row_done: &(dyn Fn(usize) + Sync),
+) -> Vec<(String, RowResult)> {
     let mut order: Vec<usize> = (0..selected.len()).collect();
     let cost: Vec<f64> = selected
         .iter()
@@ -591,6 +585,7 @@ pub fn sweep(
                 let Some(&r) = order.get(j) else { break };
                 let res = run_row(plan, selected[r], stop, report);
                 results.lock().unwrap()[r] = Some(res);
+                row_done(selected[r]);
             });
         }
     });
