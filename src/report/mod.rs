@@ -377,7 +377,7 @@ mod tests {
             let labelled = c.texts.iter().any(|t| t.contains(ILLUSTRATIVE_BANNER));
             assert_eq!(
                 labelled,
-                name.starts_with("adhesion_"),
+                name.starts_with("adhesion_") || name == pareto::FILE,
                 "{name}: {:?}",
                 c.texts
             );
@@ -415,12 +415,12 @@ mod tests {
         convergence::fixture::tree(dir.path());
         let r = render_available(dir.path(), &dir.path().join("r")).unwrap();
         let skipped: Vec<&str> = r.skipped.iter().map(|s| s.file.as_str()).collect();
-        assert_eq!(skipped, [adhesion_fit::FILE, adhesion_map::FILE]);
+        assert_eq!(skipped, [adhesion_fit::FILE, adhesion_map::FILE, pareto::FILE]);
         for s in &r.skipped {
             assert!(s.reason.contains("models/adhesion.json"), "{}", s.reason);
             assert!(s.reason.contains("`bic fit`"), "{}", s.reason);
         }
-        assert_eq!(r.rendered.len(), CHARTS.len() - 2);
+        assert_eq!(r.rendered.len(), CHARTS.len() - 3);
     }
 
     #[test]
