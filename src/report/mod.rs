@@ -415,7 +415,10 @@ mod tests {
         convergence::fixture::tree(dir.path());
         let r = render_available(dir.path(), &dir.path().join("r")).unwrap();
         let skipped: Vec<&str> = r.skipped.iter().map(|s| s.file.as_str()).collect();
-        assert_eq!(skipped, [adhesion_fit::FILE, adhesion_map::FILE, pareto::FILE]);
+        assert_eq!(
+            skipped,
+            [adhesion_fit::FILE, adhesion_map::FILE, pareto::FILE]
+        );
         for s in &r.skipped {
             assert!(s.reason.contains("models/adhesion.json"), "{}", s.reason);
             assert!(s.reason.contains("`bic fit`"), "{}", s.reason);
