@@ -494,3 +494,36 @@ fn trim_and_status_keep_the_checksummed_format() {
         "{text}"
     );
 }
+
+/// `predict --simulate --out` writes only into a new or empty folder: a folder holding
+/// anything is refused, naming what is there, and left as it was.
+#[test]
+fn predict_simulate_refuses_a_folder_that_holds_something() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("p");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("summary.json"), b"{\"someone\": \"else\"}").unwrap();
+    let o = bic(&[
+        "predict",
+        "--d",
+        "20",
+        "--balls",
+        "1",
+        "--simulate",
+        "--time",
+        "0.05",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("not empty") && e.contains("summary.json"), "{e}");
+    assert_eq!(
+        std::fs::read(out.join("summary.json")).unwrap(),
+        b"{\"someone\": \"else\"}"
+    );
+    assert!(
+        !t.path().join("p.lock").exists(),
+        "the lock file is left behind"
+    );
+}

@@ -399,6 +399,39 @@ pub fn paper_condition(d_m: f64, amount: Amount) -> Result<Condition> {
     Ok(Condition::paper(d_m, amount)?)
 }
 
+/// Lock `dir` (`NAME.lock` beside it) and check it is new or empty; refuse otherwise,
+/// naming what is there.
+fn claim_empty_folder(dir: &Path) -> Result<crate::io::FileLock> {
+    let refuse = |m: String| Error::Invalid(format!("--out {}: {m}", dir.display()));
+    let lock_path = crate::process::run_dir::lock_path(dir).map_err(|e| refuse(e.to_string()))?;
+    let lock = crate::io::FileLock::try_acquire(&lock_path, 3)
+        .map_err(|e| refuse(format!("cannot take its lock {}: {e}", lock_path.display())))?
+        .ok_or_else(|| {
+            refuse(format!(
+                "another bic run is writing it (lock {})",
+                lock_path.display()
+            ))
+        })?;
+    if dir.is_file() {
+        return Err(refuse("is a file, not a run folder".into()));
+    }
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        let mut names: Vec<String> = rd
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        if !names.is_empty() {
+            names.sort();
+            names.truncate(5);
+            return Err(refuse(format!(
+                "not empty ({} ...): `predict --simulate` writes only into a new or empty folder and never replaces a result; give another --out, or `bic simulate --out DIR [--force]` to manage a run folder",
+                names.join(", ")
+            )));
+        }
+    }
+    Ok(lock)
+}
+
 /// Predict adhesion for a condition with DEM statistics from the response surface.
 pub fn predict(c: &Condition, model: &AdhesionModel, surface: &SurfaceIndex) -> Result<Prediction> {
     predict_with_id(c, model, &model.id(), surface)
@@ -527,6 +560,12 @@ pub fn predict_simulated(
     stop: &AtomicBool,
 ) -> Result<Prediction> {
     feasibility::require(&c)?;
+    // The run's folder: new or empty (this command has no --resume or --force, so it never
+    // replaces anything), and one writer at a time (the sweep's lock).
+    let _lock = match out {
+        Some(dir) => Some(claim_empty_folder(dir)?),
+        None => None,
+    };
     let mut run = ProcessRun::new(c, protocol)?;
     let (summary, summary_ref) = match out {
         Some(dir) => match sweep::run_to_dir(
