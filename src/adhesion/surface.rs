@@ -152,6 +152,15 @@ pub struct Calibration {
     pub rms: f64,
 }
 
+/// `v` without its element `i` (a leave-one-out fold).
+fn all_but<T: Clone>(v: &[T], i: usize) -> Vec<T> {
+    v.iter()
+        .enumerate()
+        .filter(|(k, _)| *k != i)
+        .map(|(_, x)| x.clone())
+        .collect()
+}
+
 fn beyond_total(c: &[(i32, u64)]) -> u64 {
     c.iter().map(|x| x.1).sum()
 }
@@ -167,12 +176,7 @@ pub fn surrogate_loo(
     let per_node: Vec<Vec<(Feature, bool, f64)>> = (0..nodes.len())
         .into_par_iter()
         .map(|i| {
-            let others: Vec<SurfaceNode> = nodes
-                .iter()
-                .enumerate()
-                .filter(|(k, _)| *k != i)
-                .map(|(_, n)| n.clone())
-                .collect();
+            let others = all_but(nodes, i);
             let Some(g) = fit_surrogate(b, &others, features) else {
                 return vec![];
             };
@@ -601,18 +605,8 @@ fn leave_one_out(
 ) -> BTreeMap<Feature, LooError> {
     let mut errs: BTreeMap<Feature, Vec<f64>> = features.iter().map(|f| (*f, vec![])).collect();
     for i in 0..nodes.len() {
-        let others: Vec<SurfaceNode> = nodes
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| *k != i)
-            .map(|(_, n)| n.clone())
-            .collect();
-        let opos: Vec<Point2<f64>> = pos
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| *k != i)
-            .map(|(_, p)| *p)
-            .collect();
+        let others = all_but(nodes, i);
+        let opos = all_but(pos, i);
         let Some(t) = triangulate(opos) else { continue };
         let w = weights(&t, pos[i]);
         if w.is_empty() {

@@ -239,6 +239,28 @@ fn fit_distribution(nodes: &[NodeData]) -> Option<StressDistribution> {
     })
 }
 
+/// A node's noise variance of statistic `f` on the GP's scale: its relative (absolute on
+/// the logit and linear scales) seed variance averaged with the pooled one (`pooled`),
+/// the pooled one alone for a one-seed node, over the seeds, through the scale.
+fn stat_noise_var(n: &NodeData, f: Feature, scale: Scale, pooled: f64) -> f64 {
+    let m = n.values_si[&f];
+    let sd = n.seed_sd_si.get(&f).copied().unwrap_or(0.0);
+    let own = match scale {
+        Scale::Log => (sd / m).powi(2),
+        _ => sd * sd,
+    };
+    let rel_var = if n.seeds >= 2 {
+        0.5 * (own + pooled)
+    } else {
+        pooled
+    };
+    let on_scale = match scale {
+        Scale::Log => rel_var,
+        _ => rel_var * scale.slope(m).powi(2),
+    };
+    on_scale / n.seeds.max(1) as f64
+}
+
 /// The GP of one statistic over the nodes that carry it (None below 3 nodes or where
 /// the fit fails).
 fn fit_stat(nodes: &[NodeData], f: Feature) -> Option<StatModel> {
@@ -259,24 +281,8 @@ fn fit_stat(nodes: &[NodeData], f: Feature) -> Option<StatModel> {
     let pooled = pooled_rel_var(nodes, f);
     let (mut x, mut y, mut noise) = (vec![], vec![], vec![]);
     for n in with {
-        let (m, sd) = (
-            n.values_si[&f],
-            n.seed_sd_si.get(&f).copied().unwrap_or(0.0),
-        );
-        let own = match scale {
-            Scale::Log => (sd / m).powi(2),
-            _ => sd * sd,
-        };
-        let rel_var = if n.seeds >= 2 {
-            0.5 * (own + pooled)
-        } else {
-            pooled
-        };
-        // Back on the statistic's own scale for Logit / Linear, then through the scale.
-        let var = match scale {
-            Scale::Log => rel_var,
-            _ => rel_var * scale.slope(m).powi(2),
-        } / n.seeds.max(1) as f64;
+        let m = n.values_si[&f];
+        let var = stat_noise_var(n, f, scale, pooled);
         x.push(n.x);
         y.push(scale.forward(m));
         noise.push(var);
@@ -614,24 +620,10 @@ impl Surrogate {
         let mut stat_var = BTreeMap::new();
         for s in &self.stats {
             let f = s.feature;
-            let Some(&m) = node.values_si.get(&f) else {
+            if !node.values_si.contains_key(&f) {
                 continue;
-            };
-            let sd = node.seed_sd_si.get(&f).copied().unwrap_or(0.0);
-            let pooled = pooled_rel_var(nodes, f);
-            let own = match s.scale {
-                Scale::Log => (sd / m).powi(2),
-                _ => sd * sd,
-            };
-            let rel = if node.seeds >= 2 {
-                0.5 * (own + pooled)
-            } else {
-                pooled
-            };
-            let v = match s.scale {
-                Scale::Log => rel,
-                _ => rel * s.scale.slope(m).powi(2),
-            } / node.seeds.max(1) as f64;
+            }
+            let v = stat_noise_var(node, f, s.scale, pooled_rel_var(nodes, f));
             stat_var.insert(f, v);
         }
         let attainable_var = node.attainable_share.map_or(0.0, |(m, sd)| {
