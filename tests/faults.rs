@@ -527,3 +527,34 @@ fn predict_simulate_refuses_a_folder_that_holds_something() {
         "the lock file is left behind"
     );
 }
+
+/// `bic suggest --out FILE` never replaces a file the user did not ask to replace: an
+/// existing file is refused and kept; `--force` replaces it with a conditions CSV.
+#[test]
+fn suggest_out_refuses_an_existing_file_without_force() {
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("next.csv");
+    std::fs::write(&f, b"mine").unwrap();
+    let args = [
+        "suggest",
+        "--for",
+        "dem",
+        "--k",
+        "2",
+        "--sizes",
+        "5,7",
+        "--out",
+        s(&f),
+    ];
+    let o = bic(&args);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&f).unwrap(), b"mine");
+    let mut forced = args.to_vec();
+    forced.push("--force");
+    let o = bic(&forced);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&f).unwrap();
+    assert!(text.contains("name,series,d_mm,balls,ff"), "{text}");
+    assert!(text.contains(",reason"), "{text}");
+}
