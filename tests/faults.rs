@@ -16,7 +16,7 @@ use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::AtomicBool;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const EXIT_RESUME: i32 = bic::process::rows::EXIT_RESUME;
 
@@ -63,12 +63,20 @@ fn run_args<'a>(out: &'a Path, time: &'a str, extra: &[&'a str]) -> Vec<&'a str>
     a
 }
 
+/// Poll `ok` every 10 ms; a hang guard of 6,000 polls (about a minute), not a timing.
 fn wait_for(what: &str, mut ok: impl FnMut() -> bool) {
-    let t = Instant::now();
-    while !ok() {
-        assert!(t.elapsed() < Duration::from_secs(60), "timed out: {what}");
+    for _ in 0..6000 {
+        if ok() {
+            return;
+        }
         std::thread::sleep(Duration::from_millis(10));
     }
+    panic!("never happened: {what}");
+}
+
+/// The modification time of `p` (None while it is absent).
+fn modified(p: &Path) -> Option<std::time::SystemTime> {
+    std::fs::metadata(p).and_then(|m| m.modified()).ok()
 }
 
 /// Start a long run into `out` checkpointing after every chunk of steps, SIGINT it once
@@ -430,17 +438,23 @@ fn rerun_into_finished_folder_refuses_and_force_replaces_atomically() {
 fn kill_9_at_a_random_moment_then_resume_gives_the_same_results() {
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole");
-    let t = Instant::now();
     let o = bic(&run_args(&whole, "0.4", &[]));
     assert!(o.status.success(), "{}", stderr(&o));
-    let wall = t.elapsed().as_secs_f64();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
     let cut = dir.path().join("cut");
     let a = run_args(&cut, "0.4", &["--checkpoint-every-s", "0"]);
     let mut child = spawn(&a);
-    // The first checkpoint is there, then a random moment of the run's wall time.
-    wait_for("first checkpoint", || cut.join(CHECKPOINT_FILE).exists());
-    std::thread::sleep(Duration::from_secs_f64(rng.gen_range(0.1..0.6) * wall));
+    // The first checkpoint is there, then a seeded random number of its rewrites (one
+    // per chunk of steps): a random moment of the run, counted in the run's own steps.
+    let ck = cut.join(CHECKPOINT_FILE);
+    wait_for("first checkpoint", || ck.exists());
+    for k in 0..rng.gen_range(1..4) {
+        let before = modified(&ck);
+        wait_for(&format!("checkpoint rewrite {k}"), || {
+            let now = modified(&ck);
+            now.is_some() && now != before
+        });
+    }
     Command::new("kill")
         .args(["-9", &child.id().to_string()])
         .status()
