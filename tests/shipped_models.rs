@@ -63,7 +63,7 @@ fn predict_on_shipped_models() {
 /// At a DEM node (5 mm, 188 balls: three seeds of the decision design) the surrogate
 /// smooths the node's seed means: the model's feature lies within its own 95 % interval
 /// of the committed seeds' mean, its sd is within 4x the seed standard error (the
-/// comonotone draws of the stress distribution are conservative: docs/adhesion.md §8),
+/// comonotone draws of the stress distribution are conservative: docs/surrogate.md §1),
 /// and between nodes (4 mm, ff 0.25) the sd is larger than at the node.
 #[test]
 fn surface_prediction_at_a_node_holds_the_seed_means() {
@@ -203,7 +203,7 @@ fn every_evaluated_condition_has_one_distribution() {
 
 /// The surrogate's leave-one-out calibration, recomputed from the committed design: the
 /// shipped table is what the design gives, and no headline statistic's 95 % interval
-/// holds fewer than 85 % of the held-out node means (docs/adhesion.md §8).
+/// holds fewer than 85 % of the held-out node means (docs/surrogate.md §1).
 #[test]
 fn surrogate_calibration_holds_on_the_design() {
     let (_, shipped, _) = load_models(None).unwrap();
@@ -300,7 +300,7 @@ fn recommend_excludes_what_cannot_cover_and_orders_as_asked() {
 /// data/adhesion/illustrative_hap_ti.csv): each design node inside the hull of the others
 /// is left out, the surrogate refitted without it, and the law at the node's own mean
 /// peak stress must lie inside the predicted 95 % interval at >= 85 % of the nodes
-/// (docs/adhesion.md §9 gives the measured share).
+/// (docs/surrogate.md §1 gives the measured share).
 #[test]
 fn combined_interval_covers_the_generating_law_leaving_nodes_out() {
     use bic::adhesion::surface::fit_surrogate;

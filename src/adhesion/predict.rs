@@ -63,7 +63,7 @@ pub struct DemUsed {
     /// Simulated only: the summary file, when known.
     pub summary: Option<SummaryRef>,
     /// Values in the unit each key names (MPa for `_mpa`), all from one distribution
-    /// per condition on the surrogate path (docs/adhesion.md §8).
+    /// per condition on the surrogate path (docs/surrogate.md §1).
     pub stats: BTreeMap<String, f64>,
     /// The surrogate's 95 % interval of each statistic, same units (empty when simulated
     /// or on the natural-neighbour path).

@@ -83,7 +83,7 @@ fn run(seed: u64, adaptive: bool) -> (f64, f64) {
 /// Suggest's loop on a hidden closed-form law: from a 3 x 3 start, 4 rounds of 4
 /// expected-improvement picks (25 points in all) put the recommended optimum within
 /// 0.05 of the true one (scaled plane; median over 12 noise seeds) and beat a 5 x 5 grid
-/// of the same size in mean distance and mean regret. Measured: docs/adhesion.md §9.
+/// of the same size in mean distance and mean regret. Measured: docs/surrogate.md §2.
 #[test]
 fn suggestions_find_a_hidden_optimum_better_than_a_grid() {
     let seeds = 0..12u64;

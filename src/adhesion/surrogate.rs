@@ -41,7 +41,7 @@ pub const Z95: f64 = 1.959_963_984_540_054;
 /// binomially edge by edge (variance ratio ~1.0 median on the logit scale), but the
 /// survival S scatters 2.2x (median; mean 4.9x) more than a binomial, because a seed's
 /// deviation has one sign over many edges. Independent edges (0) cover 53-79 % of the
-/// held-out nodes' quantiles; 1 needs no tuning and gives 91-100 % (docs/adhesion.md).
+/// held-out nodes' quantiles; 1 needs no tuning and gives 91-100 % (docs/surrogate.md).
 pub const EDGE_CORRELATION: f64 = 1.0;
 
 /// An edge GP needs this many nodes with impacts beyond the edge below it.

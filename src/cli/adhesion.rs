@@ -310,11 +310,11 @@ pub fn suggest(a: SuggestArgs) -> Result<()> {
     let (list, what) = match a.target {
         SuggestFor::Dem => (
             ad::suggest::suggest_dem(&m, &ix, &opts, a.k)?,
-            "DEM conditions to simulate next (constrained expected improvement of the adhesion mean; docs/adhesion.md §9)",
+            "DEM conditions to simulate next (constrained expected improvement of the adhesion mean; docs/surrogate.md §2)",
         ),
         SuggestFor::Trials => (
             ad::suggest::suggest_trials(&m, &ix, &opts, a.k)?,
-            "coating trials to make and measure next (greedy I-optimal for the adhesion model over the covering conditions; docs/adhesion.md §9)",
+            "coating trials to make and measure next (greedy I-optimal for the adhesion model over the covering conditions; docs/surrogate.md §2)",
         ),
     };
     if let Some(out) = &a.out {
