@@ -191,6 +191,33 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         .collect();
     ch.draw_series(LineSeries::new(front.clone(), BLACK.stroke_width(2)))
         .plot()?;
+    let legend = legend_entries(ranked.len(), (c0, c1), front.len(), &counts);
+    let (texts, _) = legend_panel(&side, &legend, 20)?;
+    for t in texts {
+        fr.note(&t);
+    }
+    let texts = fr.finish()?;
+    let numbers = front_table(&ranked, &pts, &model.data_unit.to_string(), illustrative);
+    Ok(Rendered {
+        file: out.to_path_buf(),
+        title,
+        explanation: format!(
+            "{}what `bic recommend` weighs: adhesion lower bound against coverage time for every buyable condition, CV as colour, excluded conditions greyed with their reason, the treatment time and the Pareto front.",
+            if illustrative { "ILLUSTRATIVE (model fitted to generated data): " } else { "" }
+        ),
+        texts,
+        numbers,
+        empty_panels: vec![],
+    })
+}
+
+/// The legend: ranked (CV colours), the front, the treatment time, each exclusion reason.
+fn legend_entries(
+    ranked: usize,
+    (c0, c1): (f64, f64),
+    front: usize,
+    counts: &std::collections::BTreeMap<String, usize>,
+) -> Vec<(Mark, String)> {
     let mut legend = vec![
         (
             Mark::Line {
@@ -200,17 +227,14 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
             },
             format!(
                 "ranked ({}), colour = uniformity CV {}..{} (dark: even)",
-                ranked.len(),
+                ranked,
                 style::fmt_num(c0),
                 style::fmt_num(c1)
             ),
         ),
         (
             Mark::Thick(BLACK),
-            format!(
-                "Pareto front of the ranked conditions ({} points)",
-                front.len()
-            ),
+            format!("Pareto front of the ranked conditions ({} points)", front),
         ),
         (
             Mark::Line {
@@ -221,7 +245,7 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
             format!("treatment time {:.0} min", DEFAULT_TREATMENT_S / 60.0),
         ),
     ];
-    for (code, n) in &counts {
+    for (code, n) in counts {
         let why = match code.as_str() {
             "never_covers" => "never covers the share (right column)",
             "too_slow" => "covers it later than the treatment time",
@@ -242,18 +266,23 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
             format!("excluded ({n}): {why}"),
         ));
     }
-    let (texts, _) = legend_panel(&side, &legend, 20)?;
-    for t in texts {
-        fr.note(&t);
-    }
-    let texts = fr.finish()?;
+    legend
+}
+
+/// The Pareto front as the README's table.
+fn front_table(
+    ranked: &[&Prediction],
+    pts: &[(f64, f64)],
+    unit: &str,
+    illustrative: bool,
+) -> super::Table {
     let mut numbers = super::Table::new(&[
         "front point",
         "d_mm x balls",
         "coverage time s",
-        &format!("adhesion lower {}", model.data_unit),
+        &format!("adhesion lower {unit}"),
     ]);
-    for (k, i) in pareto_front(&pts).into_iter().enumerate() {
+    for (k, i) in pareto_front(pts).into_iter().enumerate() {
         let p = ranked[i];
         numbers.rows.push(vec![
             (k + 1).to_string(),
@@ -266,17 +295,7 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
             ),
         ]);
     }
-    Ok(Rendered {
-        file: out.to_path_buf(),
-        title,
-        explanation: format!(
-            "{}what `bic recommend` weighs: adhesion lower bound against coverage time for every buyable condition, CV as colour, excluded conditions greyed with their reason, the treatment time and the Pareto front.",
-            if illustrative { "ILLUSTRATIVE (model fitted to generated data): " } else { "" }
-        ),
-        texts,
-        numbers,
-        empty_panels: vec![],
-    })
+    numbers
 }
 
 #[cfg(test)]
