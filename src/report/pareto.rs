@@ -20,6 +20,15 @@ const SIZE: (u32, u32) = (1500, 950);
 const GREY: RGBColor = RGBColor(170, 170, 170);
 const DARK_GREY: RGBColor = RGBColor(110, 110, 110);
 
+type LogXY<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<
+        plotters::coord::combinators::LogCoord<f64>,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
+
 /// The indices of the Pareto front of (time: lower is better, bound: higher is better),
 /// by increasing time.
 pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
@@ -108,22 +117,7 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         subtitle: &subtitle,
         illustrative,
     };
-    let footer = style::Footer {
-        files: vec![
-            crate::adhesion::DEFAULT_MODEL_PATH.into(),
-            crate::adhesion::DEFAULT_SURFACE_PATH.into(),
-        ],
-        law: surface.law.clone(),
-        area: surface.area_definition.clone(),
-        notes: vec![format!(
-            "bic recommend with its defaults: treatment time {:.0} min, {} ranked, {} excluded; model {}",
-            DEFAULT_TREATMENT_S / 60.0,
-            ranked.len(),
-            excluded.len(),
-            &model.id()[..12]
-        )],
-        missing: vec![],
-    };
+    let footer = footer(model, surface, ranked.len(), excluded.len());
     let mut fr = frame(out, SIZE, &heading, &footer)?;
     let (main, side) = fr.body.split_horizontally(fr.body.dim_in_pixel().0 - 430);
     let xd = "coverage time, s (log scale; right column: never covers)";
@@ -149,19 +143,7 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         .plot()?;
     fr.note(xd);
     fr.note(&yd);
-    // Treatment time and the "never" column's edge.
-    ch.draw_series(DashedLineSeries::new(
-        vec![(DEFAULT_TREATMENT_S, y0), (DEFAULT_TREATMENT_S, y1)],
-        8,
-        6,
-        style::BANNER_RED.stroke_width(2),
-    ))
-    .plot()?;
-    ch.draw_series(std::iter::once(PathElement::new(
-        vec![(never_x / 1.3, y0), (never_x / 1.3, y1)],
-        DARK_GREY.stroke_width(1),
-    )))
-    .plot()?;
+    draw_guides(&mut ch, (y0, y1), never_x)?;
     let mut counts = std::collections::BTreeMap::<String, usize>::new();
     ch.draw_series(excluded.iter().map(|(code, p)| {
         *counts.entry(code.clone()).or_insert(0) += 1;
@@ -209,6 +191,48 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         numbers,
         empty_panels: vec![],
     })
+}
+
+/// The provenance footer: the artifacts and what `recommend` was run with.
+fn footer(
+    model: &crate::adhesion::AdhesionModel,
+    surface: &crate::adhesion::DemSurface,
+    ranked: usize,
+    excluded: usize,
+) -> style::Footer {
+    style::Footer {
+        files: vec![
+            crate::adhesion::DEFAULT_MODEL_PATH.into(),
+            crate::adhesion::DEFAULT_SURFACE_PATH.into(),
+        ],
+        law: surface.law.clone(),
+        area: surface.area_definition.clone(),
+        notes: vec![format!(
+            "bic recommend with its defaults: treatment time {:.0} min, {} ranked, {} excluded; model {}",
+            DEFAULT_TREATMENT_S / 60.0,
+            ranked,
+            excluded,
+            &model.id()[..12]
+        )],
+        missing: vec![],
+    }
+}
+
+/// The treatment time (dashed) and the edge of the "never covers" column.
+fn draw_guides(ch: &mut LogXY, (y0, y1): (f64, f64), never_x: f64) -> Result<()> {
+    ch.draw_series(DashedLineSeries::new(
+        vec![(DEFAULT_TREATMENT_S, y0), (DEFAULT_TREATMENT_S, y1)],
+        8,
+        6,
+        style::BANNER_RED.stroke_width(2),
+    ))
+    .plot()?;
+    ch.draw_series(std::iter::once(PathElement::new(
+        vec![(never_x / 1.3, y0), (never_x / 1.3, y1)],
+        DARK_GREY.stroke_width(1),
+    )))
+    .plot()?;
+    Ok(())
 }
 
 /// The legend: ranked (CV colours), the front, the treatment time, each exclusion reason.
