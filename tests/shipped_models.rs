@@ -3,7 +3,7 @@
 
 use bic::adhesion::predict::{paper_condition, RecommendOptions};
 use bic::adhesion::{
-    load_model, load_models, load_summaries, load_surface, predict, predict_from_summary, recommend,
+    load_model, load_models, load_surface, predict, predict_from_summary, recommend,
 };
 use bic::process::condition::Amount;
 use std::path::Path;
@@ -68,7 +68,8 @@ fn predict_on_shipped_models() {
 #[test]
 fn surface_prediction_at_a_node_holds_the_seed_means() {
     let (m, s, _) = load_models(None).unwrap();
-    let sums = load_summaries(&root().join("data/dem/design/hertz")).unwrap();
+    let sums =
+        bic::adhesion::load_summaries_in(root(), &bic::adhesion::default_dem_dirs()).unwrap();
     let node: Vec<_> = sums
         .iter()
         .filter(|x| x.path.to_string_lossy().contains("/d5_n188_s"))
@@ -207,7 +208,8 @@ fn every_evaluated_condition_has_one_distribution() {
 #[test]
 fn surrogate_calibration_holds_on_the_design() {
     let (_, shipped, _) = load_models(None).unwrap();
-    let sums = load_summaries(&root().join("data/dem/design/hertz")).unwrap();
+    let sums =
+        bic::adhesion::load_summaries_in(root(), &bic::adhesion::default_dem_dirs()).unwrap();
     let rebuilt = bic::adhesion::build_surface(&sums).unwrap();
     assert_eq!(rebuilt.surrogate_loo, shipped.surrogate_loo);
     use bic::adhesion::Feature as F;
@@ -295,42 +297,213 @@ fn recommend_excludes_what_cannot_cover_and_orders_as_asked() {
     );
 }
 
-/// The combined adhesion interval against the illustrative data's generating law,
-/// which is known exactly (5 + 8 x mean peak stress in GPa, the header of
-/// data/adhesion/illustrative_hap_ti.csv): each design node inside the hull of the others
-/// is left out, the surrogate refitted without it, and the law at the node's own mean
-/// peak stress must lie inside the predicted 95 % interval at >= 85 % of the nodes
-/// (docs/surrogate.md §1 gives the measured share).
-#[test]
-fn combined_interval_covers_the_generating_law_leaving_nodes_out() {
+/// Each shipped node left out in turn: the surface without it (surrogate refitted), in
+/// parallel. Shared by the two combined-interval tests below.
+fn leave_one_out_surfaces(
+    shipped: &bic::adhesion::DemSurface,
+) -> Vec<(usize, bic::adhesion::DemSurface)> {
     use bic::adhesion::surface::fit_surrogate;
-    let (m, shipped, _) = load_models(None).unwrap();
+    use rayon::prelude::*;
+    let features: Vec<_> = shipped.loo.keys().copied().collect();
+    (0..shipped.nodes.len())
+        .into_par_iter()
+        .map(|i| {
+            let mut s = shipped.clone();
+            s.nodes.remove(i);
+            s.surrogate = fit_surrogate(&s.bounds, &s.nodes, &features);
+            (i, s)
+        })
+        .collect()
+}
+
+/// The illustrative data's generating law (the header of
+/// data/adhesion/illustrative_hap_ti.csv): 5 + 8 x mean peak stress in GPa, sd 1 MPa.
+fn generating_law() -> bic::adhesion::IllustrativeLaw {
     let header =
         std::fs::read_to_string(root().join("data/adhesion/illustrative_hap_ti.csv")).unwrap();
     assert!(
-        header.contains("adhesion_MPa = 5 + 8 * stress_peak_mean_GPa"),
+        header.contains("adhesion_MPa = 5 + 8 * stress_peak_mean_GPa + N(0, 1 MPa)"),
         "the law changed: update this test"
     );
-    let law = |mean_pa: f64| 5.0 + 8.0 * mean_pa / 1e9;
-    let features: Vec<_> = shipped.loo.keys().copied().collect();
+    bic::adhesion::IllustrativeLaw {
+        intercept_mpa: 5.0,
+        slope_mpa_per_gpa: 8.0,
+        noise_sd_mpa: 1.0,
+    }
+}
+
+/// The combined adhesion interval (regression + DEM surrogate) on the real design, in
+/// two checks that leave each node out of the surrogate:
+/// 1. Shipped model: the generating law at the node's own mean peak stress lies inside
+///    the predicted 95 % interval at >= 85 % of the nodes inside the design.
+/// 2. Recovery (the regression's recovery test, `adhesion::recovery_tests`, extended to
+///    the combined interval): the nodes are split into two alternating halves; adhesion
+///    is drawn from the known law + N(0, 1) at one half, the regression fitted as `bic
+///    fit` does it, and at each node of the other half (surrogate refitted without it)
+///    a fresh observation of the law must fall inside the 95 % interval at >= 85 % of
+///    10 draws x 2 halves. The right feature must be selected in most fits.
+///
+/// docs/surrogate.md §1 gives the measured shares.
+#[test]
+fn combined_interval_recovers_a_known_law_at_held_out_nodes() {
+    use bic::adhesion::{
+        illustrative::illustrative_dataset_with, AdhesionData, Feature, FitOptions,
+    };
+    use rand::{Rng, SeedableRng};
+    let (m, shipped, _) = load_models(None).unwrap();
+    let law = generating_law();
+    let law_mpa = |mean_pa: f64| law.intercept_mpa + law.slope_mpa_per_gpa * mean_pa / 1e9;
+    let loo = leave_one_out_surfaces(&shipped);
+    let indices: Vec<_> = loo.iter().map(|(i, s)| (*i, s.index().unwrap())).collect();
+    let predict_at = |i: usize, model: &bic::adhesion::AdhesionModel| {
+        let n = &shipped.nodes[i];
+        let c = paper_condition(n.d_m, Amount::Balls(n.balls)).ok()?;
+        let ix = &indices.iter().find(|(k, _)| *k == i)?.1;
+        predict(&c, model, ix).ok()?.adhesion_mpa
+    };
+    // 1. The shipped model against the law.
     let (mut inside, mut total) = (0, 0);
     for i in 0..shipped.nodes.len() {
-        let mut s = shipped.clone();
-        let n = s.nodes.remove(i);
-        s.surrogate = fit_surrogate(&s.bounds, &s.nodes, &features);
-        let ix = s.index().unwrap();
-        let Ok(c) = paper_condition(n.d_m, Amount::Balls(n.balls)) else {
-            continue;
-        };
-        let Ok(p) = predict(&c, &m, &ix) else {
-            continue;
-        };
-        let a = p.adhesion_mpa.unwrap();
-        let truth = law(n.values_si[&bic::adhesion::Feature::StressPeakMeanMpa]);
+        let Some(a) = predict_at(i, &m) else { continue };
+        let truth = law_mpa(shipped.nodes[i].values_si[&Feature::StressPeakMeanMpa]);
         total += 1;
         inside += usize::from(a.lower_mpa <= truth && truth <= a.upper_mpa);
     }
     eprintln!("generating law inside the combined interval at {inside} of {total} held-out nodes");
     assert!(total >= 20, "{total} nodes");
     assert!(inside as f64 >= 0.85 * total as f64, "{inside} / {total}");
+    // 2. Recovery from data drawn from the law at the other half.
+    let sums =
+        bic::adhesion::load_summaries_in(root(), &bic::adhesion::default_dem_dirs()).unwrap();
+    let of_node = |i: usize| -> Vec<_> {
+        let n = &shipped.nodes[i];
+        sums.iter()
+            .filter(|s| n.summaries.iter().any(|r| s.path.ends_with(&r.path)))
+            .cloned()
+            .collect()
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2026);
+    let (mut inside, mut total, mut right, mut fits) = (0, 0, 0, 0);
+    for draw in 0..10u64 {
+        for half in 0..2 {
+            let train: Vec<_> = (0..shipped.nodes.len())
+                .filter(|i| i % 2 == half)
+                .flat_map(of_node)
+                .collect();
+            let records =
+                illustrative_dataset_with(&train, 100 * draw + half as u64, &law).unwrap();
+            let data = AdhesionData {
+                path: "recovery.csv".into(),
+                sha256: String::new(),
+                records,
+            };
+            let model = bic::adhesion::fit(&[data], &sums, &FitOptions::default()).unwrap();
+            fits += 1;
+            right += usize::from(
+                model.features.len() == 1 && model.features[0].name == Feature::StressPeakMeanMpa,
+            );
+            for i in (0..shipped.nodes.len()).filter(|i| i % 2 != half) {
+                let Some(a) = predict_at(i, &model) else {
+                    continue;
+                };
+                let u1: f64 = 1.0 - rng.gen::<f64>();
+                let u2: f64 = rng.gen::<f64>();
+                let z = (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
+                let mean_pa = shipped.nodes[i].values_si[&Feature::StressPeakMeanMpa];
+                let y = law_mpa(mean_pa) + law.noise_sd_mpa * z;
+                total += 1;
+                inside += usize::from(a.lower_mpa <= y && y <= a.upper_mpa);
+            }
+        }
+    }
+    eprintln!(
+        "recovery: {inside} of {total} fresh observations inside the combined interval; mean peak stress selected in {right} of {fits} fits"
+    );
+    assert!(total >= 200, "{total} checks");
+    assert!(inside as f64 >= 0.85 * total as f64, "{inside} / {total}");
+    assert!(
+        right * 2 > fits,
+        "{right} of {fits} fits chose the law's feature"
+    );
+}
+
+/// Another coverage definition (`recommend --coverage-k/--coverage-share`), recomputed
+/// from the substrate maps' per-bin rates the surface keeps: at the design's own
+/// definition it reproduces every seed's summary to 1e-9; k = 3 takes longer than k = 1
+/// at every node; the refitted coverage-time GP's leave-one-out holds >= 85 %; the
+/// recommendation then checks the new definition; and what the maps cannot answer (another
+/// stress threshold, k = 0, a share outside (0, 1), NaN) is refused naming the flag.
+#[test]
+fn coverage_at_another_definition_comes_from_the_maps() {
+    use bic::adhesion::predict::check_coverage_definition;
+    use bic::adhesion::Feature as F;
+    let (m, s, _) = load_models(None).unwrap();
+    let def = s.coverage.unwrap();
+    let same = s.with_coverage(def.k_impacts, def.area_share).unwrap();
+    let mut compared = 0;
+    for (a, b) in s.nodes.iter().zip(&same.surface.nodes) {
+        assert!(!a.coverage_rates_per_s.is_empty(), "{}", a.label());
+        match (
+            a.values_si.get(&F::CoverageTimeS),
+            b.values_si.get(&F::CoverageTimeS),
+        ) {
+            (Some(x), Some(y)) => {
+                assert!((x - y).abs() <= 1e-9 * x, "{}: {x} vs {y}", a.label());
+                compared += 1;
+            }
+            (None, None) => {}
+            other => panic!("{}: {other:?}", a.label()),
+        }
+    }
+    assert!(compared >= 10, "{compared} nodes cover");
+    let k3 = s.with_coverage(3, def.area_share).unwrap();
+    for (a, b) in s.nodes.iter().zip(&k3.surface.nodes) {
+        if let (Some(x), Some(y)) = (
+            a.values_si.get(&F::CoverageTimeS),
+            b.values_si.get(&F::CoverageTimeS),
+        ) {
+            assert!(y > x, "{}: k = 3 {y} s, k = 1 {x} s", a.label());
+        }
+    }
+    for (k, share) in [(3, def.area_share), (1, 0.9), (5, 0.99)] {
+        let r = s.with_coverage(k, share).unwrap();
+        let c = r.calibration.clone().unwrap();
+        eprintln!("k = {k}, share {share}: {}", r.note());
+        assert!(
+            c.nodes >= 10 && c.coverage >= 0.85,
+            "k {k} share {share}: {c:?}"
+        );
+        let ix = r.surface.index().unwrap();
+        let rec = recommend(&m, &ix, &RecommendOptions::default()).unwrap();
+        for x in &rec.ranked {
+            let t = x.prediction.coverage_time_s.unwrap().value.unwrap();
+            assert!(t <= rec.treatment_s, "{:?}", x.prediction.condition);
+        }
+    }
+    assert_eq!(
+        check_coverage_definition(&s, None, None, None).unwrap(),
+        None
+    );
+    assert_eq!(
+        check_coverage_definition(&s, Some(0.9), Some(3), None).unwrap(),
+        Some((3, 0.9))
+    );
+    for (share, k, stress, flag) in [
+        (None, None, Some(800.0), "--coverage-stress-mpa"),
+        (None, None, Some(f64::NAN), "--coverage-stress-mpa"),
+    ] {
+        let e = check_coverage_definition(&s, share, k, stress)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(flag) && e.contains("allowed"), "{e}");
+    }
+    for (k, share, flag) in [
+        (0, 0.95, "--coverage-k"),
+        (1, 1.5, "--coverage-share"),
+        (1, f64::NAN, "--coverage-share"),
+        (1, 0.0, "--coverage-share"),
+    ] {
+        let e = s.with_coverage(k, share).unwrap_err().to_string();
+        assert!(e.contains(flag) && e.contains("allowed"), "{e}");
+    }
 }

@@ -10,6 +10,7 @@
 //! Units: SI inside (m, Pa, N, s, J); `_mm` / `_mpa` only in CSV columns, JSON keys and
 //! human output.
 
+pub mod coverage;
 pub mod data;
 pub mod error;
 pub mod features;
@@ -43,8 +44,26 @@ pub const DEFAULT_MODEL_PATH: &str = "models/adhesion.json";
 /// Default location of the DEM response-surface artifact.
 pub const DEFAULT_SURFACE_PATH: &str = "models/dem_surface.json";
 /// The DEM runs `bic fit` builds the shipped surface from (comma-separated): the decision
-/// design (hertz, default protocol, 3 seeds a node, one of 1 mm; data/dem/PROVENANCE.md).
-pub const DEFAULT_DEM_DIRS: &str = "data/dem/design/hertz";
+/// design (hertz, default protocol, 3 seeds a node, one of 1 mm) and the first round
+/// `bic suggest --for dem` chose (4 conditions x 3 seeds); data/dem/PROVENANCE.md.
+pub const DEFAULT_DEM_DIRS: &str = "data/dem/design/hertz,data/dem/suggest-round1/hertz";
+
+/// [`DEFAULT_DEM_DIRS`] as paths.
+pub fn default_dem_dirs() -> Vec<std::path::PathBuf> {
+    DEFAULT_DEM_DIRS.split(',').map(Into::into).collect()
+}
+
+/// The summaries under each of `dirs`, a relative one taken under `root`.
+pub fn load_summaries_in(
+    root: &std::path::Path,
+    dirs: &[std::path::PathBuf],
+) -> Result<Vec<LoadedSummary>> {
+    let mut all = Vec::new();
+    for d in dirs {
+        all.extend(load_summaries(&root.join(d))?);
+    }
+    Ok(all)
+}
 
 /// Banner every human output that uses non-measured data must carry.
 pub const ILLUSTRATIVE_BANNER: &str = "ILLUSTRATIVE DATA — not measured";

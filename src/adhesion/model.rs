@@ -6,7 +6,7 @@
 use super::data::{single_method, AdhesionData, AdhesionUnit, TestMethod};
 use super::features::{available_features, dem_points, DemPoint, Feature, FeatureValues};
 use super::stats::{mean, sample_sd, spd_inverse, t_quantile};
-use super::summary::{common_law, load_summaries, LoadedSummary, SummaryRef};
+use super::summary::{common_law, LoadedSummary, SummaryRef};
 use super::{Error, Result};
 use linfa::prelude::*;
 use ndarray::{Array1, Array2, Axis};
@@ -831,10 +831,7 @@ pub fn fit_to_file(
         .iter()
         .map(|p| super::data::load_adhesion_csv(p))
         .collect::<Result<_>>()?;
-    let mut summaries = Vec::new();
-    for d in dem_dirs {
-        summaries.extend(load_summaries(d)?);
-    }
+    let summaries = super::load_summaries_in(Path::new(""), dem_dirs)?;
     let model = fit(&data, &summaries, opts)?;
     super::io::write_json_atomic(out, &model)?;
     Ok(model)

@@ -918,6 +918,13 @@ pub struct Recommendation {
     /// False when the design carries no substrate coverage (summaries from before the
     /// substrate map): nothing is excluded for coverage then.
     pub coverage_checked: bool,
+    /// The coverage definition checked (the design's, or the one `--coverage-k/-share`
+    /// recomputed it at).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coverage: Option<CoverageDef>,
+    /// The coverage-time GP's leave-one-out at that definition.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coverage_time_loo: Option<super::surface::Calibration>,
 }
 
 /// Rank buyable conditions (sizes from `opts`, integer ball counts, feasible, inside the
@@ -1075,6 +1082,8 @@ pub fn recommend(
         rank_by: opts.rank_by,
         allow_extrapolation: opts.allow_extrapolation,
         coverage_checked: coverage_known,
+        coverage: s.coverage,
+        coverage_time_loo: s.surrogate_loo.get(&Feature::CoverageTimeS).cloned(),
         sizes_mm: sizes.iter().map(|d| d * 1e3).collect(),
         balls_range: (opts.min_balls, opts.max_balls),
         evaluated,
@@ -1095,43 +1104,36 @@ pub fn recommend(
     })
 }
 
-/// `recommend`'s coverage flags must name the design's coverage definition (the
-/// surrogate is fitted for that one); a flag left out takes it.
+/// `recommend`'s coverage flags against the design's coverage definition: the stress
+/// threshold must be the design's (its maps count hits above it only); another k or
+/// share is returned as Some((k, share)), to be recomputed from the maps' rates
+/// ([`DemSurface::with_coverage`]). A flag left out takes the design's value.
 pub fn check_coverage_definition(
     s: &DemSurface,
     share: Option<f64>,
     k: Option<u32>,
     stress_mpa: Option<f64>,
-) -> Result<()> {
+) -> Result<Option<(u32, f64)>> {
     let Some(c) = s.coverage else {
-        return Ok(());
-    };
-    let bad = |flag: &str, given: String, have: String| {
-        Err(Error::Invalid(format!(
-            "{flag}: {given}; allowed: {have}, the coverage definition the design's substrate maps were reduced with (k = {}, {} MPa, share {}); another definition needs the design refitted with it (`bic simulate --coverage-k/--coverage-stress-mpa/--coverage-share` per condition)",
-            c.k_impacts, c.stress_threshold_mpa, c.area_share
-        )))
-    };
-    if let Some(q) = share {
-        if (q - c.area_share).abs() > 1e-9 {
-            return bad("--coverage-share", q.to_string(), c.area_share.to_string());
+        if share.is_some() || k.is_some() || stress_mpa.is_some() {
+            return Err(Error::Invalid(
+                "--coverage-*: the design carries no substrate coverage (summaries from before the substrate map)".into(),
+            ));
         }
-    }
-    if let Some(k) = k {
-        if k != c.k_impacts {
-            return bad("--coverage-k", k.to_string(), c.k_impacts.to_string());
-        }
-    }
+        return Ok(None);
+    };
     if let Some(x) = stress_mpa {
-        if (x - c.stress_threshold_mpa).abs() > 1e-9 {
-            return bad(
-                "--coverage-stress-mpa",
-                format!("{x} MPa"),
-                format!("{} MPa", c.stress_threshold_mpa),
-            );
+        if x.is_nan() || (x - c.stress_threshold_mpa).abs() > 1e-9 {
+            return Err(Error::Invalid(format!(
+                "--coverage-stress-mpa: {x} MPa; allowed: {} MPa, the threshold the design's substrate maps counted hits above (another one needs the runs re-reduced: `bic simulate --coverage-stress-mpa` per condition)",
+                c.stress_threshold_mpa
+            )));
         }
     }
-    Ok(())
+    let (k, q) = (k.unwrap_or(c.k_impacts), share.unwrap_or(c.area_share));
+    // A NaN share is "another share", which `with_coverage` refuses with the range.
+    let same_share = (q - c.area_share).abs() <= 1e-12;
+    Ok((k != c.k_impacts || !same_share).then_some((k, q)))
 }
 
 /// Why a condition cannot do the job in the stated time, or None.

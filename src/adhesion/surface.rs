@@ -21,7 +21,7 @@ use super::features::{
     Feature, FeatureValues,
 };
 use super::stats::mean;
-use super::summary::{common_law, load_summaries, CoverageDef, LoadedSummary, SummaryRef};
+use super::summary::{common_law, CoverageDef, LoadedSummary, SummaryRef};
 use super::surrogate::{Estimate, NodeData, Surrogate, SurrogateIndex};
 use super::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -63,6 +63,11 @@ pub struct SurfaceNode {
     /// Share of the disc ever covered at the coverage definition: seed mean and sd.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub attainable_share: Option<(f64, f64)>,
+    /// Per seed, its substrate map's per-bin coverage rates mu_b (1/s, at the design's
+    /// stress threshold): another k or share is recomputed from them
+    /// ([`super::coverage`]). Empty when a seed has no map.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub coverage_rates_per_s: Vec<Vec<f64>>,
 }
 
 impl SurfaceNode {
@@ -183,7 +188,7 @@ pub fn surrogate_loo(
             let Some(ix) = g.index() else { return vec![] };
             let others_data = node_data(b, &others);
             let extra = g.node_noise(&others_data, &data[i]);
-            let v = ix.query(data[i].x, Some(&extra));
+            let v = ix.query(data[i].x, nodes[i].balls, Some(&extra));
             v.stats
                 .iter()
                 .filter_map(|(f, e)| {
@@ -340,7 +345,19 @@ fn node(p: &DemPoint, summaries: &[LoadedSummary], area: &str) -> SurfaceNode {
         window_s: p.window_s,
         stress_counts: pooled_stress_counts(&seeds, area).unwrap_or_default(),
         attainable_share: attainable_of(&seeds),
+        coverage_rates_per_s: coverage_rates_of(&seeds).unwrap_or_default(),
     }
+}
+
+/// Each seed's map rates; None when a seed has no `substrate_map.csv`.
+fn coverage_rates_of(seeds: &[&LoadedSummary]) -> Option<Vec<Vec<f64>>> {
+    seeds
+        .iter()
+        .map(|s| {
+            let path = s.path.parent()?.join("substrate_map.csv");
+            crate::process::substrate::read_coverage_rates(&path).ok()
+        })
+        .collect()
 }
 
 /// The seeds' peak-stress histograms added bin by bin; None when a seed has none (or
@@ -391,6 +408,7 @@ pub fn node_data(b: &Bounds, nodes: &[SurfaceNode]) -> Vec<NodeData> {
             NodeData {
                 x: [p.x, p.y],
                 seeds: n.seeds(),
+                balls: n.balls,
                 stress_counts: n.stress_counts.clone(),
                 values_si: n.values_si.clone(),
                 seed_sd_si: n.seed_sd_si.clone(),
@@ -685,10 +703,7 @@ fn pooled_seed_sd(nodes: &[SurfaceNode], features: &[Feature]) -> BTreeMap<Featu
 
 /// Load summaries under each of `dem_dirs`, build the surface and write it atomically.
 pub fn surface_to_file(dem_dirs: &[PathBuf], out: &Path) -> Result<DemSurface> {
-    let mut all = Vec::new();
-    for d in dem_dirs {
-        all.extend(load_summaries(d)?);
-    }
+    let all = super::load_summaries_in(Path::new(""), dem_dirs)?;
     let s = build_surface(&all)?;
     super::io::write_json_atomic(out, &s)?;
     Ok(s)
@@ -823,7 +838,7 @@ impl SurfaceIndex<'_> {
         let mut attainable_share = None;
         if let Some(g) = &self.surrogate {
             let p = scaled(&s.bounds, d_m, ff);
-            let sv = g.query([p.x, p.y], None);
+            let sv = g.query([p.x, p.y], balls, None);
             for (f, e) in &sv.stats {
                 if !values_si.contains_key(f) && !matches!(f, Feature::CoverageTimeS) {
                     continue;

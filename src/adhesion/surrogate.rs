@@ -101,6 +101,8 @@ pub struct NodeData {
     /// Position in the scaled design plane.
     pub x: [f64; 2],
     pub seeds: usize,
+    /// Ball count: the roughness weight is 1 / balls (`gp` module doc).
+    pub balls: usize,
     /// Peak-stress histogram of the top surface, pooled over seeds: (bin k, count).
     pub stress_counts: Vec<(i32, u64)>,
     /// Seed means and sds of the statistics (SI), as the surface nodes hold them.
@@ -147,6 +149,13 @@ pub struct Surrogate {
     pub attainable_share: Option<Gp>,
     /// Exceedance thresholds reported (MPa), those the summaries list.
     pub thresholds_mpa: Vec<u32>,
+    /// Per stress statistic read off the distribution (mean, p50, p90, p99): the RMS
+    /// over the nodes of ln(value read off the node's own histogram / its exact value).
+    /// The 10-a-decade grid resolves a quantile to a few per cent; the intervals add
+    /// this in quadrature on the log scale, since the node means they are checked
+    /// against are the exact values.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub resolution_log_sd: BTreeMap<Feature, f64>,
 }
 
 /// The statistics taken from the distribution.
@@ -189,6 +198,15 @@ fn pooled_rel_var(nodes: &[NodeData], f: Feature) -> f64 {
     }
 }
 
+/// A condition's roughness weight (`gp` module doc): 1 / balls.
+pub fn rough_weight_of(balls: usize) -> f64 {
+    1.0 / balls.max(1) as f64
+}
+
+fn rough_weight(n: &NodeData) -> f64 {
+    rough_weight_of(n.balls)
+}
+
 /// Survival counts of a node at edge k: impacts in bins >= k.
 fn beyond(counts: &[(i32, u64)], k: i32) -> u64 {
     counts.iter().filter(|(b, _)| *b >= k).map(|(_, c)| c).sum()
@@ -206,7 +224,7 @@ fn fit_distribution(nodes: &[NodeData]) -> Option<StressDistribution> {
         + 1;
     let mut edges = Vec::new();
     for k in first + 1..last {
-        let (mut x, mut y, mut noise) = (vec![], vec![], vec![]);
+        let (mut x, mut y, mut noise, mut w) = (vec![], vec![], vec![], vec![]);
         let (mut num, mut den) = (0u64, 0u64);
         for n in nodes {
             let below = beyond(&n.stress_counts, k - 1);
@@ -220,9 +238,10 @@ fn fit_distribution(nodes: &[NodeData]) -> Option<StressDistribution> {
             x.push(n.x);
             y.push((r / (1.0 - r)).ln());
             noise.push(1.0 / ((below as f64 + 1.0) * r * (1.0 - r)));
+            w.push(rough_weight(n));
         }
         let model = if x.len() >= MIN_EDGE_NODES {
-            Gp::fit(x, y, noise).map(EdgeModel::Gp)
+            Gp::fit_rough(x, y, noise, w).map(EdgeModel::Gp)
         } else {
             None
         };
@@ -279,15 +298,16 @@ fn fit_stat(nodes: &[NodeData], f: Feature) -> Option<StatModel> {
         Scale::Linear
     };
     let pooled = pooled_rel_var(nodes, f);
-    let (mut x, mut y, mut noise) = (vec![], vec![], vec![]);
+    let (mut x, mut y, mut noise, mut w) = (vec![], vec![], vec![], vec![]);
     for n in with {
         let m = n.values_si[&f];
         let var = stat_noise_var(n, f, scale, pooled);
         x.push(n.x);
         y.push(scale.forward(m));
         noise.push(var);
+        w.push(rough_weight(n));
     }
-    Gp::fit(x, y, noise).map(|gp| StatModel {
+    Gp::fit_rough(x, y, noise, w).map(|gp| StatModel {
         feature: f,
         scale,
         gp,
@@ -295,7 +315,7 @@ fn fit_stat(nodes: &[NodeData], f: Feature) -> Option<StatModel> {
 }
 
 fn fit_attainable(nodes: &[NodeData]) -> Option<Gp> {
-    let (mut x, mut y, mut noise) = (vec![], vec![], vec![]);
+    let (mut x, mut y, mut noise, mut w) = (vec![], vec![], vec![], vec![]);
     for n in nodes {
         let Some((m, sd)) = n.attainable_share else {
             continue;
@@ -305,11 +325,51 @@ fn fit_attainable(nodes: &[NodeData]) -> Option<Gp> {
         x.push(n.x);
         y.push(Scale::Logit.forward(m));
         noise.push(var * Scale::Logit.slope(m).powi(2));
+        w.push(rough_weight(n));
     }
     if x.len() < 3 {
         return None;
     }
-    Gp::fit(x, y, noise)
+    Gp::fit_rough(x, y, noise, w)
+}
+
+/// A node's own survival at edges first..=last, from its pooled counts.
+fn node_survival(counts: &[(i32, u64)], first: i32, last: i32) -> Vec<f64> {
+    let total = beyond(counts, first).max(1) as f64;
+    let mut s: Vec<f64> = (first..last)
+        .map(|k| beyond(counts, k) as f64 / total)
+        .collect();
+    s.push(0.0);
+    s
+}
+
+/// The histogram's resolution of the stress statistics ([`Surrogate::resolution_log_sd`]).
+fn resolution(nodes: &[NodeData], (first, last): (i32, i32)) -> BTreeMap<Feature, f64> {
+    let keys = [
+        (Feature::StressPeakMeanMpa, None),
+        (Feature::StressPeakP50Mpa, Some(0.5)),
+        (Feature::StressPeakP90Mpa, Some(0.9)),
+        (Feature::StressPeakP99Mpa, Some(0.99)),
+    ];
+    let mut out = BTreeMap::new();
+    for (f, q) in keys {
+        let errs: Vec<f64> = nodes
+            .iter()
+            .filter(|n| !n.stress_counts.is_empty())
+            .filter_map(|n| {
+                let exact = *n.values_si.get(&f)? / 1e6;
+                let s = node_survival(&n.stress_counts, first, last);
+                let ds = DistStats { first, s: &s };
+                let v = q.map_or_else(|| ds.mean(), |p| ds.quantile(p));
+                (exact > 0.0 && v > 0.0).then(|| (v / exact).ln())
+            })
+            .collect();
+        if !errs.is_empty() {
+            let ms = errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64;
+            out.insert(f, ms.sqrt());
+        }
+    }
+    out
 }
 
 impl Surrogate {
@@ -320,6 +380,7 @@ impl Surrogate {
         thresholds_mpa: Vec<u32>,
     ) -> Option<Surrogate> {
         let distribution = fit_distribution(nodes)?;
+        let distribution_first_last = (distribution.first_edge, distribution.last_edge);
         let stats = features
             .iter()
             .filter(|f| !from_distribution(**f))
@@ -330,6 +391,7 @@ impl Surrogate {
             distribution,
             stats,
             attainable_share: fit_attainable(nodes),
+            resolution_log_sd: resolution(nodes, distribution_first_last),
             thresholds_mpa,
         })
     }
@@ -469,10 +531,11 @@ impl DistStats<'_> {
 }
 
 impl SurrogateIndex<'_> {
-    /// The statistics at `x`. `extra_var` adds a variance on every GP's own scale per
+    /// The statistics of the condition at `x` with `balls` balls. `extra_var` adds a variance on every GP's own scale per
     /// edge / statistic (the held-out node's noise in the leave-one-out check); None for
     /// a prediction of the condition's mean.
-    pub fn query(&self, x: [f64; 2], extra: Option<&ExtraNoise>) -> SurrogateValue {
+    pub fn query(&self, x: [f64; 2], balls: usize, extra: Option<&ExtraNoise>) -> SurrogateValue {
+        let w = rough_weight_of(balls);
         let d = &self.surrogate.distribution;
         let ne = self.edges.len();
         let mut means = Vec::with_capacity(ne);
@@ -480,7 +543,7 @@ impl SurrogateIndex<'_> {
         for (i, e) in self.edges.iter().enumerate() {
             match e {
                 EdgePost::Gp(p) => {
-                    let (m, v) = p.predict(x);
+                    let (m, v) = p.predict_at(x, w);
                     let add = extra.map_or(0.0, |x| {
                         x.edge_var.get(i).copied().unwrap_or(0.0) + p.gp().nugget_var
                     });
@@ -535,6 +598,17 @@ impl SurrogateIndex<'_> {
         for (j, f) in keys.into_iter().enumerate() {
             let to_si = if is_share(f) { 1.0 } else { 1e6 };
             let (a, b) = (lo[j].min(point[j]), hi[j].max(point[j]));
+            let (a, b) = match self.surrogate.resolution_log_sd.get(&f) {
+                Some(r) if point[j] > 0.0 && a > 0.0 => {
+                    let widen = |h: f64| (h * h + (Z95 * r).powi(2)).sqrt();
+                    let v = point[j];
+                    (
+                        v * (-widen((v / a).ln())).exp(),
+                        v * widen((b / v).ln()).exp(),
+                    )
+                }
+                _ => (a, b),
+            };
             stats.insert(
                 f,
                 Estimate {
@@ -546,7 +620,7 @@ impl SurrogateIndex<'_> {
             );
         }
         for (m, p) in &self.stats {
-            let (mu, v) = p.predict(x);
+            let (mu, v) = p.predict_at(x, w);
             let add = extra.map_or(0.0, |x| {
                 x.stat_var.get(&m.feature).copied().unwrap_or(0.0) + p.gp().nugget_var
             });
@@ -572,7 +646,7 @@ impl SurrogateIndex<'_> {
             mx.upper = mx.upper.max(p99.upper).max(mx.value);
         }
         let attainable_share = self.attainable.as_ref().map(|p| {
-            let (mu, v) = p.predict(x);
+            let (mu, v) = p.predict_at(x, w);
             let sd = (v + extra.map_or(0.0, |x| x.attainable_var + p.gp().nugget_var)).sqrt();
             let value = Scale::Logit.inverse(mu);
             Estimate {
@@ -591,6 +665,58 @@ impl SurrogateIndex<'_> {
             survival,
         }
     }
+}
+
+impl Surrogate {
+    /// Refit one statistic's GP over `nodes` in place (dropped where it cannot be fitted):
+    /// the coverage time at another definition ([`super::coverage`]).
+    pub fn refit_stat(&mut self, nodes: &[NodeData], f: Feature) {
+        let new = fit_stat(nodes, f);
+        match (self.stats.iter().position(|s| s.feature == f), new) {
+            (Some(i), Some(m)) => self.stats[i] = m,
+            (Some(i), None) => {
+                self.stats.remove(i);
+            }
+            (None, Some(m)) => self.stats.push(m),
+            (None, None) => {}
+        }
+    }
+}
+
+/// Leave-one-out of one statistic's GP alone (each node left out, the GP refitted on the
+/// others, the node's observed mean checked against the 95 % interval of its condition
+/// plus its own noise): (nodes, inside, RMS relative error). None below 4 nodes.
+pub fn stat_loo(nodes: &[NodeData], f: Feature) -> Option<(usize, usize, f64)> {
+    let with: Vec<usize> = (0..nodes.len())
+        .filter(|i| nodes[*i].values_si.contains_key(&f))
+        .collect();
+    if with.len() < 4 {
+        return None;
+    }
+    let (mut n, mut inside, mut ss) = (0, 0, 0.0);
+    for &i in &with {
+        let others: Vec<NodeData> = nodes
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| *k != i)
+            .map(|(_, x)| x.clone())
+            .collect();
+        let Some(m) = fit_stat(&others, f) else {
+            continue;
+        };
+        let Some(post) = m.gp.posterior() else {
+            continue;
+        };
+        let node = &nodes[i];
+        let (mu, v) = post.predict_at(node.x, rough_weight(node));
+        let noise = stat_noise_var(node, f, m.scale, pooled_rel_var(&others, f));
+        let sd = (v + noise + m.gp.nugget_var).sqrt();
+        let obs = node.values_si[&f];
+        n += 1;
+        inside += usize::from((m.scale.forward(obs) - mu).abs() <= Z95 * sd);
+        ss += ((m.scale.inverse(mu) - obs) / obs).powi(2);
+    }
+    (n > 0).then(|| (n, inside, (ss / n as f64).sqrt()))
 }
 
 /// A held-out node's own noise, per GP, on each GP's scale (leave-one-out).

@@ -93,14 +93,16 @@ pub struct RecommendArgs {
     /// share of the substrate in it are excluded.
     #[arg(long, default_value_t = ad::predict::DEFAULT_TREATMENT_S / 60.0)]
     treatment_min: f64,
-    /// Required coverage: share of the disc (the design's coverage definition; other
-    /// shares need the maps refitted, so only the design's share is accepted).
+    /// Required coverage: share of the disc (default: the design's; another share is
+    /// recomputed from the substrate maps' rates and the coverage GP refitted).
     #[arg(long)]
     coverage_share: Option<f64>,
-    /// Required coverage: impacts per point (the design's definition only).
+    /// Required coverage: impacts per point (default: the design's; recomputed as
+    /// --coverage-share is).
     #[arg(long)]
     coverage_k: Option<u32>,
-    /// Required coverage: peak-stress threshold, MPa (the design's definition only).
+    /// Required coverage: peak-stress threshold, MPa (the design's only: the maps count
+    /// hits above it).
     #[arg(long)]
     coverage_stress_mpa: Option<f64>,
     /// Largest uniformity CV of the impact density accepted.
@@ -205,13 +207,17 @@ pub fn predict(a: PredictArgs) -> Result<()> {
 }
 
 pub fn recommend(a: RecommendArgs) -> Result<()> {
-    let (m, s, _) = ad::load_models(a.models.as_deref())?;
-    ad::predict::check_coverage_definition(
+    let (m, mut s, _) = ad::load_models(a.models.as_deref())?;
+    if let Some((k, share)) = ad::predict::check_coverage_definition(
         &s,
         a.coverage_share,
         a.coverage_k,
         a.coverage_stress_mpa,
-    )?;
+    )? {
+        let r = s.with_coverage(k, share)?;
+        eprintln!("{}", r.note());
+        s = r.surface;
+    }
     let opts = ad::predict::RecommendOptions {
         sizes_m: a.sizes.iter().map(|d| d * 1e-3).collect(),
         min_balls: a.min_balls,
@@ -298,7 +304,7 @@ pub fn suggest(a: SuggestArgs) -> Result<()> {
     let (mut m, s, _) = ad::load_models(a.models.as_deref())?;
     if let Some(data) = &a.data {
         let d = ad::load_adhesion_csv(data)?;
-        let sums = ad::load_summaries(std::path::Path::new(ad::DEFAULT_DEM_DIRS))?;
+        let sums = ad::load_summaries_in(std::path::Path::new(""), &ad::default_dem_dirs())?;
         m = ad::fit(&[d], &sums, &ad::FitOptions::default())?;
     }
     let opts = ad::predict::RecommendOptions {

@@ -988,6 +988,27 @@ pub fn substrate_map(
     Ok(SubstrateMap { bins, summary })
 }
 
+/// Coverage time of equal-area bins hit at rates `mu` (1/s) with `k` impacts on
+/// `share` of the disc, by the map's own solver: a run's coverage at another definition
+/// from its `substrate_map.csv` rates. None when the share is never reached.
+pub fn coverage_time_of_rates(mu: &[f64], k: u32, share: f64) -> Option<f64> {
+    if mu.is_empty() {
+        return None;
+    }
+    coverage_solve(mu, k, share).ok()
+}
+
+/// The per-bin coverage rates mu_b (`coverage_rate_per_s`) of a `substrate_map.csv`.
+pub fn read_coverage_rates(path: &Path) -> std::io::Result<Vec<f64>> {
+    let mut r = csv::Reader::from_path(path).map_err(std::io::Error::other)?;
+    r.deserialize::<MapBin>()
+        .map(|b| {
+            b.map(|b| b.coverage_rate_per_s)
+                .map_err(std::io::Error::other)
+        })
+        .collect()
+}
+
 /// Writes `substrate_map.csv` (one row per bin, columns in [`MapBin`] order) atomically.
 pub fn write_map_csv(map: &SubstrateMap, path: &Path) -> std::io::Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
