@@ -15,6 +15,7 @@ pub mod rows;
 pub mod run_dir;
 pub mod slurm;
 pub mod stats;
+pub mod stopping;
 pub mod substrate;
 pub mod sweep;
 pub mod vtk;
