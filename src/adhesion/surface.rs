@@ -776,7 +776,6 @@ impl DemSurface {
 impl SurfaceIndex<'_> {
     /// DEM statistics at (d, balls, ff); `ff` must be the ff of (d, balls).
     pub fn query(&self, d_m: f64, balls: usize, ff: f64) -> Result<SurfaceValue, OutsideDesign> {
-        let s = self.surface;
         if !(d_m.is_finite() && ff.is_finite() && d_m > 0.0) {
             return Err(OutsideDesign {
                 message: format!("d = {d_m} m, ff = {ff}: not a valid condition"),
@@ -784,38 +783,58 @@ impl SurfaceIndex<'_> {
             });
         }
         let mut warnings = Vec::new();
-        let (w, at_node) = match s.node_at(d_m, balls) {
-            Some(i) => (vec![(i, 1.0)], Some(i)),
-            None => {
-                let w = weights(&self.tri, scaled(&s.bounds, d_m, ff));
-                if !w.is_empty() {
-                    (w, None)
-                } else if let Some(i) = s.nodes.iter().position(|n| {
-                    (n.d_m - d_m).abs() <= 1e-6 * n.d_m
-                        && (ff / n.ff - 1.0).abs() <= NODE_SNAP_FF_REL
-                }) {
-                    warnings.push(format!(
-                        "{balls} balls lie just outside the simulated design, within {:.0} % in ff of the node {}: its values are used",
-                        NODE_SNAP_FF_REL * 100.0,
-                        s.nodes[i].label()
-                    ));
-                    (vec![(i, 1.0)], Some(i))
-                } else {
-                    return Err(self.outside(d_m, balls, ff));
-                }
-            }
+        let (w, at_node) = self.weights_at(d_m, balls, ff, &mut warnings)?;
+        let mut v = self.interpolated(&w, at_node);
+        self.overlay_surrogate(&mut v, d_m, balls, ff);
+        self.warn_about_nodes(&w, at_node, &v.values_si, &mut warnings);
+        v.warnings = warnings;
+        Ok(v)
+    }
+
+    /// The nodes a query weighs: the node itself, the natural neighbours inside the hull,
+    /// or a node of the same d within [`NODE_SNAP_FF_REL`] in ff just outside it.
+    fn weights_at(
+        &self,
+        d_m: f64,
+        balls: usize,
+        ff: f64,
+        warnings: &mut Vec<String>,
+    ) -> Result<(Vec<(usize, f64)>, Option<usize>), OutsideDesign> {
+        let s = self.surface;
+        if let Some(i) = s.node_at(d_m, balls) {
+            return Ok((vec![(i, 1.0)], Some(i)));
+        }
+        let w = weights(&self.tri, scaled(&s.bounds, d_m, ff));
+        if !w.is_empty() {
+            return Ok((w, None));
+        }
+        let Some(i) = s.nodes.iter().position(|n| {
+            (n.d_m - d_m).abs() <= 1e-6 * n.d_m && (ff / n.ff - 1.0).abs() <= NODE_SNAP_FF_REL
+        }) else {
+            return Err(self.outside(d_m, balls, ff));
         };
+        warnings.push(format!(
+            "{balls} balls lie just outside the simulated design, within {:.0} % in ff of the node {}: its values are used",
+            NODE_SNAP_FF_REL * 100.0,
+            s.nodes[i].label()
+        ));
+        Ok((vec![(i, 1.0)], Some(i)))
+    }
+
+    /// The natural-neighbour values with their seed and interpolation sds (the
+    /// comparison, and the answer without a surrogate).
+    fn interpolated(&self, w: &[(usize, f64)], at_node: Option<usize>) -> SurfaceValue {
+        let s = self.surface;
         let mut values_si = FeatureValues::new();
         let mut seed_se_si = FeatureValues::new();
         let mut interpolation_sd_si = FeatureValues::new();
-        let one_seed = w.iter().any(|(i, _)| s.nodes[*i].seeds() < 2);
         for (f, loo) in &s.loo {
             // An optional statistic some node used here lacks: left out at this condition.
-            let Some(v) = interpolate(&s.nodes, &w, *f, s.log_features.contains(f)) else {
+            let Some(v) = interpolate(&s.nodes, w, *f, s.log_features.contains(f)) else {
                 continue;
             };
             let pooled = s.pooled_seed_sd[f];
-            let se = combine(&s.nodes, &w, |n| {
+            let se = combine(&s.nodes, w, |n| {
                 let sd = if n.seeds() >= 2 {
                     n.seed_sd_si[f]
                 } else if is_fraction(*f) {
@@ -834,36 +853,63 @@ impl SurfaceIndex<'_> {
             seed_se_si.insert(*f, se);
             interpolation_sd_si.insert(*f, interp);
         }
-        let mut estimates_si = BTreeMap::new();
-        let mut attainable_share = None;
-        if let Some(g) = &self.surrogate {
-            let p = scaled(&s.bounds, d_m, ff);
-            let sv = g.query([p.x, p.y], balls, None);
-            for (f, e) in &sv.stats {
-                if !values_si.contains_key(f) && !matches!(f, Feature::CoverageTimeS) {
-                    continue;
-                }
-                values_si.insert(*f, e.value);
-                let se = seed_se_si.get(f).copied().unwrap_or(0.0);
-                seed_se_si.insert(*f, se.min(e.sd));
-                interpolation_sd_si.insert(*f, (e.sd * e.sd - se * se).max(0.0).sqrt());
-            }
-            estimates_si = sv.stats;
-            attainable_share = sv.attainable_share;
-            // Coverage time: only where the share of the disc ever covered reaches the
-            // definition's share.
-            if let (Some(a), Some(c)) = (attainable_share, &s.coverage) {
-                if a.value < c.area_share {
-                    values_si.remove(&Feature::CoverageTimeS);
-                    seed_se_si.remove(&Feature::CoverageTimeS);
-                    interpolation_sd_si.remove(&Feature::CoverageTimeS);
-                    estimates_si.remove(&Feature::CoverageTimeS);
-                }
-            }
-            estimates_si.retain(|f, _| values_si.contains_key(f));
+        SurfaceValue {
+            values_si,
+            seed_se_si,
+            interpolation_sd_si,
+            at_node,
+            weights: w.to_vec(),
+            estimates_si: BTreeMap::new(),
+            attainable_share: None,
+            warnings: Vec::new(),
         }
+    }
+
+    /// The surrogate's estimates over the interpolated values, where there is one: its
+    /// sd split into the node-level seed se and the rest; the coverage time only where
+    /// the share of the disc ever covered reaches the definition's share.
+    fn overlay_surrogate(&self, v: &mut SurfaceValue, d_m: f64, balls: usize, ff: f64) {
+        let s = self.surface;
+        let Some(g) = &self.surrogate else { return };
+        let p = scaled(&s.bounds, d_m, ff);
+        let sv = g.query([p.x, p.y], balls, None);
+        for (f, e) in &sv.stats {
+            if !v.values_si.contains_key(f) && !matches!(f, Feature::CoverageTimeS) {
+                continue;
+            }
+            v.values_si.insert(*f, e.value);
+            let se = v.seed_se_si.get(f).copied().unwrap_or(0.0);
+            v.seed_se_si.insert(*f, se.min(e.sd));
+            v.interpolation_sd_si
+                .insert(*f, (e.sd * e.sd - se * se).max(0.0).sqrt());
+        }
+        v.estimates_si = sv.stats;
+        v.attainable_share = sv.attainable_share;
+        if let (Some(a), Some(c)) = (v.attainable_share, &s.coverage) {
+            if a.value < c.area_share {
+                let f = Feature::CoverageTimeS;
+                v.values_si.remove(&f);
+                v.seed_se_si.remove(&f);
+                v.interpolation_sd_si.remove(&f);
+                v.estimates_si.remove(&f);
+            }
+        }
+        let keep = v.values_si.clone();
+        v.estimates_si.retain(|f, _| keep.contains_key(f));
+    }
+
+    /// Warnings about the nodes a query used: another statistics window, one seed, no
+    /// node that could be left out.
+    fn warn_about_nodes(
+        &self,
+        w: &[(usize, f64)],
+        at_node: Option<usize>,
+        values_si: &FeatureValues,
+        warnings: &mut Vec<String>,
+    ) {
+        let s = self.surface;
         if let Some(common) = s.common_window_s() {
-            for (i, x) in &w {
+            for (i, x) in w {
                 let n = &s.nodes[*i];
                 match n.window_s {
                     Some(win) if *x > 0.0 && (win - common).abs() > 1e-9 * common => {
@@ -877,7 +923,7 @@ impl SurfaceIndex<'_> {
                 }
             }
         }
-        if one_seed {
+        if w.iter().any(|(i, _)| s.nodes[*i].seeds() < 2) {
             warnings.push(if s.multi_seed_nodes > 0 {
                 format!(
                     "some DEM nodes used here have one seed: their seed spread is the pooled relative spread of the {} node(s) with several seeds",
@@ -894,16 +940,6 @@ impl SurfaceIndex<'_> {
         {
             warnings.push("no node of the design could be left out (all on the hull): the interpolation error is unknown (counted as 0)".into());
         }
-        Ok(SurfaceValue {
-            values_si,
-            seed_se_si,
-            interpolation_sd_si,
-            at_node,
-            weights: w,
-            estimates_si,
-            attainable_share,
-            warnings,
-        })
     }
 
     fn outside(&self, d_m: f64, balls: usize, ff: f64) -> OutsideDesign {
