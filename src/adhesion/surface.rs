@@ -773,6 +773,9 @@ impl DemSurface {
     }
 }
 
+/// Node indices and their weights (>= 0, summing to 1).
+type Weights = Vec<(usize, f64)>;
+
 impl SurfaceIndex<'_> {
     /// DEM statistics at (d, balls, ff); `ff` must be the ff of (d, balls).
     pub fn query(&self, d_m: f64, balls: usize, ff: f64) -> Result<SurfaceValue, OutsideDesign> {
@@ -799,7 +802,7 @@ impl SurfaceIndex<'_> {
         balls: usize,
         ff: f64,
         warnings: &mut Vec<String>,
-    ) -> Result<(Vec<(usize, f64)>, Option<usize>), OutsideDesign> {
+    ) -> Result<(Weights, Option<usize>), OutsideDesign> {
         let s = self.surface;
         if let Some(i) = s.node_at(d_m, balls) {
             return Ok((vec![(i, 1.0)], Some(i)));
