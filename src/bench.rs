@@ -62,13 +62,11 @@ pub struct BenchWindow {
 }
 
 impl BenchWindow {
-    /// Hertz: blocks of one whole cycle (0.05 s, 109,548 steps at 5 mm). Linear (dt 40x
-    /// smaller): blocks of 1/20 cycle. Both settle as the protocol does.
+    /// The law's block ([`ContactModel::bench_block_cycles`](crate::dem::law::ContactModel::bench_block_cycles)):
+    /// Hertz one whole cycle (0.05 s, 109,548 steps at 5 mm), linear (dt 40x smaller)
+    /// 1/20 cycle. All settle as the protocol does.
     pub fn default_for(law: LawKind) -> Self {
-        let block_cycles = match law {
-            LawKind::Hertz | LawKind::Thornton => 1.0,
-            LawKind::Linear => 0.05,
-        };
+        let block_cycles = law.model().bench_block_cycles();
         BenchWindow {
             dt_s: None,
             steps_per_contact: None,

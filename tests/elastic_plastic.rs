@@ -139,7 +139,7 @@ fn elastic_limit_is_exactly_hertz() {
             assert_eq!(x.to_bits(), y.to_bits(), "v={v} angle={angle}: {x} vs {y}");
         }
         assert_eq!(a.peak_stress_pa, b.peak_stress_pa);
-        assert_eq!(a.theory.thornton_plastic_work_j, Some(0.0));
+        assert_eq!(a.theory.get("thornton_plastic_work_j"), Some(0.0));
     }
 }
 

@@ -51,8 +51,8 @@ pub struct ModelArgs {
     #[arg(long)]
     preset: Option<Preset>,
     /// Contact law of the balls and the chamber: hertz (default) | linear (the paper's
-    /// Voigt model).
-    #[arg(long)]
+    /// Voigt model) | the other ball laws of the registry (`bic::dem::law`).
+    #[arg(long, value_parser = LawKind::value_parser())]
     law: Option<LawKind>,
     /// Tensile normal force at the end of a damped contact: allow (default) | clip.
     #[arg(long)]

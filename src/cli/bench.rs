@@ -10,7 +10,7 @@ pub struct BenchArgs {
     d: f64,
     #[arg(long, default_value_t = 125)]
     balls: usize,
-    #[arg(long, default_value = "hertz")]
+    #[arg(long, default_value = "hertz", value_parser = LawKind::value_parser())]
     law: LawKind,
     /// Time step (s); default: the law's default.
     #[arg(long)]

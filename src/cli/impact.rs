@@ -112,28 +112,8 @@ pub fn impact(a: ImpactArgs) -> Result<()> {
         println!("  peak stress ({k:<13}) {:.1} MPa", v / 1e6);
     }
     let t = &r.theory;
-    if let (Some(a), Some(b), Some(c)) = (
-        t.hertz_max_overlap_m,
-        t.hertz_max_force_n,
-        t.hertz_contact_time_s,
-    ) {
-        println!("  elastic Hertz theory: overlap {a:.4e} m, force {b:.4e} N, time {c:.4e} s");
-    }
-    if let (Some(a), Some(b)) = (t.linear_contact_time_s, t.linear_restitution) {
-        println!("  damped oscillator theory: time {a:.4e} s, restitution {b:.5}");
-    }
-    if let (Some(vy), Some(e), Some(f), Some(tc), Some(w), Some(dp)) = (
-        t.thornton_yield_speed_m_per_s,
-        t.thornton_restitution,
-        t.thornton_max_force_n,
-        t.thornton_contact_time_s,
-        t.thornton_plastic_work_j,
-        t.thornton_plastic_depth_m,
-    ) {
-        println!(
-            "  elastic-plastic theory (Thornton 1997): v_y {vy:.4} m/s, restitution {e:.5}, \
-             force {f:.4e} N, time {tc:.4e} s, plastic work {w:.4e} J, dent {dp:.4e} m"
-        );
+    if let Some(l) = &t.law {
+        println!("  {}", l.line());
     }
     if let (Some(a), Some(b)) = (t.sliding_restitution_tangential, t.sliding_spin_rad_per_s) {
         println!("  rigid-body sliding theory: tangential rest. {a:.5}, spin {b:.4e} rad/s");

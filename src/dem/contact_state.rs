@@ -10,6 +10,10 @@ use serde::{Deserialize, Serialize};
 pub struct PairState {
     pub hist: Vec<Vec3>,
     pub touching: Vec<bool>,
+    /// The law's normal state: the pair's largest overlap so far (m) under a stateful law
+    /// ([`ContactForce::STATEFUL`](super::law::ContactForce::STATEFUL)), 0 otherwise and
+    /// once apart. Checkpointed (`WorldSnapshot::pair_dmax`).
+    pub dmax: Vec<f64>,
     #[serde(skip)]
     pub overlap: Vec<f64>,
     #[serde(skip)]

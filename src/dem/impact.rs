@@ -67,40 +67,154 @@ impl ImpactSpec {
     }
 }
 
-/// Closed-form expectations for the same impact.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// Closed-form expectations for the same impact: the law's own ([`LawTheory`], from
+/// [`ContactModel::theory`](super::law::ContactModel::theory)) and the rigid-body
+/// sliding of an oblique wall impact.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ImpactTheory {
-    /// Elastic Hertz (Johnson 1985): only for the hertz law.
-    pub hertz_max_overlap_m: Option<f64>,
-    pub hertz_max_force_n: Option<f64>,
-    pub hertz_contact_time_s: Option<f64>,
-    /// Damped linear oscillator: only for the linear law.
-    pub linear_contact_time_s: Option<f64>,
-    pub linear_restitution: Option<f64>,
+    pub law: Option<LawTheory>,
     /// Rigid-body oblique impact in gross sliding (wall target; valid when
     /// tan(angle) > 3.5 mu (1 + e)): v_t' / v_t = 1 - mu (1 + e) / tan(angle).
     pub sliding_restitution_tangential: Option<f64>,
     /// omega' = 5 mu (1 + e) v_n / (2 R).
     pub sliding_spin_rad_per_s: Option<f64>,
-    /// Elastic–perfectly-plastic impact (Thornton 1997): only for a yielding substrate.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub thornton_yield_speed_m_per_s: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub thornton_max_overlap_m: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub thornton_max_force_n: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub thornton_restitution: Option<f64>,
-    /// Until the force returns to zero at the permanent indentation.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub thornton_contact_time_s: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub thornton_plastic_work_j: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub thornton_plastic_depth_m: Option<f64>,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// A law's closed forms for one impact: named quantities, in the order of `--json`, and
+/// the line `bic impact` prints. The law owns them, so no caller matches on the law.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LawTheory {
+    /// The printed line's head, e.g. "elastic Hertz theory".
+    pub title: &'static str,
+    pub quantities: Vec<Quantity>,
+    /// Indices into `quantities` of the printed ones, in printed order.
+    pub printed: Vec<usize>,
+    /// The restitution the law predicts where it does not follow the material's
+    /// (a yielding substrate's): the sliding theory's e then.
+    pub restitution: Option<f64>,
+}
+
+/// One closed-form result: `key` in `--json`, `label`, `unit` and `shown` on the line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Quantity {
+    pub key: &'static str,
+    pub label: &'static str,
+    pub value: f64,
+    pub unit: &'static str,
+    pub shown: Shown,
+}
+
+/// How a printed quantity is written.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shown {
+    /// `{:.N$e}`.
+    Sci(usize),
+    /// `{:.N$}`.
+    Fixed(usize),
+}
+
+impl LawTheory {
+    pub fn new(title: &'static str) -> LawTheory {
+        LawTheory {
+            title,
+            quantities: Vec::new(),
+            printed: Vec::new(),
+            restitution: None,
+        }
+    }
+
+    /// Adds a printed quantity (printed in the order added unless [`Self::print`]).
+    pub fn with(
+        mut self,
+        key: &'static str,
+        label: &'static str,
+        value: f64,
+        unit: &'static str,
+        shown: Shown,
+    ) -> LawTheory {
+        self.printed.push(self.quantities.len());
+        self.quantities.push(Quantity {
+            key,
+            label,
+            value,
+            unit,
+            shown,
+        });
+        self
+    }
+
+    /// Prints the quantities `order` (indices in the order added) only, in that order.
+    pub fn print(mut self, order: &[usize]) -> LawTheory {
+        self.printed = order.to_vec();
+        self
+    }
+
+    /// The printed line, e.g. "elastic Hertz theory: overlap 1.2e-5 m, force ...".
+    pub fn line(&self) -> String {
+        let parts: Vec<String> = self
+            .printed
+            .iter()
+            .map(|&i| {
+                let q = &self.quantities[i];
+                let v = match q.shown {
+                    Shown::Sci(n) => format!("{:.n$e}", q.value),
+                    Shown::Fixed(n) => format!("{:.n$}", q.value),
+                };
+                match q.unit {
+                    "" => format!("{} {v}", q.label),
+                    u => format!("{} {v} {u}", q.label),
+                }
+            })
+            .collect();
+        format!("{}: {}", self.title, parts.join(", "))
+    }
+}
+
+impl ImpactTheory {
+    /// The law's quantity `key`, if it gave one.
+    pub fn get(&self, key: &str) -> Option<f64> {
+        let q = self
+            .law
+            .as_ref()?
+            .quantities
+            .iter()
+            .find(|q| q.key == key)?;
+        Some(q.value)
+    }
+}
+
+/// Keys that `bic impact --json` has always written, null where the law gives none
+/// (its first schema had one field per law); every other law's keys follow the sliding
+/// theory's and appear only with a value.
+const ALWAYS_WRITTEN: [&str; 5] = [
+    "hertz_max_overlap_m",
+    "hertz_max_force_n",
+    "hertz_contact_time_s",
+    "linear_contact_time_s",
+    "linear_restitution",
+];
+
+impl Serialize for ImpactTheory {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(None)?;
+        for k in ALWAYS_WRITTEN {
+            m.serialize_entry(k, &self.get(k))?;
+        }
+        m.serialize_entry(
+            "sliding_restitution_tangential",
+            &self.sliding_restitution_tangential,
+        )?;
+        m.serialize_entry("sliding_spin_rad_per_s", &self.sliding_spin_rad_per_s)?;
+        let law = self.law.iter().flat_map(|l| &l.quantities);
+        for q in law.filter(|q| !ALWAYS_WRITTEN.contains(&q.key)) {
+            m.serialize_entry(q.key, &q.value)?;
+        }
+        m.end()
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ImpactResult {
     pub law: LawKind,
     pub target: Target,
@@ -149,9 +263,10 @@ pub fn run_impact(spec: &ImpactSpec) -> Result<ImpactResult, Error> {
     let c = Contact::of(&world, spec.target, r);
     let dt = world.config().dt_s;
     let max_steps = (200.0 * duration / dt).max(1000.0) as u64;
-    // The force can vanish before the overlap: clipped tension, or a yielding substrate's
-    // permanent indentation.
-    let force_ends = spec.law.tensile == TensilePolicy::Clip || c.law.model().yields();
+    // The force can vanish before the overlap: clipped tension, or a permanent
+    // indentation (a yielding substrate, a plastic law).
+    let force_ends =
+        spec.law.tensile == TensilePolicy::Clip || c.law.model().force_ends_in_overlap();
     let mut track = Track::new();
     while world.step_count() < max_steps {
         world.step()?;
@@ -403,7 +518,7 @@ impl Sample {
                     delta: 2.0 * r - dist,
                     fn_n: world.pairs().fn_n.first().copied().unwrap_or(0.0),
                     vn: (p.vel[0] - p.vel[1]).dot(&n),
-                    dmax: 0.0,
+                    dmax: world.pairs().dmax.first().copied().unwrap_or(0.0),
                 }
             }
         }
@@ -488,7 +603,9 @@ fn impact_theory(spec: &ImpactSpec, c: &Contact, vn_in: f64, th: f64) -> ImpactT
     law.model()
         .theory(law, c.r_eff, c.r_lin, c.m_eff, vn_in, &mut theory);
     let e_in = theory
-        .thornton_restitution
+        .law
+        .as_ref()
+        .and_then(|l| l.restitution)
         .unwrap_or(spec.material.restitution);
     if spec.target == Target::Wall && th > 0.0 {
         let mu = law.friction;

@@ -4,7 +4,7 @@
 //! lanes; `f64` is one contact.
 
 use super::lane::{Lane, V3};
-use super::law::{contact_force, ContactModel, LawConst};
+use super::law::{contact_force, ContactForce, LawConst};
 
 /// Inputs of touching ball pairs (i, j).
 #[derive(Clone, Copy, Debug, Default)]
@@ -19,10 +19,12 @@ pub struct PairIn<L> {
     pub rj: L,
     /// Tangential spring (history) before this step.
     pub hist: V3<L>,
+    /// The law's normal state before this step (largest overlap so far; 0 when new).
+    pub s: L,
 }
 
 /// Results per pair: force on i (-f on j), torques on i and j, normal approach speed,
-/// overlap, normal force, updated history.
+/// overlap, normal force, updated history and normal state.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PairOut<L> {
     pub f: V3<L>,
@@ -32,11 +34,12 @@ pub struct PairOut<L> {
     pub delta: L,
     pub fn_n: L,
     pub hist: V3<L>,
+    pub s: L,
 }
 
 /// A touching ball pair (|d| < ri + rj) under law `M`.
 #[inline(always)]
-pub fn ball_ball<M: ContactModel, L: Lane>(c: &LawConst<L>, p: &PairIn<L>) -> PairOut<L> {
+pub fn ball_ball<M: ContactForce, L: Lane>(c: &LawConst<L>, p: &PairIn<L>) -> PairOut<L> {
     let half = L::splat(0.5);
     let dist = p.d.dot(&p.d).sqrt();
     let n = p.d.scale(L::splat(1.0) / dist);
@@ -47,8 +50,7 @@ pub fn ball_ball<M: ContactModel, L: Lane>(c: &LawConst<L>, p: &PairIn<L>) -> Pa
     let vr = p.dv - (p.wi.scale(li) + p.wj.scale(lj)).cross(&n);
     let vn = vr.dot(&n);
     let vt = vr - n.scale(vn);
-    // Ball pairs keep no normal state (a law that yields is a substrate's only).
-    let (fn_n, ft, hist, _) = contact_force::<M, L>(c, delta, &n, vn, &vt, &p.hist, delta);
+    let (fn_n, ft, hist, s) = contact_force::<M, L>(c, delta, &n, vn, &vt, &p.hist, p.s);
     let f = n.scale(fn_n) + ft;
     // Torques (-li n) x f and (lj n) x (-f): both are -l (n x f).
     let cr = n.cross(&f);
@@ -60,6 +62,7 @@ pub fn ball_ball<M: ContactModel, L: Lane>(c: &LawConst<L>, p: &PairIn<L>) -> Pa
         delta,
         fn_n,
         hist,
+        s,
     }
 }
 
@@ -91,7 +94,7 @@ pub struct WallOut<L> {
 
 /// A ball touching a wall under law `M`.
 #[inline(always)]
-pub fn ball_wall<M: ContactModel, L: Lane>(c: &LawConst<L>, p: &WallIn<L>) -> WallOut<L> {
+pub fn ball_wall<M: ContactForce, L: Lane>(c: &LawConst<L>, p: &WallIn<L>) -> WallOut<L> {
     let n = &p.n;
     let lever = p.radius - p.delta;
     // Contact-point velocity v + w x (-lever n).
@@ -210,6 +213,7 @@ mod tests {
                     ri,
                     rj,
                     hist: rand_vec(rng, hs).into(),
+                    s: 0.0,
                 }
             })
             .collect()
@@ -226,6 +230,7 @@ mod tests {
             ri: FL::splat(inp[0].ri),
             rj: FL::splat(inp[0].rj),
             hist: g(&|p| p.hist),
+            s: FL::default(),
         }
     }
 
@@ -286,13 +291,13 @@ mod tests {
                     let o4 = match kind {
                         LawKind::Hertz => ball_ball::<Hertz, FL>(&c4, &p4),
                         LawKind::Linear => ball_ball::<Linear, FL>(&c4, &p4),
-                        LawKind::Thornton => unreachable!("a substrate's law"),
+                        _ => unreachable!("the reference is of hertz and linear"),
                     };
                     for (l, p) in inp.iter().enumerate() {
                         let o1 = match kind {
                             LawKind::Hertz => ball_ball::<Hertz, f64>(&c1, p),
                             LawKind::Linear => ball_ball::<Linear, f64>(&c1, p),
-                            LawKind::Thornton => unreachable!("a substrate's law"),
+                            _ => unreachable!("the reference is of hertz and linear"),
                         };
                         let (want, branch) = reference_out(&law, &k, kind, p);
                         seen[branch] += 1;

@@ -182,6 +182,8 @@ pub struct WorldSnapshot {
     pub pair_j: Vec<u32>,
     pub pair_hist: Vec<Vec3>,
     pub pair_touching: Vec<bool>,
+    /// The pairs' normal state (`PairState::dmax`; checkpoint format 5 on).
+    pub pair_dmax: Vec<f64>,
     pub wall_state: WallState,
     pub list_ref_pos: Vec<Vec3>,
 }
@@ -211,6 +213,7 @@ pub struct World {
     old_j: Vec<u32>,
     old_hist: Vec<Vec3>,
     old_touching: Vec<bool>,
+    old_dmax: Vec<f64>,
     initialised: bool,
     uniform: Option<Uniform>,
     /// Ball–wall candidates (gap < skin at the last list build) by wall: the balls
@@ -330,6 +333,7 @@ impl World {
             old_j: Vec::new(),
             old_hist: Vec::new(),
             old_touching: Vec::new(),
+            old_dmax: Vec::new(),
             initialised: false,
             uniform: None,
             wall_balls: Vec::new(),
@@ -549,6 +553,7 @@ impl World {
         w.old_j = s.pair_j;
         w.old_hist = s.pair_hist;
         w.old_touching = s.pair_touching;
+        w.old_dmax = s.pair_dmax;
         w.restore_pairs();
         w.after_list_build();
         // A world is initialised (its forces computed) by its first step, just before the
@@ -573,6 +578,7 @@ impl World {
             pair_j: self.neighbors.pair_j.clone(),
             pair_hist: self.pairs.hist.clone(),
             pair_touching: self.pairs.touching.clone(),
+            pair_dmax: self.pairs.dmax.clone(),
             wall_state: self.walls_state.clone(),
             list_ref_pos: self.neighbors.ref_positions().to_vec(),
         }
@@ -864,9 +870,8 @@ impl World {
                 self.neighbors.pair_j[k] as usize,
             );
             let (re, rl) = self.ball_law.radii(p.radius[i], p.radius[j]);
-            e += self
-                .ball_law
-                .normal_potential(self.pairs.overlap[k], 0.0, re, rl);
+            let (d, dm) = (self.pairs.overlap[k], self.pairs.dmax[k]);
+            e += self.ball_law.normal_potential(d, dm, re, rl);
         }
         e
     }

@@ -36,7 +36,8 @@ pub enum Outcome {
 pub const CHECKPOINT_MAGIC: &[u8; 4] = b"BICK";
 /// The layout of [`Checkpoint`] (bincode is not self-describing): raised whenever a
 /// field of the run's state, protocol or recorder changes, independently of the crate
-/// version. 4: the payload's length and SHA-256 in the header; 3: the substrate
+/// version. 5: the pairs' normal state (`WorldSnapshot::pair_dmax`, the largest
+/// overlap of a hysteretic ball law); 4: the payload's length and SHA-256 in the header; 3: the substrate
 /// (protocol, materials' yield stress, the wall state's largest overlap, the recorder's
 /// plastic fields); 2: impact points and footprints, substrate map options (format 1
 /// had no header). Fields that checkpoints hold never skip serialization (bincode cannot
@@ -47,7 +48,7 @@ pub const CHECKPOINT_MAGIC: &[u8; 4] = b"BICK";
 /// [`Checkpoint::version`] for provenance); one of another format is refused, never
 /// converted (a run restarts in minutes to hours, a converter would have to be kept
 /// and tested for every layout).
-pub const CHECKPOINT_FORMAT: u32 = 4;
+pub const CHECKPOINT_FORMAT: u32 = 5;
 /// Bytes before the payload: tag, format, length, SHA-256.
 pub const CHECKPOINT_HEADER_LEN: usize = 4 + 4 + 8 + 32;
 /// Wall-clock seconds between two checkpoints of a running `simulate`, `sweep` row or

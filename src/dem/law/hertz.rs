@@ -4,11 +4,11 @@
 //! gamma_n,t = 2 sqrt(5/6) beta sqrt(S_n,t m*).
 
 use super::{
-    formula_beta, solve_decreasing, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs,
+    formula_beta, solve_decreasing, Coefs, ContactLaw, ContactForce, ContactModel, DampingRule, LawCoefs,
 };
 use super::{LawConst, Normal, TensilePolicy};
 use crate::dem::error::Error;
-use crate::dem::impact::ImpactTheory;
+use crate::dem::impact::{ImpactTheory, LawTheory, Shown};
 use crate::dem::lane::Lane;
 use crate::dem::timestep::ContactScales;
 
@@ -31,10 +31,6 @@ pub fn hertz_elastic_impact(m_eff: f64, r_eff: f64, e_star: f64, v: f64) -> (f64
 pub const HERTZ_DURATION_INTEGRAL: f64 = 1.471_637_592_162_352;
 
 impl ContactModel for Hertz {
-    fn name(&self) -> &'static str {
-        "hertz"
-    }
-
     fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, Error> {
         match rule {
             DampingRule::Formula => Ok(formula_beta(e)),
@@ -93,9 +89,12 @@ impl ContactModel for Hertz {
         t: &mut ImpactTheory,
     ) {
         let (a, b, c) = hertz_elastic_impact(m_eff, r_eff, law.e_star_pa, v);
-        t.hertz_max_overlap_m = Some(a);
-        t.hertz_max_force_n = Some(b);
-        t.hertz_contact_time_s = Some(c);
+        t.law = Some(
+            LawTheory::new("elastic Hertz theory")
+                .with("hertz_max_overlap_m", "overlap", a, "m", Shown::Sci(4))
+                .with("hertz_max_force_n", "force", b, "N", Shown::Sci(4))
+                .with("hertz_contact_time_s", "time", c, "s", Shown::Sci(4)),
+        );
     }
 
     /// 50 steps give duration, peak force and restitution within 0.3 % for e >= 0.4 (the
@@ -110,7 +109,9 @@ impl ContactModel for Hertz {
     fn default_steps_per_contact(&self) -> f64 {
         crate::dem::timestep::DEFAULT_STEPS_PER_CONTACT
     }
+}
 
+impl ContactForce for Hertz {
     /// With s = sqrt(delta), q = sqrt(s): Fn = kn s delta - cn q vn, kt s, ct q.
     #[inline(always)]
     fn normal<L: Lane>(c: &LawConst<L>, delta: L, vn: L, state: L) -> Normal<L> {

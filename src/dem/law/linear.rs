@@ -3,11 +3,11 @@
 //! Ks = Kn / (2 (1 + nu)), c = 2 zeta sqrt(m* K).
 
 use super::{
-    formula_beta, solve_decreasing, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs,
+    formula_beta, solve_decreasing, Coefs, ContactLaw, ContactForce, ContactModel, DampingRule, LawCoefs,
 };
 use super::{LawConst, Normal, TensilePolicy};
 use crate::dem::error::Error;
-use crate::dem::impact::ImpactTheory;
+use crate::dem::impact::{ImpactTheory, LawTheory, Shown};
 use crate::dem::lane::Lane;
 use crate::dem::timestep::ContactScales;
 
@@ -15,10 +15,6 @@ use crate::dem::timestep::ContactScales;
 pub struct Linear;
 
 impl ContactModel for Linear {
-    fn name(&self) -> &'static str {
-        "linear"
-    }
-
     fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, Error> {
         match rule {
             DampingRule::Formula => Ok(formula_beta(e)),
@@ -71,8 +67,13 @@ impl ContactModel for Linear {
         t: &mut ImpactTheory,
     ) {
         let w0 = (law.linear_kn(r_lin) / m_eff).sqrt();
-        t.linear_contact_time_s = Some(linear_duration(law.damping, law.tensile) / w0);
-        t.linear_restitution = Some(linear_restitution(law.damping, law.tensile));
+        let time = linear_duration(law.damping, law.tensile) / w0;
+        let e = linear_restitution(law.damping, law.tensile);
+        t.law = Some(
+            LawTheory::new("damped oscillator theory")
+                .with("linear_contact_time_s", "time", time, "s", Shown::Sci(4))
+                .with("linear_restitution", "restitution", e, "", Shown::Fixed(5)),
+        );
     }
 
     /// The dashpot force jumps to c v at first touch and back at separation, so the
@@ -90,6 +91,13 @@ impl ContactModel for Linear {
         15.0
     }
 
+    /// Its step is ~40x the Hertz law's smaller: blocks of 1/20 cycle.
+    fn bench_block_cycles(&self) -> f64 {
+        0.05
+    }
+}
+
+impl ContactForce for Linear {
     /// Fn = kn delta - cn vn; the tangential spring and dashpot are constants.
     #[inline(always)]
     fn normal<L: Lane>(c: &LawConst<L>, delta: L, vn: L, s: L) -> Normal<L> {

@@ -1,19 +1,17 @@
-//! Contact laws ("styles", as in LAMMPS/LIGGGHTS `pair_style`): one interface,
-//! [`ContactModel`], and one file per law, used for ball–ball and ball–wall contacts
-//! alike. A law gives its normal force generic over [`Lane`] (one contact or four in
-//! SIMD lanes) and its closed forms; the history rotation and the Coulomb slider are
-//! shared ([`contact_force`]). Adding a law: a new file and a line in [`laws!`] below.
-//! A law may keep one number of normal state per contact (the largest overlap so far,
-//! for an elastic–plastic law; ball–wall contacts only, see [`ContactModel::yields`]).
+//! Contact laws ("styles", as in LAMMPS/LIGGGHTS `pair_style`): one file per law, used
+//! for ball–ball and ball–wall contacts alike, behind two traits: [`ContactForce`], its
+//! normal force generic over [`Lane`] (one contact or eight in SIMD lanes), all that the
+//! force passes compile in; and [`ContactModel`], its closed forms (damping calibration,
+//! coefficients, time-step scales, impact theory). The history rotation and the Coulomb
+//! slider are shared ([`contact_force`]). Adding a law: a new file and a line in
+//! [`laws!`] below (docs/engine.md, "Adding a law"). A law may keep one number of
+//! normal state per contact, its largest overlap so far
+//! ([`ContactForce::STATEFUL`]: per pair and per ball–wall contact, checkpointed).
 //!
 //! Sign conventions: `n` is the unit normal pointing from the other body into this ball,
 //! `delta > 0` the overlap, `vn = v_rel . n` the normal relative velocity of this ball
 //! (negative while approaching), `vt` the tangential relative velocity at the contact point.
 //! The normal force on this ball is `fn_n * n` (compressive when positive).
-
-pub mod hertz;
-pub mod linear;
-pub mod thornton;
 
 pub use hertz::{calibrate_hertz, hertz_dimensionless};
 pub use linear::{calibrate_linear, linear_duration, linear_restitution};
@@ -26,27 +24,51 @@ use super::timestep::ContactScales;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-/// The registry: `Variant => law type;` generates [`LawKind`] (its names are the
-/// variants in lower case: CLI values, file and JSON names) and the dispatch from a kind
-/// to its law, dynamic ([`LawKind::model`]) and static ([`LawKind::visit`], the hot path).
+/// Where a registered law may serve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// Ball–ball and ball–wall contacts: a run's `--law`.
+    Ball,
+    /// The top wall of a yielding substrate only (`--substrate`), never `--law`.
+    Substrate,
+}
+
+/// The registry: `Variant => file::Type, "name", Role;` declares the law's module
+/// (`law/file.rs`) and generates [`LawKind`] (its names: CLI values, file and JSON
+/// names), the roles, and the dispatch from a kind to its law, dynamic
+/// ([`LawKind::model`]) and static ([`LawKind::visit`], the hot path).
 macro_rules! laws {
-    ($($(#[$m:meta])* $variant:ident => $model:path;)*) => {
+    ($($(#[$m:meta])* $variant:ident => $file:ident::$model:ident, $name:literal, $role:ident;)*) => {
+        $(pub mod $file;)*
+
         /// Which force–overlap law.
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
-        #[serde(rename_all = "lowercase")]
-        #[value(rename_all = "lowercase")]
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
         pub enum LawKind {
-            $($(#[$m])* $variant,)*
+            $($(#[$m])* #[serde(rename = $name)] $variant,)*
         }
 
         impl LawKind {
             /// Every registered law.
             pub const ALL: &'static [LawKind] = &[$(LawKind::$variant),*];
 
+            /// The registered name.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(LawKind::$variant => $name,)*
+                }
+            }
+
+            /// Where the law may serve.
+            pub fn role(self) -> Role {
+                match self {
+                    $(LawKind::$variant => Role::$role,)*
+                }
+            }
+
             /// The law's object, for its closed forms and coefficients.
             pub fn model(self) -> &'static dyn ContactModel {
                 match self {
-                    $(LawKind::$variant => &$model,)*
+                    $(LawKind::$variant => &$file::$model,)*
                 }
             }
 
@@ -54,7 +76,7 @@ macro_rules! laws {
             #[inline]
             pub fn visit<V: LawVisitor>(self, v: V) -> V::Out {
                 match self {
-                    $(LawKind::$variant => v.visit::<$model>(),)*
+                    $(LawKind::$variant => v.visit::<$file::$model>(),)*
                 }
             }
         }
@@ -63,17 +85,37 @@ macro_rules! laws {
 
 laws! {
     /// The paper's Voigt model: linear spring + dashpot, normal and tangential (Cundall & Strack 1979).
-    Linear => linear::Linear;
+    Linear => linear::Linear, "linear", Ball;
     /// Hertz–Mindlin with the damping of Tsuji et al. (1992) in the form LIGGGHTS uses.
-    Hertz => hertz::Hertz;
+    Hertz => hertz::Hertz, "hertz", Ball;
     /// Elastic–perfectly-plastic sphere on a yielding substrate (Thornton 1997): the top
     /// wall's law when its material has a limiting contact pressure (`--substrate`).
-    Thornton => thornton::Thornton;
+    Thornton => thornton::Thornton, "thornton", Substrate;
 }
 
 impl LawKind {
-    pub fn name(self) -> &'static str {
-        self.model().name()
+    /// The laws of a role, in registry order.
+    pub fn of_role(role: Role) -> impl Iterator<Item = LawKind> {
+        LawKind::ALL
+            .iter()
+            .copied()
+            .filter(move |k| k.role() == role)
+    }
+
+    /// The law of a yielding substrate: the registry's first of [`Role::Substrate`].
+    pub fn yielding_substrate() -> LawKind {
+        LawKind::of_role(Role::Substrate)
+            .next()
+            .expect("a substrate law is registered")
+    }
+
+    /// The `--law` parser: the ball laws' names as clap's possible values, so that a
+    /// substrate's law or an unknown name fails at parse time (exit 2, the values listed).
+    pub fn value_parser() -> impl clap::builder::TypedValueParser<Value = LawKind> {
+        use clap::builder::TypedValueParser;
+        let names: Vec<&'static str> = LawKind::of_role(Role::Ball).map(|k| k.name()).collect();
+        clap::builder::PossibleValuesParser::new(names)
+            .map(|s| s.parse::<LawKind>().expect("a registered name"))
     }
 }
 
@@ -98,15 +140,29 @@ impl std::str::FromStr for LawKind {
 /// Code that runs with a law's type: [`LawKind::visit`].
 pub trait LawVisitor {
     type Out;
-    fn visit<M: ContactModel + Default>(self) -> Self::Out;
+    fn visit<M: ContactForce>(self) -> Self::Out;
 }
 
-/// A contact law. The object-safe methods are its closed forms (per pairing of bodies:
-/// R*, the radius of the linear stiffness rule, m*); [`ContactModel::normal`] is its force,
-/// generic over the lane type.
+/// What the force passes need of a law, and nothing more: its normal force over the
+/// lanes (the hot loop; compiled per law through [`LawKind::visit`]). Its closed forms are
+/// the other trait, [`ContactModel`], which the time step, the impact check and the docs
+/// use; keeping the two apart lets a law's force stay a few lines the kernels inline.
+pub trait ContactForce: Default + Sync + 'static {
+    /// Whether the force reads and updates a normal state per contact (`s`: the largest
+    /// overlap so far, for a hysteretic or yielding law). False: the passes neither load
+    /// nor store the pairs' state, so an elastic law pays nothing for it.
+    const STATEFUL: bool = false;
+    /// Normal force (signed, before any tensile clipping), the tangential spring and
+    /// dashpot of this overlap, and the updated normal state (`s`: the largest overlap
+    /// for a [`STATEFUL`](ContactForce::STATEFUL) law; passed through otherwise), over
+    /// the lanes.
+    fn normal<L: Lane>(c: &LawConst<L>, delta: L, vn: L, s: L) -> Normal<L>;
+}
+
+/// A contact law's closed forms (object-safe; per pairing of bodies: R*, the radius of
+/// the linear stiffness rule, m*): damping calibration, coefficients, time-step scales,
+/// energies and impact theory. Its force is [`ContactForce`].
 pub trait ContactModel: Sync + 'static {
-    /// The registered name.
-    fn name(&self) -> &'static str;
     /// The damping parameter the law's coefficients use, for restitution `e`.
     fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, Error>;
     /// Coefficients of one pairing, computed once per pairing (not per contact).
@@ -115,9 +171,14 @@ pub trait ContactModel: Sync + 'static {
     /// with `dmax` the contact's normal state (its largest overlap so far).
     fn potential(&self, law: &ContactLaw, delta: f64, dmax: f64, r_eff: f64, r_lin: f64) -> f64;
     /// Whether the law yields (has a limiting contact pressure): then it serves ball–wall
-    /// contacts of a yielding substrate only, and keeps the largest overlap per contact.
+    /// contacts of a yielding substrate only, and the recorder keeps its plastic results.
     fn yields(&self) -> bool {
         false
+    }
+    /// Whether the normal force can return to zero while the bodies still overlap (a
+    /// permanent indentation): the impact check then ends the contact on the force.
+    fn force_ends_in_overlap(&self) -> bool {
+        self.yields()
     }
     /// What an impact that reached overlap `dmax` left in the substrate: the permanent
     /// indentation and the plastic work (zero for an elastic law).
@@ -152,13 +213,11 @@ pub trait ContactModel: Sync + 'static {
     fn impact_steps_per_contact(&self) -> f64;
     /// Steps across the shortest contact of a process run (docs/accuracy.md).
     fn default_steps_per_contact(&self) -> f64;
-    /// Normal force (signed, before any tensile clipping), the tangential spring and
-    /// dashpot of this overlap, and the updated normal state (`s`: the largest overlap
-    /// for a law that [`yields`](ContactModel::yields); passed through otherwise), over
-    /// the lanes.
-    fn normal<L: Lane>(c: &LawConst<L>, delta: L, vn: L, s: L) -> Normal<L>
-    where
-        Self: Sized;
+    /// Vibration cycles per timed block of `bic bench` (a law with a much smaller step
+    /// takes a share of a cycle, so that a block stays seconds long).
+    fn bench_block_cycles(&self) -> f64 {
+        1.0
+    }
 }
 
 /// What one impact left in a yielding substrate ([`ContactModel::plastic`]).
@@ -345,7 +404,7 @@ pub struct ContactOutput {
 
 impl ContactLaw {
     pub fn new(cfg: &LawConfig, a: &Material, b: &Material, is_wall: bool) -> Result<Self, Error> {
-        if cfg.kind.model().yields() {
+        if cfg.kind.role() != Role::Ball {
             return Err(Error::SubstrateOnlyLaw { law: cfg.kind });
         }
         a.validate()?;
@@ -378,13 +437,14 @@ impl ContactLaw {
     }
 
     /// The ball–substrate pairing (the top wall): the run's law on the substrate's
-    /// material, or Thornton's elastic–plastic law when the substrate has a limiting
-    /// contact pressure (its restitution then follows from p_y, not from a dashpot).
+    /// material, or the registry's substrate law (Thornton's elastic–plastic law) when
+    /// the substrate has a limiting contact pressure (its restitution then follows from
+    /// p_y, not from a dashpot).
     pub fn substrate(cfg: &LawConfig, ball: &Material, s: &Substrate) -> Result<Self, Error> {
         s.validate(ball)?;
         let mut law = ContactLaw::new(cfg, ball, &s.material, true)?;
         if let Some(py) = s.yield_pressure_pa {
-            law.kind = LawKind::Thornton;
+            law.kind = LawKind::yielding_substrate();
             law.damping = 0.0;
             law.yield_pressure_pa = py;
         }
@@ -435,7 +495,7 @@ impl ContactLaw {
         struct One<'a>(&'a ContactLaw, &'a ContactInput, &'a mut Vector3<f64>);
         impl LawVisitor for One<'_> {
             type Out = ContactOutput;
-            fn visit<M: ContactModel + Default>(self) -> ContactOutput {
+            fn visit<M: ContactForce>(self) -> ContactOutput {
                 let (law, c) = (self.0, self.1);
                 let k = law.coefs(c.r_eff, c.r_linear, c.m_eff);
                 let lc = law.constants(k, c.dt);
@@ -475,7 +535,7 @@ impl ContactLaw {
         struct Raw(LawConst<f64>, f64, f64, f64);
         impl LawVisitor for Raw {
             type Out = f64;
-            fn visit<M: ContactModel + Default>(self) -> f64 {
+            fn visit<M: ContactForce>(self) -> f64 {
                 M::normal::<f64>(&self.0, self.1, self.2, self.3).fn_n
             }
         }
@@ -532,7 +592,7 @@ pub struct LawConst<L> {
 /// damped Hertz contact, which then pushes the ball forward and loses ~7 % of the friction
 /// impulse (seen in the oblique tests).
 #[inline(always)]
-pub fn contact_force<M: ContactModel, L: Lane>(
+pub fn contact_force<M: ContactForce, L: Lane>(
     c: &LawConst<L>,
     delta: L,
     n: &V3<L>,

@@ -23,9 +23,9 @@
 
 use super::hertz::HERTZ_DURATION_INTEGRAL;
 use super::TensilePolicy;
-use super::{Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs, LawConst, Normal, Plastic};
+use super::{Coefs, ContactLaw, ContactForce, ContactModel, DampingRule, LawCoefs, LawConst, Normal, Plastic};
 use crate::dem::error::Error;
-use crate::dem::impact::ImpactTheory;
+use crate::dem::impact::{ImpactTheory, LawTheory, Shown};
 use crate::dem::lane::Lane;
 use crate::dem::timestep::ContactScales;
 use std::f64::consts::PI;
@@ -224,10 +224,6 @@ pub fn hertz_rise_integral(x: f64) -> f64 {
 }
 
 impl ContactModel for Thornton {
-    fn name(&self) -> &'static str {
-        "thornton"
-    }
-
     /// No dashpot: the restitution follows from p_y.
     fn damping(&self, _: f64, _: DampingRule, _: TensilePolicy) -> Result<f64, Error> {
         Ok(0.0)
@@ -305,13 +301,19 @@ impl ContactModel for Thornton {
         t: &mut ImpactTheory,
     ) {
         let i = ThorntonPair::of(law, r_eff).impact(m_eff, v);
-        t.thornton_yield_speed_m_per_s = Some(i.yield_speed_m_per_s);
-        t.thornton_max_overlap_m = Some(i.max_overlap_m);
-        t.thornton_max_force_n = Some(i.max_force_n);
-        t.thornton_restitution = Some(i.restitution);
-        t.thornton_contact_time_s = Some(i.contact_time_s);
-        t.thornton_plastic_work_j = Some(i.plastic.work_j);
-        t.thornton_plastic_depth_m = Some(i.plastic.depth_m);
+        let (vy, dm, e) = (i.yield_speed_m_per_s, i.max_overlap_m, i.restitution);
+        let mut th = LawTheory::new("elastic-plastic theory (Thornton 1997)")
+            .with("thornton_yield_speed_m_per_s", "v_y", vy, "m/s", Shown::Fixed(4))
+            .with("thornton_max_overlap_m", "overlap", dm, "m", Shown::Sci(4))
+            .with("thornton_max_force_n", "force", i.max_force_n, "N", Shown::Sci(4))
+            .with("thornton_restitution", "restitution", e, "", Shown::Fixed(5))
+            // Until the force returns to zero at the permanent indentation.
+            .with("thornton_contact_time_s", "time", i.contact_time_s, "s", Shown::Sci(4))
+            .with("thornton_plastic_work_j", "plastic work", i.plastic.work_j, "J", Shown::Sci(4))
+            .with("thornton_plastic_depth_m", "dent", i.plastic.depth_m, "m", Shown::Sci(4))
+            .print(&[0, 3, 2, 4, 5, 6]);
+        th.restitution = Some(e);
+        t.law = Some(th);
     }
 
     /// Across the unloading-equivalent duration (`scales`): 50 keep the restitution
@@ -324,6 +326,11 @@ impl ContactModel for Thornton {
     fn default_steps_per_contact(&self) -> f64 {
         crate::dem::timestep::DEFAULT_STEPS_PER_CONTACT
     }
+}
+
+impl ContactForce for Thornton {
+    /// The largest overlap so far is the unloading branch's reference.
+    const STATEFUL: bool = true;
 
     /// Branch-free over the lanes: sqrt(R*) from kn = (4/3) E* sqrt(R*), the Hertz force
     /// while the largest overlap is below delta_y, else the unloading branch of the

@@ -6,7 +6,7 @@
 use super::assembly::PartKick;
 use super::sizes::{Mixed, OneSize, Sizes};
 use super::{Kicked, StageClock, World};
-use crate::dem::law::{ContactModel, LawVisitor};
+use crate::dem::law::{ContactForce, LawVisitor};
 use crate::dem::team::Exec;
 
 impl World {
@@ -26,7 +26,7 @@ impl World {
         struct Forces<'w, 'e>(&'w mut World, Exec<'e>, Option<f64>, bool);
         impl LawVisitor for Forces<'_, '_> {
             type Out = Kicked;
-            fn visit<M: ContactModel + Default>(self) -> Kicked {
+            fn visit<M: ContactForce>(self) -> Kicked {
                 self.0.forces_with::<M>(self.1, self.2, self.3)
             }
         }
@@ -34,7 +34,7 @@ impl World {
         kind.visit(Forces(self, exec, kick_h, drift_next))
     }
 
-    fn forces_with<M: ContactModel>(
+    fn forces_with<M: ContactForce>(
         &mut self,
         exec: Exec,
         kick_h: Option<f64>,
@@ -91,7 +91,7 @@ impl World {
         }
     }
 
-    fn forces_sized<M: ContactModel, Z: Sizes>(
+    fn forces_sized<M: ContactForce, Z: Sizes>(
         &mut self,
         exec: Exec,
         z: &Z,

@@ -51,6 +51,8 @@ impl World {
         ps.hist.resize(np, Vec3::zeros());
         ps.touching.clear();
         ps.touching.resize(np, false);
+        ps.dmax.clear();
+        ps.dmax.resize(np, 0.0);
         // Merge old history into the new (both sorted by (i, j)).
         let (mut a, mut b) = (0usize, 0usize);
         while a < self.old_i.len() && b < np {
@@ -62,6 +64,7 @@ impl World {
                 std::cmp::Ordering::Equal => {
                     ps.hist[b] = self.old_hist[a];
                     ps.touching[b] = self.old_touching[a];
+                    ps.dmax[b] = self.old_dmax.get(a).copied().unwrap_or(0.0);
                     a += 1;
                     b += 1;
                 }
@@ -78,6 +81,7 @@ impl World {
         std::mem::swap(&mut self.old_j, &mut self.neighbors.pair_j);
         std::mem::swap(&mut self.old_hist, &mut self.pairs.hist);
         std::mem::swap(&mut self.old_touching, &mut self.pairs.touching);
+        std::mem::swap(&mut self.old_dmax, &mut self.pairs.dmax);
         // neighbors.build clears pair_i/pair_j (now holding the older buffers).
         self.rebuild_keep_old(exec);
     }

@@ -8,7 +8,7 @@ use super::World;
 use crate::dem::contact_state::{PairState, StepEvents};
 use crate::dem::kernel::{self, PairIn};
 use crate::dem::lane::{simd_dispatch, FL, LANES, V3};
-use crate::dem::law::ContactModel;
+use crate::dem::law::ContactForce;
 use crate::dem::state::{zero_vecs, Particles, Vec3};
 use crate::dem::team::{Exec, Parts};
 
@@ -203,6 +203,7 @@ pub(super) const PAIR_CHUNK: usize = 256;
 pub(super) struct PairSlices<'a> {
     pub hist: &'a mut [Vec3],
     pub touching: &'a mut [bool],
+    pub dmax: &'a mut [f64],
     pub overlap: &'a mut [f64],
     pub fn_n: &'a mut [f64],
 }
@@ -214,7 +215,7 @@ simd_dispatch! {
     /// pair's state and onset event and its forces and torques into `sink`. Compiled as one
     /// AVX2 unit so that the gathers, the kernel and the scatters share registers instead
     /// of passing the lane structs through memory.
-    pub(super) fn pair_range<M: ContactModel, Z: Sizes, S: PairSink>(
+    pub(super) fn pair_range<M: ContactForce, Z: Sizes, S: PairSink>(
         z: &Z,
         p: &Particles,
         pairs: (&[u32], &[u32]),
@@ -224,10 +225,13 @@ simd_dispatch! {
         sink: &mut S,
     ) {
         let (pair_i, pair_j) = pairs;
-        let PairSlices { hist, touching, overlap, fn_n } = st;
-        // A pair that was not touching already has zero history and overlap.
+        let PairSlices { hist, touching, dmax, overlap, fn_n } = st;
+        // A pair that was not touching already has zero history, overlap and state.
         let m = z.touching(p, pair_i, pair_j, touching, touch, |k| {
             hist[k] = Vec3::zeros();
+            if M::STATEFUL {
+                dmax[k] = 0.0;
+            }
             overlap[k] = 0.0;
             fn_n[k] = 0.0;
         });
@@ -249,11 +253,20 @@ simd_dispatch! {
                 ri,
                 rj,
                 hist: V3::from_lanes(|l| hist[k[l]]),
+                // An elastic law's state is not read (it passes it through): no load.
+                s: if M::STATEFUL {
+                    FL(std::array::from_fn(|l| dmax[k[l]]))
+                } else {
+                    FL::default()
+                },
             };
             let o = kernel::ball_ball::<M, FL>(&c, &inp);
             for (l, &kl) in block.iter().enumerate() {
                 let kl = kl as usize;
                 hist[kl] = o.hist.lane(l);
+                if M::STATEFUL {
+                    dmax[kl] = o.s.0[l];
+                }
                 if !touching[kl] {
                     touching[kl] = true;
                     ev.onset(p.mass[i[l]], p.mass[j[l]], o.vn.0[l].abs());
@@ -284,7 +297,7 @@ impl World {
     /// thread), each summing its own onset events in pair order, added in chunk order, so
     /// that nothing depends on the thread count; the forces go to the chunks' buckets in
     /// `sc.contrib` for the assembly. Returns the step's events.
-    pub(super) fn pair_pass<M: ContactModel, Z: Sizes>(
+    pub(super) fn pair_pass<M: ContactForce, Z: Sizes>(
         &mut self,
         exec: Exec,
         z: &Z,
@@ -307,6 +320,7 @@ impl World {
             let st = PairSlices {
                 hist: &mut ps.hist,
                 touching: &mut ps.touching,
+                dmax: &mut ps.dmax,
                 overlap: &mut ps.overlap,
                 fn_n: &mut ps.fn_n,
             };
@@ -321,6 +335,7 @@ impl World {
         let c = PAIR_CHUNK;
         let (hs, ts) = (Parts::new(&mut ps.hist, c), Parts::new(&mut ps.touching, c));
         let (ovs, fns) = (Parts::new(&mut ps.overlap, c), Parts::new(&mut ps.fn_n, c));
+        let dms = Parts::new(&mut ps.dmax, c);
         let tds = Parts::new(&mut sc.touch, c);
         let contrib = &mut sc.contrib;
         let ces = Parts::new(&mut contrib.entries, Contributions::PER_CHUNK);
@@ -333,6 +348,7 @@ impl World {
                     PairSlices {
                         hist: hs.get(k),
                         touching: ts.get(k),
+                        dmax: dms.get(k),
                         overlap: ovs.get(k),
                         fn_n: fns.get(k),
                     },

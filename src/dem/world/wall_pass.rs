@@ -7,7 +7,7 @@ use super::sizes::Sizes;
 use crate::dem::contact_state::WallState;
 use crate::dem::kernel::{self, WallIn};
 use crate::dem::lane::{simd_dispatch, FL, LANES, V3};
-use crate::dem::law::{ContactModel, LawKind, LawVisitor};
+use crate::dem::law::{ContactForce, LawKind, LawVisitor};
 use crate::dem::state::{Particles, Vec3};
 use crate::dem::walls::{Wall, WallProbe, WallRole};
 
@@ -137,7 +137,7 @@ struct Flush<'a, 'b, 'c, Z> {
 impl<Z: Sizes> LawVisitor for Flush<'_, '_, '_, Z> {
     type Out = ();
     #[inline(always)]
-    fn visit<M: ContactModel + Default>(self) {
+    fn visit<M: ContactForce>(self) {
         for block in self.pending.chunks(LANES) {
             flush::<M, Z>(self.z, self.p, block, self.b, self.st, self.top);
         }
@@ -153,7 +153,7 @@ simd_dispatch! {
     /// were ~15 % of the wall pass's samples in `perf`; inlined into the probe loop, LLVM
     /// scalarised the kernel.)
     #[inline(never)]
-    fn flush<M: ContactModel, Z: Sizes>(
+    fn flush<M: ContactForce, Z: Sizes>(
         z: &Z,
         p: &Particles,
         block: &[Pending],
