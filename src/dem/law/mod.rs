@@ -91,6 +91,7 @@ laws! {
     /// Elastic–perfectly-plastic sphere on a yielding substrate (Thornton 1997): the top
     /// wall's law when its material has a limiting contact pressure (`--substrate`).
     Thornton => thornton::Thornton, "thornton", Substrate;
+    WaltonBraun => walton_braun::WaltonBraun, "walton-braun", Ball;
 }
 
 impl LawKind {
