@@ -47,8 +47,8 @@ fn restitution_follows_thorntons_closed_form() {
                 let r = impact(d, q * vy, kind, None);
                 let e_th = thornton_restitution(1.0 / q);
                 let t = &r.theory;
-                assert!(rel(t.thornton_restitution.unwrap(), e_th) < 1e-9);
-                assert!(rel(t.thornton_yield_speed_m_per_s.unwrap(), vy) < 1e-12);
+                assert!(rel(t.get("thornton_restitution").unwrap(), e_th) < 1e-9);
+                assert!(rel(t.get("thornton_yield_speed_m_per_s").unwrap(), vy) < 1e-12);
                 let err = rel(r.restitution, e_th);
                 println!(
                     "{kind:?} d={d} v/vy={q}: e={:.5} theory {e_th:.5} err {err:.1e}",
@@ -79,10 +79,10 @@ fn peak_force_and_contact_time_follow_closed_form() {
     for q in [0.5, 3.0, 10.0, 30.0, 100.0] {
         let r = impact(0.005, q * vy, kind, None);
         let t = &r.theory;
-        let ef = rel(r.max_force_n, t.thornton_max_force_n.unwrap());
+        let ef = rel(r.max_force_n, t.get("thornton_max_force_n").unwrap());
         assert!(ef < 0.005, "v/vy={q}: force {ef}");
         let r2 = impact(0.005, q * vy, kind, Some(200.0));
-        let tc = t.thornton_contact_time_s.unwrap();
+        let tc = t.get("thornton_contact_time_s").unwrap();
         let et = rel(r2.contact_time_s, tc);
         println!("v/vy={q}: force err {ef:.1e}, contact time {tc:.4e} s err {et:.1e}");
         assert!(et < 0.005, "v/vy={q}: contact time {et}");

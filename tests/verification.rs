@@ -22,9 +22,9 @@ fn chung_ooi_1_2_elastic_normal_impact() {
         for &(d, v) in &[(0.005, 10.0), (0.005, 0.2), (0.001, 5.0), (0.025, 3.0)] {
             let r = run_impact(&elastic(d, v, target)).unwrap();
             let t = &r.theory;
-            let e1 = rel(r.max_overlap_m, t.hertz_max_overlap_m.unwrap());
-            let e2 = rel(r.max_force_n, t.hertz_max_force_n.unwrap());
-            let e3 = rel(r.contact_time_s, t.hertz_contact_time_s.unwrap());
+            let e1 = rel(r.max_overlap_m, t.get("hertz_max_overlap_m").unwrap());
+            let e2 = rel(r.max_force_n, t.get("hertz_max_force_n").unwrap());
+            let e3 = rel(r.contact_time_s, t.get("hertz_contact_time_s").unwrap());
             println!(
                 "{target:?} d={d} v={v}: overlap {e1:.2e} force {e2:.2e} time {e3:.2e} e={}",
                 r.restitution
@@ -83,8 +83,8 @@ fn linear_law_matches_damped_oscillator() {
             s.law.damping = DampingRule::Formula;
             let r = run_impact(&s).unwrap();
             let t = &r.theory;
-            let et = rel(r.contact_time_s, t.linear_contact_time_s.unwrap());
-            let ee = rel(r.restitution, t.linear_restitution.unwrap());
+            let et = rel(r.contact_time_s, t.get("linear_contact_time_s").unwrap());
+            let ee = rel(r.restitution, t.get("linear_restitution").unwrap());
             println!(
                 "{tensile:?} {target:?}: time err {et:.2e}, e err {ee:.2e} (e = {})",
                 r.restitution
