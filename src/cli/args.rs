@@ -71,6 +71,14 @@ pub struct ModelArgs {
     /// Tabor's hardness; must be below the ball–substrate E*).
     #[arg(long, allow_hyphen_values = true)]
     yield_pressure_mpa: Option<f64>,
+    /// A parameter the law owns, NAME=VALUE (repeatable; checked by the law), e.g.
+    /// `--law linear --law-param kn=5e9` (N/m, instead of the paper's rule).
+    #[arg(
+        long = "law-param",
+        value_name = "NAME=VALUE",
+        allow_hyphen_values = true
+    )]
+    law_param: Vec<String>,
 }
 
 impl ModelArgs {
@@ -83,6 +91,7 @@ impl ModelArgs {
             self.substrate.is_some(),
             self.yield_stress_mpa.is_some(),
             self.yield_pressure_mpa.is_some(),
+            !self.law_param.is_empty(),
         ];
         if let Some(p) = self.preset {
             if let Some(k) = given.iter().position(|&g| g) {
@@ -97,6 +106,9 @@ impl ModelArgs {
         let mut law = LawConfig::new(self.law.unwrap_or(LawKind::Hertz));
         law.tensile = self.tensile.unwrap_or(TensilePolicy::Allow);
         law.damping = self.damping.unwrap_or(DampingRule::Calibrated);
+        for a in &self.law_param {
+            law.params.set(law.kind, a)?;
+        }
         let Some(kind) = self.substrate else {
             if self.yield_stress_mpa.is_some() || self.yield_pressure_mpa.is_some() {
                 bail!("--yield-stress-mpa and --yield-pressure-mpa need --substrate (ti-cp2, ti6al4v)");
@@ -156,6 +168,9 @@ impl ModelArgs {
         }
         if let Some(p) = self.yield_pressure_mpa {
             f.push(format!("--yield-pressure-mpa={p}"));
+        }
+        for a in &self.law_param {
+            f.push(format!("--law-param={a}"));
         }
         f
     }

@@ -74,7 +74,7 @@ pub fn impact(a: ImpactArgs) -> Result<()> {
             &spec.material,
             false,
         )?;
-        let kn = linear.linear_kn(spec.diameter_m / 4.0);
+        let kn = bic::dem::law::linear::kn(&linear, spec.diameter_m / 4.0);
         let m = bic::dem::material::sphere_mass(spec.diameter_m, spec.material.density_kg_per_m3);
         spec.dt_s = Some(bic::dem::timestep::paper_dt(m, kn));
     }

@@ -30,6 +30,7 @@ pub const PRESET_FIXES: &[&str] = &[
     "substrate",
     "yield-stress-mpa",
     "yield-pressure-mpa",
+    "law-param",
 ];
 
 impl Preset {

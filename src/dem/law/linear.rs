@@ -5,7 +5,7 @@
 use super::{
     formula_beta, solve_decreasing, Coefs, ContactLaw, ContactForce, ContactModel, DampingRule, LawCoefs,
 };
-use super::{LawConst, Normal, TensilePolicy};
+use super::{LawConst, Normal, ParamSpec, TensilePolicy};
 use crate::dem::error::Error;
 use crate::dem::impact::{ImpactTheory, LawTheory, Shown};
 use crate::dem::lane::Lane;
@@ -23,7 +23,7 @@ impl ContactModel for Linear {
     }
 
     fn coefs(&self, law: &ContactLaw, _r_eff: f64, r_lin: f64, m_eff: f64) -> LawCoefs {
-        let kn = law.linear_kn(r_lin);
+        let kn = kn(law, r_lin);
         let kt = kn * law.linear_shear_ratio;
         let f = 2.0 * law.damping * m_eff.sqrt();
         Coefs {
@@ -35,7 +35,7 @@ impl ContactModel for Linear {
     }
 
     fn potential(&self, law: &ContactLaw, delta: f64, _: f64, _r_eff: f64, r_lin: f64) -> f64 {
-        0.5 * law.linear_kn(r_lin) * delta * delta
+        0.5 * kn(law, r_lin) * delta * delta
     }
 
     fn scales(
@@ -46,7 +46,7 @@ impl ContactModel for Linear {
         m_eff: f64,
         _v_ref: f64,
     ) -> ContactScales {
-        let kn = law.linear_kn(r_lin);
+        let kn = kn(law, r_lin);
         let w0 = (kn / m_eff).sqrt();
         // Tangential mode of a sphere: effective mass 2/7 m* (rolling coupling).
         let wt = (kn * law.linear_shear_ratio / (2.0 / 7.0 * m_eff)).sqrt();
@@ -66,7 +66,7 @@ impl ContactModel for Linear {
         _v: f64,
         t: &mut ImpactTheory,
     ) {
-        let w0 = (law.linear_kn(r_lin) / m_eff).sqrt();
+        let w0 = (kn(law, r_lin) / m_eff).sqrt();
         let time = linear_duration(law.damping, law.tensile) / w0;
         let e = linear_restitution(law.damping, law.tensile);
         t.law = Some(
@@ -74,6 +74,11 @@ impl ContactModel for Linear {
                 .with("linear_contact_time_s", "time", time, "s", Shown::Sci(4))
                 .with("linear_restitution", "restitution", e, "", Shown::Fixed(5)),
         );
+    }
+
+    /// `kn`: a fixed normal stiffness instead of the paper's rule.
+    fn params(&self) -> &'static [ParamSpec] {
+        PARAMS
     }
 
     /// The dashpot force jumps to c v at first touch and back at separation, so the
@@ -108,6 +113,28 @@ impl ContactForce for Linear {
             ct: k.ct,
             s,
         }
+    }
+}
+
+/// The law's parameters: `kn` (slot 0).
+const PARAMS: &[ParamSpec] = &[ParamSpec {
+    name: "kn",
+    unit: "N/m",
+    ok: positive,
+    allowed: "must be > 0",
+}];
+
+fn positive(x: f64) -> bool {
+    x > 0.0
+}
+
+/// The law's normal stiffness (N/m): the paper's rule Kn = (4/3) E* sqrt(R*) used as a
+/// constant, or the `kn` parameter (slot 0) when set.
+#[inline]
+pub fn kn(law: &ContactLaw, r_linear: f64) -> f64 {
+    match law.params.get(0) {
+        Some(k) => k,
+        None => 4.0 / 3.0 * law.e_star_pa * r_linear.sqrt(),
     }
 }
 

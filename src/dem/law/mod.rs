@@ -210,6 +210,11 @@ pub trait ContactModel: Sync + 'static {
         v: f64,
         t: &mut ImpactTheory,
     );
+    /// The parameters the law owns (`--law-param NAME=VALUE`), by slot of
+    /// [`LawParams`]; none by default.
+    fn params(&self) -> &'static [ParamSpec] {
+        &[]
+    }
     /// Steps across a contact that resolve one impact (`bic impact`, verification).
     fn impact_steps_per_contact(&self) -> f64;
     /// Steps across the shortest contact of a process run (docs/accuracy.md).
@@ -299,8 +304,11 @@ pub struct LawConfig {
     pub kind: LawKind,
     pub tensile: TensilePolicy,
     pub damping: DampingRule,
-    /// Linear law only: a fixed normal stiffness (N/m) instead of the paper's rule.
-    pub linear_kn_override: Option<f64>,
+    /// The law's own parameters (`--law-param NAME=VALUE`), by the slots of its
+    /// [`ContactModel::params`]. The JSON key is schema 1's, when the linear law's kn
+    /// was the only one: null when none is set, as before.
+    #[serde(rename = "linear_kn_override")]
+    pub params: LawParams,
 }
 
 impl LawConfig {
@@ -309,8 +317,114 @@ impl LawConfig {
             kind,
             tensile: TensilePolicy::Allow,
             damping: DampingRule::Calibrated,
-            linear_kn_override: None,
+            params: LawParams::default(),
         }
+    }
+}
+
+/// A parameter a law owns, and its range (the law checks it, naming the field).
+#[derive(Clone, Copy, Debug)]
+pub struct ParamSpec {
+    pub name: &'static str,
+    pub unit: &'static str,
+    /// Whether a value is in range, and the range in words for the error.
+    pub ok: fn(f64) -> bool,
+    pub allowed: &'static str,
+}
+
+/// Values of a law's parameters by the slots of its [`ContactModel::params`] (`None`:
+/// the law's default). Fixed-size, so that [`LawConfig`] stays `Copy`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LawParams(pub [Option<f64>; LawParams::SLOTS]);
+
+impl LawParams {
+    /// The most parameters a law may own.
+    pub const SLOTS: usize = 4;
+
+    /// Slot `i`'s value, if set.
+    pub fn get(&self, i: usize) -> Option<f64> {
+        self.0[i]
+    }
+
+    /// Sets `NAME=VALUE` for law `kind`, checked by the law: an unknown name (its
+    /// parameters listed), a value that is not a number, or one out of range is refused.
+    pub fn set(&mut self, kind: LawKind, arg: &str) -> Result<(), Error> {
+        let specs = kind.model().params();
+        let (name, value) = arg
+            .split_once('=')
+            .ok_or_else(|| Error::Invalid(format!("--law-param {arg}: give NAME=VALUE")))?;
+        let Some(i) = specs.iter().position(|p| p.name == name) else {
+            let names: Vec<&str> = specs.iter().map(|p| p.name).collect();
+            let known = if names.is_empty() {
+                "none".to_string()
+            } else {
+                names.join(", ")
+            };
+            return Err(Error::Invalid(format!(
+                "--law-param {name}: the {} law has no such parameter (its parameters: {known})",
+                kind.name()
+            )));
+        };
+        let v: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| Error::Invalid(format!("--law-param {name}={value}: not a number")))?;
+        let p = &specs[i];
+        Error::check(p.name, v, (p.ok)(v), p.unit, p.allowed)?;
+        self.0[i] = Some(v);
+        Ok(())
+    }
+
+    /// Every set value in range for law `kind` (a value set through the library, or
+    /// read from a file).
+    pub fn validate(&self, kind: LawKind) -> Result<(), Error> {
+        let specs = kind.model().params();
+        for (i, v) in self.0.iter().enumerate() {
+            let Some(v) = *v else { continue };
+            let Some(p) = specs.get(i) else {
+                return Err(Error::Invalid(format!(
+                    "law parameter {i} set, but the {} law has {} parameters",
+                    kind.name(),
+                    specs.len()
+                )));
+            };
+            Error::check(p.name, v, (p.ok)(v), p.unit, p.allowed)?;
+        }
+        Ok(())
+    }
+
+    fn is_empty(&self) -> bool {
+        self.0.iter().all(Option::is_none)
+    }
+}
+
+/// JSON (human-readable): null when none is set (schema 1's `linear_kn_override`: null),
+/// else the slots as a list. Bincode (checkpoints): the slots, always.
+impl Serialize for LawParams {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        if s.is_human_readable() && self.is_empty() {
+            return s.serialize_none();
+        }
+        self.0.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for LawParams {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        if !d.is_human_readable() {
+            return <[Option<f64>; LawParams::SLOTS]>::deserialize(d).map(LawParams);
+        }
+        /// Schema 1 wrote a number (the linear law's kn, slot 0) or null.
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Json {
+            One(Option<f64>),
+            Slots([Option<f64>; LawParams::SLOTS]),
+        }
+        Ok(match Json::deserialize(d)? {
+            Json::One(v) => LawParams([v, None, None, None]),
+            Json::Slots(s) => LawParams(s),
+        })
     }
 }
 
@@ -328,7 +442,8 @@ pub struct ContactLaw {
     /// The law's damping parameter for `restitution` ([`ContactModel::damping`]): the
     /// damping ratio zeta of the linear law, |beta| of the Hertz law.
     pub damping: f64,
-    pub linear_kn_override: Option<f64>,
+    /// The law's own parameters ([`LawConfig::params`]).
+    pub params: LawParams,
     /// True when one body is a wall: the linear stiffness then uses the paper's single
     /// stiffness for the ball (R* of two equal balls).
     pub is_wall: bool,
@@ -412,16 +527,7 @@ impl ContactLaw {
         b.validate()?;
         let e = a.restitution.min(b.restitution);
         let nu = 0.5 * (a.poisson + b.poisson);
-        if let Some(k) = cfg.linear_kn_override {
-            if !k.is_finite() || k <= 0.0 {
-                return Err(Error::OutOfRange {
-                    field: "kn",
-                    value: k,
-                    unit: "N/m",
-                    allowed: "must be > 0",
-                });
-            }
-        }
+        cfg.params.validate(cfg.kind)?;
         Ok(ContactLaw {
             kind: cfg.kind,
             tensile: cfg.tensile,
@@ -431,7 +537,7 @@ impl ContactLaw {
             restitution: e,
             linear_shear_ratio: 1.0 / (2.0 * (1.0 + nu)),
             damping: cfg.kind.model().damping(e, cfg.damping, cfg.tensile)?,
-            linear_kn_override: cfg.linear_kn_override,
+            params: cfg.params,
             is_wall,
             yield_pressure_pa: f64::INFINITY,
         })
@@ -471,16 +577,6 @@ impl ContactLaw {
             dt,
             e_star_pa: self.e_star_pa,
             yield_pressure_pa: self.yield_pressure_pa,
-        }
-    }
-
-    /// Linear law normal stiffness: the paper's rule Kn = (4/3) E* sqrt(R*) used as a
-    /// constant (`linear_kn_override` if set).
-    #[inline]
-    pub fn linear_kn(&self, r_linear: f64) -> f64 {
-        match self.linear_kn_override {
-            Some(k) => k,
-            None => 4.0 / 3.0 * self.e_star_pa * r_linear.sqrt(),
         }
     }
 
@@ -725,6 +821,41 @@ pub(crate) fn solve_decreasing(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `--law-param`: the law parses and range-checks its own parameters, naming the
+    /// field and range; the JSON keeps schema 1 (null when none is set), bincode keeps
+    /// every slot; the linear law's kn sets its stiffness.
+    #[test]
+    fn law_params_are_the_laws_own() {
+        let mut p = LawParams::default();
+        p.set(LawKind::Linear, "kn=5e9").unwrap();
+        assert_eq!(p.get(0), Some(5e9));
+        let e = p.set(LawKind::Linear, "kn=-1").unwrap_err().to_string();
+        assert_eq!(e, "kn = -1 N/m must be > 0");
+        let e = p.set(LawKind::Linear, "k=1").unwrap_err().to_string();
+        assert!(e.contains("no such parameter (its parameters: kn)"), "{e}");
+        let e = p.set(LawKind::Hertz, "kn=1").unwrap_err().to_string();
+        assert!(e.contains("(its parameters: none)"), "{e}");
+        assert!(p.set(LawKind::Linear, "kn").is_err());
+        let mut cfg = LawConfig::new(LawKind::Hertz);
+        let json = serde_json::to_string(&cfg).unwrap();
+        assert!(json.contains(r#""linear_kn_override":null"#), "{json}");
+        cfg.kind = LawKind::Linear;
+        cfg.params = p;
+        let back: LawConfig = serde_json::from_str(&serde_json::to_string(&cfg).unwrap()).unwrap();
+        assert_eq!(back, cfg);
+        let old = json
+            .replace("null", "5000000000.0")
+            .replace("hertz", "linear");
+        assert_eq!(serde_json::from_str::<LawConfig>(&old).unwrap(), cfg);
+        let bin: LawConfig = bincode::deserialize(&bincode::serialize(&cfg).unwrap()).unwrap();
+        assert_eq!(bin, cfg);
+        let m = Material::zro2();
+        let law = ContactLaw::new(&cfg, &m, &m, false).unwrap();
+        assert_eq!(law.coefs(1e-3, 1e-3, 1e-4).kn, 5e9);
+        cfg.params.0[0] = Some(0.0);
+        assert!(ContactLaw::new(&cfg, &m, &m, false).is_err());
+    }
 
     /// The root search lands within 1e-12 of a known root, in far fewer evaluations
     /// than bisection's 61 (each one a contact integration for the Hertz law), and
