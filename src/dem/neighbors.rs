@@ -28,6 +28,8 @@ pub const SKIN_K: f64 = 1.25;
 #[derive(Clone, Debug, Default)]
 pub struct VerletList {
     pub skin_m: f64,
+    /// The ball law's contact range (m; 0: touching), listed beyond r_i + r_j too.
+    pub range_m: f64,
     pub pair_i: Vec<u32>,
     pub pair_j: Vec<u32>,
     /// Positions at the last build, for the displacement criterion.
@@ -201,14 +203,16 @@ impl VerletList {
         if n == 0 {
             return;
         }
-        let shape = Grid::over(pos, radius, self.skin_m);
+        // Pairs within r_i + r_j + range + skin: those the law may act on before the
+        // next build.
+        let skin = self.skin_m + self.range_m;
+        let shape = Grid::over(pos, radius, skin);
         self.sort_into_cells(&shape, pos);
         let grid = Grid {
             cell_start: &self.cell_start,
             cell_items: &self.cell_items,
             ..shape
         };
-        let skin = self.skin_m;
         let nblocks = n.div_ceil(BUILD_BLOCK);
         if !exec.is_parallel() || nblocks < 2 {
             grid.pairs_of(

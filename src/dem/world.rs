@@ -310,8 +310,10 @@ impl World {
         };
         let n = particles.len();
         let nw = walls.len();
+        let mut neighbors = VerletList::new(config.skin_m);
+        neighbors.range_m = ball_law.range_m;
         let w = World {
-            neighbors: VerletList::new(config.skin_m),
+            neighbors,
             config,
             walls,
             particles,

@@ -210,6 +210,13 @@ pub trait ContactModel: Sync + 'static {
         v: f64,
         t: &mut ImpactTheory,
     );
+    /// The gap (m) up to which two bodies interact under the law's parameters: 0, the
+    /// default, is touching (|d| < r_i + r_j). A law that acts at a distance returns its
+    /// range and then gets overlaps down to minus it (the gap, negated); the narrow
+    /// phase and the neighbour list honour it (ball pairs; walls act on contact).
+    fn contact_range(&self, _params: &LawParams) -> f64 {
+        0.0
+    }
     /// The parameters the law owns (`--law-param NAME=VALUE`), by slot of
     /// [`LawParams`]; none by default.
     fn params(&self) -> &'static [ParamSpec] {
@@ -444,6 +451,8 @@ pub struct ContactLaw {
     pub damping: f64,
     /// The law's own parameters ([`LawConfig::params`]).
     pub params: LawParams,
+    /// The gap (m) up to which the pairing interacts ([`ContactModel::contact_range`]).
+    pub range_m: f64,
     /// True when one body is a wall: the linear stiffness then uses the paper's single
     /// stiffness for the ball (R* of two equal balls).
     pub is_wall: bool,
@@ -538,6 +547,7 @@ impl ContactLaw {
             linear_shear_ratio: 1.0 / (2.0 * (1.0 + nu)),
             damping: cfg.kind.model().damping(e, cfg.damping, cfg.tensile)?,
             params: cfg.params,
+            range_m: cfg.kind.model().contact_range(&cfg.params),
             is_wall,
             yield_pressure_pa: f64::INFINITY,
         })

@@ -113,11 +113,62 @@ impl World {
             ball: self.ball_law.coefs(re, rl, harmonic(m, m)),
             wall: self.wall_law.coefs(we, wl, m),
             substrate: self.substrate_law.coefs(we, wl, m),
-            rsum: 2.0 * r,
+            rsum: 2.0 * r + self.ball_law.range_m,
             radius: r,
             mass: m,
             laws: self.laws(),
             inverse,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::dem::law::{LawConfig, LawKind};
+    use crate::dem::material::Material;
+    use crate::dem::state::{Particles, Vec3};
+    use crate::dem::world::{FrameMotion, SimConfig, World};
+
+    /// Two balls at rest 0.1 mm apart, the skin 0.05 mm. Touching (range 0, the
+    /// default) they never meet. Under a law that acts at a distance (the linear spring
+    /// across the gap, range 0.2 mm: an attraction) the list takes the pair and the
+    /// narrow phase hands it to the law, which pulls the balls together.
+    #[test]
+    fn contact_range_reaches_across_the_gap() {
+        let m = Material::zro2();
+        let run = |range: f64| {
+            let cfg = SimConfig {
+                law: LawConfig::new(LawKind::Linear),
+                ball_material: m,
+                wall_material: m,
+                substrate: None,
+                gravity: Vec3::zeros(),
+                frame: FrameMotion::Static,
+                dt_s: 1e-10,
+                skin_m: 5e-5,
+                parallel_min_balls: usize::MAX,
+                v_limit_m_per_s: 100.0,
+            };
+            let mut p = Particles::with_capacity(2);
+            let rho = m.density_kg_per_m3;
+            p.push(Vec3::zeros(), Vec3::zeros(), 2.5e-3, rho);
+            p.push(Vec3::new(0.0, 0.0, 5.1e-3), Vec3::zeros(), 2.5e-3, rho);
+            let (mut w, _) = World::new(cfg, Vec::new(), p).unwrap();
+            w.ball_law.range_m = range;
+            w.neighbors.range_m = range;
+            w.lists_stale = true;
+            for _ in 0..3 {
+                w.step().unwrap();
+            }
+            (
+                w.neighbors.len(),
+                w.pairs.touching.clone(),
+                w.particles().vel[0].z,
+            )
+        };
+        assert_eq!(run(0.0), (0, vec![], 0.0));
+        let (listed, touching, v) = run(2e-4);
+        assert_eq!((listed, touching), (1, vec![true]));
+        assert!(v > 0.0, "ball 0 pulled towards ball 1: {v}");
     }
 }

@@ -46,7 +46,7 @@ pub(crate) struct OneSize {
     pub wall: LawConst<FL>,
     pub substrate: LawConst<FL>,
     pub radius: f64,
-    /// r_i + r_j of every pair.
+    /// r_i + r_j of every pair, plus the law's contact range (0: touching).
     pub rsum: f64,
 }
 
@@ -116,7 +116,7 @@ impl Sizes for Mixed<'_> {
         for (k, (&i, &j)) in pair_i.iter().zip(pair_j).enumerate() {
             let (i, j) = (i as usize, j as usize);
             let d: Vec3 = p.pos[i] - p.pos[j];
-            let rsum = p.radius[i] + p.radius[j];
+            let rsum = p.radius[i] + p.radius[j] + self.ball.range_m;
             let now = d.norm_squared() < rsum * rsum;
             touch[m] = k as u32;
             m += now as usize;
