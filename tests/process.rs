@@ -421,7 +421,23 @@ fn cli_bad_input_errors() {
             ],
             "yield-pressure = 1000000.0000 MPa must be below the ball–substrate E*",
         ),
-        (&["impact", "--law", "thornton"], "law = thornton"),
+        // A substrate's law is no ball law: refused by the parser, the ball laws listed.
+        (
+            &["impact", "--law", "thornton"],
+            "invalid value 'thornton' for '--law <LAW>'\n  [possible values: linear, hertz",
+        ),
+        (
+            &["simulate", "--d", "5", "--balls", "10", "--law", "thornton"],
+            "invalid value 'thornton' for '--law <LAW>'",
+        ),
+        (
+            &["impact", "--law", "linear", "--law-param", "kn=-1"],
+            "kn = -1 N/m must be > 0",
+        ),
+        (
+            &["impact", "--law", "hertz", "--law-param", "kn=1"],
+            "the hertz law has no such parameter (its parameters: none)",
+        ),
         // Issue 37: impossible settings and runaway runs, refused with the reason.
         (&["impact", "--v", "1e6"], "small-strain range"),
         (

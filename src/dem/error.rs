@@ -204,8 +204,12 @@ mod tests {
             e.to_string(),
             "area = \"x\": allowed values are hertz_overlap, geometric_cap, force_hertz"
         );
+        // The registry's laws in order (a law registered later is appended).
         let e = "x".parse::<LawKind>().unwrap_err().to_string();
-        assert_eq!(e, "law = \"x\": allowed values are linear, hertz, thornton");
+        assert!(
+            e.starts_with("law = \"x\": allowed values are linear, hertz, thornton"),
+            "{e}"
+        );
         let e = "x".parse::<crate::dem::impact::Target>().unwrap_err();
         assert_eq!(
             e.to_string(),
