@@ -3,11 +3,11 @@
 //! Ks = Kn / (2 (1 + nu)), c = 2 zeta sqrt(m* K).
 
 use super::{
-    formula_beta, solve_decreasing, Coefs, ContactLaw, ContactModel, DampingRule, LawCoefs,
+    formula_beta, solve_decreasing, Coefs, ContactLaw, ContactForce, ContactModel, DampingRule, LawCoefs,
 };
-use super::{LawConst, Normal, TensilePolicy};
+use super::{LawConst, Normal, ParamSpec, TensilePolicy};
 use crate::dem::error::Error;
-use crate::dem::impact::ImpactTheory;
+use crate::dem::impact::{ImpactTheory, LawTheory, Shown};
 use crate::dem::lane::Lane;
 use crate::dem::timestep::ContactScales;
 
@@ -15,10 +15,6 @@ use crate::dem::timestep::ContactScales;
 pub struct Linear;
 
 impl ContactModel for Linear {
-    fn name(&self) -> &'static str {
-        "linear"
-    }
-
     fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, Error> {
         match rule {
             DampingRule::Formula => Ok(formula_beta(e)),
@@ -27,7 +23,7 @@ impl ContactModel for Linear {
     }
 
     fn coefs(&self, law: &ContactLaw, _r_eff: f64, r_lin: f64, m_eff: f64) -> LawCoefs {
-        let kn = law.linear_kn(r_lin);
+        let kn = kn(law, r_lin);
         let kt = kn * law.linear_shear_ratio;
         let f = 2.0 * law.damping * m_eff.sqrt();
         Coefs {
@@ -39,7 +35,7 @@ impl ContactModel for Linear {
     }
 
     fn potential(&self, law: &ContactLaw, delta: f64, _: f64, _r_eff: f64, r_lin: f64) -> f64 {
-        0.5 * law.linear_kn(r_lin) * delta * delta
+        0.5 * kn(law, r_lin) * delta * delta
     }
 
     fn scales(
@@ -50,7 +46,7 @@ impl ContactModel for Linear {
         m_eff: f64,
         _v_ref: f64,
     ) -> ContactScales {
-        let kn = law.linear_kn(r_lin);
+        let kn = kn(law, r_lin);
         let w0 = (kn / m_eff).sqrt();
         // Tangential mode of a sphere: effective mass 2/7 m* (rolling coupling).
         let wt = (kn * law.linear_shear_ratio / (2.0 / 7.0 * m_eff)).sqrt();
@@ -70,9 +66,19 @@ impl ContactModel for Linear {
         _v: f64,
         t: &mut ImpactTheory,
     ) {
-        let w0 = (law.linear_kn(r_lin) / m_eff).sqrt();
-        t.linear_contact_time_s = Some(linear_duration(law.damping, law.tensile) / w0);
-        t.linear_restitution = Some(linear_restitution(law.damping, law.tensile));
+        let w0 = (kn(law, r_lin) / m_eff).sqrt();
+        let time = linear_duration(law.damping, law.tensile) / w0;
+        let e = linear_restitution(law.damping, law.tensile);
+        t.law = Some(
+            LawTheory::new("damped oscillator theory")
+                .with("linear_contact_time_s", "time", time, "s", Shown::Sci(4))
+                .with("linear_restitution", "restitution", e, "", Shown::Fixed(5)),
+        );
+    }
+
+    /// `kn`: a fixed normal stiffness instead of the paper's rule.
+    fn params(&self) -> &'static [ParamSpec] {
+        PARAMS
     }
 
     /// The dashpot force jumps to c v at first touch and back at separation, so the
@@ -90,6 +96,13 @@ impl ContactModel for Linear {
         15.0
     }
 
+    /// Its step is ~40x the Hertz law's smaller: blocks of 1/20 cycle.
+    fn bench_block_cycles(&self) -> f64 {
+        0.05
+    }
+}
+
+impl ContactForce for Linear {
     /// Fn = kn delta - cn vn; the tangential spring and dashpot are constants.
     #[inline(always)]
     fn normal<L: Lane>(c: &LawConst<L>, delta: L, vn: L, s: L) -> Normal<L> {
@@ -100,6 +113,28 @@ impl ContactModel for Linear {
             ct: k.ct,
             s,
         }
+    }
+}
+
+/// The law's parameters: `kn` (slot 0).
+const PARAMS: &[ParamSpec] = &[ParamSpec {
+    name: "kn",
+    unit: "N/m",
+    ok: positive,
+    allowed: "must be > 0",
+}];
+
+fn positive(x: f64) -> bool {
+    x > 0.0
+}
+
+/// The law's normal stiffness (N/m): the paper's rule Kn = (4/3) E* sqrt(R*) used as a
+/// constant, or the `kn` parameter (slot 0) when set.
+#[inline]
+pub fn kn(law: &ContactLaw, r_linear: f64) -> f64 {
+    match law.params.get(0) {
+        Some(k) => k,
+        None => 4.0 / 3.0 * law.e_star_pa * r_linear.sqrt(),
     }
 }
 

@@ -1,19 +1,17 @@
-//! Contact laws ("styles", as in LAMMPS/LIGGGHTS `pair_style`): one interface,
-//! [`ContactModel`], and one file per law, used for ball–ball and ball–wall contacts
-//! alike. A law gives its normal force generic over [`Lane`] (one contact or four in
-//! SIMD lanes) and its closed forms; the history rotation and the Coulomb slider are
-//! shared ([`contact_force`]). Adding a law: a new file and a line in [`laws!`] below.
-//! A law may keep one number of normal state per contact (the largest overlap so far,
-//! for an elastic–plastic law; ball–wall contacts only, see [`ContactModel::yields`]).
+//! Contact laws ("styles", as in LAMMPS/LIGGGHTS `pair_style`): one file per law, used
+//! for ball–ball and ball–wall contacts alike, behind two traits: [`ContactForce`], its
+//! normal force generic over [`Lane`] (one contact or eight in SIMD lanes), all that the
+//! force passes compile in; and [`ContactModel`], its closed forms (damping calibration,
+//! coefficients, time-step scales, impact theory). The history rotation and the Coulomb
+//! slider are shared ([`contact_force`]). Adding a law: a new file and a line in
+//! [`laws!`] below (docs/engine.md, "Adding a law"). A law may keep one number of
+//! normal state per contact, its largest overlap so far
+//! ([`ContactForce::STATEFUL`]: per pair and per ball–wall contact, checkpointed).
 //!
 //! Sign conventions: `n` is the unit normal pointing from the other body into this ball,
 //! `delta > 0` the overlap, `vn = v_rel . n` the normal relative velocity of this ball
 //! (negative while approaching), `vt` the tangential relative velocity at the contact point.
 //! The normal force on this ball is `fn_n * n` (compressive when positive).
-
-pub mod hertz;
-pub mod linear;
-pub mod thornton;
 
 pub use hertz::{calibrate_hertz, hertz_dimensionless};
 pub use linear::{calibrate_linear, linear_duration, linear_restitution};
@@ -26,27 +24,51 @@ use super::timestep::ContactScales;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-/// The registry: `Variant => law type;` generates [`LawKind`] (its names are the
-/// variants in lower case: CLI values, file and JSON names) and the dispatch from a kind
-/// to its law, dynamic ([`LawKind::model`]) and static ([`LawKind::visit`], the hot path).
+/// Where a registered law may serve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// Ball–ball and ball–wall contacts: a run's `--law`.
+    Ball,
+    /// The top wall of a yielding substrate only (`--substrate`), never `--law`.
+    Substrate,
+}
+
+/// The registry: `Variant => file::Type, "name", Role;` declares the law's module
+/// (`law/file.rs`) and generates [`LawKind`] (its names: CLI values, file and JSON
+/// names), the roles, and the dispatch from a kind to its law, dynamic
+/// ([`LawKind::model`]) and static ([`LawKind::visit`], the hot path).
 macro_rules! laws {
-    ($($(#[$m:meta])* $variant:ident => $model:path;)*) => {
+    ($($(#[$m:meta])* $variant:ident => $file:ident::$model:ident, $name:literal, $role:ident;)*) => {
+        $(pub mod $file;)*
+
         /// Which force–overlap law.
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
-        #[serde(rename_all = "lowercase")]
-        #[value(rename_all = "lowercase")]
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
         pub enum LawKind {
-            $($(#[$m])* $variant,)*
+            $($(#[$m])* #[serde(rename = $name)] $variant,)*
         }
 
         impl LawKind {
             /// Every registered law.
             pub const ALL: &'static [LawKind] = &[$(LawKind::$variant),*];
 
+            /// The registered name.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(LawKind::$variant => $name,)*
+                }
+            }
+
+            /// Where the law may serve.
+            pub fn role(self) -> Role {
+                match self {
+                    $(LawKind::$variant => Role::$role,)*
+                }
+            }
+
             /// The law's object, for its closed forms and coefficients.
             pub fn model(self) -> &'static dyn ContactModel {
                 match self {
-                    $(LawKind::$variant => &$model,)*
+                    $(LawKind::$variant => &$file::$model,)*
                 }
             }
 
@@ -54,7 +76,7 @@ macro_rules! laws {
             #[inline]
             pub fn visit<V: LawVisitor>(self, v: V) -> V::Out {
                 match self {
-                    $(LawKind::$variant => v.visit::<$model>(),)*
+                    $(LawKind::$variant => v.visit::<$file::$model>(),)*
                 }
             }
         }
@@ -63,17 +85,38 @@ macro_rules! laws {
 
 laws! {
     /// The paper's Voigt model: linear spring + dashpot, normal and tangential (Cundall & Strack 1979).
-    Linear => linear::Linear;
+    Linear => linear::Linear, "linear", Ball;
     /// Hertz–Mindlin with the damping of Tsuji et al. (1992) in the form LIGGGHTS uses.
-    Hertz => hertz::Hertz;
+    Hertz => hertz::Hertz, "hertz", Ball;
     /// Elastic–perfectly-plastic sphere on a yielding substrate (Thornton 1997): the top
     /// wall's law when its material has a limiting contact pressure (`--substrate`).
-    Thornton => thornton::Thornton;
+    Thornton => thornton::Thornton, "thornton", Substrate;
+    WaltonBraun => walton_braun::WaltonBraun, "walton-braun", Ball;
 }
 
 impl LawKind {
-    pub fn name(self) -> &'static str {
-        self.model().name()
+    /// The laws of a role, in registry order.
+    pub fn of_role(role: Role) -> impl Iterator<Item = LawKind> {
+        LawKind::ALL
+            .iter()
+            .copied()
+            .filter(move |k| k.role() == role)
+    }
+
+    /// The law of a yielding substrate: the registry's first of [`Role::Substrate`].
+    pub fn yielding_substrate() -> LawKind {
+        LawKind::of_role(Role::Substrate)
+            .next()
+            .expect("a substrate law is registered")
+    }
+
+    /// The `--law` parser: the ball laws' names as clap's possible values, so that a
+    /// substrate's law or an unknown name fails at parse time (exit 2, the values listed).
+    pub fn value_parser() -> impl clap::builder::TypedValueParser<Value = LawKind> {
+        use clap::builder::TypedValueParser;
+        let names: Vec<&'static str> = LawKind::of_role(Role::Ball).map(|k| k.name()).collect();
+        clap::builder::PossibleValuesParser::new(names)
+            .map(|s| s.parse::<LawKind>().expect("a registered name"))
     }
 }
 
@@ -98,15 +141,29 @@ impl std::str::FromStr for LawKind {
 /// Code that runs with a law's type: [`LawKind::visit`].
 pub trait LawVisitor {
     type Out;
-    fn visit<M: ContactModel + Default>(self) -> Self::Out;
+    fn visit<M: ContactForce>(self) -> Self::Out;
 }
 
-/// A contact law. The object-safe methods are its closed forms (per pairing of bodies:
-/// R*, the radius of the linear stiffness rule, m*); [`ContactModel::normal`] is its force,
-/// generic over the lane type.
+/// What the force passes need of a law, and nothing more: its normal force over the
+/// lanes (the hot loop; compiled per law through [`LawKind::visit`]). Its closed forms are
+/// the other trait, [`ContactModel`], which the time step, the impact check and the docs
+/// use; keeping the two apart lets a law's force stay a few lines the kernels inline.
+pub trait ContactForce: Default + Sync + 'static {
+    /// Whether the force reads and updates a normal state per contact (`s`: the largest
+    /// overlap so far, for a hysteretic or yielding law). False: the passes neither load
+    /// nor store the pairs' state, so an elastic law pays nothing for it.
+    const STATEFUL: bool = false;
+    /// Normal force (signed, before any tensile clipping), the tangential spring and
+    /// dashpot of this overlap, and the updated normal state (`s`: the largest overlap
+    /// for a [`STATEFUL`](ContactForce::STATEFUL) law; passed through otherwise), over
+    /// the lanes.
+    fn normal<L: Lane>(c: &LawConst<L>, delta: L, vn: L, s: L) -> Normal<L>;
+}
+
+/// A contact law's closed forms (object-safe; per pairing of bodies: R*, the radius of
+/// the linear stiffness rule, m*): damping calibration, coefficients, time-step scales,
+/// energies and impact theory. Its force is [`ContactForce`].
 pub trait ContactModel: Sync + 'static {
-    /// The registered name.
-    fn name(&self) -> &'static str;
     /// The damping parameter the law's coefficients use, for restitution `e`.
     fn damping(&self, e: f64, rule: DampingRule, tensile: TensilePolicy) -> Result<f64, Error>;
     /// Coefficients of one pairing, computed once per pairing (not per contact).
@@ -115,9 +172,14 @@ pub trait ContactModel: Sync + 'static {
     /// with `dmax` the contact's normal state (its largest overlap so far).
     fn potential(&self, law: &ContactLaw, delta: f64, dmax: f64, r_eff: f64, r_lin: f64) -> f64;
     /// Whether the law yields (has a limiting contact pressure): then it serves ball–wall
-    /// contacts of a yielding substrate only, and keeps the largest overlap per contact.
+    /// contacts of a yielding substrate only, and the recorder keeps its plastic results.
     fn yields(&self) -> bool {
         false
+    }
+    /// Whether the normal force can return to zero while the bodies still overlap (a
+    /// permanent indentation): the impact check then ends the contact on the force.
+    fn force_ends_in_overlap(&self) -> bool {
+        self.yields()
     }
     /// What an impact that reached overlap `dmax` left in the substrate: the permanent
     /// indentation and the plastic work (zero for an elastic law).
@@ -148,17 +210,27 @@ pub trait ContactModel: Sync + 'static {
         v: f64,
         t: &mut ImpactTheory,
     );
+    /// The gap (m) up to which two bodies interact under the law's parameters: 0, the
+    /// default, is touching (|d| < r_i + r_j). A law that acts at a distance returns its
+    /// range and then gets overlaps down to minus it (the gap, negated); the narrow
+    /// phase and the neighbour list honour it (ball pairs; walls act on contact).
+    fn contact_range(&self, _params: &LawParams) -> f64 {
+        0.0
+    }
+    /// The parameters the law owns (`--law-param NAME=VALUE`), by slot of
+    /// [`LawParams`]; none by default.
+    fn params(&self) -> &'static [ParamSpec] {
+        &[]
+    }
     /// Steps across a contact that resolve one impact (`bic impact`, verification).
     fn impact_steps_per_contact(&self) -> f64;
     /// Steps across the shortest contact of a process run (docs/accuracy.md).
     fn default_steps_per_contact(&self) -> f64;
-    /// Normal force (signed, before any tensile clipping), the tangential spring and
-    /// dashpot of this overlap, and the updated normal state (`s`: the largest overlap
-    /// for a law that [`yields`](ContactModel::yields); passed through otherwise), over
-    /// the lanes.
-    fn normal<L: Lane>(c: &LawConst<L>, delta: L, vn: L, s: L) -> Normal<L>
-    where
-        Self: Sized;
+    /// Vibration cycles per timed block of `bic bench` (a law with a much smaller step
+    /// takes a share of a cycle, so that a block stays seconds long).
+    fn bench_block_cycles(&self) -> f64 {
+        1.0
+    }
 }
 
 /// What one impact left in a yielding substrate ([`ContactModel::plastic`]).
@@ -239,8 +311,11 @@ pub struct LawConfig {
     pub kind: LawKind,
     pub tensile: TensilePolicy,
     pub damping: DampingRule,
-    /// Linear law only: a fixed normal stiffness (N/m) instead of the paper's rule.
-    pub linear_kn_override: Option<f64>,
+    /// The law's own parameters (`--law-param NAME=VALUE`), by the slots of its
+    /// [`ContactModel::params`]. The JSON key is schema 1's, when the linear law's kn
+    /// was the only one: null when none is set, as before.
+    #[serde(rename = "linear_kn_override")]
+    pub params: LawParams,
 }
 
 impl LawConfig {
@@ -249,8 +324,114 @@ impl LawConfig {
             kind,
             tensile: TensilePolicy::Allow,
             damping: DampingRule::Calibrated,
-            linear_kn_override: None,
+            params: LawParams::default(),
         }
+    }
+}
+
+/// A parameter a law owns, and its range (the law checks it, naming the field).
+#[derive(Clone, Copy, Debug)]
+pub struct ParamSpec {
+    pub name: &'static str,
+    pub unit: &'static str,
+    /// Whether a value is in range, and the range in words for the error.
+    pub ok: fn(f64) -> bool,
+    pub allowed: &'static str,
+}
+
+/// Values of a law's parameters by the slots of its [`ContactModel::params`] (`None`:
+/// the law's default). Fixed-size, so that [`LawConfig`] stays `Copy`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LawParams(pub [Option<f64>; LawParams::SLOTS]);
+
+impl LawParams {
+    /// The most parameters a law may own.
+    pub const SLOTS: usize = 4;
+
+    /// Slot `i`'s value, if set.
+    pub fn get(&self, i: usize) -> Option<f64> {
+        self.0[i]
+    }
+
+    /// Sets `NAME=VALUE` for law `kind`, checked by the law: an unknown name (its
+    /// parameters listed), a value that is not a number, or one out of range is refused.
+    pub fn set(&mut self, kind: LawKind, arg: &str) -> Result<(), Error> {
+        let specs = kind.model().params();
+        let (name, value) = arg
+            .split_once('=')
+            .ok_or_else(|| Error::Invalid(format!("--law-param {arg}: give NAME=VALUE")))?;
+        let Some(i) = specs.iter().position(|p| p.name == name) else {
+            let names: Vec<&str> = specs.iter().map(|p| p.name).collect();
+            let known = if names.is_empty() {
+                "none".to_string()
+            } else {
+                names.join(", ")
+            };
+            return Err(Error::Invalid(format!(
+                "--law-param {name}: the {} law has no such parameter (its parameters: {known})",
+                kind.name()
+            )));
+        };
+        let v: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| Error::Invalid(format!("--law-param {name}={value}: not a number")))?;
+        let p = &specs[i];
+        Error::check(p.name, v, (p.ok)(v), p.unit, p.allowed)?;
+        self.0[i] = Some(v);
+        Ok(())
+    }
+
+    /// Every set value in range for law `kind` (a value set through the library, or
+    /// read from a file).
+    pub fn validate(&self, kind: LawKind) -> Result<(), Error> {
+        let specs = kind.model().params();
+        for (i, v) in self.0.iter().enumerate() {
+            let Some(v) = *v else { continue };
+            let Some(p) = specs.get(i) else {
+                return Err(Error::Invalid(format!(
+                    "law parameter {i} set, but the {} law has {} parameters",
+                    kind.name(),
+                    specs.len()
+                )));
+            };
+            Error::check(p.name, v, (p.ok)(v), p.unit, p.allowed)?;
+        }
+        Ok(())
+    }
+
+    fn is_empty(&self) -> bool {
+        self.0.iter().all(Option::is_none)
+    }
+}
+
+/// JSON (human-readable): null when none is set (schema 1's `linear_kn_override`: null),
+/// else the slots as a list. Bincode (checkpoints): the slots, always.
+impl Serialize for LawParams {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        if s.is_human_readable() && self.is_empty() {
+            return s.serialize_none();
+        }
+        self.0.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for LawParams {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        if !d.is_human_readable() {
+            return <[Option<f64>; LawParams::SLOTS]>::deserialize(d).map(LawParams);
+        }
+        /// Schema 1 wrote a number (the linear law's kn, slot 0) or null.
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Json {
+            One(Option<f64>),
+            Slots([Option<f64>; LawParams::SLOTS]),
+        }
+        Ok(match Json::deserialize(d)? {
+            Json::One(v) => LawParams([v, None, None, None]),
+            Json::Slots(s) => LawParams(s),
+        })
     }
 }
 
@@ -268,7 +449,10 @@ pub struct ContactLaw {
     /// The law's damping parameter for `restitution` ([`ContactModel::damping`]): the
     /// damping ratio zeta of the linear law, |beta| of the Hertz law.
     pub damping: f64,
-    pub linear_kn_override: Option<f64>,
+    /// The law's own parameters ([`LawConfig::params`]).
+    pub params: LawParams,
+    /// The gap (m) up to which the pairing interacts ([`ContactModel::contact_range`]).
+    pub range_m: f64,
     /// True when one body is a wall: the linear stiffness then uses the paper's single
     /// stiffness for the ball (R* of two equal balls).
     pub is_wall: bool,
@@ -345,23 +529,14 @@ pub struct ContactOutput {
 
 impl ContactLaw {
     pub fn new(cfg: &LawConfig, a: &Material, b: &Material, is_wall: bool) -> Result<Self, Error> {
-        if cfg.kind.model().yields() {
+        if cfg.kind.role() != Role::Ball {
             return Err(Error::SubstrateOnlyLaw { law: cfg.kind });
         }
         a.validate()?;
         b.validate()?;
         let e = a.restitution.min(b.restitution);
         let nu = 0.5 * (a.poisson + b.poisson);
-        if let Some(k) = cfg.linear_kn_override {
-            if !k.is_finite() || k <= 0.0 {
-                return Err(Error::OutOfRange {
-                    field: "kn",
-                    value: k,
-                    unit: "N/m",
-                    allowed: "must be > 0",
-                });
-            }
-        }
+        cfg.params.validate(cfg.kind)?;
         Ok(ContactLaw {
             kind: cfg.kind,
             tensile: cfg.tensile,
@@ -371,20 +546,22 @@ impl ContactLaw {
             restitution: e,
             linear_shear_ratio: 1.0 / (2.0 * (1.0 + nu)),
             damping: cfg.kind.model().damping(e, cfg.damping, cfg.tensile)?,
-            linear_kn_override: cfg.linear_kn_override,
+            params: cfg.params,
+            range_m: cfg.kind.model().contact_range(&cfg.params),
             is_wall,
             yield_pressure_pa: f64::INFINITY,
         })
     }
 
     /// The ball–substrate pairing (the top wall): the run's law on the substrate's
-    /// material, or Thornton's elastic–plastic law when the substrate has a limiting
-    /// contact pressure (its restitution then follows from p_y, not from a dashpot).
+    /// material, or the registry's substrate law (Thornton's elastic–plastic law) when
+    /// the substrate has a limiting contact pressure (its restitution then follows from
+    /// p_y, not from a dashpot).
     pub fn substrate(cfg: &LawConfig, ball: &Material, s: &Substrate) -> Result<Self, Error> {
         s.validate(ball)?;
         let mut law = ContactLaw::new(cfg, ball, &s.material, true)?;
         if let Some(py) = s.yield_pressure_pa {
-            law.kind = LawKind::Thornton;
+            law.kind = LawKind::yielding_substrate();
             law.damping = 0.0;
             law.yield_pressure_pa = py;
         }
@@ -413,16 +590,6 @@ impl ContactLaw {
         }
     }
 
-    /// Linear law normal stiffness: the paper's rule Kn = (4/3) E* sqrt(R*) used as a
-    /// constant (`linear_kn_override` if set).
-    #[inline]
-    pub fn linear_kn(&self, r_linear: f64) -> f64 {
-        match self.linear_kn_override {
-            Some(k) => k,
-            None => 4.0 / 3.0 * self.e_star_pa * r_linear.sqrt(),
-        }
-    }
-
     /// Hertz coefficient k in F = k delta^1.5.
     #[inline]
     pub fn hertz_k(&self, r_eff: f64) -> f64 {
@@ -435,7 +602,7 @@ impl ContactLaw {
         struct One<'a>(&'a ContactLaw, &'a ContactInput, &'a mut Vector3<f64>);
         impl LawVisitor for One<'_> {
             type Out = ContactOutput;
-            fn visit<M: ContactModel + Default>(self) -> ContactOutput {
+            fn visit<M: ContactForce>(self) -> ContactOutput {
                 let (law, c) = (self.0, self.1);
                 let k = law.coefs(c.r_eff, c.r_linear, c.m_eff);
                 let lc = law.constants(k, c.dt);
@@ -475,7 +642,7 @@ impl ContactLaw {
         struct Raw(LawConst<f64>, f64, f64, f64);
         impl LawVisitor for Raw {
             type Out = f64;
-            fn visit<M: ContactModel + Default>(self) -> f64 {
+            fn visit<M: ContactForce>(self) -> f64 {
                 M::normal::<f64>(&self.0, self.1, self.2, self.3).fn_n
             }
         }
@@ -532,7 +699,7 @@ pub struct LawConst<L> {
 /// damped Hertz contact, which then pushes the ball forward and loses ~7 % of the friction
 /// impulse (seen in the oblique tests).
 #[inline(always)]
-pub fn contact_force<M: ContactModel, L: Lane>(
+pub fn contact_force<M: ContactForce, L: Lane>(
     c: &LawConst<L>,
     delta: L,
     n: &V3<L>,
@@ -664,6 +831,41 @@ pub(crate) fn solve_decreasing(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `--law-param`: the law parses and range-checks its own parameters, naming the
+    /// field and range; the JSON keeps schema 1 (null when none is set), bincode keeps
+    /// every slot; the linear law's kn sets its stiffness.
+    #[test]
+    fn law_params_are_the_laws_own() {
+        let mut p = LawParams::default();
+        p.set(LawKind::Linear, "kn=5e9").unwrap();
+        assert_eq!(p.get(0), Some(5e9));
+        let e = p.set(LawKind::Linear, "kn=-1").unwrap_err().to_string();
+        assert_eq!(e, "kn = -1 N/m must be > 0");
+        let e = p.set(LawKind::Linear, "k=1").unwrap_err().to_string();
+        assert!(e.contains("no such parameter (its parameters: kn)"), "{e}");
+        let e = p.set(LawKind::Hertz, "kn=1").unwrap_err().to_string();
+        assert!(e.contains("(its parameters: none)"), "{e}");
+        assert!(p.set(LawKind::Linear, "kn").is_err());
+        let mut cfg = LawConfig::new(LawKind::Hertz);
+        let json = serde_json::to_string(&cfg).unwrap();
+        assert!(json.contains(r#""linear_kn_override":null"#), "{json}");
+        cfg.kind = LawKind::Linear;
+        cfg.params = p;
+        let back: LawConfig = serde_json::from_str(&serde_json::to_string(&cfg).unwrap()).unwrap();
+        assert_eq!(back, cfg);
+        let old = json
+            .replace("null", "5000000000.0")
+            .replace("hertz", "linear");
+        assert_eq!(serde_json::from_str::<LawConfig>(&old).unwrap(), cfg);
+        let bin: LawConfig = bincode::deserialize(&bincode::serialize(&cfg).unwrap()).unwrap();
+        assert_eq!(bin, cfg);
+        let m = Material::zro2();
+        let law = ContactLaw::new(&cfg, &m, &m, false).unwrap();
+        assert_eq!(law.coefs(1e-3, 1e-3, 1e-4).kn, 5e9);
+        cfg.params.0[0] = Some(0.0);
+        assert!(ContactLaw::new(&cfg, &m, &m, false).is_err());
+    }
 
     /// The root search lands within 1e-12 of a known root, in far fewer evaluations
     /// than bisection's 61 (each one a contact integration for the Hertz law), and
