@@ -145,11 +145,9 @@ pub fn kick_drift_uniform(
         return kick_drift_flat_dispatch(x, v, w, f, t, same.then_some(refs), cv, cw, dt);
     }
     let c = 3 * FLAT_CHUNK_BALLS;
-    let (xs, vs, ws) = (Parts::new(x, c), Parts::new(v, c), Parts::new(w, c));
+    let parts = (Parts::new(x, c), Parts::new(v, c), Parts::new(w, c));
     let worst = MaxF64::new();
-    exec.for_each(xs.count(), |b| {
-        // SAFETY: task b takes part b of each array, once.
-        let (x, v, w) = unsafe { (xs.get(b), vs.get(b), ws.get(b)) };
+    exec.for_each_part(parts.0.count(), &parts, |b, (x, v, w)| {
         let s = b * c;
         let r = same.then(|| &refs[b * FLAT_CHUNK_BALLS..b * FLAT_CHUNK_BALLS + x.len() / 3]);
         let (f, t) = (&f[s..s + x.len()], &t[s..s + x.len()]);
@@ -245,15 +243,13 @@ pub fn kick_drift(p: &mut Particles, refs: &[Vec3], dt: f64, exec: Exec) -> f64 
         std::mem::take(&mut p.omega),
     );
     let worst = if exec.is_parallel() {
-        let (xs, vs, ws) = (
+        let parts = (
             Parts::new(&mut x, FLAT_CHUNK_BALLS),
             Parts::new(&mut v, FLAT_CHUNK_BALLS),
             Parts::new(&mut w, FLAT_CHUNK_BALLS),
         );
         let worst = MaxF64::new();
-        exec.for_each(xs.count(), |b| {
-            // SAFETY: task b takes part b of each array, once.
-            let (x, v, w) = unsafe { (xs.get(b), vs.get(b), ws.get(b)) };
+        exec.for_each_part(parts.0.count(), &parts, |b, (x, v, w)| {
             worst.add(part(b * FLAT_CHUNK_BALLS, x, v, w));
         });
         worst.get()
@@ -283,14 +279,12 @@ pub fn kick(p: &mut Particles, h: f64, exec: Exec) -> (f64, bool) {
     };
     let (mut v, mut w) = (std::mem::take(&mut p.vel), std::mem::take(&mut p.omega));
     let out = if exec.is_parallel() {
-        let (vs, ws) = (
+        let parts = (
             Parts::new(&mut v, FLAT_CHUNK_BALLS),
             Parts::new(&mut w, FLAT_CHUNK_BALLS),
         );
         let (worst, bad) = (MaxF64::new(), AtomicBool::new(false));
-        exec.for_each(vs.count(), |b| {
-            // SAFETY: task b takes part b of each array, once.
-            let (v, w) = unsafe { (vs.get(b), ws.get(b)) };
+        exec.for_each_part(parts.0.count(), &parts, |b, (v, w)| {
             let (m, z) = part(b * FLAT_CHUNK_BALLS, v, w);
             worst.add(m);
             if z {

@@ -13,6 +13,7 @@ pub mod material;
 pub mod narrow;
 pub mod neighbors;
 pub mod preset;
+pub mod simd;
 pub mod state;
 pub mod stress;
 pub mod team;

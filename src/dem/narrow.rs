@@ -28,21 +28,17 @@ pub fn touching_pairs(
 ) -> usize {
     let n = pair_i.len();
     assert!(pair_j.len() == n && was.len() >= n && touch.len() >= n);
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above); the lengths are checked
-            // above and every ball index against `pos` inside.
-            return unsafe { touching_avx2(pos, pair_i, pair_j, rsum2, was, touch, separated) };
-        }
+    if super::simd::has_avx2() {
+        return super::simd::touching_pairs_avx2(pos, pair_i, pair_j, rsum2, was, touch, separated);
     }
     touching_scalar(pos, pair_i, pair_j, rsum2, was, touch, separated, 0, 0)
 }
 
-/// The scalar test from list index `k0` on, `m0` touching pairs already written.
+/// The scalar test from list index `k0` on, `m0` touching pairs already written (the
+/// AVX2 kernel's tail too, `dem::simd`).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn touching_scalar(
+pub(super) fn touching_scalar(
     pos: &[Vec3],
     pair_i: &[u32],
     pair_j: &[u32],
@@ -65,107 +61,6 @@ fn touching_scalar(
         }
     }
     m
-}
-
-/// For each 4-bit mask, the lanes that are set, in increasing order (unused slots 0).
-#[cfg(target_arch = "x86_64")]
-const COMPRESS: [[u32; 4]; 16] = {
-    let mut t = [[0u32; 4]; 16];
-    let mut mask = 0;
-    while mask < 16 {
-        let (mut l, mut c) = (0, 0);
-        while l < 4 {
-            if mask & (1 << l) != 0 {
-                t[mask][c] = l as u32;
-                c += 1;
-            }
-            l += 1;
-        }
-        mask += 1;
-    }
-    t
-};
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn touching_avx2(
-    pos: &[Vec3],
-    pair_i: &[u32],
-    pair_j: &[u32],
-    rsum2: f64,
-    was: &mut [bool],
-    touch: &mut [u32],
-    mut separated: impl FnMut(usize),
-) -> usize {
-    use std::arch::x86_64::*;
-    let n = pair_i.len();
-    let nb = pos.len();
-    let base = pos.as_ptr() as *const f64;
-    // x, y, z of a ball; the fourth lane is not read (it would run past the last ball).
-    let xyz = _mm256_setr_epi64x(-1, -1, -1, 0);
-    let r2 = _mm256_set1_pd(rsum2);
-    // Every ball index checked once for the whole list (one vectorised max), not per
-    // pair (the per-lane checks were ~1/6 of the loop's instructions).
-    let top = pair_i.iter().chain(pair_j).fold(0u32, |a, &b| a.max(b));
-    assert!(
-        n == 0 || (top as usize) < nb,
-        "pair names a ball outside the system"
-    );
-    let mut m = 0usize;
-    let mut k = 0usize;
-    while k + 4 <= n {
-        let sq = |l: usize| {
-            // SAFETY: k + l < n = pair_i.len() = pair_j.len() (checked by the caller).
-            let (i, j) = unsafe {
-                (
-                    *pair_i.get_unchecked(k + l) as usize,
-                    *pair_j.get_unchecked(k + l) as usize,
-                )
-            };
-            // SAFETY: i, j <= top < pos.len(); Vec3 is three contiguous f64 (nalgebra's
-            // ArrayStorage); the masked load reads three of them.
-            let (a, b) = unsafe {
-                (
-                    _mm256_maskload_pd(base.add(3 * i), xyz),
-                    _mm256_maskload_pd(base.add(3 * j), xyz),
-                )
-            };
-            let d = _mm256_sub_pd(a, b);
-            _mm256_mul_pd(d, d)
-        };
-        let (s0, s1, s2, s3) = (sq(0), sq(1), sq(2), sq(3));
-        // [x0²+y0², x1²+y1², z0²+0, z1²+0] and the same for pairs 2, 3.
-        let a = _mm256_hadd_pd(s0, s1);
-        let b = _mm256_hadd_pd(s2, s3);
-        let xy = _mm256_permute2f128_pd::<0x20>(a, b);
-        let z = _mm256_permute2f128_pd::<0x31>(a, b);
-        let d2 = _mm256_add_pd(xy, z);
-        let now = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, r2)) as u32;
-        // Compress: the offsets of the set lanes, as one 4 x u32 store at touch[m..m + 4]
-        // (m <= k, so the store stays inside the first k + 4 <= n entries; entries past
-        // the new count are overwritten later or ignored).
-        let offs = _mm_loadu_si128(COMPRESS[now as usize].as_ptr() as *const __m128i);
-        let idx = _mm_add_epi32(_mm_set1_epi32(k as i32), offs);
-        // SAFETY: m <= k and k + 4 <= n <= touch.len() (checked by the caller).
-        unsafe { _mm_storeu_si128(touch.as_mut_ptr().add(m) as *mut __m128i, idx) };
-        m += now.count_ones() as usize;
-        // The four flags as bits: each bool byte's bit 0 to bit 7, then the byte signs.
-        // SAFETY: k + 4 <= n <= was.len() (checked by the caller); a bool is 0 or 1.
-        let flags = unsafe { (was.as_ptr().add(k) as *const u32).read_unaligned() };
-        let spread = _mm_slli_epi64::<7>(_mm_cvtsi32_si128(flags as i32));
-        let was_bits = (_mm_movemask_epi8(spread) & 0xf) as u32;
-        let sep = was_bits & !now;
-        if sep != 0 {
-            for l in 0..4 {
-                if (sep >> l) & 1 != 0 {
-                    was[k + l] = false;
-                    separated(k + l);
-                }
-            }
-        }
-        k += 4;
-    }
-    touching_scalar(pos, pair_i, pair_j, rsum2, was, touch, separated, k, m)
 }
 
 #[cfg(test)]

@@ -167,9 +167,8 @@ impl Grid<'_> {
     ) {
         let (n, nblocks) = (pos.len(), blocks.len());
         let blocks = Parts::new(blocks, 1);
-        exec.for_each(nblocks, |b| {
-            // SAFETY: task b takes block b, once.
-            let (pi, pj, scratch) = &mut unsafe { blocks.get(b) }[0];
+        exec.for_each_part(nblocks, &blocks, |b, block| {
+            let (pi, pj, scratch) = &mut block[0];
             pi.clear();
             pj.clear();
             let range = b * BUILD_BLOCK..((b + 1) * BUILD_BLOCK).min(n);

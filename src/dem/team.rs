@@ -55,7 +55,91 @@ impl Exec<'_> {
     pub fn is_parallel(&self) -> bool {
         !matches!(self, Exec::Serial)
     }
+
+    /// Run `f(i, part i of parts)` for i in 0..n, each exactly once: the safe way for a
+    /// phase's tasks to write disjoint parts of arrays ([`Split`]).
+    #[inline]
+    pub fn for_each_part<'a, S: Split<'a>>(
+        &self,
+        n: usize,
+        parts: &S,
+        f: impl Fn(usize, S::Part) + Sync,
+    ) {
+        self.for_each(n, |i| {
+            // SAFETY: `for_each` runs every index once, so part i is taken once.
+            f(i, unsafe { parts.part(i) })
+        });
+    }
 }
+
+/// Arrays that split into disjoint mutable parts by task index: a [`Parts`], a tuple of
+/// them, or a struct of them declared with [`split_struct!`]. Tasks get their parts only
+/// through [`Exec::for_each_part`], so `unsafe` stays in this file.
+///
+/// # Safety
+/// An implementation must hand out parts of distinct indices that do not alias, and
+/// stay `Sync`: `part` may then be called once per index, from any thread.
+pub unsafe trait Split<'a>: Sync {
+    type Part;
+    /// Part `i`.
+    ///
+    /// # Safety
+    /// Once per index while `self` lives (what [`Exec::for_each_part`] does).
+    unsafe fn part(&self, i: usize) -> Self::Part;
+}
+
+// SAFETY: `Parts::get` hands out disjoint ranges for distinct indices.
+unsafe impl<'a, T: Send> Split<'a> for Parts<'a, T> {
+    type Part = &'a mut [T];
+    #[inline(always)]
+    unsafe fn part(&self, i: usize) -> &'a mut [T] {
+        // SAFETY: the caller takes index i once (the trait's contract).
+        unsafe { self.get(i) }
+    }
+}
+
+macro_rules! split_tuple {
+    ($($t:ident $k:tt),+) => {
+        // SAFETY: part i of a tuple is part i of each member; members are distinct
+        // arrays, each disjoint across indices.
+        unsafe impl<'a, $($t: Split<'a>),+> Split<'a> for ($($t,)+) {
+            type Part = ($($t::Part,)+);
+            #[inline(always)]
+            unsafe fn part(&self, i: usize) -> Self::Part {
+                // SAFETY: the caller takes index i once, so each member's part i once.
+                unsafe { ($(self.$k.part(i),)+) }
+            }
+        }
+    };
+}
+split_tuple!(A 0);
+split_tuple!(A 0, B 1);
+split_tuple!(A 0, B 1, C 2);
+split_tuple!(A 0, B 1, C 2, D 3);
+split_tuple!(A 0, B 1, C 2, D 3, E 4);
+
+/// Declares a struct whose fields are [`Split`]s and its `Split` impl, whose part `i` is
+/// the struct `$out` of every field's part `i` (field names alike). Keeps the one
+/// `unsafe impl` of such bundles here, with the argument for it.
+macro_rules! split_struct {
+    ($(#[$m:meta])* $vis:vis struct $name:ident<$a:lifetime> => $out:ident { $($f:ident : $t:ty),+ $(,)? }) => {
+        $(#[$m])*
+        $vis struct $name<$a> {
+            $($f: $t),+
+        }
+        // SAFETY: part i of the struct is part i of each field; the fields are distinct
+        // arrays, each a `Split` disjoint across indices.
+        unsafe impl<$a> $crate::dem::team::Split<$a> for $name<$a> {
+            type Part = $out<$a>;
+            #[inline(always)]
+            unsafe fn part(&self, i: usize) -> $out<$a> {
+                // SAFETY: the caller takes index i once, so each field's part i once.
+                unsafe { $out { $($f: $crate::dem::team::Split::part(&self.$f, i)),+ } }
+            }
+        }
+    };
+}
+pub(crate) use split_struct;
 
 /// A slice handed out in fixed parts of `part` elements (the last may be shorter) to the
 /// tasks of one phase: task c takes part c.
@@ -93,12 +177,12 @@ impl<'a, T> Parts<'a, T> {
     /// No other borrow of part `c` of this `Parts` may be alive: call it once per task,
     /// for the task's own index (an executor runs each index once).
     #[allow(clippy::mut_from_ref)]
-    pub unsafe fn get(&self, c: usize) -> &'a mut [T] {
+    unsafe fn get(&self, c: usize) -> &'a mut [T] {
         let lo = (c * self.part).min(self.len);
         let hi = (lo + self.part).min(self.len);
         // SAFETY: lo..hi lies inside the borrowed slice; exclusivity is the caller's
         // contract above.
-        std::slice::from_raw_parts_mut(self.ptr.add(lo), hi - lo)
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(lo), hi - lo) }
     }
 }
 

@@ -12,7 +12,7 @@ use super::{bad_ball, Kicked, World};
 use crate::dem::contact_state::WallState;
 use crate::dem::integrate;
 use crate::dem::state::{zero_vecs, Particles, Vec3};
-use crate::dem::team::{Exec, MaxF64, Parts};
+use crate::dem::team::{split_struct, Exec, MaxF64, Parts};
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -103,10 +103,8 @@ impl World {
         let buf = sized(&mut self.wall_buf, n * nw);
         let views = PartViews::new(force, torque, &mut self.walls_state, buf, &mut taken, nw);
         let tally = Tally::new();
-        exec.for_each(n.div_ceil(PART_BALLS), |q| {
-            // SAFETY: task q takes part q of each array, once (empty parts without the
-            // kick or the drift).
-            let a = unsafe { views.get(q) };
+        // Part q of each array (empty parts without the kick or the drift).
+        exec.for_each_part(n.div_ceil(PART_BALLS), &views, |q, a| {
             tally.add(assemble_part::<Z>(&ctx, q, a));
         });
         taken.put_back(self);
@@ -166,22 +164,38 @@ impl Taken {
     }
 }
 
-/// The phase's arrays, handed out by part: `PART_BALLS` balls each, with their walls'
-/// `PART_BALLS * nw` slots (at least 1: empty arrays without walls).
-struct PartViews<'a> {
-    force: Parts<'a, Vec3>,
-    torque: Parts<'a, Vec3>,
-    hist: Parts<'a, Vec3>,
-    overlap: Parts<'a, f64>,
-    fn_n: Parts<'a, f64>,
-    vn: Parts<'a, f64>,
-    dmax: Parts<'a, f64>,
-    buf: Parts<'a, Pending>,
-    vel: Parts<'a, Vec3>,
-    omega: Parts<'a, Vec3>,
-    pos: Parts<'a, Vec3>,
-    step_vel: Parts<'a, Vec3>,
-    step_pos: Parts<'a, Vec3>,
+split_struct! {
+    /// The walls' contact state in parts of `PART_BALLS * nw` slots.
+    struct WallParts<'a> => WallSlices {
+        hist: Parts<'a, Vec3>,
+        overlap: Parts<'a, f64>,
+        fn_n: Parts<'a, f64>,
+        vn: Parts<'a, f64>,
+        dmax: Parts<'a, f64>,
+    }
+}
+
+split_struct! {
+    /// The balls' sums and own state in parts of `PART_BALLS` balls.
+    struct MotionParts<'a> => PartMotion {
+        force: Parts<'a, Vec3>,
+        torque: Parts<'a, Vec3>,
+        vel: Parts<'a, Vec3>,
+        omega: Parts<'a, Vec3>,
+        pos: Parts<'a, Vec3>,
+        step_vel: Parts<'a, Vec3>,
+        step_pos: Parts<'a, Vec3>,
+    }
+}
+
+split_struct! {
+    /// The phase's arrays, handed out by part: `PART_BALLS` balls each, with their walls'
+    /// `PART_BALLS * nw` slots (at least 1: empty arrays without walls).
+    struct PartViews<'a> => PartArrays {
+        walls: WallParts<'a>,
+        buf: Parts<'a, Pending>,
+        m: MotionParts<'a>,
+    }
 }
 
 impl<'a> PartViews<'a> {
@@ -197,45 +211,22 @@ impl<'a> PartViews<'a> {
         // contacts than its top, and small parts let the threads even out.
         let (cb, cw) = (PART_BALLS, (PART_BALLS * nw).max(1));
         PartViews {
-            force: Parts::new(force, cb),
-            torque: Parts::new(torque, cb),
-            hist: Parts::new(&mut ws.hist, cw),
-            overlap: Parts::new(&mut ws.overlap, cw),
-            fn_n: Parts::new(&mut ws.fn_n, cw),
-            vn: Parts::new(&mut ws.vn, cw),
-            dmax: Parts::new(&mut ws.dmax, cw),
-            buf: Parts::new(buf, cw),
-            vel: Parts::new(&mut t.vel, cb),
-            omega: Parts::new(&mut t.omega, cb),
-            pos: Parts::new(&mut t.pos, cb),
-            step_vel: Parts::new(&mut t.step_vel, cb),
-            step_pos: Parts::new(&mut t.step_pos, cb),
-        }
-    }
-
-    /// Part q of each array.
-    ///
-    /// # Safety
-    /// As [`Parts::get`]: once per q, by the task of index q.
-    #[inline]
-    unsafe fn get(&self, q: usize) -> PartArrays<'a> {
-        PartArrays {
-            walls: WallSlices {
-                hist: self.hist.get(q),
-                overlap: self.overlap.get(q),
-                fn_n: self.fn_n.get(q),
-                vn: self.vn.get(q),
-                dmax: self.dmax.get(q),
+            walls: WallParts {
+                hist: Parts::new(&mut ws.hist, cw),
+                overlap: Parts::new(&mut ws.overlap, cw),
+                fn_n: Parts::new(&mut ws.fn_n, cw),
+                vn: Parts::new(&mut ws.vn, cw),
+                dmax: Parts::new(&mut ws.dmax, cw),
             },
-            buf: self.buf.get(q),
-            m: PartMotion {
-                force: self.force.get(q),
-                torque: self.torque.get(q),
-                vel: self.vel.get(q),
-                omega: self.omega.get(q),
-                pos: self.pos.get(q),
-                step_vel: self.step_vel.get(q),
-                step_pos: self.step_pos.get(q),
+            buf: Parts::new(buf, cw),
+            m: MotionParts {
+                force: Parts::new(force, cb),
+                torque: Parts::new(torque, cb),
+                vel: Parts::new(&mut t.vel, cb),
+                omega: Parts::new(&mut t.omega, cb),
+                pos: Parts::new(&mut t.pos, cb),
+                step_vel: Parts::new(&mut t.step_vel, cb),
+                step_pos: Parts::new(&mut t.step_pos, cb),
             },
         }
     }

@@ -10,7 +10,7 @@ use crate::dem::kernel::{self, PairIn};
 use crate::dem::lane::{simd_dispatch, FL, LANES, V3};
 use crate::dem::law::ContactForce;
 use crate::dem::state::{zero_vecs, Particles, Vec3};
-use crate::dem::team::{Exec, Parts};
+use crate::dem::team::{split_struct, Exec, Parts};
 
 /// Balls per part of the parallel force assembly (also the parts the chunks' contributions
 /// are bucketed by).
@@ -208,6 +208,17 @@ pub(super) struct PairSlices<'a> {
     pub fn_n: &'a mut [f64],
 }
 
+split_struct! {
+    /// The list's pair state in parts of [`PAIR_CHUNK`] pairs, one per task.
+    struct PairParts<'a> => PairSlices {
+        hist: Parts<'a, Vec3>,
+        touching: Parts<'a, bool>,
+        dmax: Parts<'a, f64>,
+        overlap: Parts<'a, f64>,
+        fn_n: Parts<'a, f64>,
+    }
+}
+
 simd_dispatch! {
     /// The pair pass over one range of the list (`pair_i`, `pair_j` and `st` cover the same
     /// pairs): the narrow phase into `touch`, which resets the state of pairs that
@@ -333,34 +344,29 @@ impl World {
         sc.chunk_events.resize(nchunks, StepEvents::default());
         sc.contrib.size(nchunks, p.len());
         let c = PAIR_CHUNK;
-        let (hs, ts) = (Parts::new(&mut ps.hist, c), Parts::new(&mut ps.touching, c));
-        let (ovs, fns) = (Parts::new(&mut ps.overlap, c), Parts::new(&mut ps.fn_n, c));
-        let dms = Parts::new(&mut ps.dmax, c);
-        let tds = Parts::new(&mut sc.touch, c);
         let contrib = &mut sc.contrib;
-        let ces = Parts::new(&mut contrib.entries, Contributions::PER_CHUNK);
-        let ends = Parts::new(&mut contrib.ends, contrib.parts);
-        let outs = Parts::new(&mut sc.chunk_events, 1);
-        exec.for_each(nchunks, |k| {
-            // SAFETY: task k takes part k of each array, once.
-            let (st, touch, out, mut buckets) = unsafe {
-                (
-                    PairSlices {
-                        hist: hs.get(k),
-                        touching: ts.get(k),
-                        dmax: dms.get(k),
-                        overlap: ovs.get(k),
-                        fn_n: fns.get(k),
-                    },
-                    tds.get(k),
-                    &mut outs.get(k)[0],
-                    ChunkBuckets {
-                        entries: ces.get(k),
-                        next: ends.get(k),
-                        combine: Z::ONE_SIZE,
-                    },
-                )
-            };
+        let parts = (
+            PairParts {
+                hist: Parts::new(&mut ps.hist, c),
+                touching: Parts::new(&mut ps.touching, c),
+                dmax: Parts::new(&mut ps.dmax, c),
+                overlap: Parts::new(&mut ps.overlap, c),
+                fn_n: Parts::new(&mut ps.fn_n, c),
+            },
+            Parts::new(&mut sc.touch, c),
+            Parts::new(&mut sc.chunk_events, 1),
+            Parts::new(&mut contrib.entries, Contributions::PER_CHUNK),
+            Parts::new(&mut contrib.ends, contrib.parts),
+        );
+        exec.for_each_part(nchunks, &parts, |k, (st, touch, out, entries, next)| {
+            let (out, mut buckets) = (
+                &mut out[0],
+                ChunkBuckets {
+                    entries,
+                    next,
+                    combine: Z::ONE_SIZE,
+                },
+            );
             let r = k * c..(k * c + c).min(np);
             let pairs = (&nl.pair_i[r.clone()], &nl.pair_j[r]);
             let mut e = StepEvents::default();
