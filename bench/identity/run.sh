@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Byte-identity check for refactors of the engine (issue 22's constraint): runs a fixed
 # set of cases with one binary and writes the SHA-256 of every output file, wall-clock
-# fields removed, to OUT/hashes.txt. Run it with the code before and after a change and
+# fields (and run.json's pid and start time) removed, to OUT/hashes.txt. Run it with the code before and after a change and
 # `diff` the two files: any difference is a changed result.
 #   usage: bench/identity/run.sh BIC_BINARY OUT_DIR
 # Cases: 60-ball runs of both laws (serial path), a 2,000-ball 2 mm run on 2 threads
@@ -31,6 +31,17 @@ r = d.get("run", {})
 for k in list(r):
     if "wall" in k or "per_s" in k or k in ("threads", "stage_wall_s"):
         r.pop(k)
+json.dump(d, open(p, "w"), indent=1, sort_keys=True)
+PY
+done
+# The writing process's pid and start time out of run.json (they differ on every run).
+for s in */run.json; do
+  python3 - "$s" <<'PY'
+import json, sys
+p = sys.argv[1]
+d = json.load(open(p))
+for k in ("pid", "started_unix_s"):
+    d.pop(k, None)
 json.dump(d, open(p, "w"), indent=1, sort_keys=True)
 PY
 done
