@@ -11,6 +11,7 @@ use crate::dem::world::StageTimes;
 use crate::dem::{LawConfig, LawKind};
 use crate::process::condition::{Amount, Condition};
 use crate::process::protocol::{Checkpoint, Phase, ProcessRun, Protocol};
+use crate::process::stats::median;
 use crate::process::sweep::{self, Outcome};
 use crate::process::Error;
 use serde::Serialize;
@@ -155,12 +156,6 @@ pub struct ThreadBlocks {
     /// Per block: the team's median phase hand-off latency, ns (0 without a team): how
     /// far apart the host had placed the cores (`dem::team::Handoffs`).
     pub handoff_median_ns: Vec<f64>,
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| a.partial_cmp(b).expect("finite rates"));
-    s[s.len() / 2]
 }
 
 /// Peak resident set size of this process in kB (Linux `/proc/self/status` VmHWM).

@@ -27,11 +27,26 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
-/// Atomic write of pretty JSON.
+/// Atomic write of pretty JSON ([`json_bytes`]).
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> std::io::Result<()> {
+    atomic_write(path, &json_bytes(value)?)
+}
+
+/// The bytes [`write_json`] writes: pretty JSON and a newline (one definition, so the
+/// schema's round-trip test checks the writer's own format).
+pub fn json_bytes<T: serde::Serialize>(value: &T) -> std::io::Result<Vec<u8>> {
     let mut s = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
     s.push('\n');
-    atomic_write(path, s.as_bytes())
+    Ok(s.into_bytes())
+}
+
+/// Lower-case hex SHA-256 of a byte string (row ids, file provenance).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// An exclusive advisory lock on a `.lock` file (`flock`, released by the kernel when the
@@ -160,6 +175,15 @@ mod tests {
         );
         assert_eq!(nearest_name("colour", &known), None);
         assert_eq!(nearest_name("", &known), None);
+    }
+
+    #[test]
+    fn sha256_known_vector() {
+        // FIPS 180-2 test vector "abc".
+        assert_eq!(
+            sha256_hex(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
     }
 
     #[test]

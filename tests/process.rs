@@ -738,7 +738,7 @@ fn yielding_substrate_records_plastic_work() {
     let pl = s.top.plastic.as_ref().expect("plastic block");
     let sub = s.condition.substrate.as_ref().unwrap();
     assert_eq!(
-        (sub.material.as_str(), sub.law.as_str()),
+        (sub.material.name(), sub.law.name()),
         ("ti-cp2", "thornton")
     );
     let py = sub.yield_pressure_pa.unwrap() * 1e-6;

@@ -152,7 +152,7 @@ impl Feature {
             Feature::StressPeakP90Mpa => top.stress_peak_mpa.p90,
             Feature::StressPeakP99Mpa => top.stress_peak_mpa.p99,
             Feature::StressPeakMaxMpa => top.stress_peak_mpa.max,
-            Feature::TopImpactsPerS => top.impacts_per_s,
+            Feature::TopImpactsPerS => top.impacts_per_s(),
             Feature::KeRelJPerS => top.ke_at_collision_rel_j_per_s,
             Feature::KeLabJPerS => top.ke_at_collision_lab_j_per_s,
             Feature::UniformityCv | Feature::CoverageTimeS => substrate_value(self, s)?,
@@ -204,8 +204,8 @@ fn substrate_value(f: Feature, s: &LoadedSummary) -> Result<f64> {
         )));
     };
     match f {
-        Feature::UniformityCv => Ok(sub.uniformity_cv),
-        _ => match sub.coverage_time_s.as_ref().and_then(|c| c.value) {
+        Feature::UniformityCv => Ok(sub.map.uniformity_cv),
+        _ => match sub.map.coverage_time_s.value {
             Some(v) => Ok(v),
             None => Err(Error::Summary(format!(
                 "{}: substrate.coverage_time_s has no value (the share is not covered)",
@@ -236,11 +236,11 @@ pub fn optional_features(summaries: &[LoadedSummary]) -> Vec<Feature> {
 pub fn partial_coverage(summaries: &[LoadedSummary]) -> Option<CoverageDef> {
     let blocks: Vec<_> = summaries
         .iter()
-        .filter_map(|s| s.summary.substrate.as_ref()?.coverage_time_s.as_ref())
+        .filter_map(|s| Some(&s.summary.substrate.as_ref()?.map.coverage_time_s))
         .collect();
-    let first = blocks.first()?.def();
+    let first = CoverageDef::of(blocks.first()?);
     let timed = blocks.iter().any(|c| c.value.is_some_and(f64::is_finite));
-    (timed && blocks.iter().all(|c| c.def() == first)).then_some(first)
+    (timed && blocks.iter().all(|c| CoverageDef::of(c) == first)).then_some(first)
 }
 
 /// The coverage definition all summaries share, if each has a coverage time under it.
@@ -248,9 +248,9 @@ pub fn common_coverage(summaries: &[LoadedSummary]) -> Option<CoverageDef> {
     let defs: Vec<CoverageDef> = summaries
         .iter()
         .map(|s| {
-            let c = s.summary.substrate.as_ref()?.coverage_time_s.as_ref()?;
+            let c = &s.summary.substrate.as_ref()?.map.coverage_time_s;
             c.value.filter(|v| v.is_finite())?;
-            Some(c.def())
+            Some(CoverageDef::of(c))
         })
         .collect::<Option<_>>()?;
     let first = *defs.first()?;
@@ -329,16 +329,13 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * a.abs().max(b.abs())
 }
 
-/// The seeds of one node must share the protocol: the statistics window and the step
-/// (where the summaries record them). A node averaging runs of different protocols (e.g.
+/// The seeds of one node must share the protocol: the statistics window and the step. A
+/// node averaging runs of different protocols (e.g.
 /// a short timed run and a full one of the same condition) would mix two quantities.
 fn same_protocol(g: &[&LoadedSummary]) -> Result<()> {
     let r0 = &g[0].summary.run;
-    let differs = |a: Option<f64>, b: Option<f64>| match (a, b) {
-        (Some(a), Some(b)) => !close(a, b, 1e-9),
-        _ => false,
-    };
-    let show = |x: Option<f64>| x.map_or("unrecorded".to_string(), |v| format!("{v:.4e}"));
+    let differs = |a: f64, b: f64| !close(a, b, 1e-9);
+    let show = |v: f64| format!("{v:.4e}");
     for s in &g[1..] {
         let r = &s.summary.run;
         if differs(r0.window_s, r.window_s) || differs(r0.dt_s, r.dt_s) {
@@ -410,7 +407,7 @@ pub fn dem_points(
                 summaries: g.iter().map(|s| s.reference()).collect(),
                 values_si,
                 seed_sd_si,
-                window_s: g[0].summary.run.window_s,
+                window_s: Some(g[0].summary.run.window_s),
             })
         })
         .collect()
@@ -472,8 +469,17 @@ pub(crate) mod tests {
             "{e}"
         );
         let mut plastic = loaded(5.0, 127, 0.19, 4300.0, "b");
-        plastic.summary.top.plastic = Some(crate::adhesion::summary::PlasticStats {
+        let q = crate::process::stats::Quantiles::default();
+        plastic.summary.top.plastic = Some(crate::process::summary_schema::PlasticOut {
+            yield_pressure_mpa: 900.0,
+            yield_speed_m_per_s: 0.1,
+            impacts_above_yield: 8,
             fraction_above_yield: 0.8,
+            fast_fraction_above_yield: 0.9,
+            peak_mean_pressure_mpa: q,
+            plastic_work_j: q,
+            plastic_depth_um: q,
+            plastic_work_j_per_s: 1.0,
             plastic_work_density_j_per_m2_s: 120.0,
         });
         assert_eq!(Feature::FractionAboveYield.value_si(&plastic).unwrap(), 0.8);

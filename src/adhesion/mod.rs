@@ -35,7 +35,7 @@ pub use predict::{
     load_model, load_models, load_surface, predict, predict_from_summary, predict_simulated,
     recommend, Prediction, RecommendOptions, Recommendation,
 };
-pub use summary::{load_summaries, parse_summary, DemSummary, LoadedSummary};
+pub use summary::{load_summaries, parse_summary, LoadedSummary};
 pub use surface::{build_surface, surface_to_file, DemSurface, SurfaceIndex};
 
 /// Default location of the fitted adhesion model artifact.

@@ -852,7 +852,7 @@ impl AdhesionModel {
     /// Identifier: SHA-256 of the compact JSON of the artifact (stable across a
     /// write / load round trip).
     pub fn id(&self) -> String {
-        super::io::sha256_hex(&serde_json::to_vec(self).unwrap_or_default())
+        crate::io::sha256_hex(&serde_json::to_vec(self).unwrap_or_default())
     }
 
     pub fn feature_list(&self) -> Vec<Feature> {

@@ -317,7 +317,7 @@ fn unmatched_rows_and_mixed_laws_are_errors() {
     );
     assert!(e.contains("nearest DEM point"), "{e}");
     let mut sums = grid_summaries();
-    sums[3].summary.condition.law = "linear".into();
+    sums[3].summary.condition.law = crate::dem::LawKind::Linear;
     let e = fit(&[law_data(0.0)], &sums, &FitOptions::default())
         .unwrap_err()
         .to_string();

@@ -17,7 +17,7 @@
 use super::data::AdhesionUnit;
 use super::features::{Feature, FeatureValues};
 use super::model::{AdhesionModel, MODEL_SCHEMA};
-use super::summary::{CoverageDef, DemSummary, SummaryRef};
+use super::summary::{CoverageDef, SummaryRef};
 use super::surface::{DemSurface, SurfaceIndex, SURFACE_SCHEMA};
 use super::ILLUSTRATIVE_BANNER;
 use super::{Error, Result};
@@ -27,6 +27,7 @@ use crate::dem::LawConfig;
 use crate::process::condition::{Amount, Chamber, Condition, Vibration, FF_CONVENTION};
 use crate::process::feasibility::{self, Feasibility};
 use crate::process::protocol::{ProcessRun, Protocol};
+use crate::process::summary_schema::Summary;
 use crate::process::sweep::{self, Outcome};
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, Normal};
@@ -35,9 +36,11 @@ use std::fmt;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// The operating condition as reported (design.md `condition` keys).
+/// The operating condition as reported (design.md `condition` keys). Not the summary's
+/// `ConditionOut`: `bic predict --json` gives these keys only, for a condition that may
+/// never have run (no chamber, law coefficients or substrate to report).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ConditionOut {
+pub struct PredictedCondition {
     pub d_mm: f64,
     pub balls: usize,
     pub mass_g: f64,
@@ -71,7 +74,7 @@ pub struct DemUsed {
     pub stats_interval_95: BTreeMap<String, Interval95>,
     /// Uniformity and coverage time of the substrate, when the DEM carries them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub substrate: Option<SubstrateOut>,
+    pub substrate: Option<SubstrateUsed>,
 }
 
 /// A 95 % interval in the unit of its key.
@@ -98,8 +101,10 @@ pub struct CoverageTimeOut {
 }
 
 /// Where and how long the substrate is hammered at this condition (issue 21's statistics).
+/// Not the summary's `SubstrateOut`: a surface prediction has only these statistics,
+/// each with its uncertainty, and `bic predict --json` keeps these keys.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SubstrateOut {
+pub struct SubstrateUsed {
     pub uniformity_cv: Option<ValueSd>,
     pub coverage_time_s: Option<ValueSd>,
     /// The thresholds of `coverage_time_s`.
@@ -119,14 +124,14 @@ fn substrate_out(
     values: &FeatureValues,
     sd: impl Fn(Feature) -> Option<f64>,
     coverage: Option<CoverageDef>,
-) -> Option<SubstrateOut> {
+) -> Option<SubstrateUsed> {
     let get = |f: Feature| {
         values.get(&f).map(|&v| ValueSd {
             value: v,
             sd: sd(f),
         })
     };
-    let out = SubstrateOut {
+    let out = SubstrateUsed {
         uniformity_cv: get(Feature::UniformityCv),
         coverage_time_s: get(Feature::CoverageTimeS),
         coverage: coverage.filter(|_| values.contains_key(&Feature::CoverageTimeS)),
@@ -196,7 +201,7 @@ pub struct AdhesionN {
 /// One prediction (`bic predict --json`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Prediction {
-    pub condition: ConditionOut,
+    pub condition: PredictedCondition,
     pub feasibility: Feasibility,
     pub dem: DemUsed,
     /// The model's features at this condition, by name.
@@ -244,8 +249,8 @@ fn stats_out(values: &FeatureValues) -> BTreeMap<String, f64> {
         .collect()
 }
 
-fn condition_out(c: &Condition, law: &str, area: &str) -> ConditionOut {
-    ConditionOut {
+fn condition_out(c: &Condition, law: &str, area: &str) -> PredictedCondition {
+    PredictedCondition {
         d_mm: c.diameter_m * 1e3,
         balls: c.balls,
         mass_g: c.mass_kg * 1e3,
@@ -280,7 +285,7 @@ fn z_of(level: f64) -> f64 {
 /// What a prediction is made from: the condition, its feasibility, the DEM statistics
 /// and their one-sigma uncertainties (SI).
 struct Inputs {
-    condition: ConditionOut,
+    condition: PredictedCondition,
     feasibility: Feasibility,
     dem: DemUsed,
     values: FeatureValues,
@@ -608,12 +613,17 @@ pub fn predict_simulated(
 /// Predict adhesion with DEM statistics from a fresh simulation's summary
 /// (`bic predict --simulate`); `summary_ref` records its file and hash when written.
 pub fn predict_from_summary(
-    summary: &DemSummary,
+    summary: &Summary,
     summary_ref: Option<SummaryRef>,
     model: &AdhesionModel,
 ) -> Result<Prediction> {
     let sc = &summary.condition;
-    check_law(model, &sc.law, &sc.area_definition, "simulation")?;
+    check_law(
+        model,
+        sc.law.name(),
+        sc.area_definition.name(),
+        "simulation",
+    )?;
     let vib = Vibration {
         amplitude_m: sc.amplitude_m,
         frequency_hz: sc.frequency_hz,
@@ -643,8 +653,8 @@ pub fn predict_from_summary(
     }
     let dem = DemUsed {
         source: "simulated".into(),
-        law: sc.law.clone(),
-        area_definition: sc.area_definition.clone(),
+        law: sc.law.name().into(),
+        area_definition: sc.area_definition.name().into(),
         at_node: None,
         nodes: vec![],
         summary: summary_ref,
@@ -660,25 +670,25 @@ pub fn predict_from_summary(
         model,
         &model.id(),
         Inputs {
-            condition: condition_out(&c, &sc.law, &sc.area_definition),
+            condition: condition_out(&c, sc.law.name(), sc.area_definition.name()),
             feasibility,
             dem,
             values,
             seed_se: FeatureValues::new(),
             interpolation_sd: FeatureValues::new(),
-            coverage_time_s: summary.substrate.as_ref().and_then(|sub| {
-                let c = sub.coverage_time_s.as_ref()?;
-                Some(CoverageTimeOut {
+            coverage_time_s: summary.substrate.as_ref().map(|sub| {
+                let c = &sub.map.coverage_time_s;
+                CoverageTimeOut {
                     value: c.value,
                     lower: None,
                     upper: None,
-                    attainable_share: c.attainable_share,
+                    attainable_share: Some(c.attainable_share),
                     attainable_share_lower: None,
                     attainable_share_upper: None,
                     k_impacts: c.k_impacts,
                     stress_threshold_mpa: c.stress_threshold_mpa,
                     area_share: c.area_share,
-                })
+                }
             }),
             warnings: vec!["one fresh simulation (one seed): the seed spread is not in the interval; run more seeds (--seed) for it".into()],
         },
@@ -869,7 +879,7 @@ pub const DEFAULT_TREATMENT_S: f64 = 600.0;
 /// A condition left out of the ranking, with why.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Excluded {
-    pub condition: ConditionOut,
+    pub condition: PredictedCondition,
     /// `never_covers`, `too_slow`, `coverage_unknown` or `too_uneven`.
     pub code: String,
     pub reason: String,

@@ -211,7 +211,7 @@ fn predict_from_summary_matches_surface_at_a_node() {
     let (a, b) = (p.adhesion_mpa.unwrap(), q.adhesion_mpa.unwrap());
     assert!((a.mean - b.mean).abs() < 1e-9, "{} vs {}", a.mean, b.mean);
     let mut other = node.summary.clone();
-    other.condition.area_definition = "overlap_hertz".into();
+    other.condition.area_definition = crate::dem::stress::AreaDefinition::HertzOverlap;
     assert!(predict_from_summary(&other, None, &m)
         .unwrap_err()
         .to_string()
@@ -317,21 +317,19 @@ fn loaders_name_the_file_and_the_command() {
 /// drops the coverage time (uniformity stays), and summaries without the block give none.
 #[test]
 fn substrate_statistics_reach_predict_when_the_surface_carries_them() {
-    use crate::adhesion::summary::{CoverageStat, SubstrateStats};
     let (m, plain) = setup(true);
     let with = |k: u32| -> Vec<_> {
         let mut sums = grid_summaries();
         for (i, s) in sums.iter_mut().enumerate() {
-            s.summary.substrate = Some(SubstrateStats {
-                uniformity_cv: 0.3 + 0.02 * i as f64,
-                coverage_time_s: Some(CoverageStat {
-                    attainable_share: None,
-                    value: Some(10.0 + i as f64),
-                    k_impacts: if i == 0 { k } else { 1 },
-                    stress_threshold_mpa: 1000.0,
-                    area_share: 0.95,
-                }),
-            });
+            let mut sub = crate::process::summary_schema::fixture::substrate();
+            sub.map.uniformity_cv = 0.3 + 0.02 * i as f64;
+            let c = &mut sub.map.coverage_time_s;
+            c.attainable_share = 1.0;
+            c.value = Some(10.0 + i as f64);
+            c.k_impacts = if i == 0 { k } else { 1 };
+            c.stress_threshold_mpa = 1000.0;
+            c.area_share = 0.95;
+            s.summary.substrate = Some(sub);
         }
         sums
     };

@@ -24,7 +24,8 @@ use super::*;
 use crate::adhesion::features::tests::loaded;
 use crate::adhesion::illustrative::IllustrativeLaw;
 use crate::adhesion::model::tests::{dataset, record, GRID};
-use crate::adhesion::summary::WallStats;
+use crate::process::stats::median;
+use crate::process::summary_schema::WallOut;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -79,14 +80,14 @@ fn phi(x: f64) -> f64 {
 /// 900-2400 MPa (the shipped DEM's range); the percentiles and the max are the mean times
 /// a random ratio (correlated with the mean, as in real runs, but far from collinear);
 /// the rest independent.
-fn vary_top(t: &mut WallStats, rng: &mut ChaCha8Rng) {
+fn vary_top(t: &mut WallOut, rng: &mut ChaCha8Rng) {
     let mean = rng.gen_range(900.0..2400.0);
     t.stress_peak_mpa.mean = mean;
     t.stress_peak_mpa.p50 = mean * rng.gen_range(0.8..0.95);
     t.stress_peak_mpa.p90 = mean * rng.gen_range(1.2..2.8);
     t.stress_peak_mpa.p99 = mean * rng.gen_range(2.8..3.5);
     t.stress_peak_mpa.max = mean * rng.gen_range(3.5..10.0);
-    t.impacts_per_s = rng.gen_range(50.0..3000.0);
+    t.top_impacts_per_s = Some(rng.gen_range(50.0..3000.0));
     t.ke_at_collision_rel_j_per_s = rng.gen_range(0.01..0.5);
     t.ke_at_collision_lab_j_per_s = rng.gen_range(0.01..0.5);
     for (k, lo, hi) in [
@@ -114,12 +115,6 @@ fn design(rng: &mut ChaCha8Rng) -> Vec<LoadedSummary> {
 /// The law's mean adhesion (MPa) at a summary.
 fn law_mean_mpa(s: &LoadedSummary) -> f64 {
     LAW.intercept_mpa + LAW.slope_mpa_per_gpa * s.summary.top.stress_peak_mpa.mean / 1000.0
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    s[s.len() / 2]
 }
 
 fn candidates(sums: &[LoadedSummary]) -> Vec<Feature> {

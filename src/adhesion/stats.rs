@@ -1,6 +1,7 @@
 //! Small numerical helpers: Student t quantile (statrs), monotone cubic (PCHIP)
-//! interpolation, mean / sample standard deviation and the inverse of the small symmetric
-//! positive definite systems of the fits (linfa-linalg on ndarray, linfa's matrix type).
+//! interpolation, mean / sample standard deviation (from `process::stats`) and the
+//! inverse of the small symmetric positive definite systems of the fits (linfa-linalg on
+//! ndarray, linfa's matrix type).
 
 use super::{Error, Result};
 use linfa_linalg::cholesky::{Cholesky, InverseC};
@@ -23,19 +24,8 @@ pub fn t_quantile(p: f64, df: f64) -> Result<f64> {
     Ok(t.inverse_cdf(p))
 }
 
-/// Mean of a slice (NaN for an empty slice).
-pub fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
-}
-
-/// Sample standard deviation (n - 1 denominator; 0 for fewer than two values).
-pub fn sample_sd(v: &[f64]) -> f64 {
-    if v.len() < 2 {
-        return 0.0;
-    }
-    let m = mean(v);
-    (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-}
+/// Mean and sample sd live with the process layer's statistics (one copy in the crate).
+pub use crate::process::stats::{mean, sample_sd};
 
 /// Inverse of a symmetric positive definite matrix (Cholesky, linfa-linalg); `None` when
 /// it is (numerically) singular: a pivot below 1e-12 of its largest entry.

@@ -1,107 +1,13 @@
-//! DEM `summary.json` files (design.md, `bic simulate --json`): serde structs that accept
-//! extra keys, and a loader that walks a directory tree, sorted by path, with the SHA-256
-//! of each file for provenance.
+//! DEM `summary.json` files (design.md, `bic simulate --json`) read through the one
+//! schema, [`crate::process::summary_schema`], and a loader that walks a directory tree,
+//! sorted by path, with the SHA-256 of each file for provenance.
 
 use super::{Error, Result};
+use crate::process::substrate::CoverageTime;
+use crate::process::summary_schema::Summary;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
-
-/// Distribution statistics of one quantity (key units given by the parent key).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Dist {
-    pub mean: f64,
-    pub p50: f64,
-    pub p90: f64,
-    pub p99: f64,
-    pub max: f64,
-}
-
-/// `condition` block.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SummaryCondition {
-    pub d_mm: f64,
-    pub balls: usize,
-    #[serde(default)]
-    pub mass_g: Option<f64>,
-    pub ff: f64,
-    #[serde(default)]
-    pub ff_convention: Option<String>,
-    pub amplitude_m: f64,
-    pub frequency_hz: f64,
-    pub law: String,
-    pub area_definition: String,
-}
-
-/// `run` block (all optional here: only recorded for provenance).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct SummaryRun {
-    #[serde(default)]
-    pub dt_s: Option<f64>,
-    #[serde(default)]
-    pub steps: Option<u64>,
-    #[serde(default)]
-    pub simulated_s: Option<f64>,
-    #[serde(default)]
-    pub window_s: Option<f64>,
-    #[serde(default)]
-    pub seed: Option<u64>,
-    #[serde(default)]
-    pub version: Option<String>,
-}
-
-/// `top` / `bottom` block. `impacts_per_s` reads `top_impacts_per_s` or
-/// `bottom_impacts_per_s`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct WallStats {
-    pub impacts: u64,
-    #[serde(alias = "top_impacts_per_s", alias = "bottom_impacts_per_s")]
-    pub impacts_per_s: f64,
-    pub stress_peak_mpa: Dist,
-    #[serde(default)]
-    pub stress_sample_mpa: Option<Dist>,
-    pub ke_at_collision_rel_j_per_s: f64,
-    pub ke_at_collision_lab_j_per_s: f64,
-    /// Fraction of impacts whose peak stress exceeds the key (MPa), e.g. "3000".
-    #[serde(default)]
-    pub fraction_peak_above_mpa: BTreeMap<String, f64>,
-    /// Impacts arriving at >= `min_speed_m_per_s` only (absent in older summaries).
-    #[serde(default)]
-    pub fast_impacts: Option<FastImpactStats>,
-    /// A yielding substrate's plastic response (top wall; absent when elastic).
-    #[serde(default)]
-    pub plastic: Option<PlasticStats>,
-}
-
-/// `top.plastic`: the statistics the adhesion model can use.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PlasticStats {
-    pub fraction_above_yield: f64,
-    pub plastic_work_density_j_per_m2_s: f64,
-}
-
-/// `fast_impacts` block of a wall.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FastImpactStats {
-    pub min_speed_m_per_s: f64,
-    pub impacts_per_s: f64,
-    pub stress_peak_mpa: Dist,
-}
-
-/// `ball_ball` block.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct BallBallStats {
-    pub impacts_per_s: f64,
-}
-
-/// The `substrate` block's uniformity and coverage time (absent before the substrate map).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SubstrateStats {
-    pub uniformity_cv: f64,
-    #[serde(default)]
-    pub coverage_time_s: Option<CoverageStat>,
-}
 
 /// The thresholds a coverage time is defined by: k impacts above sigma* on a share of the
 /// reachable disc.
@@ -112,44 +18,15 @@ pub struct CoverageDef {
     pub area_share: f64,
 }
 
-impl CoverageStat {
-    /// The thresholds this time was computed with.
-    pub fn def(&self) -> CoverageDef {
+impl CoverageDef {
+    /// The thresholds `c` was computed with.
+    pub fn of(c: &CoverageTime) -> CoverageDef {
         CoverageDef {
-            k_impacts: self.k_impacts,
-            stress_threshold_mpa: self.stress_threshold_mpa,
-            area_share: self.area_share,
+            k_impacts: c.k_impacts,
+            stress_threshold_mpa: c.stress_threshold_mpa,
+            area_share: c.area_share,
         }
     }
-}
-
-/// `substrate.coverage_time_s`: the time and the thresholds it was computed with.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CoverageStat {
-    /// None when the share cannot be covered (no qualifying impacts in some bins).
-    pub value: Option<f64>,
-    pub k_impacts: u32,
-    pub stress_threshold_mpa: f64,
-    pub area_share: f64,
-    /// Share of the disc that is ever covered (bins with a qualifying impact); absent in
-    /// summaries from before it was written.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub attainable_share: Option<f64>,
-}
-
-/// One `summary.json`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct DemSummary {
-    pub condition: SummaryCondition,
-    #[serde(default)]
-    pub run: SummaryRun,
-    pub top: WallStats,
-    #[serde(default)]
-    pub bottom: Option<WallStats>,
-    #[serde(default)]
-    pub ball_ball: Option<BallBallStats>,
-    #[serde(default)]
-    pub substrate: Option<SubstrateStats>,
 }
 
 /// A summary with where it came from.
@@ -157,7 +34,7 @@ pub struct DemSummary {
 pub struct LoadedSummary {
     pub path: PathBuf,
     pub sha256: String,
-    pub summary: DemSummary,
+    pub summary: Summary,
 }
 
 /// Provenance of one summary file.
@@ -177,8 +54,8 @@ impl LoadedSummary {
 }
 
 /// Parse one summary from JSON bytes; `file` names it in errors.
-pub fn parse_summary(bytes: &[u8], file: &str) -> Result<DemSummary> {
-    let s: DemSummary = serde_json::from_slice(bytes).map_err(|source| Error::Json {
+pub fn parse_summary(bytes: &[u8], file: &str) -> Result<Summary> {
+    let s: Summary = serde_json::from_slice(bytes).map_err(|source| Error::Json {
         message: format!("{file}: not a valid DEM summary.json (design.md keys)"),
         source,
     })?;
@@ -186,11 +63,11 @@ pub fn parse_summary(bytes: &[u8], file: &str) -> Result<DemSummary> {
 }
 
 /// A finished run's summary as the adhesion layer reads it, in memory. It goes through
-/// the summary.json schema (serde), so a fresh run gives the same statistics as its
-/// saved file would.
-pub fn from_run(summary: &crate::process::output::Summary) -> Result<DemSummary> {
+/// JSON, so a fresh run is read as its saved file would be (a non-finite number, null in
+/// the file, is refused alike).
+pub fn from_run(summary: &Summary) -> Result<Summary> {
     let file = "fresh simulation";
-    let s: DemSummary = serde_json::to_value(summary)
+    let s: Summary = serde_json::to_value(summary)
         .and_then(serde_json::from_value)
         .map_err(|source| Error::Json {
             message: format!("{file}: not a valid DEM summary (design.md keys)"),
@@ -199,7 +76,7 @@ pub fn from_run(summary: &crate::process::output::Summary) -> Result<DemSummary>
     check_condition(s, file)
 }
 
-fn check_condition(s: DemSummary, file: &str) -> Result<DemSummary> {
+fn check_condition(s: Summary, file: &str) -> Result<Summary> {
     let c = &s.condition;
     if !(c.d_mm.is_finite() && c.d_mm > 0.0) || c.balls == 0 || !(c.ff.is_finite() && c.ff > 0.0) {
         return Err(Error::Summary(format!(
@@ -262,8 +139,8 @@ pub fn common_law(summaries: &[LoadedSummary]) -> Result<(String, String)> {
         .ok_or_else(|| Error::Missing("no DEM summaries given".into()))?;
     let key = |s: &LoadedSummary| {
         (
-            s.summary.condition.law.clone(),
-            s.summary.condition.area_definition.clone(),
+            s.summary.condition.law.name().to_string(),
+            s.summary.condition.area_definition.name().to_string(),
         )
     };
     let k0 = key(first);
@@ -289,15 +166,15 @@ pub fn common_law(summaries: &[LoadedSummary]) -> Result<(String, String)> {
 pub(crate) mod tests {
     use super::*;
 
-    /// A fixture summary with stresses proportional to `scale` (design.md keys plus an
-    /// extra key that must be ignored).
+    /// A fixture summary with stresses proportional to `scale`: the schema's template
+    /// with these keys set, plus extra keys that must be ignored.
     pub fn fixture_json(d_mm: f64, balls: usize, ff: f64, stress_mean_mpa: f64) -> String {
         let s = stress_mean_mpa;
-        format!(
+        let patch = format!(
             r#"{{
   "condition": {{"d_mm": {d_mm}, "balls": {balls}, "mass_g": 50.0, "ff": {ff},
     "ff_convention": "test", "amplitude_m": 0.04, "frequency_hz": 20.0,
-    "law": "hertz", "area_definition": "hertz_force", "extra_key": 1}},
+    "law": "hertz", "area_definition": "force_hertz", "extra_key": 1}},
   "run": {{"dt_s": 1e-8, "steps": 100, "simulated_s": 6.0, "window_s": 5.0, "wall_time_s": 3.0,
     "particle_steps_per_s": 1e7, "threads": 2, "seed": 1, "version": "0.1.0"}},
   "top": {{"impacts": 1000, "top_impacts_per_s": {tips},
@@ -320,18 +197,23 @@ pub(crate) mod tests {
             kel = 0.015 * s,
             f3 = (s / 10000.0).min(1.0),
             f6 = (s / 20000.0).min(1.0),
-        )
+        );
+        let patch: serde_json::Value = serde_json::from_str(&patch).expect("fixture patch");
+        let mut v = crate::process::summary_schema::fixture::patched(patch.clone());
+        // The thresholds are these three only (the features offered depend on them).
+        v["top"]["fraction_peak_above_mpa"] = patch["top"]["fraction_peak_above_mpa"].clone();
+        v.to_string()
     }
 
     #[test]
     fn parses_design_keys_and_ignores_extras() {
         let s = parse_summary(fixture_json(5.0, 127, 0.1895, 4300.0).as_bytes(), "f").unwrap();
         assert_eq!(s.condition.balls, 127);
-        assert_eq!(s.top.impacts_per_s, 327.0);
-        assert_eq!(s.bottom.as_ref().unwrap().impacts_per_s, 180.0);
+        assert_eq!(s.top.impacts_per_s(), 327.0);
+        assert_eq!(s.bottom.impacts_per_s(), 180.0);
         assert_eq!(s.top.stress_peak_mpa.max, 12900.0);
         assert_eq!(s.top.fraction_peak_above_mpa["3000"], 0.43);
-        assert_eq!(s.run.seed, Some(1));
+        assert_eq!(s.run.seed, 1);
     }
 
     #[test]
@@ -367,10 +249,10 @@ pub(crate) mod tests {
             ]
         );
         let bytes = fs::read(&all[0].path).unwrap();
-        assert_eq!(all[0].sha256, super::super::io::sha256_hex(&bytes));
+        assert_eq!(all[0].sha256, crate::io::sha256_hex(&bytes));
         assert_eq!(
             common_law(&all).unwrap(),
-            ("hertz".to_string(), "hertz_force".to_string())
+            ("hertz".to_string(), "force_hertz".to_string())
         );
 
         fs::write(dir.path().join("x/summary.json"), "{\"condition\": 3}").unwrap();

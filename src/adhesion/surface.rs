@@ -371,12 +371,14 @@ fn attainable_of(seeds: &[&LoadedSummary]) -> Option<(f64, f64)> {
     let v: Vec<f64> = seeds
         .iter()
         .map(|s| {
-            s.summary
-                .substrate
-                .as_ref()?
-                .coverage_time_s
-                .as_ref()?
-                .attainable_share
+            Some(
+                s.summary
+                    .substrate
+                    .as_ref()?
+                    .map
+                    .coverage_time_s
+                    .attainable_share,
+            )
         })
         .collect::<Option<_>>()?;
     (!v.is_empty()).then(|| (mean(&v), super::stats::sample_sd(&v)))

@@ -26,7 +26,7 @@ fn random_design(seed: u64) -> Vec<LoadedSummary> {
                 sp.p99 = sp.p90 * rng.gen_range(1.0..2.0);
                 sp.max = sp.p99 * rng.gen_range(1.0..1.5);
                 sp.mean = rng.gen_range(sp.p50 * 0.5..sp.p90);
-                t.impacts_per_s = rng.gen_range(0.0..30000.0);
+                t.top_impacts_per_s = Some(rng.gen_range(0.0..30000.0));
                 t.ke_at_collision_rel_j_per_s = rng.gen_range(0.0..10.0);
                 t.ke_at_collision_lab_j_per_s = rng.gen_range(0.0..50.0);
                 let f1: f64 = rng.gen_range(0.0..1.0);
@@ -216,20 +216,20 @@ fn artifact_round_trips() {
 /// exactly when every node it weights has it, and never fails for it.
 #[test]
 fn optional_substrate_statistics_only_where_every_weighted_node_has_them() {
-    use crate::adhesion::summary::{CoverageStat, SubstrateStats};
     let mut sums = random_design(11);
     for (i, s) in sums.iter_mut().enumerate() {
         let node = i / 3;
-        s.summary.substrate = (node != 0).then(|| SubstrateStats {
-            uniformity_cv: 0.3 + 0.01 * node as f64,
-            coverage_time_s: Some(CoverageStat {
-                attainable_share: None,
-                // Node 7 never covers its share.
-                value: (node != 7).then_some(10.0 + node as f64),
-                k_impacts: 1,
-                stress_threshold_mpa: 1000.0,
-                area_share: 0.95,
-            }),
+        s.summary.substrate = (node != 0).then(|| {
+            let mut sub = crate::process::summary_schema::fixture::substrate();
+            sub.map.uniformity_cv = 0.3 + 0.01 * node as f64;
+            let c = &mut sub.map.coverage_time_s;
+            c.attainable_share = 1.0;
+            // Node 7 never covers its share.
+            c.value = (node != 7).then_some(10.0 + node as f64);
+            c.k_impacts = 1;
+            c.stress_threshold_mpa = 1000.0;
+            c.area_share = 0.95;
+            sub
         });
     }
     let s = build_surface(&sums).unwrap();
@@ -275,7 +275,7 @@ fn optional_substrate_statistics_only_where_every_weighted_node_has_them() {
 #[test]
 fn mixed_protocols_are_refused_per_node_and_named_across_nodes() {
     let mut sums = random_design(5);
-    sums[1].summary.run.window_s = Some(0.15);
+    sums[1].summary.run.window_s = 0.15;
     let e = build_surface(&sums).unwrap_err().to_string();
     assert!(
         e.contains("different protocols") && e.contains("1.5000e-1"),
@@ -283,7 +283,7 @@ fn mixed_protocols_are_refused_per_node_and_named_across_nodes() {
     );
     let mut sums = random_design(5);
     for s in &mut sums[..3] {
-        s.summary.run.window_s = Some(0.15);
+        s.summary.run.window_s = 0.15;
     }
     let s = build_surface(&sums).unwrap();
     assert_eq!(s.common_window_s(), Some(5.0));

@@ -391,7 +391,7 @@ fn print_header(run: &bic::process::protocol::ProcessRun) {
 }
 
 /// The finished run's headline statistics and stage times; warnings not shown before.
-fn print_summary(s: &bic::process::output::Summary, shown: &[String]) {
+fn print_summary(s: &bic::process::summary_schema::Summary, shown: &[String]) {
     println!(
         "  top surface: {} impacts ({:.0}/s), peak stress mean {:.0} MPa, p99 {:.0} MPa, max {:.0} MPa ({})",
         s.top.impacts,
@@ -399,7 +399,7 @@ fn print_summary(s: &bic::process::output::Summary, shown: &[String]) {
         s.top.stress_peak_mpa.mean,
         s.top.stress_peak_mpa.p99,
         s.top.stress_peak_mpa.max,
-        s.condition.area_definition
+        s.condition.area_definition.name()
     );
     println!(
         "  KE at collision with the top: {:.2} J/s (chamber frame), {:.2} J/s (lab frame)",

@@ -16,6 +16,7 @@ pub mod run_dir;
 pub mod slurm;
 pub mod stats;
 pub mod substrate;
+pub mod summary_schema;
 pub mod sweep;
 pub mod vtk;
 

@@ -12,9 +12,8 @@
 use super::error::Error;
 use super::protocol::Protocol;
 use super::sweep::{read_conditions, row_condition, ConditionRow};
-use crate::io::write_json;
+use crate::io::{sha256_hex, write_json};
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
 /// The record of a sweep's set-up in `OUT/<law>/`.
@@ -32,13 +31,6 @@ pub const MANIFEST_FORMAT: u32 = 1;
 pub const EXIT_RESUME: i32 = 75;
 /// Hex digits of a row id (64 bits of the SHA-256 of its parameters).
 pub const ID_LEN: usize = 16;
-
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
-}
 
 pub fn file_sha256(path: &Path) -> Result<String, Error> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;

@@ -1,4 +1,5 @@
-//! Streaming statistics: log-binned histograms with exact mean and max, percentiles.
+//! Streaming statistics: log-binned histograms with exact mean and max, percentiles; and
+//! the mean, sample sd and median of a slice, the crate's one copy of each.
 
 use serde::{Deserialize, Serialize};
 
@@ -261,7 +262,7 @@ impl Quantiles {
             return Quantiles::default();
         }
         Quantiles {
-            mean: v.iter().sum::<f64>() / v.len() as f64,
+            mean: mean(&v),
             p50: percentile_exact(&v, 0.5),
             p90: percentile_exact(&v, 0.9),
             p99: percentile_exact(&v, 0.99),
@@ -288,6 +289,28 @@ impl Quantiles {
             max: self.max * k,
         }
     }
+}
+
+/// Mean of a slice (NaN for an empty slice).
+pub fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// Sample standard deviation (n - 1 denominator; 0 for fewer than two values).
+pub fn sample_sd(v: &[f64]) -> f64 {
+    if v.len() < 2 {
+        return 0.0;
+    }
+    let m = mean(v);
+    (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
+/// The middle value, the upper of the two middle ones for an even count (a value of the
+/// sample: the medians of timings and spreads need no interpolation). Panics when empty.
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[s.len() / 2]
 }
 
 #[cfg(test)]

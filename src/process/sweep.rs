@@ -3,12 +3,12 @@
 
 use super::condition::{Amount, Condition};
 use super::error::Error;
-use super::output::Summary;
 use super::protocol::{Checkpoint, ProcessRun, Protocol};
 use super::rows::{
     lock_file, protocol_diff, read_json, read_row_manifest, row_protocol, summary_mismatch,
     RowFailure, RowManifest, SweepPlan, FAILED_FILE, ROW_FILE,
 };
+use super::summary_schema::Summary;
 use crate::io::{atomic_write, write_json};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};

@@ -104,8 +104,8 @@ pub fn card_runs(root: &Path, c: &Condition, law: &str, area: &str) -> Result<Ve
             }
         }
         if !complete.is_empty() {
-            complete.sort_by_key(|r| (r.extra.seed, r.rel.clone()));
-            complete.dedup_by_key(|r| r.extra.seed);
+            complete.sort_by_key(|r| (r.run().seed, r.rel.clone()));
+            complete.dedup_by_key(|r| r.run().seed);
             return Ok(complete);
         }
     }
@@ -229,10 +229,7 @@ fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Res
         &simulate_cmd(d_mm, first.balls(), first.law()),
     )?;
     let law = first.law();
-    let seeds: Vec<String> = runs
-        .iter()
-        .map(|r| r.extra.seed.map_or("?".into(), |s| s.to_string()))
-        .collect();
+    let seeds: Vec<String> = runs.iter().map(|r| r.run().seed.to_string()).collect();
     let illustrative = p.data_is_illustrative;
     let title = format!("Condition card — {} ({law} law)", first.label());
     let subtitle = format!(
@@ -265,7 +262,7 @@ fn draw(root: &Path, runs: &[Run], p: &Prediction, d_mm: f64, out: &Path) -> Res
     // Substrate map.
     let s_cap = format!(
         "Where the substrate is hit (CV {} over the bins)",
-        style::fmt_num(sub.summary.uniformity_cv)
+        style::fmt_num(sub.summary.map.uniformity_cv)
     );
     texts.push(s_cap.clone());
     texts.extend(substrate_map::draw_density(&cap(&map, &s_cap)?, &sub)?);
@@ -307,7 +304,7 @@ fn footer(runs: &[Run], p: &Prediction, seeds: &[String]) -> Footer {
     files.push(crate::adhesion::DEFAULT_MODEL_PATH.into());
     files.push(crate::adhesion::DEFAULT_SURFACE_PATH.into());
     let cond = &p.condition;
-    let x = &first.extra;
+    let x = first.run();
     let notes = vec![
         format!(
             "Condition: d = {} mm, {} balls ({} g), ff = {:.1} % ({}), chamber {} × {} mm, vibration {} mm at {} Hz",
@@ -326,10 +323,10 @@ fn footer(runs: &[Run], p: &Prediction, seeds: &[String]) -> Footer {
             first.area(),
             if runs.len() > 1 { "s" } else { "" },
             seeds.join(", "),
-            x.version.as_deref().unwrap_or("?"),
-            x.steps_per_contact.map_or("?".into(), style::fmt_num),
-            x.window_s.map_or("?".into(), style::fmt_num),
-            x.vibration_s.map_or("?".into(), style::fmt_num),
+            x.version,
+            style::fmt_num(x.steps_per_contact),
+            style::fmt_num(x.window_s),
+            style::fmt_num(x.vibration_s),
             seeds[0]
         ),
         format!(
@@ -472,7 +469,7 @@ fn numbers(
             row("impacts ≥ 1,000 MPa, %", format!("{share_1000:.1}")),
             row(
                 "uniformity CV (bins)",
-                style::fmt_num(sub.summary.uniformity_cv),
+                style::fmt_num(sub.summary.map.uniformity_cv),
             ),
             row(
                 &format!("predicted adhesion, {unit}{tag}"),
@@ -516,7 +513,7 @@ pub fn verdict(p: &Prediction) -> String {
 /// model over its bins' rates, process::substrate), the required share, the treatment
 /// time `recommend` assumes, and the surrogate's coverage time with its 95 % interval.
 fn coverage_panel(area: &Area, sub: &inputs::Substrate, p: &Prediction) -> Result<Vec<String>> {
-    let ct = &sub.summary.coverage_time_s;
+    let ct = &sub.summary.map.coverage_time_s;
     let cap_text = format!(
         "Coverage vs treatment time (>= {} impacts above {} MPa)",
         ct.k_impacts,

@@ -8,6 +8,7 @@ use super::inputs::{self, rel_path};
 use super::style::{self, font, frame, Footer, Frame, Heading, HouseMesh, LogXChart, PlotResult};
 use super::{Ctx, Rendered};
 use crate::dem::law::LawKind;
+use crate::process::stats::{mean, sample_sd};
 use anyhow::{bail, Context, Result};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -214,11 +215,7 @@ pub fn panels(samples: &[Sample]) -> Vec<Panel> {
 
 /// Mean and sample standard deviation (None for a single value).
 pub fn mean_sd(v: &[f64]) -> (f64, Option<f64>) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let sd =
-        (v.len() > 1).then(|| (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
-    (m, sd)
+    (mean(v), (v.len() > 1).then(|| sample_sd(v)))
 }
 
 /// One setting against the finest of its panel.

@@ -62,7 +62,8 @@ pub fn condition_in(
     let (settle, vib) = (0.4, 1.0);
     let ff = ff_of(d_mm, balls);
     let area = "force_hertz";
-    let summary = json!({
+    // The schema's template with this run's keys (the other keys a real run's).
+    let summary = crate::process::summary_schema::fixture::patched(json!({
         "condition": {"d_mm": d_mm, "balls": balls, "mass_g": balls as f64 * 6000.0 * std::f64::consts::PI / 6.0 * (d_mm * 1e-3_f64).powi(3) * 1e3,
             "ff": ff, "ff_convention": "test", "amplitude_m": 0.04, "frequency_hz": 20.0,
             "chamber_radius_m": 0.02, "chamber_height_m": 0.04, "law": law, "area_definition": area},
@@ -77,7 +78,7 @@ pub fn condition_in(
         "bottom": {"impacts": 500, "bottom_impacts_per_s": 500.0, "stress_peak_mpa": dist(stress_mean),
             "ke_at_collision_rel_j_per_s": 1.0, "ke_at_collision_lab_j_per_s": 1.0},
         "ball_ball": {"impacts_per_s": 1000.0, "ke_at_collision_j_per_s": 2.0}
-    });
+    }));
     fs::write(
         dir.join("summary.json"),
         serde_json::to_string_pretty(&summary).unwrap(),
@@ -205,8 +206,8 @@ pub fn dem_tree(root: &Path) {
 /// (`substrate_map.csv` and `summary.json` with its `substrate` block), made by the
 /// process module itself from synthetic impacts denser towards the centre.
 pub fn substrate_tree(root: &Path) {
-    use crate::process::output::SubstrateOut;
     use crate::process::substrate::{substrate_map, write_map_csv, ImpactSample, MapOptions};
+    use crate::process::summary_schema::SubstrateOut;
     let dir = root.join(super::inputs::SUBSTRATE_RUN);
     fs::create_dir_all(&dir).unwrap();
     let (wall, d, window) = (0.02, 0.005, 0.5);

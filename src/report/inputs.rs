@@ -5,8 +5,8 @@
 
 use crate::adhesion::summary::LoadedSummary;
 use crate::process::impact_histogram::{self, ImpactHistogram};
+use crate::process::summary_schema::{ConditionOut, RunOut, SubstrateOut, Summary};
 use anyhow::{bail, Context, Result};
-use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// Where the report reads its DEM runs: the paper's cross, one directory per law.
@@ -32,65 +32,6 @@ pub const CONVERGENCE_CMD: &str = "bench/convergence/run.sh";
 /// Contact laws the sweep is expected to cover.
 pub const EXPECTED_LAWS: [&str; 2] = ["hertz", "linear"];
 
-/// The `run` keys the report uses beyond the adhesion module's struct.
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-pub struct RunExtra {
-    #[serde(default)]
-    pub settle_s: Option<f64>,
-    #[serde(default)]
-    pub vibration_s: Option<f64>,
-    #[serde(default)]
-    pub simulated_s: Option<f64>,
-    #[serde(default)]
-    pub window_s: Option<f64>,
-    #[serde(default)]
-    pub version: Option<String>,
-    #[serde(default)]
-    pub seed: Option<u64>,
-    #[serde(default)]
-    pub steps_per_contact: Option<f64>,
-}
-
-/// The `condition` keys the report uses beyond the adhesion module's struct.
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-pub struct ConditionExtra {
-    #[serde(default)]
-    pub chamber_radius_m: Option<f64>,
-    #[serde(default)]
-    pub chamber_height_m: Option<f64>,
-}
-
-/// The `substrate` keys the report uses beyond the adhesion module's struct.
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-pub struct SubstrateExtra {
-    #[serde(default)]
-    pub uniformity_cv_rings: Option<f64>,
-    #[serde(default)]
-    pub coverage_time_s: Option<CoverageBounds>,
-}
-
-/// `substrate.coverage_time_s` bounds from the window length (s), and the share of the
-/// disc that can be covered at all (bins without a qualifying impact never are).
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-pub struct CoverageBounds {
-    #[serde(default)]
-    pub attainable_share: Option<f64>,
-    #[serde(default)]
-    pub lower: Option<f64>,
-    #[serde(default)]
-    pub upper: Option<f64>,
-}
-
-#[derive(Default, Deserialize)]
-struct RawSummary {
-    #[serde(default)]
-    condition: ConditionExtra,
-    #[serde(default)]
-    run: RunExtra,
-    #[serde(default)]
-    substrate: Option<SubstrateExtra>,
-}
-
 /// One simulated condition: its directory and summary.
 #[derive(Clone, Debug)]
 pub struct Run {
@@ -99,29 +40,26 @@ pub struct Run {
     /// The directory relative to the repository root (for footers), `/`-separated.
     pub rel: String,
     pub loaded: LoadedSummary,
-    pub extra: RunExtra,
-    pub chamber: ConditionExtra,
-    pub substrate: SubstrateExtra,
 }
 
 impl Run {
     pub fn law(&self) -> &str {
-        &self.loaded.summary.condition.law
+        self.loaded.summary.condition.law.name()
     }
-    /// Chamber radius, m (summary, else the shipped default).
+    /// The summary's `run` block.
+    pub fn run(&self) -> &RunOut {
+        &self.loaded.summary.run
+    }
+    /// Chamber radius, m.
     pub fn radius_m(&self) -> f64 {
-        self.chamber
-            .chamber_radius_m
-            .unwrap_or(crate::consts::CHAMBER_RADIUS_M)
+        self.loaded.summary.condition.chamber_radius_m
     }
-    /// Chamber height, m (summary, else the shipped default).
+    /// Chamber height, m.
     pub fn height_m(&self) -> f64 {
-        self.chamber
-            .chamber_height_m
-            .unwrap_or(crate::consts::CHAMBER_HEIGHT_M)
+        self.loaded.summary.condition.chamber_height_m
     }
     pub fn area(&self) -> &str {
-        &self.loaded.summary.condition.area_definition
+        self.loaded.summary.condition.area_definition.name()
     }
     pub fn d_mm(&self) -> f64 {
         self.loaded.summary.condition.d_mm
@@ -194,18 +132,11 @@ pub fn load_runs(root: &Path, rel: &str) -> Result<Vec<Run>> {
     let mut runs: Vec<Run> = loaded
         .into_iter()
         .map(|l| {
-            let raw = std::fs::read(&l.path)
-                .ok()
-                .and_then(|b| serde_json::from_slice::<RawSummary>(&b).ok())
-                .unwrap_or_default();
             let d = l.path.parent().map(Path::to_path_buf).unwrap_or_default();
             Run {
                 rel: rel_path(root, &d),
                 dir: d,
                 loaded: l,
-                extra: raw.run,
-                chamber: raw.condition,
-                substrate: raw.substrate.unwrap_or_default(),
             }
         })
         .collect();
@@ -567,54 +498,14 @@ pub struct SubstrateBin {
     pub coverage_rate_per_s: Option<f64>,
 }
 
-/// `summary.json` `substrate` (the keys the report uses).
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-pub struct SubstrateBlock {
-    pub rings: usize,
-    pub sectors: usize,
-    pub window_s: f64,
-    pub disc_radius_m: f64,
-    pub chamber_radius_m: f64,
-    pub rim_share_never_hit: f64,
-    pub impacts: usize,
-    pub impacts_per_s_per_m2: f64,
-    #[serde(default)]
-    pub impacts_outside_disc: Option<usize>,
-    #[serde(default)]
-    pub impact_radius_max_m: Option<f64>,
-    pub uniformity_cv: f64,
-    pub uniformity_cv_rings: f64,
-    #[serde(default)]
-    pub centre_to_edge_ratio: Option<f64>,
-    pub coverage_time_s: crate::process::substrate::CoverageTime,
-}
-
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-pub struct SubstrateCondition {
-    pub d_mm: f64,
-    pub balls: usize,
-    pub ff: f64,
-    pub law: String,
-    pub area_definition: String,
-}
-
-#[derive(Deserialize)]
-struct RawSubstrateSummary {
-    condition: SubstrateCondition,
-    #[serde(default)]
-    run: RunExtra,
-    #[serde(default)]
-    substrate: Option<SubstrateBlock>,
-}
-
 /// A run's substrate map: its bins and `summary.json`'s blocks.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Substrate {
     /// The run directory relative to the repository root, `/`-separated.
     pub rel: String,
-    pub condition: SubstrateCondition,
-    pub run: RunExtra,
-    pub summary: SubstrateBlock,
+    pub condition: ConditionOut,
+    pub run: RunOut,
+    pub summary: SubstrateOut,
     pub bins: Vec<SubstrateBin>,
 }
 
@@ -635,7 +526,7 @@ pub fn load_substrate(root: &Path, rel: &str, cmd: &str) -> Result<Substrate> {
         bail!("{shown} not found: run `{cmd}` to produce it");
     }
     let bytes = std::fs::read(&p).with_context(|| format!("cannot read {shown}"))?;
-    let raw: RawSubstrateSummary = serde_json::from_slice(&bytes)
+    let raw: Summary = serde_json::from_slice(&bytes)
         .with_context(|| format!("{shown}: not a bic summary; rerun `{cmd}` with this bic"))?;
     let Some(summary) = raw.substrate else {
         bail!("{shown} has no `substrate` block (the map could not be made, see run.warnings): rerun `{cmd}`");

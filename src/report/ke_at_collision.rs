@@ -84,7 +84,7 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
     let subtitle = format!(
         "Share of the {} top-surface impacts of the statistics window ({} s, {} Hz) per 1/{BINS_PER_DECADE}-decade bin of the ball's translational kinetic energy at onset; lab frame ½ m v², relative ½ m (v − v_wall)²",
         style::fmt_num(hist.impacts as f64),
-        run.extra.window_s.map_or("n/a".into(), style::fmt_num),
+        style::fmt_num(run.run().window_s),
         style::fmt_num(c.frequency_hz)
     );
     let heading = Heading {
@@ -126,13 +126,11 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
 
 /// The provenance footer: the run's summary and histogram, its bic version and seed.
 fn footer(run: &Run) -> Footer {
-    let mut notes = vec![];
-    if let Some(v) = &run.extra.version {
-        notes.push(format!(
-            "DEM run by bic {v}, seed {}; sums per second over the statistics window from summary.json",
-            run.extra.seed.map_or("n/a".into(), |s| s.to_string()),
-        ));
-    }
+    let notes = vec![format!(
+        "DEM run by bic {}, seed {}; sums per second over the statistics window from summary.json",
+        run.run().version,
+        run.run().seed,
+    )];
     Footer {
         files: vec![run.summary_file(), run.file(impact_histogram::FILE)],
         law: run.law().into(),
@@ -156,7 +154,7 @@ fn sums_lines(run: &Run) -> Vec<String> {
         ),
         format!(
             "top impacts: {} /s; paper (5 mm, 19 %): 94 J in 1 s",
-            style::fmt_num(top.impacts_per_s)
+            style::fmt_num(top.impacts_per_s())
         ),
     ]
 }
@@ -182,7 +180,7 @@ fn numbers(run: &Run, hist: &ImpactHistogram) -> super::Table {
             ],
             vec![
                 "top impacts per s".into(),
-                style::fmt_num(top.impacts_per_s),
+                style::fmt_num(top.impacts_per_s()),
             ],
             vec![
                 "impacts in the window (histogram)".into(),

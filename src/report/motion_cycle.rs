@@ -49,16 +49,11 @@ pub fn draw(run: &Run, out: &Path) -> Result<Rendered> {
         style::fmt_num(c.frequency_hz),
         style::fmt_num(c.amplitude_m * 1e3)
     );
-    let mut notes = vec![];
-    if let Some(v) = &run.extra.version {
-        notes.push(format!(
-            "DEM run by bic {v}, seed {}",
-            run.extra
-                .seed
-                .map(|s| s.to_string())
-                .unwrap_or("n/a".into())
-        ));
-    }
+    let notes = vec![format!(
+        "DEM run by bic {}, seed {}",
+        run.run().version,
+        run.run().seed
+    )];
     let footer = Footer {
         files: vec![run.summary_file(), run.file("snapshots.csv")],
         law: run.law().to_string(),

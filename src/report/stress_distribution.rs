@@ -53,7 +53,7 @@ impl Group<'_> {
         self.runs.iter().map(|r| r.1.impacts).sum()
     }
     pub fn seeds(&self) -> Vec<u64> {
-        self.runs.iter().filter_map(|r| r.0.extra.seed).collect()
+        self.runs.iter().map(|r| r.0.run().seed).collect()
     }
 }
 
@@ -74,7 +74,7 @@ pub fn groups<'a>(cross: &[&'a Run], extra: &'a [Run]) -> Result<(Vec<Group<'a>>
             runs.push((run, load_histogram(run)?));
         }
         for r in extra.iter().filter(same).filter(|r| has(r)) {
-            if !runs.iter().any(|(x, _)| x.extra.seed == r.extra.seed) {
+            if !runs.iter().any(|(x, _)| x.run().seed == r.run().seed) {
                 runs.push((r, load_histogram(r)?));
             }
         }
@@ -82,7 +82,7 @@ pub fn groups<'a>(cross: &[&'a Run], extra: &'a [Run]) -> Result<(Vec<Group<'a>>
             missing.push(run.file(impact_histogram::FILE));
             continue;
         }
-        runs.sort_by_key(|(r, _)| (r.extra.seed, r.rel.clone()));
+        runs.sort_by_key(|(r, _)| (r.run().seed, r.rel.clone()));
         out.push(Group {
             law: run.law().to_string(),
             runs,
@@ -274,11 +274,7 @@ fn footer(
             areas.push(r.area().to_string());
         }
         if !r.rel.starts_with(inputs::DEM_DIR) {
-            others.push(format!(
-                "{}/seed {}",
-                r.rel,
-                r.extra.seed.map_or("?".into(), |s| s.to_string())
-            ));
+            others.push(format!("{}/seed {}", r.rel, r.run().seed));
         }
     }
     let mut notes = vec![

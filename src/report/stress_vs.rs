@@ -7,6 +7,7 @@ use super::inputs::{self, series_gaps, Dem, Run, SeriesGaps, SeriesKind};
 use super::style::HouseMesh;
 use super::style::{self, font, frame, legend_panel, Area, Footer, Heading, Mark, PlotResult};
 use super::{Ctx, Rendered, Table};
+use crate::process::stats;
 use anyhow::{bail, Result};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::CoordTranslate;
@@ -150,8 +151,8 @@ fn gather<'a>(dem: &'a Dem, design: &'a [Run], timed: &'a [Run], kind: SeriesKin
                 s.sources.push(format!(
                     "{law} 1 mm: {} (one seed, {} s of vibration, statistics over the last {} s)",
                     r.rel,
-                    style::fmt_num(r.extra.vibration_s.unwrap_or(f64::NAN)),
-                    style::fmt_num(r.extra.window_s.unwrap_or(f64::NAN))
+                    style::fmt_num(r.run().vibration_s),
+                    style::fmt_num(r.run().window_s)
                 ));
                 nodes.insert(0, vec![r]);
             }
@@ -215,7 +216,7 @@ fn stat_points(nodes: &[Vec<&Run>], kind: SeriesKind, stat: &str) -> (Vec<(f64, 
             SeriesKind::D => g[0].d_mm(),
             SeriesKind::Ff => g[0].ff() * 100.0,
         };
-        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let mean = stats::mean(&v);
         points.push((x, mean));
         if v.len() > 1 {
             let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
@@ -232,10 +233,7 @@ fn stat_value(r: &Run, stat: &str) -> f64 {
     let s = &top.stress_peak_mpa;
     match stat {
         "mean" => s.mean,
-        "fast mean" => top
-            .fast_impacts
-            .as_ref()
-            .map_or(f64::NAN, |f| f.stress_peak_mpa.mean),
+        "fast mean" => top.fast_impacts.stress_peak_mpa.mean,
         "p99" => s.p99,
         _ => s.max,
     }
@@ -392,7 +390,7 @@ fn numbers(series: &Series) -> Table {
             let r = g[0];
             let mean = |stat| {
                 let v: Vec<f64> = g.iter().map(|r| stat_value(r, stat)).collect();
-                v.iter().sum::<f64>() / v.len() as f64
+                stats::mean(&v)
             };
             let fast = mean("fast mean");
             numbers.rows.push(vec![

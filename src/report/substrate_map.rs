@@ -7,6 +7,7 @@
 use super::inputs::{self, Substrate, SubstrateBin};
 use super::style::{self, font, frame, Footer, Frame, Heading, LinearChart, PlotResult};
 use super::{Ctx, Rendered};
+use crate::process::summary_schema::SubstrateOut;
 use anyhow::Result;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -113,8 +114,8 @@ fn opt(v: Option<f64>, unit: &str) -> String {
 }
 
 /// The coverage-time line: value [lower, upper] and the thresholds.
-fn coverage_text(s: &inputs::SubstrateBlock) -> String {
-    let c = &s.coverage_time_s;
+fn coverage_text(s: &SubstrateOut) -> String {
+    let c = &s.map.coverage_time_s;
     format!(
         "coverage time {} [{}, {}] ({:.0} % bounds from the window) for {:.0} % of the disc hit by k = {} impact{} of peak stress ≥ σ* = {} MPa",
         opt(c.value, " s"),
@@ -145,7 +146,7 @@ fn draw(sub: &Substrate, out: &Path) -> Result<Rendered> {
     );
     let title = format!(
         "Where the substrate is hit — top surface seen from above, {label}, {} law",
-        c.law
+        c.law.name()
     );
     let subtitle = subtitle(s);
     let heading = Heading {
@@ -177,18 +178,18 @@ fn draw(sub: &Substrate, out: &Path) -> Result<Rendered> {
         title,
         explanation: format!(
             "Top surface seen from above ({label}, {} law): impact density and mean per-impact peak stress per bin of the substrate map, the reachable disc r ≤ R − d/2, the chamber wall and the never-hit rim; uniformity CV {} (bins) / {} (rings), {}.",
-            c.law,
-            style::fmt_num(s.uniformity_cv),
-            style::fmt_num(s.uniformity_cv_rings),
+            c.law.name(),
+            style::fmt_num(s.map.uniformity_cv),
+            style::fmt_num(s.map.uniformity_cv_rings),
             coverage_text(s)
         ),
         texts,
         numbers: super::Table {
             header: vec!["quantity".into(), "value".into()],
             rows: vec![
-                vec!["uniformity CV (bins)".into(), style::fmt_num(s.uniformity_cv)],
-                vec!["uniformity CV (rings)".into(), style::fmt_num(s.uniformity_cv_rings)],
-                vec!["centre-to-edge density ratio".into(), s.centre_to_edge_ratio.map_or("n/a".into(), style::fmt_num)],
+                vec!["uniformity CV (bins)".into(), style::fmt_num(s.map.uniformity_cv)],
+                vec!["uniformity CV (rings)".into(), style::fmt_num(s.map.uniformity_cv_rings)],
+                vec!["centre-to-edge density ratio".into(), s.map.centre_to_edge_ratio.map_or("n/a".into(), style::fmt_num)],
                 vec!["rim never hit, % of the top surface".into(), format!("{:.1}", s.rim_share_never_hit * 100.0)],
                 vec!["coverage time".into(), coverage_text(s)],
             ],
@@ -198,21 +199,21 @@ fn draw(sub: &Substrate, out: &Path) -> Result<Rendered> {
 }
 
 /// The subtitle: impacts and density, the bins, uniformity and coverage time.
-fn subtitle(s: &inputs::SubstrateBlock) -> String {
-    let centre_edge = match s.centre_to_edge_ratio {
+fn subtitle(s: &SubstrateOut) -> String {
+    let centre_edge = match s.map.centre_to_edge_ratio {
         Some(r) => style::fmt_num(r),
         None => "n/a (outer ring never hit)".into(),
     };
     format!(
         "{} top impacts in the {} s statistics window (mean density {} per s and mm²), {} equal-area rings × {} sectors over the reachable disc r ≤ R − d/2 = {} mm. Uniformity of the impact density: CV over the bins {}, over the rings {}; centre-to-edge density ratio {centre_edge}; {}.",
-        style::fmt_num(s.impacts as f64),
-        style::fmt_num(s.window_s),
-        style::fmt_num(s.impacts_per_s_per_m2 * 1e-6),
-        s.rings,
-        s.sectors,
-        style::fmt_num(s.disc_radius_m * 1e3),
-        style::fmt_num(s.uniformity_cv),
-        style::fmt_num(s.uniformity_cv_rings),
+        style::fmt_num(s.map.impacts as f64),
+        style::fmt_num(s.map.window_s),
+        style::fmt_num(s.map.impacts_per_s_per_m2 * 1e-6),
+        s.map.rings,
+        s.map.sectors,
+        style::fmt_num(s.map.disc_radius_m * 1e3),
+        style::fmt_num(s.map.uniformity_cv),
+        style::fmt_num(s.map.uniformity_cv_rings),
         coverage_text(s)
     )
 }
@@ -224,43 +225,42 @@ fn footer(sub: &Substrate) -> Footer {
     let c = &sub.condition;
     let mut notes = vec![format!(
         "DEM bic {}{}; stress: per-impact peak, {} area; coverage model: {}",
-        sub.run.version.as_deref().unwrap_or("?"),
-        sub.run
-            .seed
-            .map(|x| format!(", seed {x}"))
-            .unwrap_or_default(),
-        c.area_definition,
-        s.coverage_time_s
+        sub.run.version,
+        format!(", seed {}", sub.run.seed),
+        c.area_definition.name(),
+        s.map
+            .coverage_time_s
             .model
             .split(':')
             .next()
             .unwrap_or_default()
     )];
-    if let Some(n) = s.impacts_outside_disc.filter(|n| *n > 0) {
+    let n = s.map.impacts_outside_disc;
+    if n > 0 {
         notes.push(format!(
-            "{} impacts at r > {} mm (farthest {}) are counted in the outer ring",
+            "{} impacts at r > {} mm (farthest {} mm) are counted in the outer ring",
             style::fmt_num(n as f64),
-            style::fmt_num(s.disc_radius_m * 1e3),
-            opt(s.impact_radius_max_m.map(|r| r * 1e3), " mm")
+            style::fmt_num(s.map.disc_radius_m * 1e3),
+            style::fmt_num(s.map.impact_radius_max_m * 1e3)
         ));
     }
-    if let Some(n) = &s.coverage_time_s.note {
+    if let Some(n) = &s.map.coverage_time_s.note {
         notes.push(format!("Coverage note: {n}"));
     }
     let mut missing = vec![];
-    if sub.bins.len() != s.rings * s.sectors {
+    if sub.bins.len() != s.map.rings * s.map.sectors {
         missing.push(format!(
             "{} bins in {} (summary: {} × {})",
             sub.bins.len(),
             sub.file("substrate_map.csv"),
-            s.rings,
-            s.sectors
+            s.map.rings,
+            s.map.sectors
         ));
     }
     Footer {
         files: vec![sub.file("substrate_map.csv"), sub.file("summary.json")],
-        law: c.law.clone(),
-        area: c.area_definition.clone(),
+        law: c.law.name().into(),
+        area: c.area_definition.name().into(),
         notes,
         missing,
     }
@@ -270,16 +270,16 @@ fn footer(sub: &Substrate) -> Footer {
 /// (when any) the bins with no impact.
 fn draw_legend_strip(fr: &mut Frame, legend: &style::Area, sub: &Substrate) -> Result<()> {
     let s = &sub.summary;
-    let (disc_mm, wall_mm) = (s.disc_radius_m * 1e3, s.chamber_radius_m * 1e3);
+    let (disc_mm, wall_mm) = (s.map.disc_radius_m * 1e3, s.chamber_radius_m * 1e3);
     let empty = sub.bins.iter().filter(|b| b.impacts == 0).count();
     let st = font(15.0).pos(Pos::new(HPos::Left, VPos::Center));
     let cy = (LEGEND_H / 2) as i32;
     let mut entries: Vec<(String, Key)> = vec![
         (
             format!(
-                "reachable disc r ≤ R − d/2 = {} mm (farthest impact {})",
+                "reachable disc r ≤ R − d/2 = {} mm (farthest impact {} mm)",
                 style::fmt_num(disc_mm),
-                opt(s.impact_radius_max_m.map(|r| r * 1e3), " mm")
+                style::fmt_num(s.map.impact_radius_max_m * 1e3)
             ),
             Key::Line(BLACK, 2),
         ),
@@ -372,7 +372,7 @@ fn draw_bins(
     vr: Option<(f64, f64)>,
 ) -> Result<()> {
     let s = &sub.summary;
-    let (disc_mm, wall_mm) = (s.disc_radius_m * 1e3, s.chamber_radius_m * 1e3);
+    let (disc_mm, wall_mm) = (s.map.disc_radius_m * 1e3, s.chamber_radius_m * 1e3);
     // Never-hit rim between the reachable disc and the wall.
     let rim = 72;
     ch.draw_series((0..rim).map(|k| {

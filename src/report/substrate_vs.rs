@@ -10,6 +10,8 @@ use super::inputs::{self, Run, SeriesKind, DESIGN_CMD, DESIGN_DIR};
 use super::style::{self, frame, legend_panel, Footer, Heading, HouseMesh, Mark};
 use super::style::{Area, PlotResult};
 use super::{Ctx, Rendered, Table};
+use crate::process::stats::mean;
+use crate::process::substrate::{CoverageTime, SubstrateSummary};
 use anyhow::{bail, Result};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
@@ -40,7 +42,7 @@ impl Spread {
     /// Mean of `v`, bar from `lo` to `hi` (None when `v` is empty).
     fn of(v: &[f64], lo: f64, hi: f64) -> Option<Spread> {
         (!v.is_empty()).then(|| Spread {
-            mean: v.iter().sum::<f64>() / v.len() as f64,
+            mean: mean(v),
             lo,
             hi,
         })
@@ -87,25 +89,29 @@ pub fn nodes<'a>(runs: &[&'a Run], kind: SeriesKind) -> Vec<Node<'a>> {
     out
 }
 
+/// A run's substrate map summary (None: the map could not be made).
+fn sub(r: &Run) -> Option<&SubstrateSummary> {
+    r.loaded.summary.substrate.as_ref().map(|s| &s.map)
+}
+
 fn node(runs: Vec<&Run>, kind: SeriesKind) -> Option<Node<'_>> {
-    let sub = |r: &Run| r.loaded.summary.substrate.clone();
     let cv: Vec<f64> = runs
         .iter()
         .filter_map(|r| sub(r).map(|s| s.uniformity_cv))
         .collect();
     let rings: Vec<f64> = runs
         .iter()
-        .filter_map(|r| r.substrate.uniformity_cv_rings)
+        .filter_map(|r| sub(r).map(|s| s.uniformity_cv_rings))
         .collect();
     let values: Vec<Option<f64>> = runs
         .iter()
-        .map(|r| sub(r).and_then(|s| s.coverage_time_s).and_then(|c| c.value))
+        .map(|r| sub(r).and_then(|s| s.coverage_time_s.value))
         .collect();
     let coverage = if values.iter().all(Option::is_some) {
         let v: Vec<f64> = values.into_iter().flatten().collect();
-        let bound = |f: fn(&inputs::CoverageBounds) -> Option<f64>| {
+        let bound = |f: fn(&CoverageTime) -> Option<f64>| {
             runs.iter()
-                .map(|r| r.substrate.coverage_time_s.as_ref().and_then(f))
+                .map(|r| sub(r).and_then(|s| f(&s.coverage_time_s)))
                 .collect::<Option<Vec<f64>>>()
         };
         match (bound(|b| b.lower), bound(|b| b.upper)) {
@@ -271,12 +277,7 @@ fn headings(kind: SeriesKind, sets: &[LawNodes]) -> (String, String, &'static st
     let mut defs: Vec<String> = vec![];
     for n in sets.iter().flat_map(|s| &s.2) {
         for r in &n.runs {
-            let c = r
-                .loaded
-                .summary
-                .substrate
-                .as_ref()
-                .and_then(|s| s.coverage_time_s.as_ref());
+            let c = sub(r).map(|s| &s.coverage_time_s);
             if let Some(c) = c {
                 let d = format!(
                     "{} % of the reachable disc hit by k = {} impact{} of peak stress ≥ {} MPa",
@@ -357,7 +358,7 @@ fn attainable(n: &Node) -> String {
     let share = n
         .runs
         .iter()
-        .filter_map(|r| r.substrate.coverage_time_s.as_ref()?.attainable_share)
+        .filter_map(|r| Some(sub(r)?.coverage_time_s.attainable_share))
         .fold(f64::INFINITY, f64::min);
     if share.is_finite() {
         format!("{:.1} %", share * 100.0)
@@ -542,7 +543,6 @@ where
 mod tests {
     use super::*;
     use crate::report::fixtures;
-    use serde_json::json;
 
     /// A run at `rel` with a substrate block of the given uniformity and coverage time
     /// (value, lower, upper; value None: the share is not reached).
@@ -550,12 +550,13 @@ mod tests {
         fixtures::condition_in(root, rel, law, d, n, 3000.0, 1);
         let p = root.join(rel).join("summary.json");
         let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
-        v["substrate"] = json!({
-            "uniformity_cv": cv, "uniformity_cv_rings": cv / 2.0,
-            "coverage_time_s": {"value": cov[0], "lower": cov[1], "upper": cov[2],
-                "k_impacts": 1, "stress_threshold_mpa": 1000.0, "area_share": 0.95,
-                "attainable_share": if cov[0].is_some() { 1.0 } else { 0.925 }}
-        });
+        let mut sub = crate::process::summary_schema::fixture::substrate();
+        (sub.map.uniformity_cv, sub.map.uniformity_cv_rings) = (cv, cv / 2.0);
+        let c = &mut sub.map.coverage_time_s;
+        (c.value, c.lower, c.upper) = (cov[0], cov[1], cov[2]);
+        (c.k_impacts, c.stress_threshold_mpa, c.area_share) = (1, 1000.0, 0.95);
+        c.attainable_share = if cov[0].is_some() { 1.0 } else { 0.925 };
+        v["substrate"] = serde_json::to_value(sub).unwrap();
         std::fs::write(&p, serde_json::to_string(&v).unwrap()).unwrap();
     }
 
