@@ -75,8 +75,13 @@ pub struct RunOut {
     pub settle_dt_s: Option<f64>,
     pub vibration_s: f64,
     pub window_s: f64,
+    /// Wall-clock keys, not results: a summary stripped of them (as bench/identity
+    /// strips them) still reads, with zeros.
+    #[serde(default)]
     pub wall_time_s: f64,
+    #[serde(default)]
     pub particle_steps_per_s: f64,
+    #[serde(default)]
     pub threads: usize,
     pub seed: u64,
     pub version: String,
@@ -196,6 +201,22 @@ pub struct SubstrateOut {
     pub chamber_radius_m: f64,
     /// Share of the top surface outside the reachable disc, 1 - ((R - d/2) / R)^2.
     pub rim_share_never_hit: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_summary_without_its_wall_clock_keys_reads() {
+        let mut v = fixture::template();
+        let run = v["run"].as_object_mut().unwrap();
+        for k in ["wall_time_s", "particle_steps_per_s", "threads"] {
+            assert!(run.remove(k).is_some(), "{k}");
+        }
+        let s: Summary = serde_json::from_value(v).unwrap();
+        assert_eq!((s.run.wall_time_s, s.run.threads), (0.0, 0));
+    }
 }
 
 /// Test fixtures: a committed summary as the template every fixture patches, so fixtures
