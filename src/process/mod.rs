@@ -17,6 +17,7 @@ pub mod slurm;
 pub mod stats;
 pub mod stopping;
 pub mod substrate;
+pub mod summary_schema;
 pub mod sweep;
 pub mod vtk;
 
