@@ -2,7 +2,6 @@
 
 use anyhow::{bail, Result};
 use bic::dem::impact::{run_impact, ImpactSpec, Target};
-use bic::dem::law::{ContactLaw, LawConfig, LawKind};
 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
@@ -67,16 +66,7 @@ pub fn impact(a: ImpactArgs) -> Result<()> {
         if a.dt.is_some() {
             bail!("give either --dt or --paper-dt, not both");
         }
-        // The paper's rule on its linear stiffness of two equal balls (R* = d/4).
-        let linear = ContactLaw::new(
-            &LawConfig::new(LawKind::Linear),
-            &spec.material,
-            &spec.material,
-            false,
-        )?;
-        let kn = bic::dem::law::linear::kn(&linear, spec.diameter_m / 4.0);
-        let m = bic::dem::material::sphere_mass(spec.diameter_m, spec.material.density_kg_per_m3);
-        spec.dt_s = Some(bic::dem::timestep::paper_dt(m, kn));
+        spec.dt_s = Some(spec.paper_dt_s()?);
     }
     let r = run_impact(&spec)?;
     bic::dem::impact::check_small_strain(&spec, &r)?;

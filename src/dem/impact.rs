@@ -52,6 +52,20 @@ pub struct ImpactSpec {
 }
 
 impl ImpactSpec {
+    /// The paper's time step rule dt = 2 sqrt(m / Kn) on its linear stiffness of two
+    /// equal balls (R* = d / 4), for this spec's ball and material (`timestep::paper_dt`).
+    pub fn paper_dt_s(&self) -> Result<f64, Error> {
+        let linear = ContactLaw::new(
+            &LawConfig::new(LawKind::Linear),
+            &self.material,
+            &self.material,
+            false,
+        )?;
+        let kn = super::law::linear::kn(&linear, self.diameter_m / 4.0);
+        let m = super::material::sphere_mass(self.diameter_m, self.material.density_kg_per_m3);
+        Ok(timestep::paper_dt(m, kn))
+    }
+
     pub fn new(diameter_m: f64, speed_m_per_s: f64, target: Target, law: LawKind) -> Self {
         ImpactSpec {
             diameter_m,

@@ -10,7 +10,107 @@
 //! bin the values as `impacts_top.csv` prints them (onset to 1 ns, the rest to 7
 //! significant digits), so the derived file equals the written one byte for byte.
 
-use anyhow::{bail, Context, Result};
+/// Why an impact histogram or its source table cannot be read, derived or written:
+/// each names the file and, where a rebuild helps, the command that rebuilds it.
+#[derive(Debug, thiserror::Error)]
+pub enum HistogramError {
+    #[error("{shown} not found: run `{cmd}` to produce it")]
+    NotFound {
+        shown: String,
+        cmd: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot {what} {path}")]
+    Io {
+        what: &'static str,
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{shown}: {what}")]
+    Csv {
+        shown: String,
+        what: &'static str,
+        #[source]
+        source: csv::Error,
+    },
+    #[error("{shown}: columns {found:?}, expected {expected:?}: rebuild it with `{cmd}`")]
+    Header {
+        shown: String,
+        found: Vec<String>,
+        expected: Vec<&'static str>,
+        cmd: String,
+    },
+    #[error("{shown}: no column `{column}`")]
+    NoColumn { shown: String, column: &'static str },
+    #[error("{shown} line {line}: unknown quantity `{name}`; rebuild it with `{cmd}`")]
+    UnknownQuantity {
+        shown: String,
+        line: u64,
+        name: String,
+        cmd: String,
+    },
+    #[error("{shown}{}: `{column}` = {value:?} is not a {kind}", line.map_or(String::new(), |l| format!(" line {l}")))]
+    NotANumber {
+        shown: String,
+        line: Option<u64>,
+        column: &'static str,
+        value: String,
+        /// "number" or "whole number".
+        kind: &'static str,
+    },
+    #[error(transparent)]
+    Bin(Box<BinMismatch>),
+    #[error(
+        "{shown} line {line}: bins of {name} out of order or repeated: rebuild it with `{cmd}`"
+    )]
+    Order {
+        shown: String,
+        line: u64,
+        name: String,
+        cmd: String,
+    },
+    #[error(
+        "{shown}: {name} counts {counted} impacts, the file says {said}: rebuild it with `{cmd}`"
+    )]
+    Total {
+        shown: String,
+        name: &'static str,
+        counted: u64,
+        said: u64,
+        cmd: String,
+    },
+    #[error("{path}: no run.settle_s / vibration_s / window_s")]
+    Window {
+        path: String,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("{path} is not a directory")]
+    NotADirectory { path: String },
+}
+
+/// A row whose bin is not one of the grid's (boxed: the largest variant).
+#[derive(Debug, thiserror::Error)]
+#[error("{shown} line {line}: bin [{lo:e}, {hi:e}) {unit} of {name} does not match the chart's bins ({grid}): rebuild it with `{cmd}`")]
+pub struct BinMismatch {
+    pub shown: String,
+    pub line: u64,
+    pub lo: f64,
+    pub hi: f64,
+    pub unit: String,
+    pub name: String,
+    pub grid: String,
+    pub cmd: String,
+}
+
+type Result<T, E = HistogramError> = std::result::Result<T, E>;
+
+fn io_err(what: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> HistogramError {
+    let path = path.display().to_string();
+    move |source| HistogramError::Io { what, path, source }
+}
 use std::path::{Path, PathBuf};
 
 /// The file a run writes.
@@ -186,7 +286,7 @@ impl ImpactHistogram {
     }
 
     /// The CSV text: two comment lines (window, grid) and one row per non-empty slot.
-    pub fn to_csv(&self) -> Result<Vec<u8>> {
+    pub fn to_csv(&self) -> std::io::Result<Vec<u8>> {
         let mut out = format!(
             "# bic {}: per-impact histograms of the top surface (substrate), the {} impacts with onset in the statistics window (t >= {:.6} s, {} s); peak stress per area definition, KE at collision relative to the wall (ke_rel) and in the lab (ke_lab)\n\
              # bins: {BINS_PER_DECADE} a decade, [bin_lo, bin_hi) with edges 10^(k/{BINS_PER_DECADE}) of the unit; empty bins omitted; bin_lo 0: below the range, bin_hi inf: at or above it\n",
@@ -198,7 +298,7 @@ impl ImpactHistogram {
         .into_bytes();
         {
             let mut w = csv::Writer::from_writer(&mut out);
-            w.write_record(HEADER)?;
+            w.write_record(HEADER).map_err(std::io::Error::other)?;
             for (q, rows) in QUANTITIES.iter().zip(&self.counts) {
                 for &(s, c) in rows {
                     let (lo, hi) = q.edges(s);
@@ -208,7 +308,8 @@ impl ImpactHistogram {
                         format!("{lo:.6e}"),
                         format!("{hi:.6e}"),
                         c.to_string(),
-                    ])?;
+                    ])
+                    .map_err(std::io::Error::other)?;
                 }
             }
             w.flush()?;
@@ -241,8 +342,11 @@ fn same_edge(written: f64, want: f64) -> bool {
 /// Read an `impact_histogram_top.csv`; `shown` names it in errors, `cmd` is the command
 /// that rebuilds it. Every row's bin must be one of the grid's (else: a clear error).
 pub fn read(path: &Path, shown: &str, cmd: &str) -> Result<ImpactHistogram> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{shown} not found: run `{cmd}` to produce it"))?;
+    let text = std::fs::read_to_string(path).map_err(|source| HistogramError::NotFound {
+        shown: shown.into(),
+        cmd: cmd.into(),
+        source,
+    })?;
     let (mut start, mut window, mut impacts) = (f64::NAN, f64::NAN, None);
     if let Some(first) = text.lines().next().filter(|l| l.starts_with('#')) {
         // "... the N impacts with onset in the statistics window (t >= T s, W s)"
@@ -262,44 +366,58 @@ pub fn read(path: &Path, shown: &str, cmd: &str) -> Result<ImpactHistogram> {
     let mut rdr = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .from_reader(text.as_bytes());
+    let csv_err = |what| {
+        move |source| HistogramError::Csv {
+            shown: shown.into(),
+            what,
+            source,
+        }
+    };
     let h = rdr
         .headers()
-        .with_context(|| format!("{shown}: cannot read the header row"))?
+        .map_err(csv_err("cannot read the header row"))?
         .clone();
     if h.iter().collect::<Vec<_>>() != HEADER {
-        bail!(
-            "{shown}: columns {:?}, expected {:?}: rebuild it with `{cmd}`",
-            h.iter().collect::<Vec<_>>(),
-            HEADER
-        );
+        return Err(HistogramError::Header {
+            shown: shown.into(),
+            found: h.iter().map(String::from).collect(),
+            expected: HEADER.to_vec(),
+            cmd: cmd.into(),
+        });
     }
     let mut counts: Vec<Vec<(Slot, u64)>> = vec![vec![]; QUANTITIES.len()];
     for rec in rdr.records() {
-        let rec = rec.with_context(|| format!("{shown}: malformed row"))?;
+        let rec = rec.map_err(csv_err("malformed row"))?;
         let line = rec.position().map_or(0, |p| p.line());
         let (name, unit) = (&rec[0], &rec[1]);
         let k = QUANTITIES
             .iter()
             .position(|q| q.name == name)
-            .with_context(|| {
-                format!("{shown} line {line}: unknown quantity `{name}`; rebuild it with `{cmd}`")
+            .ok_or_else(|| HistogramError::UnknownQuantity {
+                shown: shown.into(),
+                line,
+                name: name.into(),
+                cmd: cmd.into(),
             })?;
         let q = &QUANTITIES[k];
-        let num = |i: usize, what: &str| -> Result<f64> {
-            rec[i].trim().parse::<f64>().with_context(|| {
-                format!(
-                    "{shown} line {line}: `{what}` = {:?} is not a number",
-                    &rec[i]
-                )
-            })
+        let not_a = |i: usize, column, kind| HistogramError::NotANumber {
+            shown: shown.into(),
+            line: Some(line),
+            column,
+            value: rec[i].to_string(),
+            kind,
+        };
+        let num = |i: usize, what| -> Result<f64> {
+            rec[i]
+                .trim()
+                .parse::<f64>()
+                .map_err(|_| not_a(i, what, "number"))
         };
         let (lo, hi) = (num(2, "bin_lo")?, num(3, "bin_hi")?);
-        let count: u64 = rec[4].trim().parse().with_context(|| {
-            format!(
-                "{shown} line {line}: `count` = {:?} is not a whole number",
-                &rec[4]
-            )
-        })?;
+        let count: u64 = rec[4]
+            .trim()
+            .parse()
+            .map_err(|_| not_a(4, "count", "whole number"))?;
         let slot = if lo == 0.0 {
             Slot::Under
         } else if hi.is_infinite() {
@@ -313,13 +431,24 @@ pub fn read(path: &Path, shown: &str, cmd: &str) -> Result<ImpactHistogram> {
             _ => true,
         };
         if unit != q.unit || !in_range || !same_edge(lo, wlo) || !same_edge(hi, whi) {
-            bail!(
-                "{shown} line {line}: bin [{lo:e}, {hi:e}) {unit} of {name} does not match the chart's bins ({}): rebuild it with `{cmd}`",
-                q.grid_words()
-            );
+            return Err(HistogramError::Bin(Box::new(BinMismatch {
+                shown: shown.into(),
+                line,
+                lo,
+                hi,
+                unit: unit.into(),
+                name: name.into(),
+                grid: q.grid_words(),
+                cmd: cmd.into(),
+            })));
         }
         if counts[k].last().is_some_and(|(s, _)| *s >= slot) {
-            bail!("{shown} line {line}: bins of {name} out of order or repeated: rebuild it with `{cmd}`");
+            return Err(HistogramError::Order {
+                shown: shown.into(),
+                line,
+                name: name.into(),
+                cmd: cmd.into(),
+            });
         }
         counts[k].push((slot, count));
     }
@@ -332,11 +461,13 @@ pub fn read(path: &Path, shown: &str, cmd: &str) -> Result<ImpactHistogram> {
     for q in &QUANTITIES {
         let t = hist.total(q.name);
         if t != hist.impacts {
-            bail!(
-                "{shown}: {} counts {t} impacts, the file says {}: rebuild it with `{cmd}`",
-                q.name,
-                hist.impacts
-            );
+            return Err(HistogramError::Total {
+                shown: shown.into(),
+                name: q.name,
+                counted: t,
+                said: hist.impacts,
+                cmd: cmd.into(),
+            });
         }
     }
     Ok(hist)
@@ -352,30 +483,51 @@ pub fn read_impacts_table(path: &Path) -> Result<Vec<ImpactValues>> {
         "ke_rel_j",
         "ke_lab_j",
     ];
-    let shown = path.display();
+    let shown = path.display().to_string();
+    let csv_err = |what| {
+        let shown = shown.clone();
+        move |source| HistogramError::Csv {
+            shown,
+            what,
+            source,
+        }
+    };
     let mut rdr = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .from_path(path)
-        .with_context(|| format!("cannot read {shown}"))?;
-    let h = rdr.headers()?.clone();
+        .map_err(csv_err("cannot read it"))?;
+    let h = rdr
+        .headers()
+        .map_err(csv_err("cannot read the header row"))?
+        .clone();
     let idx: Vec<usize> = cols
         .iter()
         .map(|c| {
             h.iter()
                 .position(|x| x.trim() == *c)
-                .with_context(|| format!("{shown}: no column `{c}`"))
+                .ok_or_else(|| HistogramError::NoColumn {
+                    shown: shown.clone(),
+                    column: c,
+                })
         })
         .collect::<Result<_>>()?;
     let mut out = vec![];
     for rec in rdr.records() {
-        let rec = rec.with_context(|| format!("{shown}: malformed row"))?;
+        let rec = rec.map_err(csv_err("malformed row"))?;
         let v: Vec<f64> = idx
             .iter()
-            .map(|&i| {
+            .zip(cols)
+            .map(|(&i, column)| {
                 rec[i]
                     .trim()
                     .parse::<f64>()
-                    .with_context(|| format!("{shown}: {:?} is not a number", &rec[i]))
+                    .map_err(|_| HistogramError::NotANumber {
+                        shown: shown.clone(),
+                        line: rec.position().map(|p| p.line()),
+                        column,
+                        value: rec[i].to_string(),
+                        kind: "number",
+                    })
             })
             .collect::<Result<_>>()?;
         out.push(ImpactValues {
@@ -403,16 +555,19 @@ struct WindowSummary {
 pub fn derive_in(dir: &Path) -> Result<PathBuf> {
     let sp = dir.join("summary.json");
     let s: WindowSummary = serde_json::from_slice(
-        &std::fs::read(&sp).with_context(|| format!("cannot read {}", sp.display()))?,
+        &std::fs::read(&sp).map_err(io_err("read", &sp))?,
     )
-    .with_context(|| format!("{}: no run.settle_s / vibration_s / window_s", sp.display()))?;
+    .map_err(|source| HistogramError::Window {
+        path: sp.display().to_string(),
+        source,
+    })?;
     let r = s.run;
     let impacts = read_impacts_table(&dir.join("impacts_top.csv"))?;
     let h =
         ImpactHistogram::of_impacts(impacts, r.settle_s + r.vibration_s - r.window_s, r.window_s);
     let out = dir.join(FILE);
-    crate::io::atomic_write(&out, &h.to_csv()?)
-        .with_context(|| format!("cannot write {}", out.display()))?;
+    let bytes = h.to_csv().map_err(io_err("write", &out))?;
+    crate::io::atomic_write(&out, &bytes).map_err(io_err("write", &out))?;
     Ok(out)
 }
 
@@ -420,7 +575,9 @@ pub fn derive_in(dir: &Path) -> Result<PathBuf> {
 /// `summary.json` and `impacts_top.csv`, in sorted order; returns the files written.
 pub fn derive_tree(root: &Path) -> Result<Vec<PathBuf>> {
     if !root.is_dir() {
-        bail!("{} is not a directory", root.display());
+        return Err(HistogramError::NotADirectory {
+            path: root.display().to_string(),
+        });
     }
     let mut dirs = vec![];
     let mut stack = vec![root.to_path_buf()];
@@ -428,8 +585,8 @@ pub fn derive_tree(root: &Path) -> Result<Vec<PathBuf>> {
         if d.join("summary.json").is_file() && d.join("impacts_top.csv").is_file() {
             dirs.push(d.clone());
         }
-        for e in std::fs::read_dir(&d).with_context(|| format!("cannot list {}", d.display()))? {
-            let p = e?.path();
+        for e in std::fs::read_dir(&d).map_err(io_err("list", &d))? {
+            let p = e.map_err(io_err("list", &d))?.path();
             if p.is_dir() {
                 stack.push(p);
             }

@@ -208,7 +208,7 @@ pub fn load_histogram(run: &Run) -> Result<ImpactHistogram> {
             run.file(file)
         );
     }
-    impact_histogram::read(&p, &run.file(file), &cmd)
+    Ok(impact_histogram::read(&p, &run.file(file), &cmd)?)
 }
 
 fn rel(a: f64, b: f64) -> f64 {

@@ -262,7 +262,7 @@ pub fn command(
     histograms: Option<&Path>,
 ) -> Result<Vec<PathBuf>> {
     if let Some(dir) = histograms {
-        return crate::process::impact_histogram::derive_tree(dir);
+        return Ok(crate::process::impact_histogram::derive_tree(dir)?);
     }
     check_root(root)?;
     match card {
