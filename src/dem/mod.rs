@@ -1,19 +1,19 @@
 //! Discrete element method engine: spheres, contact laws, walls, neighbour search,
 //! integration. Knows nothing about coating, recording or adhesion.
 
-pub mod contact_state;
+pub(crate) mod contact_state;
 pub mod error;
-pub mod frame;
+pub(crate) mod frame;
 pub mod impact;
-pub mod integrate;
-pub mod kernel;
-pub mod lane;
+pub(crate) mod integrate;
+pub(crate) mod kernel;
+pub(crate) mod lane;
 pub mod law;
 pub mod material;
-pub mod narrow;
+pub(crate) mod narrow;
 pub mod neighbors;
 pub mod preset;
-pub mod simd;
+pub(crate) mod simd;
 pub mod state;
 pub mod stress;
 pub mod team;
