@@ -88,7 +88,19 @@ impl ContactModel for Hertz {
         v: f64,
         t: &mut ImpactTheory,
     ) {
-        let (a, b, c) = hertz_elastic_impact(m_eff, r_eff, law.e_star_pa, v);
+        let (a, _, c) = hertz_elastic_impact(m_eff, r_eff, law.e_star_pa, v);
+        // The peak force is the law's own elastic force at the peak overlap (vn = 0
+        // there), through the same `normal` the engine runs: one formula, not a copy.
+        let k = self.coefs(law, r_eff, r_eff, m_eff);
+        let at_peak = LawConst {
+            k,
+            friction: law.friction,
+            clip: false,
+            dt: 0.0,
+            e_star_pa: law.e_star_pa,
+            yield_pressure_pa: f64::INFINITY,
+        };
+        let b = <Hertz as ContactForce>::normal::<f64>(&at_peak, a, 0.0, 0.0).fn_n;
         t.law = Some(
             LawTheory::new("elastic Hertz theory")
                 .with("hertz_max_overlap_m", "overlap", a, "m", Shown::Sci(4))
