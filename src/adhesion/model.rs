@@ -975,9 +975,7 @@ impl fmt::Display for AdhesionModel {
 }
 
 #[cfg(test)]
-#[path = "model_tests.rs"]
 pub(crate) mod tests;
 
 #[cfg(test)]
-#[path = "recovery_tests.rs"]
 mod recovery_tests;

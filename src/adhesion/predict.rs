@@ -1453,5 +1453,4 @@ pub fn required_features(model: &AdhesionModel) -> Vec<Feature> {
 }
 
 #[cfg(test)]
-#[path = "predict_tests.rs"]
 mod tests;

@@ -352,5 +352,4 @@ pub fn conditions_csv(s: &[Suggestion], seeds: u32, series: &str, header_comment
 }
 
 #[cfg(test)]
-#[path = "suggest_tests.rs"]
 mod tests;

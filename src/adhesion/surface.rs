@@ -1027,5 +1027,4 @@ impl fmt::Display for DemSurface {
 }
 
 #[cfg(test)]
-#[path = "surface_tests.rs"]
 mod tests;

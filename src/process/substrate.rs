@@ -1020,5 +1020,4 @@ pub fn write_map_csv(map: &SubstrateMap, path: &Path) -> std::io::Result<()> {
 }
 
 #[cfg(test)]
-#[path = "substrate_tests.rs"]
 mod tests;

@@ -665,5 +665,4 @@ fn disc_vtp(d: &DiscCells, z: f64, field: &str) -> io::Result<String> {
 }
 
 #[cfg(test)]
-#[path = "vtk_tests.rs"]
 mod tests;
