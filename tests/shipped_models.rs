@@ -336,7 +336,7 @@ fn generating_law() -> bic::adhesion::IllustrativeLaw {
 /// two checks that leave each node out of the surrogate:
 /// 1. Shipped model: the generating law at the node's own mean peak stress lies inside
 ///    the predicted 95 % interval at >= 85 % of the nodes inside the design.
-/// 2. Recovery (the regression's recovery test, `adhesion::recovery_tests`, extended to
+/// 2. Recovery (the regression's recovery test, `adhesion::model::recovery_tests`, extended to
 ///    the combined interval): the nodes are split into two alternating halves; adhesion
 ///    is drawn from the known law + N(0, 1) at one half, the regression fitted as `bic
 ///    fit` does it, and at each node of the other half (surrogate refitted without it)
