@@ -299,9 +299,7 @@ fn recommend_excludes_what_cannot_cover_and_orders_as_asked() {
 
 /// Each shipped node left out in turn: the surface without it (surrogate refitted), in
 /// parallel. Shared by the two combined-interval tests below.
-fn leave_one_out_surfaces(
-    shipped: &bic::adhesion::DemSurface,
-) -> Vec<(usize, bic::adhesion::DemSurface)> {
+fn leave_one_out_surfaces(shipped: &bic::adhesion::DemSurface) -> Vec<bic::adhesion::DemSurface> {
     use bic::adhesion::surface::fit_surrogate;
     use rayon::prelude::*;
     let features: Vec<_> = shipped.loo.keys().copied().collect();
@@ -311,7 +309,7 @@ fn leave_one_out_surfaces(
             let mut s = shipped.clone();
             s.nodes.remove(i);
             s.surrogate = fit_surrogate(&s.bounds, &s.nodes, &features);
-            (i, s)
+            s
         })
         .collect()
 }
@@ -354,12 +352,12 @@ fn combined_interval_recovers_a_known_law_at_held_out_nodes() {
     let law = generating_law();
     let law_mpa = |mean_pa: f64| law.intercept_mpa + law.slope_mpa_per_gpa * mean_pa / 1e9;
     let loo = leave_one_out_surfaces(&shipped);
-    let indices: Vec<_> = loo.iter().map(|(i, s)| (*i, s.index().unwrap())).collect();
+    // loo[i] leaves node i out.
+    let indices: Vec<_> = loo.iter().map(|s| s.index().unwrap()).collect();
     let predict_at = |i: usize, model: &bic::adhesion::AdhesionModel| {
         let n = &shipped.nodes[i];
         let c = paper_condition(n.d_m, Amount::Balls(n.balls)).ok()?;
-        let ix = &indices.iter().find(|(k, _)| *k == i)?.1;
-        predict(&c, model, ix).ok()?.adhesion_mpa
+        predict(&c, model, &indices[i]).ok()?.adhesion_mpa
     };
     // 1. The shipped model against the law.
     let (mut inside, mut total) = (0, 0);

@@ -23,7 +23,7 @@ pub fn has_avx2() -> bool {
 /// for bit. Panics without AVX2 ([`has_avx2`]), if `pair_j`, `was` or `touch` is shorter
 /// than `pair_i`, or if a pair names a ball outside `pos`.
 #[inline]
-#[allow(unused_variables)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
 pub fn touching_pairs_avx2(
     pos: &[Vec3],
     pair_i: &[u32],

@@ -237,6 +237,141 @@ fn positive(field: &'static str, v: f64, unit: &str) -> Result<(), ConditionErro
     Ok(())
 }
 
+/// The chamber's size and the ball diameter: positive, above [`MIN_DIAMETER_M`], and a
+/// ball that fits the chamber.
+fn check_diameter(diameter_m: f64, chamber: &Chamber) -> Result<(), ConditionError> {
+    positive("chamber radius", chamber.radius_m * 1e3, "mm")?;
+    positive("chamber height", chamber.height_m * 1e3, "mm")?;
+    positive("d", diameter_m * 1e3, "mm")?;
+    if diameter_m < MIN_DIAMETER_M {
+        return Err(err(
+            "d",
+            format!(
+                "{} mm; allowed: d >= {} mm (below a micrometre surface forces, which the contact laws leave out, \
+                 dominate, and the time step underflows)",
+                short_num(diameter_m * 1e3),
+                MIN_DIAMETER_M * 1e3
+            ),
+        ));
+    }
+    let max_d = (2.0 * chamber.radius_m).min(chamber.height_m);
+    if diameter_m >= max_d {
+        return Err(err(
+            "d",
+            format!(
+                "{:.3} mm does not fit the chamber ({:.1} mm diameter, {:.1} mm tall); allowed: 0 < d < {:.3} mm",
+                diameter_m * 1e3,
+                chamber.radius_m * 2e3,
+                chamber.height_m * 1e3,
+                max_d * 1e3
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A vibration that lifts balls, at a chamber speed the model covers.
+fn check_vibration(vibration: &Vibration) -> Result<(), ConditionError> {
+    // A zero amplitude never lifts a ball: a run of 0 impacts.
+    positive("amplitude", vibration.amplitude_m * 1e3, "mm")?;
+    positive("frequency", vibration.frequency_hz, "Hz")?;
+    let peak = 2.0 * std::f64::consts::PI * vibration.frequency_hz * vibration.amplitude_m;
+    if peak > MAX_CHAMBER_SPEED_M_PER_S {
+        return Err(err(
+            "amplitude",
+            format!(
+                "{} mm at {} Hz moves the chamber at up to 2 pi f A = {:.3e} m/s; allowed: 2 pi f A <= {MAX_CHAMBER_SPEED_M_PER_S} m/s \
+                 (the paper's 40 mm at 20 Hz: 5.0 m/s), i.e. amplitude <= {} mm at this frequency",
+                short_num(vibration.amplitude_m * 1e3),
+                short_num(vibration.frequency_hz),
+                peak,
+                short_num(MAX_CHAMBER_SPEED_M_PER_S / (2.0 * std::f64::consts::PI * vibration.frequency_hz) * 1e3)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The whole ball count of `amount` (ff, balls or mass) for balls of volume `v_ball` and
+/// mass `m_ball`: at least one, at most [`MAX_BALLS`].
+fn ball_count(
+    diameter_m: f64,
+    amount: Amount,
+    v_ball: f64,
+    m_ball: f64,
+) -> Result<usize, ConditionError> {
+    let v_ref = consts::FF_REFERENCE_VOLUME_M3;
+    let balls = match amount {
+        Amount::FillFraction(ff) => {
+            if !ff.is_finite() || ff <= 0.0 {
+                return Err(err(
+                    "ff",
+                    format!("{ff}; allowed: a fraction in (0, 1) (0.19 = 19 %)"),
+                ));
+            }
+            if ff >= 1.0 {
+                return Err(err(
+                    "ff",
+                    format!(
+                        "{ff}: ff is a fraction, not a percentage; did you mean --ff {}?",
+                        ff / 100.0
+                    ),
+                ));
+            }
+            let n = (ff * v_ref / v_ball).round();
+            if n < 1.0 {
+                return Err(err(
+                    "ff",
+                    format!(
+                        "{ff} gives less than one ball of {:.3} mm; the smallest ff for this d is {:.2e}",
+                        diameter_m * 1e3,
+                        0.5 * v_ball / v_ref
+                    ),
+                ));
+            }
+            n
+        }
+        Amount::Balls(n) => {
+            if n == 0 {
+                return Err(err("balls", "0; allowed: an integer >= 1".into()));
+            }
+            n as f64
+        }
+        Amount::MassKg(m) => {
+            positive("mass", m * 1e3, "g")?;
+            let n = (m / m_ball).round();
+            if n < 1.0 {
+                return Err(err(
+                    "mass",
+                    format!(
+                        "{} g is less than one ball ({:.4} g)",
+                        m * 1e3,
+                        m_ball * 1e3
+                    ),
+                ));
+            }
+            n
+        }
+    };
+    if balls > MAX_BALLS as f64 {
+        return Err(err(
+            amount_field(amount),
+            format!(
+                "{balls:.3e} balls of {} mm; allowed: at most {MAX_BALLS} balls (a run holds ~4 kB of state per ball){}",
+                short_num(diameter_m * 1e3),
+                match amount {
+                    Amount::Balls(_) => String::new(),
+                    _ => format!(
+                        "; for this amount, d >= {:.3} mm",
+                        diameter_m * 1e3 * (balls / MAX_BALLS as f64).cbrt()
+                    ),
+                }
+            ),
+        ));
+    }
+    Ok(balls as usize)
+}
+
 impl Condition {
     /// Resolve diameter + amount into ball count, mass and ff; check everything.
     pub fn new(
@@ -247,128 +382,17 @@ impl Condition {
         material: Material,
     ) -> Result<Condition, ConditionError> {
         // Messages in the units of the flags and columns (mm, g), not SI.
-        positive("chamber radius", chamber.radius_m * 1e3, "mm")?;
-        positive("chamber height", chamber.height_m * 1e3, "mm")?;
-        positive("d", diameter_m * 1e3, "mm")?;
-        if diameter_m < MIN_DIAMETER_M {
-            return Err(err(
-                "d",
-                format!(
-                    "{} mm; allowed: d >= {} mm (below a micrometre surface forces, which the contact laws leave out, \
-                     dominate, and the time step underflows)",
-                    short_num(diameter_m * 1e3),
-                    MIN_DIAMETER_M * 1e3
-                ),
-            ));
-        }
-        let max_d = (2.0 * chamber.radius_m).min(chamber.height_m);
-        if diameter_m >= max_d {
-            return Err(err(
-                "d",
-                format!(
-                    "{:.3} mm does not fit the chamber ({:.1} mm diameter, {:.1} mm tall); allowed: 0 < d < {:.3} mm",
-                    diameter_m * 1e3,
-                    chamber.radius_m * 2e3,
-                    chamber.height_m * 1e3,
-                    max_d * 1e3
-                ),
-            ));
-        }
-        // A zero amplitude never lifts a ball: a run of 0 impacts.
-        positive("amplitude", vibration.amplitude_m * 1e3, "mm")?;
-        positive("frequency", vibration.frequency_hz, "Hz")?;
-        let peak = 2.0 * std::f64::consts::PI * vibration.frequency_hz * vibration.amplitude_m;
-        if peak > MAX_CHAMBER_SPEED_M_PER_S {
-            return Err(err(
-                "amplitude",
-                format!(
-                    "{} mm at {} Hz moves the chamber at up to 2 pi f A = {:.3e} m/s; allowed: 2 pi f A <= {MAX_CHAMBER_SPEED_M_PER_S} m/s \
-                     (the paper's 40 mm at 20 Hz: 5.0 m/s), i.e. amplitude <= {} mm at this frequency",
-                    short_num(vibration.amplitude_m * 1e3),
-                    short_num(vibration.frequency_hz),
-                    peak,
-                    short_num(MAX_CHAMBER_SPEED_M_PER_S / (2.0 * std::f64::consts::PI * vibration.frequency_hz) * 1e3)
-                ),
-            ));
-        }
+        check_diameter(diameter_m, &chamber)?;
+        check_vibration(&vibration)?;
         material.validate().map_err(material_error)?;
         let v_ball = std::f64::consts::PI / 6.0 * diameter_m.powi(3);
         let m_ball = sphere_mass(diameter_m, material.density_kg_per_m3);
-        let v_ref = consts::FF_REFERENCE_VOLUME_M3;
-        let balls = match amount {
-            Amount::FillFraction(ff) => {
-                if !ff.is_finite() || ff <= 0.0 {
-                    return Err(err(
-                        "ff",
-                        format!("{ff}; allowed: a fraction in (0, 1) (0.19 = 19 %)"),
-                    ));
-                }
-                if ff >= 1.0 {
-                    return Err(err(
-                        "ff",
-                        format!(
-                            "{ff}: ff is a fraction, not a percentage; did you mean --ff {}?",
-                            ff / 100.0
-                        ),
-                    ));
-                }
-                let n = (ff * v_ref / v_ball).round();
-                if n < 1.0 {
-                    return Err(err(
-                        "ff",
-                        format!(
-                            "{ff} gives less than one ball of {:.3} mm; the smallest ff for this d is {:.2e}",
-                            diameter_m * 1e3,
-                            0.5 * v_ball / v_ref
-                        ),
-                    ));
-                }
-                n
-            }
-            Amount::Balls(n) => {
-                if n == 0 {
-                    return Err(err("balls", "0; allowed: an integer >= 1".into()));
-                }
-                n as f64
-            }
-            Amount::MassKg(m) => {
-                positive("mass", m * 1e3, "g")?;
-                let n = (m / m_ball).round();
-                if n < 1.0 {
-                    return Err(err(
-                        "mass",
-                        format!(
-                            "{} g is less than one ball ({:.4} g)",
-                            m * 1e3,
-                            m_ball * 1e3
-                        ),
-                    ));
-                }
-                n
-            }
-        };
-        if balls > MAX_BALLS as f64 {
-            return Err(err(
-                amount_field(amount),
-                format!(
-                    "{balls:.3e} balls of {} mm; allowed: at most {MAX_BALLS} balls (a run holds ~4 kB of state per ball){}",
-                    short_num(diameter_m * 1e3),
-                    match amount {
-                        Amount::Balls(_) => String::new(),
-                        _ => format!(
-                            "; for this amount, d >= {:.3} mm",
-                            diameter_m * 1e3 * (balls / MAX_BALLS as f64).cbrt()
-                        ),
-                    }
-                ),
-            ));
-        }
-        let balls = balls as usize;
+        let balls = ball_count(diameter_m, amount, v_ball, m_ball)?;
         Ok(Condition {
             diameter_m,
             balls,
             mass_kg: balls as f64 * m_ball,
-            ff: balls as f64 * v_ball / v_ref,
+            ff: balls as f64 * v_ball / consts::FF_REFERENCE_VOLUME_M3,
             chamber,
             vibration,
             material,

@@ -347,22 +347,7 @@ pub fn read(path: &Path, shown: &str, cmd: &str) -> Result<ImpactHistogram> {
         cmd: cmd.into(),
         source,
     })?;
-    let (mut start, mut window, mut impacts) = (f64::NAN, f64::NAN, None);
-    if let Some(first) = text.lines().next().filter(|l| l.starts_with('#')) {
-        // "... the N impacts with onset in the statistics window (t >= T s, W s)"
-        let num_after = |key: &str| -> Option<f64> {
-            let i = first.find(key)? + key.len();
-            let rest = &first[i..];
-            let end = rest
-                .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e'))
-                .unwrap_or(rest.len());
-            rest[..end].parse().ok()
-        };
-        impacts = num_after(": per-impact histograms of the top surface (substrate), the ")
-            .map(|x| x as u64);
-        start = num_after("(t >= ").unwrap_or(f64::NAN);
-        window = num_after(" s, ").unwrap_or(f64::NAN);
-    }
+    let (start, window, impacts) = comment_numbers(&text);
     let mut rdr = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .from_reader(text.as_bytes());
@@ -388,65 +373,12 @@ pub fn read(path: &Path, shown: &str, cmd: &str) -> Result<ImpactHistogram> {
     let mut counts: Vec<Vec<(Slot, u64)>> = vec![vec![]; QUANTITIES.len()];
     for rec in rdr.records() {
         let rec = rec.map_err(csv_err("malformed row"))?;
-        let line = rec.position().map_or(0, |p| p.line());
-        let (name, unit) = (&rec[0], &rec[1]);
-        let k = QUANTITIES
-            .iter()
-            .position(|q| q.name == name)
-            .ok_or_else(|| HistogramError::UnknownQuantity {
-                shown: shown.into(),
-                line,
-                name: name.into(),
-                cmd: cmd.into(),
-            })?;
-        let q = &QUANTITIES[k];
-        let not_a = |i: usize, column, kind| HistogramError::NotANumber {
-            shown: shown.into(),
-            line: Some(line),
-            column,
-            value: rec[i].to_string(),
-            kind,
-        };
-        let num = |i: usize, what| -> Result<f64> {
-            rec[i]
-                .trim()
-                .parse::<f64>()
-                .map_err(|_| not_a(i, what, "number"))
-        };
-        let (lo, hi) = (num(2, "bin_lo")?, num(3, "bin_hi")?);
-        let count: u64 = rec[4]
-            .trim()
-            .parse()
-            .map_err(|_| not_a(4, "count", "whole number"))?;
-        let slot = if lo == 0.0 {
-            Slot::Under
-        } else if hi.is_infinite() {
-            Slot::Over
-        } else {
-            Slot::Bin((lo.log10() * BINS_PER_DECADE as f64).round() as i32)
-        };
-        let (wlo, whi) = q.edges(slot);
-        let in_range = match slot {
-            Slot::Bin(b) => b >= q.lo_decade * BINS_PER_DECADE && b < q.hi_decade * BINS_PER_DECADE,
-            _ => true,
-        };
-        if unit != q.unit || !in_range || !same_edge(lo, wlo) || !same_edge(hi, whi) {
-            return Err(HistogramError::Bin(Box::new(BinMismatch {
-                shown: shown.into(),
-                line,
-                lo,
-                hi,
-                unit: unit.into(),
-                name: name.into(),
-                grid: q.grid_words(),
-                cmd: cmd.into(),
-            })));
-        }
+        let (k, slot, count) = parse_row(&rec, shown, cmd)?;
         if counts[k].last().is_some_and(|(s, _)| *s >= slot) {
             return Err(HistogramError::Order {
                 shown: shown.into(),
-                line,
-                name: name.into(),
+                line: rec.position().map_or(0, |p| p.line()),
+                name: rec[0].into(),
                 cmd: cmd.into(),
             });
         }
@@ -458,6 +390,93 @@ pub fn read(path: &Path, shown: &str, cmd: &str) -> Result<ImpactHistogram> {
         impacts: impacts.unwrap_or_else(|| counts[0].iter().map(|r| r.1).sum()),
         counts,
     };
+    check_totals(&hist, shown, cmd)?;
+    Ok(hist)
+}
+
+/// The window start, window length and impact count the first comment line states
+/// ("... the N impacts with onset in the statistics window (t >= T s, W s)"); NaN / None
+/// where it does not.
+fn comment_numbers(text: &str) -> (f64, f64, Option<u64>) {
+    let Some(first) = text.lines().next().filter(|l| l.starts_with('#')) else {
+        return (f64::NAN, f64::NAN, None);
+    };
+    let num_after = |key: &str| -> Option<f64> {
+        let i = first.find(key)? + key.len();
+        let rest = &first[i..];
+        let end = rest
+            .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e'))
+            .unwrap_or(rest.len());
+        rest[..end].parse().ok()
+    };
+    (
+        num_after("(t >= ").unwrap_or(f64::NAN),
+        num_after(" s, ").unwrap_or(f64::NAN),
+        num_after(": per-impact histograms of the top surface (substrate), the ").map(|x| x as u64),
+    )
+}
+
+/// One row: (quantity index, slot, count), its bin checked against the grid's.
+fn parse_row(rec: &csv::StringRecord, shown: &str, cmd: &str) -> Result<(usize, Slot, u64)> {
+    let line = rec.position().map_or(0, |p| p.line());
+    let (name, unit) = (&rec[0], &rec[1]);
+    let k = QUANTITIES
+        .iter()
+        .position(|q| q.name == name)
+        .ok_or_else(|| HistogramError::UnknownQuantity {
+            shown: shown.into(),
+            line,
+            name: name.into(),
+            cmd: cmd.into(),
+        })?;
+    let q = &QUANTITIES[k];
+    let not_a = |i: usize, column, kind| HistogramError::NotANumber {
+        shown: shown.into(),
+        line: Some(line),
+        column,
+        value: rec[i].to_string(),
+        kind,
+    };
+    let num = |i: usize, what| -> Result<f64> {
+        rec[i]
+            .trim()
+            .parse::<f64>()
+            .map_err(|_| not_a(i, what, "number"))
+    };
+    let (lo, hi) = (num(2, "bin_lo")?, num(3, "bin_hi")?);
+    let count: u64 = rec[4]
+        .trim()
+        .parse()
+        .map_err(|_| not_a(4, "count", "whole number"))?;
+    let slot = if lo == 0.0 {
+        Slot::Under
+    } else if hi.is_infinite() {
+        Slot::Over
+    } else {
+        Slot::Bin((lo.log10() * BINS_PER_DECADE as f64).round() as i32)
+    };
+    let (wlo, whi) = q.edges(slot);
+    let in_range = match slot {
+        Slot::Bin(b) => b >= q.lo_decade * BINS_PER_DECADE && b < q.hi_decade * BINS_PER_DECADE,
+        _ => true,
+    };
+    if unit != q.unit || !in_range || !same_edge(lo, wlo) || !same_edge(hi, whi) {
+        return Err(HistogramError::Bin(Box::new(BinMismatch {
+            shown: shown.into(),
+            line,
+            lo,
+            hi,
+            unit: unit.into(),
+            name: name.into(),
+            grid: q.grid_words(),
+            cmd: cmd.into(),
+        })));
+    }
+    Ok((k, slot, count))
+}
+
+/// Every quantity counts the impacts the file states.
+fn check_totals(hist: &ImpactHistogram, shown: &str, cmd: &str) -> Result<()> {
     for q in &QUANTITIES {
         let t = hist.total(q.name);
         if t != hist.impacts {
@@ -470,7 +489,7 @@ pub fn read(path: &Path, shown: &str, cmd: &str) -> Result<ImpactHistogram> {
             });
         }
     }
-    Ok(hist)
+    Ok(())
 }
 
 /// The impacts of an `impacts_top.csv`, as printed.

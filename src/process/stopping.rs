@@ -150,28 +150,34 @@ impl StopRule {
     pub fn check(&self, records: &[Vec<f64>], stats: &[Statistic]) -> Check {
         let n = records.len();
         let width = records.first().map_or(0, Vec::len);
+        // The sums are shared by every statistic: grouped once, batched once.
+        let groups = group_sums(records, width);
         let transient_cycles = stats
             .iter()
-            .map(|s| mser_truncation(&group_series(records, s.of)) * MSER_GROUP_CYCLES)
+            .map(|s| {
+                let y: Vec<f64> = groups.iter().map(|g| (s.of)(g)).collect();
+                mser_truncation(&y) * MSER_GROUP_CYCLES
+            })
             .max()
             .unwrap_or(0);
         let kept = n - transient_cycles.min(n);
         let batch_cycles = kept / self.batches;
+        let jack = (batch_cycles > 0).then(|| {
+            let start = n - batch_cycles * self.batches;
+            let batches: Vec<Vec<f64>> = (0..self.batches)
+                .map(|b| {
+                    let lo = start + b * batch_cycles;
+                    sum_records(&records[lo..lo + batch_cycles], width)
+                })
+                .collect();
+            Jackknife::new(&batches)
+        });
         let mut achieved = Vec::with_capacity(stats.len());
-        let mut all_met = batch_cycles > 0;
+        let mut all_met = jack.is_some();
         for s in stats {
-            let (value, se) = if batch_cycles == 0 {
-                (f64::NAN, f64::INFINITY)
-            } else {
-                let start = n - batch_cycles * self.batches;
-                let batches: Vec<Vec<f64>> = (0..self.batches)
-                    .map(|b| {
-                        let lo = start + b * batch_cycles;
-                        sum_records(&records[lo..lo + batch_cycles], width)
-                    })
-                    .collect();
-                jackknife(&batches, s.of)
-            };
+            let (value, se) = jack
+                .as_ref()
+                .map_or((f64::NAN, f64::INFINITY), |j| j.of(s.of));
             let rel_se = if value.is_finite() && value != 0.0 {
                 se / value.abs()
             } else {
@@ -213,13 +219,12 @@ fn sum_records(records: &[Vec<f64>], width: usize) -> Vec<f64> {
     acc
 }
 
-/// The statistic of each group of [`MSER_GROUP_CYCLES`] whole cycles (a last, partial
-/// group left out).
-fn group_series(records: &[Vec<f64>], f: &dyn Fn(&[f64]) -> f64) -> Vec<f64> {
-    let width = records.first().map_or(0, Vec::len);
+/// The summed records of each group of [`MSER_GROUP_CYCLES`] whole cycles (a last,
+/// partial group left out).
+fn group_sums(records: &[Vec<f64>], width: usize) -> Vec<Vec<f64>> {
     records
         .chunks_exact(MSER_GROUP_CYCLES)
-        .map(|g| f(&sum_records(g, width)))
+        .map(|g| sum_records(g, width))
         .collect()
 }
 
@@ -253,25 +258,35 @@ pub fn mser_truncation(y: &[f64]) -> usize {
     best_d.min(n)
 }
 
-/// (statistic of the pooled batches, delete-one-batch jackknife SE).
-fn jackknife(batches: &[Vec<f64>], f: &dyn Fn(&[f64]) -> f64) -> (f64, f64) {
-    let b = batches.len();
-    let width = batches[0].len();
-    let total = sum_records(batches, width);
-    let value = f(&total);
-    let loo: Vec<f64> = batches
-        .iter()
-        .map(|x| {
-            let rest: Vec<f64> = total.iter().zip(x).map(|(t, v)| t - v).collect();
-            f(&rest)
-        })
-        .collect();
-    if loo.iter().any(|v| !v.is_finite()) || !value.is_finite() {
-        return (value, f64::INFINITY);
+/// The pooled sums of the batches and the sums without each batch, computed once for
+/// every statistic's delete-one-batch jackknife.
+struct Jackknife {
+    total: Vec<f64>,
+    rests: Vec<Vec<f64>>,
+}
+
+impl Jackknife {
+    fn new(batches: &[Vec<f64>]) -> Jackknife {
+        let total = sum_records(batches, batches[0].len());
+        let rests = batches
+            .iter()
+            .map(|x| total.iter().zip(x).map(|(t, v)| t - v).collect())
+            .collect();
+        Jackknife { total, rests }
     }
-    let m = loo.iter().sum::<f64>() / b as f64;
-    let ss: f64 = loo.iter().map(|v| (v - m) * (v - m)).sum();
-    (value, ((b - 1) as f64 / b as f64 * ss).sqrt())
+
+    /// (statistic of the pooled batches, its jackknife SE).
+    fn of(&self, f: &dyn Fn(&[f64]) -> f64) -> (f64, f64) {
+        let b = self.rests.len();
+        let value = f(&self.total);
+        let loo: Vec<f64> = self.rests.iter().map(|r| f(r)).collect();
+        if loo.iter().any(|v| !v.is_finite()) || !value.is_finite() {
+            return (value, f64::INFINITY);
+        }
+        let m = loo.iter().sum::<f64>() / b as f64;
+        let ss: f64 = loo.iter().map(|v| (v - m) * (v - m)).sum();
+        (value, ((b - 1) as f64 / b as f64 * ss).sqrt())
+    }
 }
 
 #[cfg(test)]
@@ -348,7 +363,11 @@ mod tests {
                 ]
             })
             .collect();
-        let d = mser_truncation(&group_series(&records, &mean_stat)) * MSER_GROUP_CYCLES;
+        let y: Vec<f64> = group_sums(&records, 2)
+            .iter()
+            .map(|g| mean_stat(g))
+            .collect();
+        let d = mser_truncation(&y) * MSER_GROUP_CYCLES;
         assert!((60..=400).contains(&d), "truncated {d} cycles");
         let kept: f64 = records[d..].iter().map(|r| r[0]).sum::<f64>() / (2000 - d) as f64;
         let all: f64 = records.iter().map(|r| r[0]).sum::<f64>() / 2000.0;

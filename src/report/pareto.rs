@@ -63,55 +63,20 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
     }
     let t_of = |p: &Prediction| p.coverage_time_s.and_then(|c| c.value);
     let low = |p: &Prediction| p.bounds().0;
-    let times: Vec<f64> = ranked
-        .iter()
-        .copied()
-        .chain(excluded.iter().map(|e| &e.1))
-        .filter_map(t_of)
-        .collect();
-    let lows: Vec<f64> = ranked
-        .iter()
-        .copied()
-        .chain(excluded.iter().map(|e| &e.1))
-        .map(low)
-        .collect();
-    let (t0, t1) = times
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, t| {
-            (a.0.min(*t), a.1.max(*t))
-        });
-    let (t0, t1) = if t0.is_finite() {
-        (t0 / 1.5, t1.max(DEFAULT_TREATMENT_S) * 1.5)
-    } else {
-        (1.0, 10.0 * DEFAULT_TREATMENT_S)
-    };
-    // Conditions that never cover: a column right of the axis' data.
-    let never_x = t1 * 2.0;
-    let x1 = never_x * 1.6;
-    let (y0, y1) = lows
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
-            (a.0.min(*v), a.1.max(*v))
-        });
-    let (y0, y1) = (y0 - 0.5, y1 + 0.5);
-    let cvs: Vec<f64> = ranked.iter().filter_map(|p| p.uniformity_cv).collect();
-    let (c0, c1) = cvs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
-        (a.0.min(*v), a.1.max(*v))
-    });
+    let Ranges {
+        t0,
+        x1,
+        never_x,
+        y0,
+        y1,
+        c0,
+        c1,
+    } = ranges(&ranked, &excluded);
     let norm = |v: f64| if c1 > c0 { (v - c0) / (c1 - c0) } else { 0.5 };
 
     let illustrative = model.data_is_illustrative;
     let title = "Recommendation: adhesion lower bound against coverage time".to_string();
-    let subtitle = format!(
-        "Each buyable condition inside the design: lower end of the {:.0} % adhesion interval against the time to cover {} (log); colour: uniformity CV; grey: excluded, with the reason; line: Pareto front of the ranked conditions",
-        model.interval.level * 100.0,
-        surface.coverage.map_or("the disc".into(), |c| format!(
-            "{:.0} % of the disc with >= {} impacts above {} MPa",
-            c.area_share * 100.0,
-            c.k_impacts,
-            c.stress_threshold_mpa
-        ))
-    );
+    let subtitle = subtitle(model, surface);
     let heading = Heading {
         title: &title,
         subtitle: &subtitle,
@@ -191,6 +156,62 @@ pub fn render(ctx: &Ctx, out: &Path) -> Result<Rendered> {
         numbers,
         empty_panels: vec![],
     })
+}
+
+/// The axes' ranges: coverage time (with the "never covers" column right of the data),
+/// adhesion lower bound, and the ranked conditions' CV for the colour scale.
+struct Ranges {
+    t0: f64,
+    x1: f64,
+    never_x: f64,
+    y0: f64,
+    y1: f64,
+    c0: f64,
+    c1: f64,
+}
+
+fn ranges(ranked: &[&Prediction], excluded: &[(String, Prediction)]) -> Ranges {
+    let all = || ranked.iter().copied().chain(excluded.iter().map(|e| &e.1));
+    let span = |v: &mut dyn Iterator<Item = f64>| {
+        v.fold((f64::INFINITY, f64::NEG_INFINITY), |a, t| {
+            (a.0.min(t), a.1.max(t))
+        })
+    };
+    let (t0, t1) = span(&mut all().filter_map(|p| p.coverage_time_s.and_then(|c| c.value)));
+    let (t0, t1) = if t0.is_finite() {
+        (t0 / 1.5, t1.max(DEFAULT_TREATMENT_S) * 1.5)
+    } else {
+        (1.0, 10.0 * DEFAULT_TREATMENT_S)
+    };
+    // Conditions that never cover: a column right of the axis' data.
+    let never_x = t1 * 2.0;
+    let (y0, y1) = span(&mut all().map(|p| p.bounds().0));
+    let (c0, c1) = span(&mut ranked.iter().filter_map(|p| p.uniformity_cv));
+    Ranges {
+        t0,
+        x1: never_x * 1.6,
+        never_x,
+        y0: y0 - 0.5,
+        y1: y1 + 0.5,
+        c0,
+        c1,
+    }
+}
+
+fn subtitle(
+    model: &crate::adhesion::AdhesionModel,
+    surface: &crate::adhesion::DemSurface,
+) -> String {
+    format!(
+        "Each buyable condition inside the design: lower end of the {:.0} % adhesion interval against the time to cover {} (log); colour: uniformity CV; grey: excluded, with the reason; line: Pareto front of the ranked conditions",
+        model.interval.level * 100.0,
+        surface.coverage.map_or("the disc".into(), |c| format!(
+            "{:.0} % of the disc with >= {} impacts above {} MPa",
+            c.area_share * 100.0,
+            c.k_impacts,
+            c.stress_threshold_mpa
+        ))
+    )
 }
 
 /// The provenance footer: the artifacts and what `recommend` was run with.
